@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import socket
 from pathlib import Path
 
@@ -11,9 +10,10 @@ import pytest
 from mobika_server.config import PACKAGE_ROOT, Config, load_config
 
 WORLDS = PACKAGE_ROOT / "config" / "worlds"
-# the real ROS maps shared with every developer and CI beside the project (../shared/maps); no test skips them
-SHARED_MAPS = Path(os.environ.get("MOBIKA_SHARED_MAPS", PACKAGE_ROOT.parent / "shared" / "maps"))
-TURTLEBOT3 = SHARED_MAPS / "turtlebot3_world.yaml"
+# real data kept in the repository (sources and licences in tests/data/*/SOURCES.md); no test reads outside the checkout
+TEST_DATA = Path(__file__).resolve().parent / "data"
+TURTLEBOT3 = TEST_DATA / "maps" / "turtlebot3_world.yaml"
+INTEL_LOG = TEST_DATA / "datasets" / "intel-corrected.log.gz"
 TOKENS = {
     "operator": "operator-token-0123456789",
     "tablet": "tablet-token-0123456789",
