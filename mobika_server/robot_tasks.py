@@ -12,7 +12,7 @@ from .planning.approach import plan_approach
 from .store.db import utc_now
 from .tasks.approach import ApproachBehaviour, search_posture
 from .tasks.manager import Behaviour
-from .tasks.model import Task
+from .tasks.model import STUCK_REASONS, Task, TaskState
 
 
 class TaskCommands:
@@ -59,11 +59,24 @@ class TaskCommands:
         preferred = self.cfg.approach_task.preferred_distances.get(person_id)
         posture = search_posture(mode, d.posture)
         return plan_approach(
-            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred
+            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred,
+            view=self.costmap.view_blockers(),
         )
 
     def _task_event(self, task: Task) -> None:
-        self.hub.publish("events", {"kind": "task", "time": utc_now(), "task": task.as_dict()})
+        now = utc_now()
+        self.hub.publish("events", {"kind": "task", "time": now, "task": task.as_dict()})
+        if task.state is TaskState.FAILED and task.reason in STUCK_REASONS:
+            pose = self.pose()
+            self.hub.publish("events", {
+                "kind": "robot_stuck", "time": now, "task": task.id, "task_type": task.type, "reason": task.reason,
+                "detail": task.detail, "pose": {"x": round(pose.x, 3), "y": round(pose.y, 3)},
+            })
+
+    def _nav_notice(self, event: dict[str, Any]) -> None:
+        """A running behaviour's notice for the tablet (e.g. "May I pass?"), with the time and the task."""
+        task = self.tasks.active
+        self.hub.publish("events", {**event, "time": utc_now(), "task": None if task is None else task.id})
 
     def submit_navigate(self, goal: Any, location: str | None, priority: int) -> Task:
         """Queue a navigate task to a goal pose or a named location; 422 for unknown names or off-map goals."""

@@ -144,7 +144,7 @@ class Robot(TaskCommands):
         self.costmap = await asyncio.to_thread(CostmapUpdater, self.grid, cfg.robot.radius, cfg.costmap)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
-            self.grid, cfg.robot.radius, self.costmap, cfg.navigation, cfg.planner, cfg.controller
+            self.grid, cfg.robot.radius, self.costmap, cfg.navigation, cfg.planner, cfg.controller, self._nav_notice
         )
         sv = self.supervisor
         if self.backends.simulator is not None:

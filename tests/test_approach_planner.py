@@ -32,7 +32,7 @@ from mobika_server.planning.approach import (
 from mobika_server.planning.wavefront import path_lengths
 
 RES = 0.05
-CFG = ApproachConfig()
+CFG = ApproachConfig(visibility=False)  # the paper's four terms; the line of sight: test_approach_visibility.py
 CARE_HOME = PACKAGE_ROOT / "config" / "worlds" / "care_home.yaml"
 _spec = importlib.util.spec_from_file_location("approach_bench", PACKAGE_ROOT / "bench" / "approach_bench.py")
 bench = importlib.util.module_from_spec(_spec)
@@ -85,7 +85,7 @@ def test_standing_goal_in_front_within_alpha1_at_range_and_facing(robot: Pose2D)
 
 @pytest.mark.parametrize("side_mean", [60.0, 90.0])
 def test_sitting_goal_in_a_side_sector(side_mean: float) -> None:
-    cfg = ApproachConfig(side_mean_deg=side_mean)
+    cfg = ApproachConfig(side_mean_deg=side_mean, visibility=False)
     plan = plan_approach(flat(), Pose2D(3.0, 0.5), Pose2D(3.0, 3.0, math.pi / 2), "sitting", cfg)
     r, alpha = bearing(plan)
     assert CFG.r_min - 1e-9 <= r <= CFG.r_max + 1e-9
@@ -200,7 +200,7 @@ def test_preferred_distance_shifts_the_goal_radius() -> None:
     assert far == pytest.approx(0.8, abs=RES)
     plan = plan_approach(flat(), robot, person, "standing", CFG, preferred_distance=0.8)
     np.testing.assert_allclose(plan.c_dist, np.abs(plan.r - 0.8) * CFG.m_dist)
-    everyone = ApproachConfig(preferred_distance=0.7)
+    everyone = ApproachConfig(preferred_distance=0.7, visibility=False)
     assert bearing(plan_approach(flat(), robot, person, "standing", everyone))[0] == pytest.approx(0.7, abs=RES)
     own = plan_approach(flat(), robot, person, "standing", everyone, preferred_distance=0.8)
     assert bearing(own)[0] == pytest.approx(0.8, abs=RES)

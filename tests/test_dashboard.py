@@ -568,6 +568,11 @@ def test_approach_cost_field_is_drawn_and_follows_the_term(page, server: str) ->
     angle = region(page, meta, *box)
     assert changed_pixels(total, angle) > 20, "switching the term did not change the heatmap"
     assert "angle" in page.text_content("#approach-term-name")
+    page.check("input[name='approach-term'][value='c_vis']")  # the line-of-sight term (issue 16)
+    wait_for(page, server, "document.getElementById('map').dataset.approachTerm === 'c_vis'")
+    assert "line of sight" in page.text_content("#approach-term-name")
+    assert "with a view of the person" in page.text_content("#approach-info")
+    assert set(plan["cells"]["c_vis"]) <= {0, 1} and plan["visible"] == plan["cells"]["c_vis"].count(0)
 
     # It refreshes about twice a second, one request at a time ...
     n = len(plans)

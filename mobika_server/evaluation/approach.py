@@ -1,4 +1,4 @@
-"""`mobika-server eval approach`: the paper's lab evaluation (§V.B) — 10 rounds visiting 5 seated persons."""
+"""`mobika-server eval approach`: the paper's lab evaluation (§V.B), and every person and mode of any world."""
 
 from __future__ import annotations
 
@@ -11,6 +11,9 @@ import numpy as np
 
 from ..config import PACKAGE_ROOT
 from ..geometry import wrap_angle
+from ..mapping.costmap_grid import FREE_SPACE
+from ..messages import Pose2D
+from ..sim.shapes import convex_contains
 from .harness import EvalRobot
 
 LAB = PACKAGE_ROOT / "config" / "worlds" / "lab.toml"
@@ -19,50 +22,161 @@ SEQUENCE = [  # (person id, mode): the sofa from the front, the table from the s
     ("table_east", "sides"),
 ]
 PAPER = {"distance_m": (0.57, 0.92), "front_deg": (0.0, 10.0), "sides_deg": (79.0, 103.0)}
+MODES = {"standing": ("front", "sides"), "sitting": ("front", "sides"), "lying": ("auto",)}  # modes fitting a posture
+UPPER_BODY_Z = {"standing": 1.3, "sitting": 0.9, "lying": 0.15}  # [m] the simulated bodies' upper-body centres
+LYING_UPPER = 0.4  # [m] a simulated lying body's upper-body centre ahead of its centre, along theta (head side)
+EXACT = "[sim.detector]\nposition_noise = 0.0\nheading_noise_deg = 0.0\nmiss_rate = 0.0\n"
+START_CLEARANCE = 1.0  # [m] a world's start pose closer than this to a person is replaced by a free pose far away
 
 
-def _bearing(robot_xy: tuple[float, float], person: Any) -> float:
-    """The robot's bearing seen from the person, relative to where the person faces [deg], 0..180."""
-    a = math.atan2(robot_xy[1] - person.y, robot_xy[0] - person.x)
-    return abs(math.degrees(wrap_angle(a - person.theta)))
+def upper_body(body: Pose2D, posture: str) -> tuple[float, float]:
+    """Where a simulated person (body pose) has their upper body (x, y) [m]: the centre, or a lying body's chest."""
+    if posture == "lying":
+        return (body.x + LYING_UPPER * math.cos(body.theta), body.y + LYING_UPPER * math.sin(body.theta))
+    return (body.x, body.y)
+
+
+def sight_blocked(world: Any, xy: tuple[float, float], body: Pose2D, posture: str, tablet_z: float,
+                  exclude: str = "") -> bool:
+    """Ground truth: does the simulated world block the segment from the tablet at ``xy`` [m], ``tablet_z`` [m]
+    high, to the upper body of the person at ``body`` (walls, objects, other persons' bodies at its height)?"""
+    tx, ty = upper_body(body, posture)
+    n = max(2, int(math.hypot(tx - xy[0], ty - xy[1]) / 0.01))
+    u = np.linspace(0.0, 1.0, n)
+    x, y = xy[0] + (tx - xy[0]) * u, xy[1] + (ty - xy[1]) * u
+    z = tablet_z + (UPPER_BODY_Z[posture] - tablet_z) * u
+    r, c = world.structure.world_to_cell(x, y)
+    h, w = world.structure.data.shape
+    ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    if world.wall_mask()[r[ok], c[ok]].any():
+        return True
+    prisms = [pr for o in world.objects for pr in o.prisms()]
+    cylinders = []
+    for p in world.persons:
+        if p.id != exclude:
+            pp, cc = p.primitives()
+            prisms += pp
+            cylinders += cc
+    for poly, z0, z1 in prisms:
+        band = (z >= z0) & (z <= z1)
+        if band.any() and convex_contains(poly, x[band], y[band]).any():
+            return True
+    for cx, cy, radius, z0, z1 in cylinders:
+        if (((x - cx) ** 2 + (y - cy) ** 2 <= radius * radius) & (z >= z0) & (z <= z1)).any():
+            return True
+    return False
+
+
+def _bearing(robot_xy: tuple[float, float], centre: tuple[float, float], theta: float) -> float:
+    """The robot's bearing seen from the person's centre, relative to where the person faces [deg], 0..180."""
+    a = math.atan2(robot_xy[1] - centre[1], robot_xy[0] - centre[0])
+    return abs(math.degrees(wrap_angle(a - theta)))
+
+
+def start_pose(ev: EvalRobot) -> Pose2D:
+    """The world's start, unless it is not free or lies near a person: then the free cell farthest from them."""
+    world, start = ev.sim.world, ev.sim.world.start
+    costmap = ev.robot.costmap.global_costmap()
+    persons = [upper_body(Pose2D(p.x, p.y, p.theta), p.posture) for p in world.persons]
+    near = min((math.hypot(start.x - x, start.y - y) for x, y in persons), default=math.inf)
+    if costmap.cost_at(start.x, start.y) == FREE_SPACE and near >= START_CLEARANCE:
+        return start
+    rows, cols = np.nonzero(costmap.data == FREE_SPACE)
+    x, y = costmap.cell_to_world(rows, cols)
+    far = np.min([np.hypot(x - px, y - py) for px, py in persons], axis=0) if persons else np.zeros(x.size)
+    k = int(np.argmax(far))
+    return Pose2D(float(x[k]), float(y[k]), 0.0)
+
+
+def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part: str, rnd: int) -> dict[str, Any]:
+    """One approach task from wherever the robot stands; the final pose against the person's true pose."""
+    c0 = ev.sim.collisions
+    task = ev.robot.submit_approach(person_id, mode, None, 50)
+    t0 = ev.robot.now()
+    while not task.state.final and ev.robot.now() - t0 < timeout:
+        ev.run.advance(0.25)
+    if not task.state.final:
+        ev.robot.tasks.cancel(task.id, "evaluation timeout")
+    truth = ev.sim.truth()
+    person = ev.sim.world.person(person_id)
+    body = Pose2D(person.x, person.y, person.theta)
+    centre = upper_body(body, person.posture)
+    heading_error = wrap_angle(math.atan2(centre[1] - truth.y, centre[0] - truth.x) - truth.theta)
+    goal = task.progress.get("goal")
+    axis = ev.robot.axis_state()
+    tablet_z = ev.cfg.axis.tablet_offset + getattr(ev.cfg.axis.presets, person.posture)
+    return {
+        "part": part,
+        "round": rnd,
+        "person": person_id,
+        "posture": person.posture,
+        "mode": mode,
+        "state": task.state.value,
+        "reason": task.reason,
+        "distance_m": round(math.hypot(truth.x - centre[0], truth.y - centre[1]), 3),
+        "orientation_deg": round(_bearing((truth.x, truth.y), centre, person.theta), 1),
+        "facing_error_deg": round(abs(math.degrees(heading_error)), 1),
+        "goal_error_m": None if goal is None else round(math.hypot(truth.x - goal["x"], truth.y - goal["y"]), 3),
+        "line_of_sight": not sight_blocked(ev.sim.world, (truth.x, truth.y), body, person.posture, tablet_z,
+                                           exclude=person_id),
+        "tablet_target_m": None if axis is None else round(axis.target, 3),
+        "time_s": round(ev.robot.now() - t0, 2),
+        "wait_s": task.progress.get("person_wait_s", 0.0),
+        "collisions": ev.sim.collisions - c0,
+        "recomputes": task.progress.get("recomputes", 0),
+    }
 
 
 def run(world: Path | None, rounds: int, seed: int, timeout: float = 90.0) -> dict[str, Any]:
-    """Approach every person of SEQUENCE ``rounds`` times; the final poses against the persons' true poses."""
+    """The lab (no ``world``): the paper's sequence ``rounds`` times, each approach starting beside the previous
+    person. Any other world: every person with every mode fitting their posture from the start pose, then
+    ``rounds`` chains visiting every person in turn, each from beside the previously approached one."""
     t_wall = time.perf_counter()
-    ev = EvalRobot(world or LAB, seed, "[sim.detector]\nposition_noise = 0.0\nheading_noise_deg = 0.0\nmiss_rate = 0.0\n")
+    paper = world is None or Path(world).resolve() == LAB.resolve()
+    ev = EvalRobot(LAB if paper else world, seed, EXACT)
     finals: list[dict[str, Any]] = []
     try:
         ev.run.advance(2.0)
-        for rnd in range(rounds):
-            for person_id, mode in SEQUENCE:
-                c0 = ev.sim.collisions
-                task = ev.robot.submit_approach(person_id, mode, None, 50)
-                t0 = ev.robot.now()
-                while not task.state.final and ev.robot.now() - t0 < timeout:
-                    ev.run.advance(0.25)
-                if not task.state.final:
-                    ev.robot.tasks.cancel(task.id, "evaluation timeout")
-                truth = ev.sim.truth()
-                person = ev.sim.world.person(person_id)
-                heading_error = wrap_angle(math.atan2(person.y - truth.y, person.x - truth.x) - truth.theta)
-                finals.append({
-                    "round": rnd + 1,
-                    "person": person_id,
-                    "mode": mode,
-                    "state": task.state.value,
-                    "reason": task.reason,
-                    "distance_m": round(math.hypot(truth.x - person.x, truth.y - person.y), 3),
-                    "orientation_deg": round(_bearing((truth.x, truth.y), person), 1),
-                    "facing_error_deg": round(abs(math.degrees(heading_error)), 1),
-                    "time_s": round(ev.robot.now() - t0, 2),
-                    "collisions": ev.sim.collisions - c0,
-                    "recomputes": task.progress.get("recomputes", 0),
-                })
+        if paper:
+            for rnd in range(rounds):
+                for person_id, mode in SEQUENCE:
+                    finals.append(approach_once(ev, person_id, mode, timeout, "sequence", rnd + 1))
+        else:
+            start = start_pose(ev)
+            persons = list(ev.sim.world.persons)
+            for p in persons:
+                for mode in MODES[p.posture]:
+                    ev.place(start)
+                    finals.append(approach_once(ev, p.id, mode, timeout, "from start", 1))
+            ev.place(start)
+            for rnd in range(rounds):
+                for p in persons:
+                    finals.append(approach_once(ev, p.id, MODES[p.posture][0], timeout, "sequence", rnd + 1))
         cfg = ev.cfg
+        name = ev.sim.world.name
     finally:
         ev.close()
-    return {"approaches": finals, "summary": summarize(finals, cfg), "wall_seconds": round(time.perf_counter() - t_wall, 1)}
+    summary = summarize(finals, cfg)
+    summary["world"] = name
+    return {"approaches": finals, "summary": summary, "wall_seconds": round(time.perf_counter() - t_wall, 1)}
+
+
+def _stats(sel: list[dict[str, Any]]) -> dict[str, Any]:
+    d = np.array([f["distance_m"] for f in sel])
+    o = np.array([f["orientation_deg"] for f in sel])
+    t = np.array([f["time_s"] for f in sel])
+    e = np.array([f["goal_error_m"] for f in sel if f["goal_error_m"] is not None] or [math.nan])
+    return {
+        "n": len(sel),
+        "successes": sum(f["state"] == "succeeded" for f in sel),
+        "distance_min": float(d.min()), "distance_median": float(np.median(d)), "distance_max": float(d.max()),
+        "orientation_min": float(o.min()), "orientation_max": float(o.max()),
+        "facing_error_max": float(max(f["facing_error_deg"] for f in sel)),
+        "goal_error_max_m": float(np.nanmax(e)) if np.isfinite(e).any() else None,
+        "without_line_of_sight": sum(not f["line_of_sight"] for f in sel),
+        "time_median_s": float(np.median(t)), "time_max_s": float(t.max()),
+        "recomputes_per_s": round(sum(f["recomputes"] for f in sel) / max(t.sum(), 1e-9), 1),
+    }
 
 
 def summarize(finals: list[dict[str, Any]], cfg: Any) -> dict[str, Any]:
@@ -70,28 +184,32 @@ def summarize(finals: list[dict[str, Any]], cfg: Any) -> dict[str, Any]:
         "approaches": len(finals),
         "successes": sum(f["state"] == "succeeded" for f in finals),
         "collisions": sum(f["collisions"] for f in finals),
+        "without_line_of_sight": sum(not f["line_of_sight"] for f in finals),
         "r_min": cfg.approach.r_min,
         "r_max": cfg.approach.r_max,
-        "xy_goal_tolerance": cfg.controller.xy_goal_tolerance,
-        "yaw_goal_tolerance_deg": cfg.controller.yaw_goal_tolerance_deg,
+        "xy_goal_tolerance": cfg.approach_task.xy_tolerance,
+        "yaw_goal_tolerance_deg": cfg.approach_task.yaw_tolerance_deg,
         "side_mean_deg": cfg.approach.side_mean_deg,
         "alpha_deg": cfg.approach.alpha_front_deg,
+        "path_metric": cfg.approach.path_metric,
         "paper": PAPER,
+        "modes": {},
+        "persons": {},
     }
-    for mode in ("front", "sides"):
+    for mode in ("front", "sides", "auto"):
         sel = [f for f in finals if f["mode"] == mode]
-        if not sel:
-            continue
-        d = np.array([f["distance_m"] for f in sel])
-        o = np.array([f["orientation_deg"] for f in sel])
-        t = np.array([f["time_s"] for f in sel])
-        out[mode] = {
-            "n": len(sel),
-            "distance_min": float(d.min()), "distance_median": float(np.median(d)), "distance_max": float(d.max()),
-            "orientation_min": float(o.min()), "orientation_max": float(o.max()),
-            "time_median_s": float(np.median(t)), "time_max_s": float(t.max()),
-            "recomputes_per_s": round(sum(f["recomputes"] for f in sel) / max(t.sum(), 1e-9), 1),
-        }
+        if sel:
+            out["modes"][mode] = _stats(sel)
+    for f in finals:
+        out["persons"].setdefault(f"{f['person']}/{f['mode']}", []).append(f)
+    out["persons"] = {k: _stats(v) for k, v in out["persons"].items()}
+    seq = [f for f in finals if f["part"] == "sequence"]
+    waits = np.array([f["wait_s"] for f in seq] or [0.0])
+    out["sequence"] = {
+        "approaches": len(seq), "successes": sum(f["state"] == "succeeded" for f in seq),
+        "wait_median_s": float(np.median(waits)), "wait_max_s": float(waits.max()),
+        "waited": sum(f["wait_s"] > 0 for f in seq),
+    }
     return out
 
 
@@ -100,19 +218,35 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
     lines = [
         ("successes", f"{s['successes']}/{s['approaches']}", "all (paper: 50/50)"),
         ("collisions", str(s["collisions"]), "0"),
+        ("final poses without line of sight", str(s["without_line_of_sight"]), "0"),
     ]
-    paper_angle = {"front": "0-10 deg", "sides": "79-103 deg"}
-    for mode, label in (("front", "sofa, unidirectional"), ("sides", "table, bidirectional")):
-        m = s.get(mode)
-        if m is None:
-            continue
+    paper = {"front": "paper 0-10 deg", "sides": "paper 79-103 deg", "auto": "lying: beside the upper body"}
+    label = {"front": "front (unidirectional)", "sides": "sides (bidirectional)", "auto": "lying person"}
+    for mode, m in s["modes"].items():
         lines += [
-            (f"{label}: distance min/median/max",
-             f"{m['distance_min']:.2f} / {m['distance_median']:.2f} / {m['distance_max']:.2f} m", "paper 0.57-0.92 m"),
-            (f"{label}: orientation range", f"{m['orientation_min']:.0f}-{m['orientation_max']:.0f} deg",
-             f"paper {paper_angle[mode]}"),
-            (f"{label}: time per approach (median/max)", f"{m['time_median_s']:.1f} / {m['time_max_s']:.1f} s", ""),
-            (f"{label}: goal recomputes", f"{m['recomputes_per_s']} Hz", "paper 2 Hz; goal >= 10 Hz"),
+            (f"{label[mode]}: distance min/median/max",
+             f"{m['distance_min']:.2f} / {m['distance_median']:.2f} / {m['distance_max']:.2f} m",
+             f"[r_min, r_max] = [{s['r_min']}, {s['r_max']}] m; paper 0.57-0.92 m"),
+            (f"{label[mode]}: orientation range", f"{m['orientation_min']:.0f}-{m['orientation_max']:.0f} deg",
+             paper[mode]),
+            (f"{label[mode]}: off the chosen pose (max)",
+             f"{m['goal_error_max_m'] * 100:.1f} cm, facing {m['facing_error_max']:.1f} deg"
+             if m["goal_error_max_m"] is not None else "-",
+             f"tolerance {s['xy_goal_tolerance'] * 100:.0f} cm, {s['yaw_goal_tolerance_deg']:.0f} deg"),
+            (f"{label[mode]}: time per approach (median/max)", f"{m['time_median_s']:.1f} / {m['time_max_s']:.1f} s",
+             ""),
+            (f"{label[mode]}: goal recomputes", f"{m['recomputes_per_s']} Hz", "paper 2 Hz; goal >= 10 Hz"),
         ]
+    if len(s["persons"]) > 1 and result["summary"].get("world") != "lab":
+        for key, m in s["persons"].items():
+            figures = (
+                f"{m['successes']}/{m['n']}, {m['distance_median']:.2f} m, "
+                f"{m['orientation_min']:.0f}-{m['orientation_max']:.0f} deg, {m['without_line_of_sight']} hidden"
+            )
+            lines.append((f"  {key}", figures, ""))
+    q = s["sequence"]
+    lines.append(("sequence from beside the previous person: waits for persons (median/max)",
+                  f"{q['wait_median_s']:.1f} / {q['wait_max_s']:.1f} s ({q['waited']} of {q['approaches']} waited)",
+                  "no approach held by the last person"))
     lines.append(("wall-clock time of the evaluation", f"{result['wall_seconds']} s", ""))
     return lines

@@ -148,6 +148,11 @@ class LayeredCostmap:
             self._depth_enabled = bool(enabled)
             self._refresh(self._full())
 
+    def view_blockers(self) -> np.ndarray:
+        """Cells that may block a line of sight (bool [row, col]): the static map's obstacles and the lidar's marks.
+        Not the depth layer (low things the camera sees, such as table tops) and not the bumper marks."""
+        return (self._static == LETHAL) | (self._obstacle == LETHAL)
+
     def global_costmap(self) -> Costmap:
         """The whole inflated master grid (a copy)."""
         return Costmap(self._master.copy(), self.resolution, self.origin)

@@ -1,4 +1,10 @@
-"""The navigate behaviour: plan on the global costmap, follow on the local one, replan, recover, or fail."""
+"""The navigate behaviour: plan on the global costmap, follow on the local one, replan, recover, or fail.
+
+Waiting for a person in the way is bounded: after ``person_notice_after`` [s] of waiting (summed over the task) the
+tablet is asked to say "May I pass?", after ``person_detour_after`` a way around is planned that keeps
+``person_keepout`` from the person, and after ``person_give_up`` the task fails as ``blocked by person``. An overall
+watchdog ends any behaviour that makes no progress toward its goal for ``watchdog_time`` (one recovery first).
+"""
 
 from __future__ import annotations
 
@@ -28,8 +34,9 @@ class NavContext:
     costmap: CostmapUpdater
     radius: float
     dt: float
-    request_plan: Callable[[Pose2D, Pose2D], asyncio.Future[Any]]
+    request_plan: Callable[..., asyncio.Future[Any]]
     persons: list[tuple[float, float]] = field(default_factory=list)
+    notify: Callable[[dict[str, Any]], None] = lambda _event: None
 
 
 class NavigateBehaviour(Behaviour):
@@ -52,9 +59,20 @@ class NavigateBehaviour(Behaviour):
         self._state = "planning"
         self._remaining: float | None = None
         self._last_failure: tuple[str, str] | None = None
+        self._person_wait = 0.0
+        self._wait_ref: float | None = None
+        self._noticed = False
+        self._detoured = False
+        self.detour: tuple[float, float] | None = None
+        self._no_path: str | None = None
+        self._watch_best: float | None = None
+        self._watch_t = 0.0
+        self._watch_recovered = False
 
     def retarget(self, goal: Pose2D) -> None:
         """Drive to a new goal from here on (the current path is followed until the new plan arrives)."""
+        if self._watch_best is not None:  # the best distance so far, carried over to the new goal (triangle bound)
+            self._watch_best += math.hypot(goal.x - self.goal.x, goal.y - self.goal.y)
         self.goal = goal
         self._want_plan = True
 
@@ -64,6 +82,7 @@ class NavigateBehaviour(Behaviour):
             "distance_to_goal": None if self._remaining is None else round(self._remaining, 3),
             "recoveries": self.recoveries,
             "recovery": self.recovery.name if self.recovery else None,
+            "person_wait_s": round(self._person_wait, 2),
         }
 
     def stop(self) -> None:
@@ -76,6 +95,9 @@ class NavigateBehaviour(Behaviour):
         if ctx.bumper and not self._bumped:
             return self._on_bump(t, ctx)
         self._bumped = ctx.bumper
+        stuck = self._watchdog(t, ctx)
+        if stuck is not None:
+            return stuck
         if self.recovery is not None:
             cmd = self.recovery.step(t, ctx)
             if cmd is not None:
@@ -88,10 +110,12 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            self._future = ctx.request_plan(ctx.pose, self.goal)
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self._keepout(ctx))
             self._want_plan = False
         if self.path is None:
             self._state = "planning"
+            if self._no_path is not None:
+                return self._wait_for_person(ctx, f"no way past: {self._no_path}") or Twist()
             return Twist()
         return self._follow(t, ctx)
 
@@ -116,23 +140,35 @@ class NavigateBehaviour(Behaviour):
             self.path = None
             if not isinstance(err, NoPathError):
                 raise err
+            self._plan_t = t
+            if self.detour is not None:  # no way around the person: wait on the usual path until the limit
+                self.detour = None
+                self._want_plan = True
+                return None
+            person = _nearest(ctx)
+            if person is not None and math.hypot(person[0] - ctx.pose.x, person[1] - ctx.pose.y) < PERSON_NO_PATH:
+                self._no_path = str(err)  # a person stands in the only way: wait for them (replanning) as above
+                return None
             return self._recover_or_fail(Reason.NO_PATH, str(err))
         self.path = future.result()
         self._plan_t = t
+        self._no_path = None
         return None
 
     def _follow(self, t: float, ctx: NavContext) -> Twist | Outcome:
         result = self.controller.compute(ctx.pose, ctx.velocity, self.path, ctx.costmap.local_costmap(ctx.pose), ctx.persons, ctx.dt)
         self._remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
         self._state = result.state
+        self._forget_detour(ctx)
         if result.state == "arrived":
-            return Outcome(TaskState.SUCCEEDED, None, "goal reached")
+            return self._arrived(ctx)
+        if result.state == "blocked" and result.blocker == "person":
+            self._blocked_since = None
+            self.progress_checker.reset()
+            return self._wait_for_person(ctx, result.detail) or result.cmd
         if result.state == "blocked":
             if self._blocked_since is None:
                 self._blocked_since = t
-            if result.blocker == "person":
-                self.progress_checker.reset()
-                return result.cmd
             self._want_plan = True
             if t - self._blocked_since > self.cfg.blocked_timeout:
                 self._blocked_since = None
@@ -142,6 +178,88 @@ class NavigateBehaviour(Behaviour):
         if not self.progress_checker.check(ctx.pose, t):
             return self._recover_or_fail(Reason.NO_PROGRESS, "stuck: too little movement")
         return result.cmd
+
+    def _arrived(self, ctx: NavContext) -> Outcome | Twist:
+        """Succeeded only within the controller's tolerance of the goal itself (the plan may end elsewhere, e.g. when
+        the planner moved a goal that became occupied to the nearest free cell)."""
+        tol = self.controller.cfg.xy_goal_tolerance
+        end = self.path.points[-1]
+        stale = math.hypot(end[0] - self.goal.x, end[1] - self.goal.y) > GOAL_SLACK
+        if self._remaining > tol + GOAL_SLACK and stale and (self._future is not None or self._want_plan):
+            self._state = "replanning"
+            return Twist()
+        if self._remaining > tol + GOAL_SLACK:
+            return Outcome(
+                TaskState.FAILED, Reason.GOAL_UNREACHABLE,
+                f"stopped {self._remaining:.2f} m from the goal (tolerance {tol:.2f} m): the goal is occupied",
+            )
+        return Outcome(TaskState.SUCCEEDED, None, "goal reached")
+
+    def _wait_for_person(self, ctx: NavContext, detail: str) -> Outcome | None:
+        """A person stands where the robot must go: wait (counted), ask to pass, try a way around, then give up."""
+        cfg = self.cfg
+        remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
+        if self._wait_ref is not None and remaining < self._wait_ref - WAIT_RESET_PROGRESS:
+            self._person_wait, self._noticed, self._detoured = 0.0, False, False
+        if self._wait_ref is None or self._person_wait == 0.0:
+            self._wait_ref = remaining
+        self._person_wait += ctx.dt
+        self._state = f"waiting for a person ({self._person_wait:.0f} s)"
+        person = _nearest(ctx)
+        if self._person_wait >= cfg.person_give_up:
+            return Outcome(
+                TaskState.FAILED, Reason.BLOCKED_BY_PERSON,
+                f"a person stayed in the way for {self._person_wait:.0f} s ({detail})",
+            )
+        if not self._noticed and self._person_wait >= cfg.person_notice_after:
+            self._noticed = True
+            ctx.notify({
+                "kind": "notice", "code": "may_i_pass", "text": "May I pass?",
+                "person": None if person is None else {"x": round(person[0], 2), "y": round(person[1], 2)},
+            })
+        if not self._detoured and self._person_wait >= cfg.person_detour_after and person is not None:
+            self._detoured = True
+            self.detour = person
+            self._want_plan = True
+        return None
+
+    def _keepout(self, ctx: NavContext) -> list[tuple[float, float, float, float]]:
+        """Social keep-out discs (x, y, hard, soft) [m] for the plan: around every tracked person a cost ramp out to
+        person_keepout, a hard core of the robot radius plus a body; the person being detoured gets a hard core out
+        to the controller's stop radius. A core never reaches the robot (a plan may not start inside it)."""
+        cfg, stop = self.cfg, self.controller.cfg.person_stop_radius
+        out = []
+        for px, py in ctx.persons:
+            gap = math.hypot(px - ctx.pose.x, py - ctx.pose.y)
+            if gap > KEEPOUT_RANGE:
+                continue
+            around = self.detour is not None and math.hypot(px - self.detour[0], py - self.detour[1]) < KEEPOUT_FOLLOW
+            hard = min(stop + KEEPOUT_GAP if around else ctx.radius + PERSON_BODY, gap - KEEPOUT_GAP)
+            soft = max(cfg.person_keepout, hard + KEEPOUT_GAP)
+            out.append((px, py, max(hard, 0.0), soft))
+        return out
+
+    def _forget_detour(self, ctx: NavContext) -> None:
+        """Drop the way around once its person has walked off (no person near where they stood)."""
+        if self.detour is not None and not any(
+            math.hypot(px - self.detour[0], py - self.detour[1]) < KEEPOUT_FOLLOW for px, py in ctx.persons
+        ):
+            self.detour = None
+
+    def _watchdog(self, t: float, ctx: NavContext) -> Outcome | Twist | None:
+        """No progress toward the goal for watchdog_time, whatever the cause → one recovery, then fail."""
+        remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
+        if self._watch_best is None or remaining < self._watch_best - self.cfg.watchdog_distance:
+            self._watch_best, self._watch_t = remaining, t
+            return None
+        if t - self._watch_t <= self.cfg.watchdog_time:
+            return None
+        detail = f"no progress toward the goal for {self.cfg.watchdog_time:.0f} s ({remaining:.2f} m away)"
+        if self._watch_recovered or self.recoveries >= self.cfg.max_recoveries:
+            return Outcome(TaskState.FAILED, Reason.NO_PROGRESS, detail)
+        self._watch_recovered, self._watch_t = True, t
+        self.recovery = None
+        return self._recover_or_fail(Reason.NO_PROGRESS, detail)
 
     def _recover_or_fail(self, reason: str, detail: str, first: type[Recovery] | None = None) -> Twist | Outcome:
         if self.recoveries >= self.cfg.max_recoveries:
@@ -154,3 +272,19 @@ class NavigateBehaviour(Behaviour):
         self._state = f"recovering ({kind.name}: {reason})"
         self.path = None
         return Twist()
+
+
+GOAL_SLACK = 0.02  # [m] beyond the controller's xy tolerance (the robot coasts a little after the last command)
+WAIT_RESET_PROGRESS = 1.0  # [m] closer to the goal than when the wait began: the person wait starts over
+KEEPOUT_GAP = 0.05  # [m] a person's hard keep-out core stays this far short of the robot (a plan starts outside it)
+KEEPOUT_FOLLOW = 0.3  # [m] the way around a person is kept while a person is this close to where they stood
+PERSON_NO_PATH = 2.0  # [m] no path while a tracked person is this close: they may be what blocks the way
+KEEPOUT_RANGE = 8.0  # [m] persons farther than this from the robot get no keep-out in its plan
+PERSON_BODY = 0.2  # [m] a person's radius at the lidar's height (legs, a walker), beside the robot's radius
+
+
+def _nearest(ctx: NavContext) -> tuple[float, float] | None:
+    """The tracked person nearest to the robot (the one the controller waits for)."""
+    if not ctx.persons:
+        return None
+    return min(ctx.persons, key=lambda p: math.hypot(p[0] - ctx.pose.x, p[1] - ctx.pose.y))

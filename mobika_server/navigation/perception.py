@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..mapping.costmap import CostmapConfig, LayeredCostmap
 from ..mapping.costmap_grid import Costmap
 from ..mapping.grid import OccupancyGrid
@@ -39,6 +41,10 @@ class CostmapUpdater:
 
     def global_costmap(self) -> Costmap:
         return self.costmap.global_costmap()
+
+    def view_blockers(self) -> np.ndarray:
+        """What may block the view of a person (see LayeredCostmap.view_blockers)."""
+        return self.costmap.view_blockers()
 
     def local_costmap(self, pose: Pose2D) -> Costmap:
         return self.costmap.local_costmap(pose)

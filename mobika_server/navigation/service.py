@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-from ..mapping.costmap_grid import Costmap
+import numpy as np
+
+from ..mapping.costmap_grid import INSCRIBED, Costmap
 from ..mapping.grid import OccupancyGrid
 from ..messages import Pose2D, Twist
 from ..planning.controller import Controller, ControllerConfig, ProgressChecker
@@ -14,6 +17,29 @@ from ..planning.global_planner import Path, PlannerConfig, plan
 from .config import NavigationConfig
 from .navigate import NavContext, NavigateBehaviour
 from .perception import CostmapUpdater
+
+Keepout = Sequence[tuple[float, float, float, float]]  # discs (x, y, hard, soft) [m] around persons, see below
+
+
+def with_keepout(costmap: Costmap, keepout: Keepout) -> Costmap:
+    """A copy of ``costmap`` with a social cost around each person (x, y): cells whose centre lies within ``hard``
+    are inscribed (no plan enters), from there the cost falls linearly from 252 to 0 at ``soft`` (plans keep clear
+    of persons where there is room, and a plan starting beside a person leads away from them)."""
+    data = costmap.data.copy()
+    res, (ox, oy) = costmap.resolution, costmap.origin
+    for x, y, hard, soft in keepout:
+        r0, c0 = (int(v) for v in costmap.world_to_cell(x - soft, y - soft))
+        r1, c1 = (int(v) + 1 for v in costmap.world_to_cell(x + soft, y + soft))
+        r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, costmap.height), min(c1, costmap.width)
+        if r0 >= r1 or c0 >= c1:
+            continue
+        rows, cols = np.mgrid[r0:r1, c0:c1]
+        d = np.hypot(ox + (cols + 0.5) * res - x, oy + (rows + 0.5) * res - y)
+        ramp = np.clip((soft - d) / max(soft - hard, 1e-9), 0.0, 1.0) * (INSCRIBED - 1)
+        social = np.where(d < hard, INSCRIBED, np.floor(ramp)).astype(np.uint8)
+        window = data[r0:r1, c0:c1]
+        np.copyto(window, np.maximum(window, social), where=window < INSCRIBED)
+    return Costmap(data, res, costmap.origin)
 
 
 class NavigationService:
@@ -27,7 +53,9 @@ class NavigationService:
         nav: NavigationConfig,
         planner: PlannerConfig,
         controller: ControllerConfig,
+        notify: Callable[[dict[str, Any]], None] = lambda _event: None,
     ) -> None:
+        self.notify = notify
         self.grid, self.radius, self.costmap = grid, radius, costmap
         self.nav_cfg, self.planner_cfg = nav, planner
         # the controller's cost-based slowdown must invert the costmap's own inflation
@@ -37,25 +65,34 @@ class NavigationService:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self.last_path: Path | None = None
 
-    def plan_on(self, costmap: Costmap, start: Pose2D, goal: Pose2D) -> Path:
-        """Plan on a costmap snapshot (blocking; runs in the worker thread)."""
+    def plan_on(self, costmap: Costmap, start: Pose2D, goal: Pose2D, keepout: Keepout = ()) -> Path:
+        """Plan on a costmap snapshot (blocking; runs in the worker thread) with the persons' ``keepout`` discs."""
+        if keepout:
+            costmap = with_keepout(costmap, keepout)
         path = plan(costmap, start, goal, self.planner_cfg)
         self.last_path = path
         return path
 
-    def request_plan(self, start: Pose2D, goal: Pose2D) -> asyncio.Future[Any]:
+    def request_plan(self, start: Pose2D, goal: Pose2D, keepout: Keepout = ()) -> asyncio.Future[Any]:
         """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing)."""
         snapshot = self.costmap.global_costmap()
-        return asyncio.get_running_loop().run_in_executor(self._pool, self.plan_on, snapshot, start, goal)
+        return asyncio.get_running_loop().run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout)
 
-    def behaviour(self, goal: Pose2D) -> NavigateBehaviour:
-        nav = self.nav_cfg
-        return NavigateBehaviour(
-            goal, nav, Controller(self.controller_cfg), ProgressChecker(nav.progress_distance, nav.progress_time)
-        )
+    def behaviour(
+        self, goal: Pose2D, xy_tolerance: float | None = None, yaw_tolerance_deg: float | None = None
+    ) -> NavigateBehaviour:
+        """A navigate behaviour to ``goal``; the tolerances [m, deg] override the controller's (e.g. the approach's)."""
+        nav, cfg = self.nav_cfg, self.controller_cfg
+        tight = {"xy_goal_tolerance": xy_tolerance, "yaw_goal_tolerance_deg": yaw_tolerance_deg}
+        tight = {k: v for k, v in tight.items() if v is not None}
+        if tight:
+            cfg = cfg.model_copy(update=tight)
+        return NavigateBehaviour(goal, nav, Controller(cfg), ProgressChecker(nav.progress_distance, nav.progress_time))
 
     def context(self, pose: Pose2D, velocity: Twist, quality: str, bumper: bool, dt: float) -> NavContext:
-        return NavContext(pose, velocity, quality, bumper, self.costmap, self.radius, dt, self.request_plan)
+        return NavContext(
+            pose, velocity, quality, bumper, self.costmap, self.radius, dt, self.request_plan, notify=self.notify
+        )
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)

@@ -5,19 +5,24 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+from scipy.ndimage import label
 
 from mobika_server.config_base import Section
 from mobika_server.geometry import wrap_angle, wrap_angles
-from mobika_server.mapping.costmap_grid import INSCRIBED, Costmap
+from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, Costmap
 from mobika_server.messages import Pose2D
-from mobika_server.planning.wavefront import Wavefront, path_lengths
+from mobika_server.planning.wavefront import Wavefront, path_lengths, step_lengths
+
+_EIGHT = np.ones((3, 3), dtype=bool)
 
 POSTURES = ("standing", "sitting", "lying")
 NO_FREE_CELL = "no free cell in the search area"
 NO_REACHABLE_CELL = "no reachable cell"
+NO_VISIBLE_CELL = "no reachable cell with a view of the person"
 ROBOT_OUTSIDE = "robot outside the costmap"
 TIE = 1e-9  # totals closer than this are equal; the first cell in row-major order wins
 EPS = 1e-9  # [m, rad] slack on the search area's bounds
@@ -71,6 +76,10 @@ class ApproachConfig(Section):
         "most 1 m per m of radius, does not decide the distance)"
     )
     m_angle: float = Field(1.0, ge=0, le=100, description="[1/rad] weight of the angle error |α_mean − α|")
+    path_metric: Literal["octile", "steps"] = Field(
+        "octile", description="path length l of the wavefront: 'octile' (a diagonal step is √2 cells, close to the "
+        "length driven) or 'steps' (every step is one cell, as the paper's Lee/BFS counts)"
+    )
     max_path_ratio: float = Field(
         2.0, ge=1.0, le=20, description="the wavefront stops at this times the straight-line distance from the robot "
         "to the farthest candidate (plus path_margin); longer paths count as unreachable"
@@ -86,6 +95,17 @@ class ApproachConfig(Section):
     wavefront_slack: float = Field(
         1.0, ge=0, le=100, description="[m] the wavefront first searches the region holding every path up to the "
         "free-space length to each candidate plus this (it grows only where a longer detour could matter)"
+    )
+    visibility: bool = Field(
+        True, description="keep only candidates from which the person's upper body can be seen (issue 16)"
+    )
+    view_ignore_radius: float = Field(
+        0.5, ge=0, le=2.0, description="[m] obstacles closer than this to the person's (upper-body) centre do not "
+        "block the view: the sofa, chair or bed they use, their own legs or body, a walker"
+    )
+    view_min_area: float = Field(
+        0.02, ge=0, le=5.0, description="[m²] occupied patches (8-connected) smaller than this do not block the "
+        "view: table and chair legs; walls, cupboards and other solid furniture do"
     )
     switch_abs: float = Field(
         0.05, ge=0, le=100, description="hysteresis: a new best replaces the held goal only if its total is lower by "
@@ -120,7 +140,8 @@ class ApproachPlan:
 
     Arrays are per candidate (free cell of the search area, row-major order): rows, cols; x, y [m]; r [m] from
     the centre; alpha [rad] from the reference direction; the four costs and their total (inf where unreached);
-    path_length l [m] (inf where unreached); reached. ``center`` (x, y) [m] is where the goal looks; ``best``
+    path_length l [m] (inf where unreached); reached; visible (the line of sight to the person is clear, or the
+    check is off). ``center`` (x, y) [m] is where the goal looks; ``best``
     indexes the chosen cell. Diagnostics: ``area`` cells in the search area (Algorithm 1), ``path_limit`` [m] the
     wavefront's depth limit, ``searched`` the cells of the wavefront's regions and ``passes`` their number.
     """
@@ -143,6 +164,7 @@ class ApproachPlan:
     total: np.ndarray
     path_length: np.ndarray
     reached: np.ndarray
+    visible: np.ndarray
     best: int | None
     area: int
     path_limit: float
@@ -183,7 +205,8 @@ def plan_approach(
     cfg: ApproachConfig | None = None,
     preferred_distance: float | None = None,
     *,
-    wavefront: WavefrontFn = path_lengths,
+    view: np.ndarray | None = None,
+    wavefront: WavefrontFn | None = None,
 ) -> ApproachPlan:
     """Recompute the approach goal for ``person`` (map frame, §IV) in ``posture``, approached by ``robot``.
 
@@ -193,7 +216,8 @@ def plan_approach(
 
     - c_cm = C(x_i, y_i) · m_cm; cells with C >= lethal_cost (which includes unknown 255) are dropped;
     - c_path = l_i · m_path, l_i [m] from one Lee wavefront from the robot's cell serving every cell at once
-      (8-connected, √2 diagonals, through cells below lethal_cost), cut where it becomes disproportionate:
+      (8-connected, √2 diagonals or 1 with path_metric "steps", through cells below lethal_cost), cut where it
+      becomes disproportionate:
       l > max_path_ratio · straight-line distance to the farthest candidate + path_margin; unreached cells drop;
     - c_dist = r_i · m_dist, or |r_i − r_pref| · m_dist with a preferred distance;
     - c_angle = |α_mean − α_i| · m_angle, α_mean of the nearest sector.
@@ -201,10 +225,19 @@ def plan_approach(
     Totals within 1e-9 of each other tie; the first cell in row-major order wins, so any implementation picks
     the same cell. Path lengths run between cell centres (the robot's offset inside its cell is ignored).
 
+    Visibility (cfg.visibility): a cell is kept only if the straight line from it to the search centre (the
+    person's upper body) crosses no cell of ``view`` (bool [row, col] like the costmap: what blocks the view, by
+    default the costmap's lethal cells) beyond view_ignore_radius from the centre, ignoring occupied patches
+    smaller than view_min_area (see :func:`line_of_sight`). Hidden cells stay in the plan (visible False) with
+    an infinite total.
+
     ``preferred_distance`` [m] is the person's own r_pref (else cfg.preferred_distance). ``wavefront`` is the
-    path-length solver (a seam for peers in benchmarks and tests), by default :func:`path_lengths`.
+    path-length solver (a seam for peers in benchmarks and tests), by default :func:`path_lengths` (octile) or
+    :func:`step_lengths` (steps) as cfg.path_metric says.
     """
     cfg = cfg or ApproachConfig()
+    if wavefront is None:
+        wavefront = step_lengths if cfg.path_metric == "steps" else path_lengths
     if not all(math.isfinite(v) for v in (*robot.as_tuple(), *person.as_tuple())):
         raise ValueError(f"robot {robot} and person {person} need finite coordinates")
     if preferred_distance is None:
@@ -235,18 +268,64 @@ def plan_approach(
         wf = wavefront(free, (rr, rc), rows, cols, limit / res, cfg.wavefront_slack / res)
         length, searched, passes = wf.lengths * res, wf.cells, wf.passes
     reached = np.isfinite(length) & (length <= limit + EPS)
+    visible = np.ones(rows.size, dtype=bool)
+    if cfg.visibility and rows.size:
+        blockers = view if view is not None else costmap.data >= LETHAL
+        visible = line_of_sight(blockers, res, costmap.origin, rows, cols, geo.center, cfg)
     c_path = np.where(reached, length * cfg.m_path, np.inf)
-    total = np.where(reached, c_cm + c_path + c_dist + c_angle, np.inf)
+    total = np.where(reached & visible, c_cm + c_path + c_dist + c_angle, np.inf)
     best, goal = None, None
-    if reached.any():
+    if np.isfinite(total).any():
         best = int(np.flatnonzero(total <= total.min() + TIE)[0])
         goal = facing(float(x[best]), float(y[best]), geo.center)
     elif reason is None:
-        reason = NO_REACHABLE_CELL
+        reason = NO_VISIBLE_CELL if reached.any() else NO_REACHABLE_CELL
     return ApproachPlan(
         goal, reason, person, posture, geo.center, rows, cols, x, y, r, alpha, c_cm, c_path, c_dist, c_angle, total,
-        np.where(reached, length, np.inf), reached, best, area, limit, searched, passes,
+        np.where(reached, length, np.inf), reached, visible, best, area, limit, searched, passes,
     )
+
+
+def line_of_sight(
+    view: np.ndarray,
+    resolution: float,
+    origin: tuple[float, float],
+    rows: np.ndarray,
+    cols: np.ndarray,
+    center: tuple[float, float],
+    cfg: ApproachConfig,
+) -> np.ndarray:
+    """For each cell (rows, cols): True if the segment from its centre to ``center`` (x, y) [m] crosses no blocking
+    cell of ``view`` farther than view_ignore_radius from the centre. Blocking cells are those of 8-connected
+    patches of at least view_min_area, measured in a window reaching one r_max past the cells (a patch running on
+    beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every quarter cell
+    along each segment, gathered from the mask at once."""
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    h, w = view.shape
+    cc = (center[0] - origin[0]) / resolution - 0.5  # the centre in (fractional) cell-index coordinates
+    cr = (center[1] - origin[1]) / resolution - 0.5
+    pad = math.ceil(cfg.r_max / resolution) + 2
+    r0, r1 = max(int(min(rows.min(), cr)) - pad, 0), min(int(max(rows.max(), cr)) + pad + 1, h)
+    c0, c1 = max(int(min(cols.min(), cc)) - pad, 0), min(int(max(cols.max(), cc)) + pad + 1, w)
+    window = np.asarray(view[r0:r1, c0:c1], dtype=bool)
+    min_cells = cfg.view_min_area / (resolution * resolution)
+    if min_cells > 1.0 and window.any():
+        labels, n = label(window, structure=_EIGHT)
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        big = sizes >= min_cells
+        big[0] = False
+        window = big[labels]
+    dr, dc = cr - rows, cc - cols
+    length = np.hypot(dr, dc)
+    ignore = cfg.view_ignore_radius / resolution
+    steps = math.ceil(float(length.max(initial=0.0)) * 4.0) + 1
+    u = np.linspace(0.0, 1.0, steps)[None, :]
+    sr = rows[:, None] + dr[:, None] * u
+    sc = cols[:, None] + dc[:, None] * u
+    counted = (1.0 - u) * length[:, None] > ignore
+    ir = np.clip(np.floor(sr + 0.5).astype(np.int64) - r0, 0, window.shape[0] - 1)
+    ic = np.clip(np.floor(sc + 0.5).astype(np.int64) - c0, 0, window.shape[1] - 1)
+    return ~(window[ir, ic] & counted).any(axis=1)
 
 
 def facing(x: float, y: float, center: tuple[float, float]) -> Pose2D:
@@ -326,7 +405,7 @@ class ApproachTracker:
         if self.goal is None:
             return None
         hit = np.flatnonzero((np.abs(plan.x - self.goal.x) < 1e-6) & (np.abs(plan.y - self.goal.y) < 1e-6))
-        if not hit.size or not plan.reached[hit[0]]:
+        if not hit.size or not np.isfinite(plan.total[hit[0]]):  # dropped, unreached or without a view now
             return None
         return int(hit[0])
 

@@ -11,7 +11,13 @@ from pydantic import Field, model_validator
 
 from mobika_server.config_base import Section
 from mobika_server.geometry import wrap_angle
-from mobika_server.mapping.costmap_grid import FREE_SPACE, INSCRIBED, LETHAL, NO_INFORMATION, Costmap
+from mobika_server.mapping.costmap_grid import (
+    FREE_SPACE,
+    INSCRIBED,
+    LETHAL,
+    NO_INFORMATION,
+    Costmap,
+)
 from mobika_server.messages import Pose2D, Twist
 from mobika_server.planning.global_planner import Path
 
@@ -61,6 +67,10 @@ class ControllerConfig(Section):
         if self.person_stop_radius >= self.person_slow_radius:
             raise ValueError("person_stop_radius must be below person_slow_radius")
         return self
+
+PERSON_ARC_CHECK = 0.2  # [m] of the commanded arc checked for getting closer to a person
+PERSON_APPROACH_SLACK = 0.005  # [m] a closest approach this much below the current distance counts as nearer
+PERSON_TURN_MIN = math.radians(5.0)  # [rad] blocked by a person, the robot still turns towards a path this far off
 
 
 @dataclass(frozen=True, slots=True)
@@ -166,10 +176,12 @@ class Controller:
         near = pts[self._index]
         remaining = float(self._arc[-1] - self._arc[self._index]) + math.hypot(near[0] - pose.x, near[1] - pose.y)
         speed = self._regulated(curvature, pose, costmap, remaining, to_goal)
-        limit, person = self._person_limit(pose, persons)
+        limit, person = self._person_limit(pose, persons, curvature)
         speed = min(speed, limit)
         cmd = self._limited(ref, speed, curvature, dt)
         if person:
+            if abs(angle) > PERSON_TURN_MIN:  # turning on the spot towards the path is never blocked
+                cmd = self._rotate(ref, angle, dt)
             return ControlResult(cmd, "blocked", person, carrot, "person"), speed, curvature
         return ControlResult(cmd, "following", f"lookahead {lookahead:.2f} m", carrot), speed, curvature
 
@@ -220,25 +232,28 @@ class Controller:
             speed = min(speed, max(approach, cfg.min_approach_linear))
         return min(max(speed, 0.0), cfg.desired_linear)
 
-    def _person_limit(self, pose: Pose2D, persons: Sequence[tuple[float, float]]) -> tuple[float, str]:
-        """Speed limit [m/s] for the persons around and, if one ahead is within the stop radius, why we stop."""
+    def _person_limit(
+        self, pose: Pose2D, persons: Sequence[tuple[float, float]], curvature: float
+    ) -> tuple[float, str]:
+        """Speed limit [m/s] for the persons around and, if driving the arc of ``curvature`` [1/m] would bring the
+        robot closer to one within the stop radius, why we stop. Motion that keeps or increases the distance to a
+        person is only slowed (so a robot beside a person can leave them), and turning on the spot is never limited."""
         cfg = self.cfg
         limit = math.inf
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
         for px, py in persons:
-            dx, dy = px - pose.x, py - pose.y
-            d = math.hypot(dx, dy)
+            d = math.hypot(px - pose.x, py - pose.y)
             if d >= cfg.person_slow_radius:
                 continue
-            ahead = c * dx + s * dy > 0.0
-            if d <= cfg.person_stop_radius and ahead:
+            closest = _closest_on_arc(pose, curvature, (px, py), PERSON_ARC_CHECK)
+            nearer = closest < d - PERSON_APPROACH_SLACK
+            if d <= cfg.person_stop_radius and nearer:
                 return 0.0, f"person {d:.2f} m ahead"
             span = (max(d, cfg.person_stop_radius) - cfg.person_stop_radius) / (
                 cfg.person_slow_radius - cfg.person_stop_radius
             )
             allowed = cfg.person_speed + (cfg.desired_linear - cfg.person_speed) * span
-            if ahead:
-                allowed = min(allowed, math.sqrt(2.0 * cfg.max_linear_accel * (d - cfg.person_stop_radius)))
+            if nearer:
+                allowed = min(allowed, math.sqrt(2.0 * cfg.max_linear_accel * max(d - cfg.person_stop_radius, 0.0)))
             limit = min(limit, allowed)
         return limit, ""
 
@@ -274,6 +289,17 @@ class Controller:
         v = max(0.0, ref.linear - cfg.max_linear_accel * dt)
         dw = cfg.max_angular_accel * dt
         return Twist(v, 0.0 if abs(ref.angular) <= dw else ref.angular - math.copysign(dw, ref.angular))
+
+
+def _closest_on_arc(pose: Pose2D, curvature: float, point: tuple[float, float], length: float) -> float:
+    """Smallest distance [m] from ``point`` to the robot centre over the next ``length`` [m] of the arc."""
+    s = np.linspace(0.0, length, 9)[1:]
+    if abs(curvature) < 1e-9:
+        lx, ly = s, np.zeros_like(s)
+    else:
+        lx, ly = np.sin(curvature * s) / curvature, (1.0 - np.cos(curvature * s)) / curvature
+    c, sn = math.cos(pose.theta), math.sin(pose.theta)
+    return float(np.hypot(pose.x + c * lx - sn * ly - point[0], pose.y + sn * lx + c * ly - point[1]).min())
 
 
 def _arc_curvature(cmd: Twist) -> float:

@@ -1,4 +1,5 @@
-"""One-shot Lee wavefront: exact 8-connected path lengths [cells] from one source cell to many target cells."""
+"""One-shot Lee wavefront: exact 8-connected path lengths [cells] from one source cell to many target cells, in
+octile lengths (diagonal √2) or, as the paper's BFS, in steps (diagonal 1)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from scipy.sparse.csgraph import dijkstra
 
 _STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _LENGTHS = np.array([math.hypot(dr, dc) for dr, dc in _STEPS])
+_UNIT = np.ones(len(_STEPS))  # the paper's Lee/BFS: every step, diagonal too, counts 1
 _EIGHT = np.ones((3, 3), dtype=bool)
 _BLOCK = 256  # graph rows are laid out in blocks of this many nodes
 _SPLITS = 1  # targets are split in halves this many times (2**_SPLITS ellipses)
@@ -81,6 +83,30 @@ def path_lengths(
             reach[g] = min(max(grow, reach[g] + 1.0), last[g])
 
 
+def step_lengths(
+    free: np.ndarray, source: tuple[int, int], rows: np.ndarray, cols: np.ndarray, limit: float, slack: float
+) -> Wavefront:
+    """Like :func:`path_lengths` but counting steps as the paper's Lee/BFS does (a diagonal step is 1 too).
+
+    A path of at most ``limit`` steps stays within Chebyshev distance ``limit`` of the source, so one Dijkstra
+    (unit weights: a BFS) over that square of the grid is exact; ``slack`` is not needed.
+    """
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    if not rows.size:
+        return Wavefront(np.zeros(0), 0, 0)
+    sr, sc = int(source[0]), int(source[1])
+    n = math.ceil(limit) + 1
+    h, w = free.shape
+    box = (max(sr - n, 0), min(sr + n + 1, h), max(sc - n, 0), min(sc + n + 1, w))
+    inside = np.ones((box[1] - box[0], box[3] - box[2]), dtype=bool)
+    dist = _distances(free, box, inside, (sr, sc), limit, None, _UNIT)
+    r, c = rows - box[0], cols - box[2]
+    ok = (r >= 0) & (r < inside.shape[0]) & (c >= 0) & (c < inside.shape[1])
+    lengths = np.full(rows.size, np.inf)
+    lengths[ok] = dist[r[ok], c[ok]]
+    return Wavefront(lengths, inside.size, 1)
+
+
 def _groups(rows: np.ndarray, cols: np.ndarray) -> list[np.ndarray]:
     """The targets split _SPLITS times into halves across the longer side of each half's bounding box."""
     groups = [np.arange(rows.size)]
@@ -138,6 +164,7 @@ def _distances(
     source: tuple[int, int],
     limit: float,
     known: tuple[np.ndarray, np.ndarray] | None,
+    step_lengths: np.ndarray = _LENGTHS,
 ) -> np.ndarray:
     """Dijkstra from ``source`` over the 8-connected graph of the free cells of Ω [cells, inf unreached], laid out
     on the padded box: every cell is a node with eight edge slots, a slot into a blocked cell weighs inf.
@@ -175,7 +202,7 @@ def _distances(
     np.clip(heads[: 8 * (stride + 1)], 0, n, out=heads[: 8 * (stride + 1)])
     np.clip(heads[8 * (n - stride - 1) :], 0, n, out=heads[8 * (n - stride - 1) :])
     with np.errstate(divide="ignore"):
-        weights = np.divide(np.tile(_LENGTHS, _BLOCK), edge.reshape(blocks, 8 * _BLOCK)).ravel()
+        weights = np.divide(np.tile(step_lengths, _BLOCK), edge.reshape(blocks, 8 * _BLOCK)).ravel()
     indptr = np.arange(0, 8 * n + 9, 8, dtype=np.int32)
     if known is not None:
         row, col = np.divmod(seeds, stride)

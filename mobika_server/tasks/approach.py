@@ -13,7 +13,12 @@ from ..geometry import wrap_angle
 from ..messages import Pose2D, Twist
 from ..navigation.navigate import NavContext, NavigateBehaviour
 from ..perception.persons import PersonTracker
-from ..planning.approach import ApproachConfig, ApproachPlan, ApproachTracker, plan_approach
+from ..planning.approach import (
+    ApproachConfig,
+    ApproachPlan,
+    ApproachTracker,
+    plan_approach,
+)
 from .manager import Behaviour, Outcome
 from .model import TaskState
 
@@ -28,6 +33,13 @@ class ApproachTaskConfig(Section):
     no_pose_grace: float = Field(2.0, ge=0, le=30, description="[s] without any reachable pose before failing")
     retarget_distance: float = Field(0.05, ge=0, le=1, description="[m] goal change that triggers a replan")
     retarget_angle_deg: float = Field(5.0, ge=0, le=90, description="[deg] goal heading change that triggers a replan")
+    xy_tolerance: float = Field(
+        0.03, gt=0, le=0.5, description="[m] the approach ends this close to the chosen cell's centre (the navigate "
+        "controller's xy_goal_tolerance, made tight so the final distance stays within [r_min, r_max])"
+    )
+    yaw_tolerance_deg: float = Field(
+        2.0, gt=0, le=45, description="[deg] the approach ends this close to facing the person's centre"
+    )
     preferred_distances: dict[str, Annotated[float, Field(ge=0.3, le=2.0)]] = Field(
         default_factory=dict, description="[m] per person id: the distance that person likes (c_dist = |r − r_pref|)"
     )
@@ -50,7 +62,7 @@ class ApproachBehaviour(Behaviour):
         preferred_distance: float | None,
         tracks: PersonTracker,
         now: Callable[[], float],
-        navigate: Callable[[Pose2D], NavigateBehaviour],
+        navigate: Callable[[Pose2D, float, float], NavigateBehaviour],
         cfg: ApproachConfig,
         task_cfg: ApproachTaskConfig,
         on_arrival: Callable[[str], None],
@@ -106,7 +118,10 @@ class ApproachBehaviour(Behaviour):
 
     def _recompute(self, t: float, ctx: NavContext, person: Pose2D) -> Outcome | None:
         posture = search_posture(self.mode, self._posture)
-        self.plan = plan_approach(ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred)
+        self.plan = plan_approach(
+            ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred,
+            view=ctx.costmap.view_blockers(),
+        )
         self.recomputes += 1
         goal = self.tracker.update(self.plan)
         if goal is None:
@@ -117,7 +132,7 @@ class ApproachBehaviour(Behaviour):
             return None
         self._no_pose_since = None
         if self.nav is None:
-            self.nav = self.navigate(goal)
+            self.nav = self.navigate(goal, self.task_cfg.xy_tolerance, self.task_cfg.yaw_tolerance_deg)
         elif self._differs(goal, self.nav.goal):
             self.nav.retarget(goal)
         return None

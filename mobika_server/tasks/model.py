@@ -36,6 +36,12 @@ class Reason(StrEnum):
     SHUTDOWN = "shutdown"
     NO_PROGRESS = "no progress"
     DRIVE_LOST = "drive link lost"
+    BLOCKED_BY_PERSON = "blocked by person"
+    GOAL_UNREACHABLE = "goal unreachable"
+
+
+STUCK_REASONS = frozenset({Reason.BLOCKED, Reason.BLOCKED_BY_PERSON, Reason.NO_PROGRESS, Reason.NO_PATH})
+"""A motion task failing for one of these raises the "robot stuck" event (staff may have to help)."""
 
 
 @dataclass

@@ -1,6 +1,7 @@
 // The approach planner's cost field on the map canvas (paper Fig. 3 b–f): one square per candidate cell (side =
 // the plan's resolution, placed through MapView.toPx), coloured by the chosen term on the viridis ramp (low =
-// good), unreached cells (null) grey and hatched, and the chosen goal pose as an arrow.
+// good), unreached cells (null) grey and hatched, and the chosen goal pose as an arrow. The line-of-sight term
+// c_vis is 0 (the person can be seen) or 1 (hidden: the cell is never chosen), drawn at the ramp's two ends.
 
 import { rampCss } from './colorramp.js';
 

@@ -7,7 +7,10 @@ import { api } from './api.js';
 import { rampGradient } from './colorramp.js';
 
 const REFRESH_MS = 500;
-const TERMS = { c_cm: 'costmap', c_path: 'path', c_dist: 'distance', c_angle: 'angle', total: 'total' };
+const TERMS = {
+  c_cm: 'costmap', c_path: 'path', c_dist: 'distance', c_angle: 'angle', c_vis: 'line of sight (0 seen, 1 hidden)',
+  total: 'total',
+};
 
 const $ = (id) => document.getElementById(id);
 const deg = (rad) => Math.round((rad * 180) / Math.PI);
@@ -153,7 +156,7 @@ export class ApproachCosts {
     const max = values.length ? Math.max(...values) : 0;
     this.onField({ plan, term, min, max });
     legend.hidden = false;
-    $('approach-term-name').textContent = `${TERMS[term] || term} cost`;
+    $('approach-term-name').textContent = term === 'c_vis' ? TERMS.c_vis : `${TERMS[term] || term} cost`;
     $('approach-min').textContent = values.length ? num(min) : '–';
     $('approach-max').textContent = values.length ? num(max) : '–';
     $('approach-unreached').hidden = values.length === plan.cells.x.length;
@@ -161,6 +164,7 @@ export class ApproachCosts {
     const where = g ? `goal x ${g.x.toFixed(2)}, y ${g.y.toFixed(2)}, ${deg(g.theta)}°`
       : `no goal (${plan.reason || 'none'})`;
     $('approach-info').textContent =
-      `${plan.person_id} (${plan.posture}): ${plan.reachable} of ${plan.candidates} cells reachable; ${where}.`;
+      `${plan.person_id} (${plan.posture}): ${plan.reachable} of ${plan.candidates} cells reachable, ` +
+      `${plan.visible} with a view of the person; ${where}.`;
   }
 }

@@ -14,7 +14,7 @@ def _list(a: np.ndarray, digits: int) -> list[float | None]:
     return [None if not np.isfinite(v) else round(float(v), digits) for v in a]
 
 
-@router.get("/plan", summary="Candidate cells around a tracked person with c_cm, c_path, c_dist, c_angle, total")
+@router.get("/plan", summary="Candidate cells around a tracked person with c_cm, c_path, c_dist, c_angle, c_vis, total")
 async def get_plan(
     robot: RobotDep,
     _: Viewer,
@@ -32,6 +32,7 @@ async def get_plan(
         "resolution": robot.costmap.costmap.resolution,
         "candidates": plan.candidates,
         "reachable": plan.reachable,
+        "visible": int(plan.visible.sum()),
         "cells": {
             "x": _list(plan.x, 3),
             "y": _list(plan.y, 3),
@@ -41,6 +42,7 @@ async def get_plan(
             "c_path": _list(plan.c_path, 4),
             "c_dist": _list(plan.c_dist, 4),
             "c_angle": _list(plan.c_angle, 4),
+            "c_vis": [0 if v else 1 for v in plan.visible.tolist()],
             "total": _list(plan.total, 4),
         },
     }
