@@ -45,9 +45,13 @@ def _parser() -> argparse.ArgumentParser:
     en.add_argument("--world", type=Path, help="world file (its map beside it as WORLD.yaml); default: care home")
     en.add_argument("--seed", type=int, default=1)
     en.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
-    ea = esub.add_parser("approach", help="the paper's lab evaluation: 10 rounds approaching 5 seated persons")
-    ea.add_argument("--world", type=Path, help="world file (its map beside it as WORLD.yaml); default: the lab")
-    ea.add_argument("--rounds", type=int, default=10)
+    ea = esub.add_parser(
+        "approach", help="the paper's lab evaluation (10 rounds approaching 5 seated persons), or any world: every "
+        "person with every mode fitting their posture, then rounds of visits from person to person"
+    )
+    ea.add_argument("--world", type=Path, help="any world file (its map beside it as WORLD.yaml); default: the lab")
+    ea.add_argument("--rounds", type=int, default=10, help="rounds of the person-to-person sequence")
+    ea.add_argument("--path-metric", choices=("octile", "steps"), help="override [approach] path_metric")
     ea.add_argument("--seed", type=int, default=1)
     ea.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p
@@ -62,8 +66,11 @@ def _eval(args: argparse.Namespace) -> int:
 
         if args.rounds < 1:
             raise InvalidArgument("--rounds must be at least 1")
-        result = approach.run(args.world, args.rounds, args.seed)
-        title = f"approach evaluation, paper section V.B ({args.rounds} rounds x 5 persons, seed {args.seed})"
+        result = approach.run(args.world, args.rounds, args.seed, path_metric=args.path_metric)
+        title = (
+            f"approach evaluation in {result['summary']['world']} ({args.rounds} rounds, seed {args.seed}, "
+            f"path metric {result['summary']['path_metric']})"
+        )
         print_report(title, approach.rows(result), result, args.json)
         return 0
     from .evaluation.navigation import run_all

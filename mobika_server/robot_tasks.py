@@ -7,6 +7,7 @@ from typing import Any
 
 from .errors import DeviceError, InvalidRequest
 from .geometry import wrap_angle
+from .mapping.costmap_grid import INSCRIBED, LETHAL
 from .messages import Pose2D
 from .planning.approach import plan_approach
 from .store.db import utc_now
@@ -60,7 +61,7 @@ class TaskCommands:
         posture = search_posture(mode, d.posture)
         return plan_approach(
             self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred,
-            view=self.costmap.view_blockers(),
+            view=self.costmap.view_blockers(), body_posture=d.posture,
         )
 
     def _task_event(self, task: Task) -> None:
@@ -86,11 +87,25 @@ class TaskCommands:
             if location not in self.locations:
                 raise InvalidRequest("location", f"unknown location {location!r}")
             pose = self.locations[location][0]
+            self._check_goal_free(pose, "location")
         else:
             self.check_on_map(goal.x, goal.y, "goal")
             pose = Pose2D(goal.x, goal.y, wrap_angle(goal.theta))
+            self._check_goal_free(pose, "goal.x/y")
         params = {"goal": {"x": pose.x, "y": pose.y, "theta": pose.theta}, "location": location}
         return self.tasks.submit(Task("navigate", params, priority=priority))
+
+    def _check_goal_free(self, pose: Pose2D, field: str) -> None:
+        """422 if the robot's centre cannot stand at ``pose``: an occupied, inscribed or unknown costmap cell."""
+        costmap = self.costmap.global_costmap()
+        row, col = (int(v) for v in costmap.world_to_cell(pose.x, pose.y))
+        cost = costmap.cost_at(pose.x, pose.y)
+        if cost >= INSCRIBED:
+            what = {INSCRIBED: "too close to an obstacle for the robot", LETHAL: "occupied"}.get(cost, "unknown")
+            raise InvalidRequest(
+                field, f"({pose.x:.2f}, {pose.y:.2f}) m lies in costmap cell (row {row}, col {col}), which is {what} "
+                f"(cost {cost}); choose a free spot"
+            )
 
     def _task_status(self) -> dict[str, Any] | None:
         task = self.tasks.active

@@ -80,3 +80,20 @@ def test_bad_task_requests(sim_config: Config) -> None:
     assert typed.status_code == 422 and "goal.y" in typed.json()["error"]["message"]
     assert detector.status_code == 403
     assert prio.status_code == 422 and "priority" in prio.json()["error"]["message"]
+
+
+def test_a_goal_in_a_wall_or_too_close_to_it_is_refused_naming_the_cell(sim_config: Config) -> None:
+    async def scenario(h: Harness) -> list:
+        wall = await h.post("/api/v1/tasks", {"type": "navigate", "goal": {"x": 2.0, "y": 4.5}})
+        tight = await h.post("/api/v1/tasks", {"type": "navigate", "goal": {"x": 2.0, "y": 4.7}})
+        listed = await h.get("/api/v1/tasks")
+        free = await h.post("/api/v1/tasks", {"type": "navigate", "goal": {"x": 2.0, "y": 5.3}})
+        return [wall, tight, listed, free]
+
+    wall, tight, listed, free = run_app(sim_config, scenario)
+    for answer, what in ((wall, "occupied"), (tight, "too close to an obstacle")):
+        assert answer.status_code == 422, answer.text
+        message = answer.json()["error"]["message"]
+        assert message.startswith("goal.x/y") and "costmap cell (row" in message and what in message, message
+    assert listed.json()["tasks"] == []  # nothing was queued
+    assert free.status_code == 201

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -137,3 +138,22 @@ def test_headings_follow_the_tangent_and_end_at_the_goal_yaw():
     assert h[2] == pytest.approx(math.atan2(1.0, -1.0))
     assert h[-1] == pytest.approx(math.pi)
     assert headings(pts, goal_yaw=4.0)[-1] == pytest.approx(4.0 - 2 * math.pi)
+
+
+def test_shortcut_after_a_segment_through_an_untraversable_cell_warns_nothing():
+    """The path's ends are the robot's and the goal's own positions, not cell centres: a segment from there may cross
+    an untraversable cell (inf cost). The prefix sums are inf from that segment on, and inf - inf must not be taken
+    (it was, on willow: RuntimeWarning and a NaN budget)."""
+    data = np.zeros((20, 20), np.uint8)
+    data[10, 11] = LETHAL
+    costmap = Costmap(data, 0.05, (0.0, 0.0))
+    costs = cell_costs(costmap, PlannerConfig())
+    cell = lambda r, c: ((c + 0.5) * 0.05, (r + 0.5) * 0.05)  # noqa: E731
+    points = np.array([cell(10, 5), cell(10, 8), cell(10, 14), cell(10, 16), cell(11, 17), cell(12, 18)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = shortcut(costmap, costs, points)
+    assert np.array_equal(out[0], points[0]) and np.array_equal(out[-1], points[-1])
+    top, _ = segment_costs(costmap, costs, out[:-1], out[1:])
+    assert np.isinf(top).sum() == 1  # the given segment through the lethal cell stays; no new one crosses it
+    assert len(out) < len(points)  # and the straight stretch after it was shortcut

@@ -119,7 +119,7 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
         "goal_error_m": None if goal is None else round(math.hypot(truth.x - goal["x"], truth.y - goal["y"]), 3),
         "line_of_sight": not sight_blocked(ev.sim.world, (truth.x, truth.y), body, person.posture, tablet_z,
                                            exclude=person_id),
-        "tablet_target_m": None if axis is None else round(axis.target, 3),
+        "tablet_target_m": None if axis is None else round(axis.height if axis.target is None else axis.target, 3),
         "time_s": round(ev.robot.now() - t0, 2),
         "wait_s": task.progress.get("person_wait_s", 0.0),
         "collisions": ev.sim.collisions - c0,
@@ -127,13 +127,17 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
     }
 
 
-def run(world: Path | None, rounds: int, seed: int, timeout: float = 90.0) -> dict[str, Any]:
+def run(
+    world: Path | None, rounds: int, seed: int, timeout: float = 90.0, path_metric: str | None = None
+) -> dict[str, Any]:
     """The lab (no ``world``): the paper's sequence ``rounds`` times, each approach starting beside the previous
     person. Any other world: every person with every mode fitting their posture from the start pose, then
-    ``rounds`` chains visiting every person in turn, each from beside the previously approached one."""
+    ``rounds`` chains visiting every person in turn, each from beside the previously approached one.
+    ``path_metric`` overrides [approach] path_metric."""
     t_wall = time.perf_counter()
     paper = world is None or Path(world).resolve() == LAB.resolve()
-    ev = EvalRobot(LAB if paper else world, seed, EXACT)
+    metric = "" if path_metric is None else f'[approach]\npath_metric = "{path_metric}"\n'
+    ev = EvalRobot(LAB if paper else world, seed, EXACT + metric)
     finals: list[dict[str, Any]] = []
     try:
         ev.run.advance(2.0)

@@ -103,6 +103,11 @@ class ApproachConfig(Section):
         0.5, ge=0, le=2.0, description="[m] obstacles closer than this to the person's (upper-body) centre do not "
         "block the view: the sofa, chair or bed they use, their own legs or body, a walker"
     )
+    view_feet_offset: float = Field(
+        0.5, ge=0, le=1.5, description="[m] a seated person's feet this far ahead of their centre (along θ): the "
+        "lower legs the lidar sees there are the person's own and do not block the view"
+    )
+    view_feet_radius: float = Field(0.15, ge=0, le=1.0, description="[m] radius of that feet zone")
     view_min_area: float = Field(
         0.02, ge=0, le=5.0, description="[m²] occupied patches (8-connected) smaller than this do not block the "
         "view: table and chair legs; walls, cupboards and other solid furniture do"
@@ -206,6 +211,7 @@ def plan_approach(
     preferred_distance: float | None = None,
     *,
     view: np.ndarray | None = None,
+    body_posture: str | None = None,
     wavefront: WavefrontFn | None = None,
 ) -> ApproachPlan:
     """Recompute the approach goal for ``person`` (map frame, §IV) in ``posture``, approached by ``robot``.
@@ -227,10 +233,11 @@ def plan_approach(
 
     Visibility (cfg.visibility): a cell is kept only if the straight line from it to the search centre (the
     person's upper body) crosses no cell of ``view`` (bool [row, col] like the costmap: what blocks the view, by
-    default the costmap's lethal cells) beyond view_ignore_radius from the centre, ignoring occupied patches
-    smaller than view_min_area (see :func:`line_of_sight`). Hidden cells stay in the plan (visible False) with
+    default the costmap's lethal cells) beyond view_ignore_radius from the centre and, for a seated person, outside
+    the zone of their feet, ignoring occupied patches smaller than view_min_area (see :func:`line_of_sight`). Hidden cells stay in the plan (visible False) with
     an infinite total.
 
+    ``body_posture`` is the person's own posture when the search area is another's (a mode), else ``posture``.
     ``preferred_distance`` [m] is the person's own r_pref (else cfg.preferred_distance). ``wavefront`` is the
     path-length solver (a seam for peers in benchmarks and tests), by default :func:`path_lengths` (octile) or
     :func:`step_lengths` (steps) as cfg.path_metric says.
@@ -271,7 +278,11 @@ def plan_approach(
     visible = np.ones(rows.size, dtype=bool)
     if cfg.visibility and rows.size:
         blockers = view if view is not None else costmap.data >= LETHAL
-        visible = line_of_sight(blockers, res, costmap.origin, rows, cols, geo.center, cfg)
+        feet = None
+        if (body_posture or posture) == "sitting":
+            feet = (person.x + cfg.view_feet_offset * math.cos(person.theta),
+                    person.y + cfg.view_feet_offset * math.sin(person.theta))
+        visible = line_of_sight(blockers, res, costmap.origin, rows, cols, geo.center, cfg, feet)
     c_path = np.where(reached, length * cfg.m_path, np.inf)
     total = np.where(reached & visible, c_cm + c_path + c_dist + c_angle, np.inf)
     best, goal = None, None
@@ -294,9 +305,11 @@ def line_of_sight(
     cols: np.ndarray,
     center: tuple[float, float],
     cfg: ApproachConfig,
+    feet: tuple[float, float] | None = None,
 ) -> np.ndarray:
     """For each cell (rows, cols): True if the segment from its centre to ``center`` (x, y) [m] crosses no blocking
-    cell of ``view`` farther than view_ignore_radius from the centre. Blocking cells are those of 8-connected
+    cell of ``view`` farther than view_ignore_radius from the centre (nor within view_feet_radius of ``feet``
+    (x, y) [m], a seated person's feet, if given). Blocking cells are those of 8-connected
     patches of at least view_min_area, measured in a window reaching one r_max past the cells (a patch running on
     beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every quarter cell
     along each segment, gathered from the mask at once."""
@@ -323,6 +336,10 @@ def line_of_sight(
     sr = rows[:, None] + dr[:, None] * u
     sc = cols[:, None] + dc[:, None] * u
     counted = (1.0 - u) * length[:, None] > ignore
+    if feet is not None:
+        fc = (feet[0] - origin[0]) / resolution - 0.5
+        fr = (feet[1] - origin[1]) / resolution - 0.5
+        counted &= np.hypot(sr - fr, sc - fc) > cfg.view_feet_radius / resolution
     ir = np.clip(np.floor(sr + 0.5).astype(np.int64) - r0, 0, window.shape[0] - 1)
     ic = np.clip(np.floor(sc + 0.5).astype(np.int64) - c0, 0, window.shape[1] - 1)
     return ~(window[ir, ic] & counted).any(axis=1)

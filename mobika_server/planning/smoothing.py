@@ -82,7 +82,10 @@ def shortcut(costmap: Costmap, costs: np.ndarray, points: np.ndarray) -> np.ndar
             return True
         top, integral = segment_costs(costmap, costs, pts[i], pts[j])
         bound = float(seg_max[i:j].max())
-        return bool(np.isfinite(top[0]) and top[0] <= bound and integral[0] <= prefix[j] - prefix[i] + 1e-9)
+        # prefix sums are inf once a segment touched an untraversable cell (a path corner cutting one): then sum
+        # the stretch itself instead of taking inf - inf
+        budget = prefix[j] - prefix[i] if np.isfinite(prefix[j]) else float(seg_int[i:j].sum())
+        return bool(np.isfinite(top[0]) and top[0] <= bound and integral[0] <= budget + 1e-9)
 
     keep = [0]
     i = 0

@@ -31,8 +31,13 @@ class ApproachTaskConfig(Section):
 
     rate: float = Field(20.0, ge=1, le=50, description="[Hz] goal recomputation while approaching (at most the control rate)")
     no_pose_grace: float = Field(2.0, ge=0, le=30, description="[s] without any reachable pose before failing")
-    retarget_distance: float = Field(0.05, ge=0, le=1, description="[m] goal change that triggers a replan")
-    retarget_angle_deg: float = Field(5.0, ge=0, le=90, description="[deg] goal heading change that triggers a replan")
+    retarget_distance: float = Field(
+        0.02, ge=0, le=1, description="[m] goal change that triggers a replan (below xy_tolerance, so the robot "
+        "ends within xy_tolerance of the goal chosen last)"
+    )
+    retarget_angle_deg: float = Field(
+        1.5, ge=0, le=90, description="[deg] goal heading change that triggers a replan (below yaw_tolerance_deg)"
+    )
     xy_tolerance: float = Field(
         0.03, gt=0, le=0.5, description="[m] the approach ends this close to the chosen cell's centre (the navigate "
         "controller's xy_goal_tolerance, made tight so the final distance stays within [r_min, r_max])"
@@ -120,7 +125,7 @@ class ApproachBehaviour(Behaviour):
         posture = search_posture(self.mode, self._posture)
         self.plan = plan_approach(
             ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred,
-            view=ctx.costmap.view_blockers(),
+            view=ctx.costmap.view_blockers(), body_posture=self._posture,
         )
         self.recomputes += 1
         goal = self.tracker.update(self.plan)
