@@ -148,7 +148,10 @@ def test_shortcut_after_a_segment_through_an_untraversable_cell_warns_nothing():
     data[10, 11] = LETHAL
     costmap = Costmap(data, 0.05, (0.0, 0.0))
     costs = cell_costs(costmap, PlannerConfig())
-    cell = lambda r, c: ((c + 0.5) * 0.05, (r + 0.5) * 0.05)  # noqa: E731
+
+    def cell(r: int, c: int) -> tuple[float, float]:
+        return ((c + 0.5) * 0.05, (r + 0.5) * 0.05)
+
     points = np.array([cell(10, 5), cell(10, 8), cell(10, 14), cell(10, 16), cell(11, 17), cell(12, 18)])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
