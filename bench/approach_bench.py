@@ -13,7 +13,11 @@ timed in this process on the same inputs:
   diagonal shortens it, so its lengths are exact).
 
 Prints median and p95 [ms] per scene and overall, the ratios paper/ours and scipy/ours (> 1: ours is faster), and
-checks that the three choose the same cell and that ours and scipy agree on every candidate's path length.
+checks that the three choose the same cell and that ours and scipy agree on every candidate's path length. These
+three run the paper's four terms (visibility off). Then the line-of-sight check (issue 16) in the same run: the
+recompute with it against the recompute without it (what the check adds), and the vectorised ray cast
+(``line_of_sight``) against a direct per-candidate, per-sample Python loop over the same samples, which must agree
+cell for cell.
 
 Usage: .venv/bin/python bench/approach_bench.py [--repeat 200] [--peer-repeat 20] [--paper-repeat 3]
 """
@@ -38,7 +42,8 @@ from mobika_server.mapping.costmap_grid import Costmap
 from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
-from mobika_server.planning.approach import EPS, TIE, ApproachConfig, plan_approach
+from mobika_server.mapping.costmap_grid import LETHAL
+from mobika_server.planning.approach import EPS, TIE, ApproachConfig, line_of_sight, plan_approach, sectors
 from mobika_server.planning.wavefront import Wavefront
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -179,6 +184,39 @@ def lee_wavefront(free: np.ndarray, source: tuple[int, int], limit: float) -> li
     return dist
 
 
+def loop_line_of_sight(
+    view: np.ndarray, costmap: Costmap, rows: np.ndarray, cols: np.ndarray, center: tuple[float, float],
+    cfg: ApproachConfig, feet: tuple[float, float] | None,
+) -> np.ndarray:
+    """The straightforward peer of ``line_of_sight``: the same blocking patches, then candidate by candidate and
+    sample by sample (every quarter cell) in Python."""
+    from scipy.ndimage import label
+
+    res, (ox, oy) = costmap.resolution, costmap.origin
+    labels, n = label(view, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    big = sizes >= cfg.view_min_area / (res * res)
+    big[0] = False
+    blocking = big[labels]
+    cc, cr = (center[0] - ox) / res - 0.5, (center[1] - oy) / res - 0.5
+    fc, fr = ((feet[0] - ox) / res - 0.5, (feet[1] - oy) / res - 0.5) if feet else (0.0, 0.0)
+    out = np.ones(len(rows), dtype=bool)
+    for i, (r, c) in enumerate(zip(rows.tolist(), cols.tolist())):
+        length = math.hypot(cr - r, cc - c)
+        steps = math.ceil(float(np.hypot(cr - rows, cc - cols).max()) * 4.0) + 1
+        for k in range(steps):
+            u = k / (steps - 1)
+            sr, sc = r + (cr - r) * u, c + (cc - c) * u
+            if (1.0 - u) * length <= cfg.view_ignore_radius / res:
+                continue
+            if feet and math.hypot(sr - fr, sc - fc) <= cfg.view_feet_radius / res:
+                continue
+            if blocking[math.floor(sr + 0.5), math.floor(sc + 0.5)]:
+                out[i] = False
+                break
+    return out
+
+
 def timed(fn: Callable[[], object], repeat: int) -> tuple[list[float], object]:
     """Wall times [ms] of ``repeat`` calls and the last result."""
     times, result = [], None
@@ -200,7 +238,7 @@ def main() -> None:
     ap.add_argument("--paper-repeat", type=int, default=3, help="runs of the paper transcription per scene")
     args = ap.parse_args()
     costmap = care_home_flat()
-    cfg = ApproachConfig()
+    cfg = ApproachConfig(visibility=False)  # the paper's four terms, as the transcription computes them
     print(
         f"map {costmap.width}×{costmap.height} at {costmap.resolution} m, "
         f"{np.mean(costmap.data < cfg.lethal_cost):.0%} below lethal_cost {cfg.lethal_cost}"
@@ -237,6 +275,40 @@ def main() -> None:
     ratios = f"paper / ours = {med['paper'] / med['ours']:.0f}×, scipy / ours = {med['scipy'] / med['ours']:.1f}×"
     print(f"{ratios} (medians)")
     print("all three agree on the chosen cell" if agree else "DISAGREEMENT between the solvers")
+    sight(costmap, cfg, args)
+
+
+def sight(costmap: Costmap, cfg: ApproachConfig, args: argparse.Namespace) -> None:
+    """The line-of-sight check: its share of a recompute, and the vectorised ray cast against a Python loop."""
+    view = costmap.data >= LETHAL
+    seeing = cfg.model_copy(update={"visibility": True})
+    print(f"\n{'line of sight':26} {'cand':>5} {'hidden':>6} {'plan med':>9} {'+sight med':>10} {'cast med':>9}"
+          f" {'loop med':>9} {'same':>5}")
+    totals: dict[str, list[float]] = {"plan": [], "sight": [], "cast": [], "loop": []}
+    same_all = True
+    for name, robot, person, posture in SCENES:
+        plan_t, _ = timed(lambda: plan_approach(costmap, robot, person, posture, cfg), args.repeat)
+        sight_t, plan = timed(lambda: plan_approach(costmap, robot, person, posture, seeing, view=view), args.repeat)
+        center = sectors(person, posture, seeing).center
+        feet = None
+        if posture == "sitting":
+            feet = (person.x + seeing.view_feet_offset * math.cos(person.theta),
+                    person.y + seeing.view_feet_offset * math.sin(person.theta))
+        call = (view, costmap.resolution, costmap.origin, plan.rows, plan.cols, center, seeing, feet)
+        cast_t, cast = timed(lambda c=call: line_of_sight(*c), args.repeat)
+        loop_t, loop = timed(lambda: loop_line_of_sight(view, costmap, plan.rows, plan.cols, center, seeing, feet),
+                             args.paper_repeat)
+        same = bool(np.array_equal(cast, loop) and np.array_equal(cast, plan.visible))
+        same_all &= same
+        for key, ts in (("plan", plan_t), ("sight", sight_t), ("cast", cast_t), ("loop", loop_t)):
+            totals[key] += ts
+        print(f"{name:26} {plan.candidates:5d} {int((~plan.visible).sum()):6d} {statistics.median(plan_t):9.2f}"
+              f" {statistics.median(sight_t):10.2f} {statistics.median(cast_t):9.3f} {statistics.median(loop_t):9.1f}"
+              f" {'yes' if same else 'NO':>5}")
+    med = {k: statistics.median(v) for k, v in totals.items()}
+    print(f"recompute with / without the line of sight = {med['sight'] / med['plan']:.2f}×; "
+          f"Python loop / vectorised ray cast = {med['loop'] / med['cast']:.0f}× (medians)")
+    print("the ray casts agree cell for cell" if same_all else "DISAGREEMENT between the ray casts")
 
 
 if __name__ == "__main__":
