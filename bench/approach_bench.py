@@ -38,12 +38,18 @@ from scipy.sparse.csgraph import dijkstra
 
 from mobika_server.geometry import wrap_angle
 from mobika_server.mapping.costmap import LayeredCostmap
-from mobika_server.mapping.costmap_grid import Costmap
+from mobika_server.mapping.costmap_grid import LETHAL, Costmap
 from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
-from mobika_server.mapping.costmap_grid import LETHAL
-from mobika_server.planning.approach import EPS, TIE, ApproachConfig, line_of_sight, plan_approach, sectors
+from mobika_server.planning.approach import (
+    EPS,
+    TIE,
+    ApproachConfig,
+    line_of_sight,
+    plan_approach,
+    sectors,
+)
 from mobika_server.planning.wavefront import Wavefront
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -287,8 +293,9 @@ def sight(costmap: Costmap, cfg: ApproachConfig, args: argparse.Namespace) -> No
     totals: dict[str, list[float]] = {"plan": [], "sight": [], "cast": [], "loop": []}
     same_all = True
     for name, robot, person, posture in SCENES:
-        plan_t, _ = timed(lambda: plan_approach(costmap, robot, person, posture, cfg), args.repeat)
-        sight_t, plan = timed(lambda: plan_approach(costmap, robot, person, posture, seeing, view=view), args.repeat)
+        scene = (costmap, robot, person, posture)
+        plan_t, _ = timed(lambda a=scene: plan_approach(*a, cfg), args.repeat)
+        sight_t, plan = timed(lambda a=scene: plan_approach(*a, seeing, view=view), args.repeat)
         center = sectors(person, posture, seeing).center
         feet = None
         if posture == "sitting":
@@ -296,8 +303,8 @@ def sight(costmap: Costmap, cfg: ApproachConfig, args: argparse.Namespace) -> No
                     person.y + seeing.view_feet_offset * math.sin(person.theta))
         call = (view, costmap.resolution, costmap.origin, plan.rows, plan.cols, center, seeing, feet)
         cast_t, cast = timed(lambda c=call: line_of_sight(*c), args.repeat)
-        loop_t, loop = timed(lambda: loop_line_of_sight(view, costmap, plan.rows, plan.cols, center, seeing, feet),
-                             args.paper_repeat)
+        loop_args = (view, costmap, plan.rows, plan.cols, center, seeing, feet)
+        loop_t, loop = timed(lambda a=loop_args: loop_line_of_sight(*a), args.paper_repeat)
         same = bool(np.array_equal(cast, loop) and np.array_equal(cast, plan.visible))
         same_all &= same
         for key, ts in (("plan", plan_t), ("sight", sight_t), ("cast", cast_t), ("loop", loop_t)):
