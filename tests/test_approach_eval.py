@@ -1,8 +1,11 @@
-"""The paper's lab evaluation (§V.B) in lockstep simulation: 10 rounds × 5 seated persons = 50 final poses."""
+"""`eval approach` in lockstep: the paper's lab (§V.B, 10 rounds × 5 seated persons) and a world of our own."""
 
 import math
 
+from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
+
+LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation measures with
 
 
 def test_fifty_approaches_succeed_without_collision_within_distance_and_sector() -> None:
@@ -10,17 +13,35 @@ def test_fifty_approaches_succeed_without_collision_within_distance_and_sector()
     s = result["summary"]
     finals = result["approaches"]
     assert s["approaches"] == 50 and s["successes"] == 50
-    assert s["collisions"] == 0
-    low, high = s["r_min"], s["r_max"] + s["xy_goal_tolerance"]
+    assert s["collisions"] == 0 and s["without_line_of_sight"] == 0
+    tol = s["xy_goal_tolerance"] + LOCALIZATION
     half = s["alpha_deg"] / 2.0
     side_lo, side_hi = s["side_mean_deg"] - half, s["side_mean_deg"] + half
     for f in finals:
-        assert low <= f["distance_m"] <= high, f
-        # the robot stops within xy_goal_tolerance of a goal cell inside the sector: allow that much bearing
-        slack = math.degrees(math.asin(min(1.0, s["xy_goal_tolerance"] / f["distance_m"])))
+        # the robot ends within the approach tolerance of a cell inside [r_min, r_max] and the sector
+        assert s["r_min"] - tol <= f["distance_m"] <= s["r_max"] + tol, f
+        slack = math.degrees(math.asin(min(1.0, tol / f["distance_m"])))
         if f["mode"] == "front":
             assert f["orientation_deg"] <= half + slack, f
         else:
             assert side_lo - slack <= f["orientation_deg"] <= side_hi + slack, f
         assert f["facing_error_deg"] <= s["yaw_goal_tolerance_deg"] + slack, f
-    assert s["front"]["recomputes_per_s"] >= 10.0 and s["sides"]["recomputes_per_s"] >= 10.0
+        assert f["goal_error_m"] <= tol, f
+    for mode in ("front", "sides"):
+        assert s["modes"][mode]["recomputes_per_s"] >= 10.0
+    # every approach starts beside the previously approached person: none is held there
+    assert s["sequence"]["approaches"] == 50 and s["sequence"]["wait_max_s"] < 3.0
+
+
+def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
+    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1)
+    s = result["summary"]
+    persons = {"behind_wall": "sitting", "by_wardrobe": "standing", "in_doorway": "standing", "fallen": "lying"}
+    expected = {f"{p}/{m}" for p, posture in persons.items() for m in approach.MODES[posture]}
+    assert set(s["persons"]) == expected
+    assert s["approaches"] == len(expected) + len(persons)  # from the start, then one round of the sequence
+    assert s["without_line_of_sight"] == 0 and s["collisions"] == 0
+    for f in result["approaches"]:
+        if f["state"] == "succeeded":
+            assert s["r_min"] - 0.05 <= f["distance_m"] <= s["r_max"] + 0.05, f
+    assert s["persons"]["behind_wall/sides"]["successes"] == 1
