@@ -31,3 +31,11 @@ class InvalidRequest(MobikaError):
     def __init__(self, field: str, message: str) -> None:
         super().__init__(f"{field}: {message}")
         self.field = field
+
+
+class Conflict(MobikaError):
+    """A valid request the robot cannot carry out in its present state (answered 409)."""
+
+
+class EstopLatched(Conflict):
+    """Motion was asked for while the e-stop is latched."""

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Coroutine, Mapping
+from collections.abc import Coroutine, Mapping, Sequence
 from typing import Any, TypeVar
 
 from .clock import VirtualTimeLoop
+from .component import Component
+from .components import COMPONENTS
 from .config import Config
 from .runtime import Robot
 
@@ -20,11 +22,18 @@ class LockstepRunner:
     order each run, so a seeded simulation is reproducible and runs as fast as the CPU allows.
     """
 
-    def __init__(self, cfg: Config, environ: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        environ: Mapping[str, str] | None = None,
+        components: Sequence[type[Component]] = COMPONENTS,
+        epoch: float | None = None,
+    ) -> None:
         if not cfg.simulated:
             raise ValueError("lockstep runs need a simulation config")
         self.loop = VirtualTimeLoop()
-        self.robot = Robot(cfg, environ=environ or {"MOBIKA_TOKEN_OPERATOR": "lockstep-runner-token"})
+        env = environ or {"MOBIKA_TOKEN_OPERATOR": "lockstep-runner-token"}
+        self.robot = Robot(cfg, environ=env, components=components, epoch=epoch)
         self._started = False
 
     def run(self, coro: Coroutine[Any, Any, T]) -> T:

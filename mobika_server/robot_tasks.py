@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-from .errors import DeviceError, InvalidRequest
+from .errors import DeviceError, EstopLatched, InvalidRequest
 from .geometry import wrap_angle
 from .messages import Pose2D
 from .planning.approach import plan_approach
@@ -24,11 +24,26 @@ class TaskCommands:
             return self.nav.behaviour(Pose2D(g["x"], g["y"], g["theta"]))
         if task.type == "approach":
             p = task.params
-            return ApproachBehaviour(
-                p["person_id"], p["mode"], p["preferred_distance"], self.persons.tracker, self.epoch_now,
-                self.nav.behaviour, self.cfg.approach, self.cfg.approach_task, self._on_arrival,
-            )
-        raise ValueError(f"unknown task type {task.type!r}")
+            return self.approach_behaviour(p["person_id"], p["mode"], p["preferred_distance"])
+        factory = self._task_types.get(task.type)
+        if factory is None:
+            raise ValueError(f"unknown task type {task.type!r}")
+        return factory(task)
+
+    def approach_behaviour(self, person_id: str, mode: str, preferred: float | None) -> ApproachBehaviour:
+        """The approach to a tracked person (paper IV), with the tablet to their posture on arrival."""
+        return ApproachBehaviour(
+            person_id, mode, preferred, self.persons.tracker, self.epoch_now,
+            self.nav.behaviour, self.cfg.approach, self.cfg.approach_task, self._on_arrival,
+        )
+
+    def submit_task(self, task: Task) -> Task:
+        """Queue a motion task; refused while shutting down or while the e-stop is latched."""
+        if self._stopping:
+            raise DeviceError("the robot is shutting down")
+        if self.gate.estop_latched:
+            raise EstopLatched("the e-stop is latched: release it before giving the robot a task")
+        return self.tasks.submit(task)
 
     def _on_arrival(self, posture: str) -> None:
         """At the person: bring the tablet to their posture's height (paper Fig. 2)."""
@@ -47,7 +62,7 @@ class TaskCommands:
         if preferred is None:
             preferred = self.cfg.approach_task.preferred_distances.get(person_id)
         params = {"person_id": person_id, "mode": mode, "preferred_distance": preferred}
-        return self.tasks.submit(Task("approach", params, priority=priority))
+        return self.submit_task(Task("approach", params, priority=priority))
 
     def approach_plan(self, person_id: str, mode: str) -> Any:
         """The cost field around a tracked person as the approach task would rate it now."""
@@ -77,7 +92,7 @@ class TaskCommands:
             self.check_on_map(goal.x, goal.y, "goal")
             pose = Pose2D(goal.x, goal.y, wrap_angle(goal.theta))
         params = {"goal": {"x": pose.x, "y": pose.y, "theta": pose.theta}, "location": location}
-        return self.tasks.submit(Task("navigate", params, priority=priority))
+        return self.submit_task(Task("navigate", params, priority=priority))
 
     def _task_status(self) -> dict[str, Any] | None:
         task = self.tasks.active

@@ -7,13 +7,15 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from .auth import TokenStore, load_tokens
 from .clock import Clock
+from .component import Component, Core, TaskFactory
+from .components import COMPONENTS
 from .config import Config
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
 from .errors import DeviceError, InvalidRequest, MobikaError
@@ -73,6 +75,8 @@ class Robot(TaskCommands):
         clock: Clock | None = None,
         backend_factory: BackendFactory = build_backends,
         environ: Mapping[str, str] | None = None,
+        components: Sequence[type[Component]] = COMPONENTS,
+        epoch: float | None = None,
     ) -> None:
         self.cfg = cfg
         self.clock = clock or Clock(cfg.server.time_scale)
@@ -98,7 +102,10 @@ class Robot(TaskCommands):
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
         self.pose_history = PoseHistory()
         self.persons: PersonService | None = None
-        self._epoch0 = time.time()
+        self._epoch0 = time.time() if epoch is None else epoch
+        self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
+        self.components: dict[str, Component] = {}
+        self._task_types: dict[str, TaskFactory] = {}
         self.grid: OccupancyGrid | None = None
         self.command = Twist()
         self.started_at: float | None = None
@@ -164,8 +171,34 @@ class Robot(TaskCommands):
         sv.spawn("loop_lag", self.lag.run)
         if cfg.axis.home_on_start:
             await self.backends.axis.home()
+        await self._start_components()
         self.started_at = time.time()
         self.start_duration = time.perf_counter() - t0
+
+    async def _start_components(self) -> None:
+        """Build each configured component from its section, bring its tables up to date, start it, in order."""
+        core = Core(self)
+        for cls in self.component_classes:
+            await self.store.migrate(cls.name, cls.migrations)
+            comp = cls(core, cls.section(self.cfg))
+            self.components[cls.name] = comp
+            await comp.start()
+
+    async def _close_components(self) -> None:
+        for name, comp in reversed(list(self.components.items())):
+            try:
+                await asyncio.wait_for(comp.close(), SHUTDOWN_TIMEOUT)
+            except (Exception, asyncio.TimeoutError) as err:  # noqa: BLE001 - shutdown must go on
+                log.error("closing component %s failed: %s", name, err)
+
+    def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
+        if task_type in self._task_types or task_type in ("navigate", "approach"):
+            raise ValueError(f"task type {task_type!r} is registered already")
+        self._task_types[task_type] = factory
+
+    def ws_topics(self) -> dict[str, frozenset[Any]]:
+        """Event-driven WebSocket topics of the running components, with the roles that may subscribe."""
+        return {t: roles for c in self.components.values() for t, roles in c.topics.items()}
 
     def _device_runner(self, dev: Any) -> Callable[[], Any]:
         async def run() -> None:
@@ -217,6 +250,7 @@ class Robot(TaskCommands):
         if self.backends is not None:
             await self._zero_drive()
         self.command = Twist()
+        await self._close_components()
         for name in ("control", "pose_saver"):
             await self.supervisor.stop(name, SHUTDOWN_TIMEOUT)
         await self._save_pose_now()

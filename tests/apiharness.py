@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from typing import Any, TypeVar
 
 import httpx
 from conftest import TOKEN_ENV, auth
 
 from mobika_server.api.app import create_app
+from mobika_server.component import Component
+from mobika_server.components import COMPONENTS
 from mobika_server.clock import run_virtual
 from mobika_server.config import Config
 from mobika_server.runtime import Robot
@@ -61,12 +63,17 @@ def run_app(
     cfg: Config,
     scenario: Callable[[Harness], Awaitable[T]],
     robot_factory: Callable[[Config], Robot] | None = None,
+    components: Sequence[type[Component]] = COMPONENTS,
+    epoch: float | None = None,
 ) -> T:
-    """Start the app with known tokens, run ``scenario`` in virtual time, stop the app."""
-    factory = robot_factory or (lambda c: Robot(c, environ=TOKEN_ENV))
+    """Start the app with known tokens, run ``scenario`` in virtual time, stop the app.
+
+    ``epoch`` sets the robot's wall clock at start (UNIX time [s]), for schedules that depend on the time of day.
+    """
+    factory = robot_factory or (lambda c: Robot(c, environ=TOKEN_ENV, components=components, epoch=epoch))
 
     async def main() -> T:
-        app = create_app(cfg, robot_factory=factory)
+        app = create_app(cfg, robot_factory=factory, components=components)
         async with app.router.lifespan_context(app):
             transport = httpx.ASGITransport(app=app)
             async with httpx.AsyncClient(transport=transport, base_url="http://robot") as client:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
@@ -10,6 +10,8 @@ from fastapi.responses import RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
+from ..component import Component
+from ..components import COMPONENTS
 from ..config import PACKAGE_ROOT, Config
 from ..runtime import Robot
 from .errors import install_error_handlers
@@ -19,8 +21,19 @@ from .streams import ScanCache
 STATIC_DIR = PACKAGE_ROOT / "static"
 
 
-def create_app(cfg: Config, robot_factory: Callable[[Config], Robot] = Robot) -> FastAPI:
-    """Build the app; the robot is created and started in the lifespan, and stopped when it ends."""
+def create_app(
+    cfg: Config,
+    robot_factory: Callable[[Config], Robot] | None = None,
+    components: Sequence[type[Component]] = COMPONENTS,
+) -> FastAPI:
+    """Build the app; the robot is created and started in the lifespan, and stopped when it ends.
+
+    The routers of every configured component are included beside the core's; ``robot_factory`` (tests) must build
+    a robot with the same components.
+    """
+    if robot_factory is None:
+        def robot_factory(c: Config) -> Robot:
+            return Robot(c, components=components)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -47,6 +60,10 @@ def create_app(cfg: Config, robot_factory: Callable[[Config], Robot] = Robot) ->
     routers = (status, map, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
     for r in (m.router for m in routers):
         v1.include_router(r)
+    for cls in components:
+        if cls.section(cfg) is not None:
+            for r in cls.routers:
+                v1.include_router(r)
     app.include_router(v1)
 
     @app.get("/", include_in_schema=False)

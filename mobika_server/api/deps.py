@@ -54,3 +54,15 @@ def require(*roles: Role):
 Viewer = Annotated[Role, require(Role.OPERATOR, Role.TABLET, Role.APP)]
 Driver = Annotated[Role, require(Role.OPERATOR, Role.TABLET)]
 Operator = Annotated[Role, require(Role.OPERATOR)]
+
+
+def component(name: str):
+    """A dependency giving the running component ``name`` (503 while the robot is not running)."""
+
+    async def get(robot: RobotDep):
+        comp = robot.components.get(name)
+        if comp is None:
+            raise HTTPException(503, f"the {name} service is not running")
+        return comp
+
+    return Depends(get)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import sqlite3
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
@@ -20,6 +21,7 @@ CREATE TABLE IF NOT EXISTS last_pose (
     x REAL NOT NULL, y REAL NOT NULL, theta REAL NOT NULL,
     saved_at TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS component_schema (name TEXT PRIMARY KEY, version INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS locations (
     name TEXT PRIMARY KEY,
     x REAL NOT NULL, y REAL NOT NULL, theta REAL NOT NULL,
@@ -27,6 +29,19 @@ CREATE TABLE IF NOT EXISTS locations (
 );
 """
 SCHEMA_VERSION = "1"
+
+
+def _statements(script: str) -> list[str]:
+    """Split an SQL script into complete statements (so a migration runs inside one transaction)."""
+    out, buf = [], ""
+    for line in script.splitlines(keepends=True):
+        buf += line
+        if sqlite3.complete_statement(buf):
+            out.append(buf.strip())
+            buf = ""
+    if buf.strip():
+        raise sqlite3.ProgrammingError(f"incomplete SQL statement in migration: {buf.strip()[:80]!r}")
+    return out
 
 
 def utc_now() -> str:
@@ -47,6 +62,36 @@ class Store:
             return await loop.run_in_executor(self._pool, fn, *args)
         except sqlite3.Error as err:
             raise StoreError(f"{self.path}: {err}") from err
+
+    async def call(self, fn: Any, *args: Any) -> Any:
+        """Run ``fn(conn, *args)`` in the store's thread (a component's own queries); sqlite errors become StoreError."""
+        return await self._run(lambda: fn(self._db(), *args))
+
+    def _migrate(self, name: str, scripts: Sequence[str]) -> int:
+        conn = self._db()
+        row = conn.execute("SELECT version FROM component_schema WHERE name = ?", (name,)).fetchone()
+        done = 0 if row is None else row[0]
+        if done > len(scripts):
+            raise sqlite3.DatabaseError(f"tables of {name!r} are at version {done}, newer than this program ({len(scripts)})")
+        for version, script in enumerate(scripts[done:], start=done + 1):
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                for statement in _statements(script):
+                    conn.execute(statement)
+                conn.execute(
+                    "INSERT INTO component_schema(name, version) VALUES (?, ?) "
+                    "ON CONFLICT(name) DO UPDATE SET version=excluded.version",
+                    (name, version),
+                )
+                conn.execute("COMMIT")
+            except BaseException:
+                conn.execute("ROLLBACK")
+                raise
+        return len(scripts)
+
+    async def migrate(self, name: str, scripts: Sequence[str]) -> int:
+        """Bring component ``name``'s tables to ``len(scripts)``: each script runs once, in order, in a transaction."""
+        return await self._run(self._migrate, name, tuple(scripts))
 
     def _open(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -53,7 +53,8 @@ class Session:
 
     def subscribe(self, topic: str, rate: float) -> None:
         self.unsubscribe(topic)
-        coro = {"state": self._state, "scan": self._scan, "persons": self._persons, "events": self._events}[topic](rate)
+        senders = {"state": self._state, "scan": self._scan, "persons": self._persons}
+        coro = senders[topic](rate) if topic in senders else self._events(topic)
         self.senders[topic] = asyncio.create_task(coro, name=f"ws.{topic}")
 
     def unsubscribe(self, topic: str) -> None:
@@ -100,11 +101,13 @@ class Session:
             await self.send({"type": "persons", "data": self.robot.persons.tracks()})
             await asyncio.sleep(1.0 / rate)
 
-    async def _events(self, _rate: float) -> None:
-        sub = self.robot.hub.subscribe(TOPIC_EVENTS, maxsize=256)
+    async def _events(self, topic: str) -> None:
+        """An event-driven topic: every message, in order (``events``, or a component's topic)."""
+        sub = self.robot.hub.subscribe(topic, maxsize=256)
+        kind = "event" if topic == TOPIC_EVENTS else topic
         try:
             while True:
-                await self.send({"type": "event", "data": await sub.get()})
+                await self.send({"type": kind, "data": await sub.get()})
         finally:
             sub.close()
 
@@ -134,15 +137,20 @@ class Session:
             await self.send({"type": "error", "message": "expected {\"op\": \"subscribe\"|\"unsubscribe\", \"topic\": ...}"})
             return
         topic = msg.get("topic")
-        if topic not in TOPICS:
-            await self.send({"type": "error", "message": f"topic: unknown topic {topic!r} (known: {', '.join(TOPICS)})"})
+        extra = self.robot.ws_topics()
+        if topic not in TOPICS and topic not in extra:
+            known = ", ".join([*TOPICS, *extra])
+            await self.send({"type": "error", "message": f"topic: unknown topic {topic!r} (known: {known})"})
+            return
+        if topic in extra and self.role not in extra[topic]:
+            await self.send({"type": "error", "message": f"topic: role '{self.role.value}' may not subscribe to {topic!r}"})
             return
         if msg["op"] == "unsubscribe":
             self.unsubscribe(topic)
             await self.send({"type": "unsubscribed", "topic": topic})
             return
-        rate = msg.get("rate", TOPICS[topic])
-        if topic == TOPIC_EVENTS:
+        rate = msg.get("rate", TOPICS.get(topic, 0.0))
+        if topic == TOPIC_EVENTS or topic in extra:
             self.subscribe(topic, 0.0)
             await self.send({"type": "subscribed", "topic": topic})
             return
@@ -171,7 +179,8 @@ async def stream(ws: WebSocket) -> None:
     session = Session(robot, ws, role)
     robot.ws_clients += 1
     try:
-        await session.send({"type": "hello", "role": role.value, "topics": TOPICS if role in VIEW_ROLES else {}})
+        topics = {**TOPICS, **{t: 0.0 for t, roles in robot.ws_topics().items() if role in roles}}
+        await session.send({"type": "hello", "role": role.value, "topics": topics if role in VIEW_ROLES else {}})
         if role in VIEW_ROLES:
             session.subscribe("state", TOPICS["state"])
         while True:

@@ -1,0 +1,151 @@
+"""Services as components: built from their config section, started after the core, closed before it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from datetime import UTC, datetime
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from fastapi import APIRouter
+
+from .auth import Role
+from .config_base import Section
+from .hub import Subscription
+from .messages import Pose2D
+from .tasks.manager import Behaviour
+from .tasks.model import Reason, Task
+
+if TYPE_CHECKING:
+    from .runtime import Robot
+
+TaskFactory = Callable[[Task], Behaviour]
+
+
+class Component:
+    """A care service or integration (Moonraker-style): its own config section, tables, routers and topics.
+
+    Subclasses set ``name`` (the config section, also the key in ``Core.component``), and optionally ``routers``
+    (included under ``/api/v1``), ``topics`` (event-driven WebSocket topics it publishes, with the roles that may
+    subscribe) and ``migrations`` (SQL scripts applied once each, in order, versioned per component).
+    """
+
+    name: ClassVar[str]
+    routers: ClassVar[Sequence[APIRouter]] = ()
+    topics: ClassVar[Mapping[str, frozenset[Role]]] = {}
+    migrations: ClassVar[Sequence[str]] = ()
+
+    def __init__(self, core: Core, cfg: Section) -> None:
+        self.core = core
+        self.cfg = cfg
+
+    @classmethod
+    def section(cls, cfg: Any) -> Section | None:
+        """This component's config section, or None when the config leaves it out (the component is off)."""
+        return getattr(cfg, cls.name, None)
+
+    async def start(self) -> None:
+        """Load state, spawn supervised jobs with ``core.spawn``; called once, after the core is up."""
+
+    async def close(self) -> None:
+        """Release what ``start`` took; idempotent, bounded (the runtime gives it a timeout)."""
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {}
+
+
+class Core:
+    """The small surface components use to reach the robot; nothing else of the robot is theirs to touch."""
+
+    def __init__(self, robot: Robot) -> None:
+        self._robot = robot
+
+    # ---- time ------------------------------------------------------------------------------------
+    def now(self) -> float:
+        """The robot's monotonic clock [s] (virtual in lockstep runs)."""
+        return self._robot.now()
+
+    def epoch_now(self) -> float:
+        """UNIX time [s] as the robot counts it (scaled or virtual in simulation)."""
+        return self._robot.epoch_now()
+
+    def utc_now(self) -> datetime:
+        """The robot's wall clock as an aware UTC datetime: people's schedules convert from it with zoneinfo."""
+        return datetime.fromtimestamp(self._robot.epoch_now(), UTC)
+
+    async def sleep(self, seconds: float) -> None:
+        """Sleep on the robot's clock [s] (scaled in simulation, virtual in lockstep)."""
+        await self._robot.clock.sleep(seconds)
+
+    # ---- jobs, store, events ---------------------------------------------------------------------
+    @property
+    def cfg(self) -> Any:
+        return self._robot.cfg
+
+    @property
+    def store(self) -> Any:
+        """The SQLite store: ``await core.store.call(fn, *args)`` runs ``fn(conn, *args)`` in the store's thread."""
+        return self._robot.store
+
+    def spawn(self, name: str, factory: Callable[[], Any]) -> None:
+        """Run a background job under the supervisor (restarted with backoff if it crashes, stopped at shutdown)."""
+        self._robot.supervisor.spawn(name, factory)
+
+    def publish(self, topic: str, data: Any) -> None:
+        """Publish on a hub topic (a component's WebSocket topic, or ``events``)."""
+        self._robot.hub.publish(topic, data)
+
+    def subscribe(self, topic: str, maxsize: int = 256) -> Subscription:
+        """Receive a hub topic: ``events`` carries task changes and robot notices."""
+        return self._robot.hub.subscribe(topic, maxsize)
+
+    def component(self, name: str) -> Any:
+        """Another component by name (KeyError if it is not configured)."""
+        return self._robot.components[name]
+
+    def has_component(self, name: str) -> bool:
+        return name in self._robot.components
+
+    # ---- tasks -----------------------------------------------------------------------------------
+    def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
+        """Let tasks of ``task_type`` run with the behaviour ``factory(task)`` builds."""
+        self._robot.register_task_type(task_type, factory)
+
+    def submit_task(self, task_type: str, params: dict[str, Any], priority: int) -> Task:
+        """Queue a motion task (its type registered before); the e-stop and shutdown refuse it."""
+        return self._robot.submit_task(Task(task_type, params, priority=priority))
+
+    def cancel_task(self, task_id: str, reason: str = Reason.CANCELED) -> Task | None:
+        return self._robot.tasks.cancel(task_id, reason)
+
+    def task(self, task_id: str) -> Task | None:
+        return self._robot.tasks.get(task_id)
+
+    def navigate_behaviour(self, goal: Pose2D) -> Behaviour:
+        """The navigate behaviour to a goal pose, to compose into a component's own behaviour."""
+        return self._robot.nav.behaviour(goal)
+
+    def approach_behaviour(self, person_id: str, mode: str, preferred_distance: float | None) -> Behaviour:
+        """The paper's approach to a tracked person (tablet to their posture on arrival)."""
+        return self._robot.approach_behaviour(person_id, mode, preferred_distance)
+
+    # ---- the world as the robot knows it ---------------------------------------------------------
+    def pose(self) -> Pose2D:
+        return self._robot.pose()
+
+    def person(self, person_id: str) -> dict[str, Any] | None:
+        """A tracked person's latest detection (id, x, y, theta, posture, confidence), or None."""
+        return next((t for t in self._robot.persons.tracks() if t["id"] == person_id), None)
+
+    def persons(self) -> list[dict[str, Any]]:
+        return self._robot.persons.tracks()
+
+    def locations(self) -> dict[str, Pose2D]:
+        return {name: pose for name, (pose, _) in self._robot.locations.items()}
+
+    def status(self) -> dict[str, Any]:
+        """The robot's status as ``GET /status`` gives it (battery, axis, mode, localization, ...)."""
+        return self._robot.status()
+
+    async def move_axis(self, preset: str) -> float:
+        """Move the tablet to a preset height ('lying', 'sitting', 'standing'); returns the target [m]."""
+        return await self._robot.set_axis_height(getattr(self._robot.cfg.axis.presets, preset))
