@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import hmac
 import json
-import os
 import secrets
 import time
 from collections.abc import Mapping
@@ -14,6 +13,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from .errors import ConfigError
+from .store.files import private_dir, write_private
 
 
 class Role(StrEnum):
@@ -78,20 +78,24 @@ def _read_token_file(path: Path) -> dict[str, Role]:
         return {str(e["hash"]): Role(e["role"]) for e in entries}
     except FileNotFoundError:
         return {}
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read the token file ({err.strerror or err})") from err
+    except (ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"{path}: not a valid token file: {err}") from err
 
 
 def _write_token_files(token_path: Path, plain: dict[Role, str]) -> Path:
-    token_path.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"version": 1, "tokens": [{"role": r.value, "hash": hash_token(t)} for r, t in plain.items()]}
-    token_path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    """The hashes to ``token_path`` and the plain tokens to credentials.txt beside it, both 0600."""
     creds = token_path.parent / "credentials.txt"
-    fd = os.open(creds, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write("# mobika-server tokens generated on first run; keep this file private.\n")
-        for role, token in plain.items():
-            f.write(f"{role.value}={token}\n")
+    doc = {"version": 1, "tokens": [{"role": r.value, "hash": hash_token(t)} for r, t in plain.items()]}
+    lines = ["# mobika-server tokens generated on first run; keep this file private."]
+    lines += [f"{role.value}={token}" for role, token in plain.items()]
+    try:
+        private_dir(token_path.parent)
+        write_private(token_path, json.dumps(doc, indent=2) + "\n")
+        write_private(creds, "\n".join(lines) + "\n")
+    except OSError as err:
+        raise ConfigError(f"{token_path}: cannot write the token files ({err.strerror or err})") from err
     return creds
 
 
@@ -104,8 +108,9 @@ def load_tokens(
     """
     hashes = _read_token_file(token_path)
     generated: dict[Role, str] = {}
-    if not hashes and generate:
-        generated = {role: secrets.token_urlsafe(32) for role in Role}
+    from_env = {role for role in Role if ENV_PREFIX + role.value.upper() in environ}
+    if not hashes and generate and from_env != set(Role):
+        generated = {role: secrets.token_urlsafe(32) for role in Role if role not in from_env}
         _write_token_files(token_path, generated)
         hashes = {hash_token(t): r for r, t in generated.items()}
     for role in Role:

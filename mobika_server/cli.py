@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import asyncio
-import contextlib
 import json
 import logging
+import os
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 from .config import DEFAULT_CONFIG, Config, load_config
-from .errors import MobikaError
+from .errors import ConfigError, MobikaError
+from .logthrottle import install as install_logging
 
 
 class InvalidArgument(MobikaError):
@@ -80,11 +79,27 @@ def _preflight(cfg: Config, backends: bool) -> None:
 
     if backends:
         check_supported(cfg)
+        _check_data(cfg)
     load_map(cfg.resolve(cfg.map.file))
     if cfg.sim is not None:
         from .sim.world import load_world
 
         load_world(cfg.resolve(cfg.sim.world))
+
+
+def _check_data(cfg: Config) -> None:
+    """Before serving: the data folder, the token file and the store open (each failure is one line, exit 2)."""
+    from .auth import load_tokens
+    from .store.db import Store
+    from .store.files import private_dir
+
+    data = cfg.data_dir()
+    try:
+        private_dir(data)
+    except OSError as err:
+        raise ConfigError(f"{data}: cannot create or use the data folder ({err.strerror or err})") from err
+    load_tokens(data / cfg.auth.token_file, cfg.auth.generate, os.environ, cfg.auth.ws_ticket_ttl)
+    Store.check(data / cfg.store.path)
 
 
 def _check_config(path: Path) -> int:
@@ -122,60 +137,15 @@ def _map_generate(world: Path, out: Path) -> int:
     return 0
 
 
-def _login_hint(cfg: Config, host: str, port: int, generated: dict[str, str]) -> str:
-    from .auth import read_credentials
-
-    shown = "localhost" if host in ("0.0.0.0", "::", "127.0.0.1") else host
-    url = f"http://{shown}:{port}/dashboard/"
-    creds = generated or read_credentials(cfg.data_dir())
-    lines = [f"mobika-server is running ({'simulation' if cfg.simulated else 'hardware'}): {url}"]
-    if "operator" in creds:
-        lines.append(f"  operator login (one click): {url}#token={creds['operator']}")
-        lines.append(f"  all role tokens: {cfg.data_dir() / 'credentials.txt'}")
-    else:
-        lines.append("  log in with your operator token (MOBIKA_TOKEN_OPERATOR or the token file)")
-    lines.append(f"  API docs: http://{shown}:{port}/docs")
-    return "\n".join(lines)
-
-
 def _run(cfg: Config, host: str, port: int, log_level: str) -> int:
-    import uvicorn
+    from .api.server import serve
 
-    from .api.app import create_app
-
-    app = create_app(cfg)
-
-    class Server(uvicorn.Server):
-        def handle_exit(self, sig: int, frame: object) -> None:
-            robot = app.state.robot
-            if robot is not None:
-                robot.emergency_zero()
-            super().handle_exit(sig, frame)
-
-        @contextlib.contextmanager
-        def capture_signals(self) -> Iterator[None]:
-            # like uvicorn's, but a signal is a normal, successful shutdown: do not re-raise it afterwards
-            with super().capture_signals():
-                yield
-                self._captured_signals.clear()
-
-        async def startup(self, sockets: list | None = None) -> None:
-            await super().startup(sockets)
-            robot = app.state.robot
-            if robot is not None and not self.should_exit:
-                print(_login_hint(cfg, host, port, robot.generated_tokens), flush=True)
-
-    config = uvicorn.Config(
-        app, host=host, port=port, log_level=log_level, timeout_graceful_shutdown=1, ws_ping_interval=20, lifespan="on"
-    )
-    server = Server(config)
-    asyncio.run(server.serve())
-    return 0 if server.started else 1
+    return serve(cfg, host, port, log_level, os.environ)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    install_logging(args.log_level)
     try:
         if args.cmd == "check-config":
             return _check_config(args.file)

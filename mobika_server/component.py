@@ -33,6 +33,7 @@ class Component:
     routers: ClassVar[Sequence[APIRouter]] = ()
     topics: ClassVar[Mapping[str, frozenset[Role]]] = {}
     migrations: ClassVar[Sequence[str]] = ()
+    public_paths: ClassVar[Sequence[str]] = ()  # full paths (``/api/v1/...``) served without a token, e.g. pairing
 
     def __init__(self, core: Core, cfg: Section) -> None:
         self.core = core

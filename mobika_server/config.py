@@ -35,6 +35,17 @@ class ServerConfig(Section):
     data_dir: str = Field("var", description="directory for the store and tokens, relative to the config file")
     time_scale: float = Field(1.0, gt=0, le=100, description="simulated seconds per wall-clock second")
     control_rate: float = Field(20.0, ge=5, le=200, description="[Hz] safety/drive control loop")
+    loop_watchdog: float = Field(
+        0.25, ge=0.05, le=2.0, description="[s] the drive is zeroed from a thread if the control loop stalls this long"
+    )
+    max_connections: int = Field(256, ge=8, le=10000, description="open HTTP/WebSocket connections, all clients")
+    max_connections_per_client: int = Field(32, ge=2, le=1000, description="open connections from one address")
+    header_timeout: float = Field(10.0, gt=0, le=120, description="[s] to send a request's line and headers")
+    body_timeout: float = Field(10.0, gt=0, le=600, description="[s] to send a request's body after its headers")
+    keep_alive_timeout: float = Field(5.0, gt=0, le=120, description="[s] an idle keep-alive connection is closed")
+    max_body_bytes: int = Field(
+        65536, ge=1024, le=16 * 1024 * 1024, description="[bytes] larger request bodies get 413 (checked while reading)"
+    )
 
 
 class AuthConfig(Section):
@@ -183,9 +194,18 @@ class StoreConfig(Section):
     pose_save_interval: float = Field(2.0, gt=0.1, le=600, description="[s]")
 
 
+class WebSocketQuotas(Section):
+    """Concurrent WebSocket clients per role: a role can never take another role's slots."""
+
+    operator: int = Field(12, ge=1, le=500)
+    tablet: int = Field(8, ge=1, le=500)
+    detector: int = Field(4, ge=1, le=500)
+    app: int = Field(8, ge=0, le=500)
+
+
 class WebSocketConfig(Section):
     max_rate: float = Field(30.0, gt=0, le=100, description="[Hz] highest rate a client may ask for")
-    max_clients: int = Field(32, ge=1, le=1000)
+    quotas: WebSocketQuotas = WebSocketQuotas()
 
 
 class Config(Section):

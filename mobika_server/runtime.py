@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from collections import Counter
 import logging
 import math
 import os
@@ -12,12 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from .auth import TokenStore, load_tokens
-from .clock import Clock
+from .auth import Role, TokenStore, load_tokens
+from .clock import Clock, VirtualTimeLoop
 from .component import Component, Core, TaskFactory
 from .components import COMPONENTS
 from .config import Config
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
+from .control.watchdog import LoopWatchdog
 from .errors import DeviceError, InvalidRequest, MobikaError
 from .geometry import wrap_angle
 from .hardware.factory import build_backends
@@ -121,7 +123,9 @@ class Robot(TaskCommands):
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
         self.drive_lost_at: float | None = None
-        self.ws_clients = 0
+        self.ws_clients: Counter[Role] = Counter()
+        self.watchdog: LoopWatchdog | None = None
+        self.server_faults: dict[str, Any] = {}
 
     # ---- lifecycle -------------------------------------------------------------------------------
 
@@ -165,6 +169,9 @@ class Robot(TaskCommands):
         for dev in self.backends.devices():
             sv.spawn(f"device.{dev.name}", self._device_runner(dev))
         sv.spawn("control", self._control_loop)
+        if not isinstance(self._loop, VirtualTimeLoop):
+            self.watchdog = LoopWatchdog(cfg.server.loop_watchdog, self.backends.drive.zero_from_thread)
+            self.watchdog.start()
         if self.backends.simulator is not None and cfg.sim.detector.enabled:
             sv.spawn("sim.detector", self._sim_detector)
         sv.spawn("pose_saver", self._pose_saver)
@@ -253,6 +260,8 @@ class Robot(TaskCommands):
         await self._close_components()
         for name in ("control", "pose_saver"):
             await self.supervisor.stop(name, SHUTDOWN_TIMEOUT)
+        if self.watchdog is not None:
+            self.watchdog.stop()
         await self._save_pose_now()
         await self.supervisor.stop_all(SHUTDOWN_TIMEOUT)
         if self.backends is not None:
@@ -276,6 +285,8 @@ class Robot(TaskCommands):
     async def _control_loop(self) -> None:
         period = 1.0 / self.cfg.server.control_rate
         while True:
+            if self.watchdog is not None:
+                self.watchdog.tick()
             await self._control_step()
             await self.clock.sleep(period)
 
@@ -437,6 +448,10 @@ class Robot(TaskCommands):
             "uptime_s": None if self.started_at is None else round(time.time() - self.started_at, 3),
             "start_duration_s": self.start_duration,
             "loop_lag": self.lag.stats(),
+            "watchdog": None if self.watchdog is None else self.watchdog.diagnostics(),
+            "server_faults": self.server_faults,
+            "websocket_clients": {r.value: n for r, n in self.ws_clients.items()},
+            "components": {name: c.diagnostics() for name, c in self.components.items()},
             "tasks": self.supervisor.report(),
             "devices": devices,
             "topics": dict(self.hub.counts),

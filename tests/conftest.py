@@ -23,13 +23,14 @@ TOKENS = {
 TOKEN_ENV = {f"MOBIKA_TOKEN_{role.upper()}": token for role, token in TOKENS.items()}
 
 
-def write_sim_config(directory: Path, extra: str = "", sim_extra: str = "") -> Path:
+def write_sim_config(directory: Path, extra: str = "", sim_extra: str = "", server_extra: str = "") -> Path:
     """A simulation config using the bundled world, with its data in ``directory``."""
     path = directory / "sim.toml"
     path.write_text(
         f"""
 [server]
 data_dir = "{directory / 'data'}"
+{server_extra}
 
 [auth]
 generate = false

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
+from pathlib import Path
 
+import fastapi_offline
 from fastapi import APIRouter, FastAPI
-from fastapi.responses import RedirectResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from .. import __version__
@@ -15,10 +18,27 @@ from ..components import COMPONENTS
 from ..config import PACKAGE_ROOT, Config
 from ..runtime import Robot
 from .errors import install_error_handlers
-from .routers import approach, auth, costmap, localization, locations, map, motion, persons, sim, status, tasks, ws
+from .guard import RequestGuard
+from .routers import (
+    approach,
+    auth,
+    costmap,
+    localization,
+    locations,
+    map,
+    motion,
+    persons,
+    sim,
+    status,
+    tasks,
+    ws,
+)
 from .streams import ScanCache
 
 STATIC_DIR = PACKAGE_ROOT / "static"
+# Swagger UI's files from a maintained package, so /docs works on a robot without internet
+DOCS_ASSETS = Path(fastapi_offline.__file__).parent / "static"
+DOCS_ASSETS_URL = "/static-docs"
 
 
 def create_app(
@@ -51,9 +71,17 @@ def create_app(
         version=__version__,
         summary="API of the MobiKa care robot: status, teleop, e-stop, tablet axis, map, streams",
         lifespan=lifespan,
-        docs_url="/docs",
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.robot = None
+
+    def token_ok(token: str) -> bool:
+        robot = app.state.robot
+        return robot is not None and robot.tokens.role_of(token) is not None
+
+    public = [p for cls in components if cls.section(cfg) is not None for p in cls.public_paths]
+    app.add_middleware(RequestGuard, token_ok=token_ok, max_body=lambda: cfg.server.max_body_bytes, public=public)
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)
     v1 = APIRouter(prefix="/api/v1")
@@ -69,6 +97,18 @@ def create_app(
     @app.get("/", include_in_schema=False)
     def index() -> RedirectResponse:
         return RedirectResponse("/dashboard/")
+
+    @app.get("/docs", include_in_schema=False)
+    def docs() -> HTMLResponse:
+        return get_swagger_ui_html(
+            openapi_url=app.openapi_url,
+            title="mobika-server API",
+            swagger_js_url=f"{DOCS_ASSETS_URL}/swagger-ui-bundle.js",
+            swagger_css_url=f"{DOCS_ASSETS_URL}/swagger-ui.css",
+            swagger_favicon_url=f"{DOCS_ASSETS_URL}/favicon.png",
+        )
+
+    app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
 
     if STATIC_DIR.is_dir():
         app.mount("/dashboard", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")

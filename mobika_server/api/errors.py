@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -9,8 +10,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
-from ..errors import DeviceError, InvalidRequest, MobikaError
+from ..errors import DeviceError, InvalidRequest, MobikaError, StoreError
+from ..store.db import utc_now
 from ..runtime import AxisError
+
+
+log = logging.getLogger(__name__)
 
 
 def error_body(code: str, message: str, **extra: Any) -> dict[str, Any]:
@@ -42,7 +47,7 @@ async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
 
 
 async def _http(_: Request, exc: HTTPException) -> JSONResponse:
-    code = {401: "unauthorized", 403: "forbidden", 404: "not_found", 405: "method_not_allowed", 409: "conflict"}.get(
+    code = {401: "unauthorized", 403: "forbidden", 404: "not_found", 405: "method_not_allowed", 409: "conflict", 413: "payload_too_large"}.get(
         exc.status_code, "error"
     )
     detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
@@ -62,6 +67,17 @@ async def _invalid(_: Request, exc: InvalidRequest) -> JSONResponse:
     return JSONResponse(status_code=422, content=error_body("invalid_request", str(exc), details=details))
 
 
+async def _store(request: Request, exc: StoreError) -> JSONResponse:
+    """A disk fault is the robot's, not the client's: 503 without paths; the details go to diagnostics."""
+    robot = getattr(request.app.state, "robot", None)
+    if robot is not None:
+        previous = robot.server_faults.get("store", {})
+        robot.server_faults["store"] = {"error": str(exc), "at": utc_now(), "count": previous.get("count", 0) + 1}
+    log.error("store fault: %s", exc)
+    message = "the robot could not read or write its store (a fault on the robot, see /diagnostics); nothing changed"
+    return JSONResponse(status_code=503, content=error_body("store_unavailable", message))
+
+
 async def _mobika(_: Request, exc: MobikaError) -> JSONResponse:
     return JSONResponse(status_code=409, content=error_body("conflict", str(exc)))
 
@@ -71,5 +87,6 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(HTTPException, _http)
     app.add_exception_handler(AxisError, _axis)
     app.add_exception_handler(DeviceError, _device)
+    app.add_exception_handler(StoreError, _store)
     app.add_exception_handler(InvalidRequest, _invalid)
     app.add_exception_handler(MobikaError, _mobika)

@@ -48,6 +48,10 @@ class DriveDevice(Device):
     async def set_velocity(self, linear: float, angular: float) -> None:
         """Command base velocity: linear [m/s], angular [rad/s]."""
 
+    @abstractmethod
+    def zero_from_thread(self) -> None:
+        """Command zero velocity at once from any thread, without the event loop (the loop watchdog's way)."""
+
 
 class LidarDevice(Device):
     """360° lidar publishing LaserScan on ``scan``."""

@@ -75,6 +75,9 @@ class SimDrive(_Periodic, DriveDevice):
     async def set_velocity(self, linear: float, angular: float) -> None:
         self.sim.set_velocity_command(linear, angular)
 
+    def zero_from_thread(self) -> None:
+        self.sim.set_velocity_command(0.0, 0.0)
+
     async def close(self) -> None:
         self.sim.set_velocity_command(0.0, 0.0)
         await super().close()

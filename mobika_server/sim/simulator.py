@@ -99,6 +99,10 @@ class Simulator:
         """Command the base: linear [m/s], angular [rad/s]; clamped to the robot limits, held until changed."""
         self._drive.command(linear, angular)
 
+    def commanded(self) -> tuple[float, float]:
+        """The velocity command the base holds now: linear [m/s], angular [rad/s]."""
+        return self._drive.cmd_v, self._drive.cmd_w
+
     def odometry(self) -> Odometry:
         o = self._odom
         return Odometry(self._time, Pose2D(*o.pose), Twist(o.v, o.w))

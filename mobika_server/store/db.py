@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import sqlite3
+import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
@@ -13,6 +15,10 @@ from typing import Any
 
 from ..errors import StoreError
 from ..messages import Pose2D
+from .files import backup_path, private_dir, private_file, rotate_backup
+
+log = logging.getLogger(__name__)
+BACKUP_EVERY = 3600.0  # [s] at start, a new backup unless the newest is younger than this
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -29,6 +35,17 @@ CREATE TABLE IF NOT EXISTS locations (
 );
 """
 SCHEMA_VERSION = "1"
+
+
+def _explain(path: Path, err: sqlite3.DatabaseError) -> str:
+    """One line for the operator: what is wrong with the database file and what to do."""
+    text = str(err)
+    if "readonly" in text or "unable to open" in text or "disk I/O" in text:
+        return f"{path}: cannot write ({text}): the data folder and file must be writable by the robot's user"
+    return (
+        f"{path}: not a usable database ({text}): move it aside and copy the newest backup "
+        f"{backup_path(path, 1).name} in its place (README: 'Recovering the store')"
+    )
 
 
 def _statements(script: str) -> list[str]:
@@ -94,8 +111,33 @@ class Store:
         return await self._run(self._migrate, name, tuple(scripts))
 
     def _open(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        try:
+            private_dir(self.path.parent)
+            private_file(self.path)
+        except OSError as err:
+            raise StoreError(f"{self.path}: cannot create the data folder or file ({err.strerror or err})") from err
+        try:
+            conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        except sqlite3.Error as err:
+            raise StoreError(f"{self.path}: cannot open ({err})") from err
+        try:
+            self._prepare(conn)
+        except sqlite3.DatabaseError as err:
+            conn.close()
+            raise StoreError(_explain(self.path, err)) from err
+        self._conn = conn
+        newest = backup_path(self.path, 1)
+        if not newest.exists() or time.time() - newest.stat().st_mtime > BACKUP_EVERY:
+            try:
+                rotate_backup(conn, self.path)
+            except (OSError, sqlite3.Error) as err:
+                log.warning("%s: backup failed: %s", self.path, err)
+
+    @staticmethod
+    def _prepare(conn: sqlite3.Connection) -> None:
+        check = conn.execute("PRAGMA quick_check").fetchone()
+        if check is None or check[0] != "ok":
+            raise sqlite3.DatabaseError(f"integrity check failed: {check[0] if check else 'no answer'}")
         conn.execute("PRAGMA journal_mode=WAL")
         conn.execute("PRAGMA synchronous=NORMAL")
         conn.execute("PRAGMA busy_timeout=2000")
@@ -104,9 +146,17 @@ class Store:
         if row is None:
             conn.execute("INSERT INTO meta(key, value) VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
         elif row[0] != SCHEMA_VERSION:
-            conn.close()
             raise sqlite3.DatabaseError(f"schema version {row[0]} is not supported (expected {SCHEMA_VERSION})")
-        self._conn = conn
+
+    @classmethod
+    def check(cls, path: Path) -> None:
+        """Open and close the store in this thread (start-up preflight): StoreError names the file and the cause."""
+        store = cls(path)
+        try:
+            store._open()
+        finally:
+            store._close()
+            store._pool.shutdown(wait=False)
 
     async def open(self) -> None:
         await self._run(self._open)

@@ -24,6 +24,8 @@ TOPIC_EVENTS = "events"
 VIEW_ROLES = {Role.OPERATOR, Role.TABLET, Role.APP}
 PUBLISH_ROLES = {Role.DETECTOR, Role.OPERATOR}
 CLOSE_UNAUTHORIZED, CLOSE_BUSY = 4401, 4429
+CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_TOO_BIG = 1003, 1007, 1009  # RFC 6455 section 7.4.1
+MAX_MESSAGE_CHARS = 65536
 
 
 def _authenticate(robot: Robot, ws: WebSocket) -> Role | None:
@@ -173,26 +175,36 @@ async def stream(ws: WebSocket) -> None:
     if role is None:
         await ws.close(CLOSE_UNAUTHORIZED, "missing, unknown or used token/ticket")
         return
-    if robot.ws_clients >= robot.cfg.websocket.max_clients:
-        await ws.close(CLOSE_BUSY, "too many clients")
+    quota = getattr(robot.cfg.websocket.quotas, role.value)
+    if robot.ws_clients[role] >= quota:
+        await ws.close(CLOSE_BUSY, f"too many {role.value} clients ({quota})")
         return
     session = Session(robot, ws, role)
-    robot.ws_clients += 1
+    robot.ws_clients[role] += 1
     try:
         topics = {**TOPICS, **{t: 0.0 for t, roles in robot.ws_topics().items() if role in roles}}
         await session.send({"type": "hello", "role": role.value, "topics": topics if role in VIEW_ROLES else {}})
         if role in VIEW_ROLES:
             session.subscribe("state", TOPICS["state"])
         while True:
-            text = await ws.receive_text()
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            text = message.get("text")
+            if text is None:
+                await ws.close(CLOSE_UNSUPPORTED, "binary frames are not supported: send JSON text")
+                break
+            if len(text) > MAX_MESSAGE_CHARS:
+                await ws.close(CLOSE_TOO_BIG, f"message over {MAX_MESSAGE_CHARS} characters")
+                break
             try:
                 msg = json.loads(text)
-            except ValueError:
-                await session.send({"type": "error", "message": "malformed JSON"})
-                continue
+            except (ValueError, RecursionError) as err:
+                await ws.close(CLOSE_INVALID, f"malformed JSON: {type(err).__name__}")
+                break
             await session.handle(msg)
     except WebSocketDisconnect:
         pass
     finally:
-        robot.ws_clients -= 1
+        robot.ws_clients[role] -= 1
         session.close()

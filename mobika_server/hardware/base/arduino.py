@@ -109,6 +109,10 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         if self._running and self.bridge.generation != self._generation:
             raise DeviceError(f"arduino on {self.bridge.cfg.port}: the board was reconnected (it reset): restarting")
 
+    def zero_from_thread(self) -> None:
+        """``m 0 0`` written from another thread; the leading CR ends any command the stalled loop left half-sent."""
+        self.bridge.write_from_thread(b"\r" + encode_motor_speeds(0, 0))
+
     async def _send(self, ticks: tuple[int, int]) -> None:
         self._same_connection()
         await self.bridge.request(encode_motor_speeds(*ticks), parse_ok)

@@ -49,6 +49,11 @@ class ArduinoBridge:
     def connected(self) -> bool:
         return self._link is not None and self._link.is_open
 
+    def write_from_thread(self, data: bytes) -> bool:
+        """Write to the board from any thread, bypassing the request lock (the loop watchdog's zero command)."""
+        link = self._link
+        return link is not None and link.write_from_thread(data)
+
     def attach(self, user: object) -> None:
         """Register a device sharing the connection (the port closes when the last one is released)."""
         self._users.add(id(user))

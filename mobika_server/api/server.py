@@ -1,0 +1,109 @@
+"""Serving the app with uvicorn hardened for a care-home LAN: connection caps, deadlines, file limits, one banner."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import resource
+from collections.abc import Iterator, Mapping
+
+import uvicorn
+
+from ..auth import ENV_PREFIX, Role, read_credentials
+from ..config import Config
+from .app import create_app
+from .connections import ConnectionTable, guarded_protocol
+
+log = logging.getLogger(__name__)
+FD_RESERVE = 64  # [files] kept free beyond the connection cap: serial ports, the store, logs, the map
+WS_MAX_BYTES = 131072  # [bytes] largest WebSocket message accepted (a person batch is far smaller)
+TRUSTED = frozenset({Role.OPERATOR, Role.TABLET, Role.DETECTOR})
+
+
+def raise_file_limit(wanted: int) -> int:
+    """Raise the soft RLIMIT_NOFILE towards ``wanted`` (up to the hard limit); returns the soft limit in force."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    target = wanted if hard == resource.RLIM_INFINITY else min(wanted, hard)
+    if soft != resource.RLIM_INFINITY and soft < target:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+            soft = target
+    return soft
+
+
+def login_hint(cfg: Config, host: str, port: int, generated: Mapping[str, str], environ: Mapping[str, str]) -> str:
+    """The start-up banner: where the dashboard is and how to log in, with a link that works."""
+    shown = "localhost" if host in ("0.0.0.0", "::", "127.0.0.1") else host
+    url = f"http://{shown}:{port}/dashboard/"
+    lines = [f"mobika-server is running ({'simulation' if cfg.simulated else 'hardware'}): {url}"]
+    env_name = ENV_PREFIX + Role.OPERATOR.value.upper()
+    if env_name in environ:
+        lines.append(f"  log in with the operator token from the environment ({env_name})")
+    else:
+        creds = dict(generated) or read_credentials(cfg.data_dir())
+        if "operator" in creds:
+            lines.append(f"  operator login (one click): {url}#token={creds['operator']}")
+            lines.append(f"  all role tokens: {cfg.data_dir() / 'credentials.txt'}")
+        else:
+            lines.append(f"  log in with your operator token ({env_name} or the token file)")
+    lines.append(f"  API docs: http://{shown}:{port}/docs")
+    return "\n".join(lines)
+
+
+def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
+    """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
+    app = create_app(cfg)
+    s = cfg.server
+    limit = raise_file_limit(s.max_connections + FD_RESERVE)
+    max_total = s.max_connections
+    if limit != resource.RLIM_INFINITY and limit < max_total + FD_RESERVE:
+        max_total = max(8, limit - FD_RESERVE)
+        log.warning("only %d open files allowed: at most %d connections (raise LimitNOFILE)", limit, max_total)
+    table = ConnectionTable(max_total, s.max_connections_per_client)
+
+    def trusted(token: str) -> bool:
+        robot = app.state.robot
+        return robot is not None and robot.tokens.role_of(token) in TRUSTED
+
+    app.state.connections = table
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: object) -> None:
+            robot = app.state.robot
+            if robot is not None:
+                robot.emergency_zero()
+            super().handle_exit(sig, frame)
+
+        @contextlib.contextmanager
+        def capture_signals(self) -> Iterator[None]:
+            # like uvicorn's, but a signal is a normal, successful shutdown: do not re-raise it afterwards
+            with super().capture_signals():
+                yield
+                self._captured_signals.clear()
+
+        async def startup(self, sockets: list | None = None) -> None:
+            await super().startup(sockets)
+            robot = app.state.robot
+            if robot is not None and not self.should_exit:
+                print(login_hint(cfg, host, port, robot.generated_tokens, environ), flush=True)
+
+    config = uvicorn.Config(
+        app,
+        host=host,
+        port=port,
+        log_level=log_level,
+        log_config=None,
+        access_log=log_level == "debug",
+        http=guarded_protocol(table, s.header_timeout, s.body_timeout, trusted),
+        timeout_keep_alive=max(1, round(s.keep_alive_timeout)),
+        timeout_graceful_shutdown=1,
+        ws_ping_interval=20,
+        ws_ping_timeout=20,
+        ws_max_size=WS_MAX_BYTES,
+        lifespan="on",
+        server_header=False,
+    )
+    server = Server(config)
+    asyncio.run(server.serve())
+    return 0 if server.started else 1
