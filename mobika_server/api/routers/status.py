@@ -2,7 +2,7 @@
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from ..deps import Operator, RobotDep, Viewer
 
@@ -15,5 +15,6 @@ async def get_status(robot: RobotDep, _: Viewer) -> dict[str, Any]:
 
 
 @router.get("/diagnostics", summary="Tasks, devices, loop lag and message counts")
-async def get_diagnostics(robot: RobotDep, _: Operator) -> dict[str, Any]:
-    return robot.diagnostics()
+async def get_diagnostics(robot: RobotDep, _: Operator, request: Request) -> dict[str, Any]:
+    table = getattr(request.app.state, "connections", None)
+    return {**robot.diagnostics(), "connections": None if table is None else table.stats()}

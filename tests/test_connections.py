@@ -1,0 +1,226 @@
+"""Issue 8 on real sockets: idle and half-sent connections cannot silence the e-stop; deadlines; WebSocket limits."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+
+import httpx
+import pytest
+import websockets
+from conftest import TOKENS, auth, write_sim_config
+from daemon import Daemon
+
+from mobika_server.api.connections import ConnectionTable
+
+SERVER = """max_connections = 24
+max_connections_per_client = 8
+header_timeout = 1.0
+body_timeout = 1.0
+keep_alive_timeout = 5.0"""
+WEBSOCKET = """
+[websocket.quotas]
+app = 2
+"""
+
+
+@pytest.fixture(scope="module")
+def daemon(tmp_path_factory):
+    d = Daemon(write_sim_config(tmp_path_factory.mktemp("conn"), extra=WEBSOCKET, server_extra=SERVER))
+    yield d
+    d.stop()
+
+
+def _connect(port: int, source: str = "127.0.0.1") -> socket.socket:
+    s = socket.create_connection(("127.0.0.1", port), timeout=5.0, source_address=(source, 0))
+    return s
+
+
+def _closed_by_server(s: socket.socket, within: float) -> bytes | None:
+    """What the server sent before closing ``s`` (None if it stayed open for ``within`` seconds)."""
+    s.settimeout(within)
+    data = b""
+    try:
+        while True:
+            chunk = s.recv(4096)
+            if not chunk:
+                return data
+            data += chunk
+    except TimeoutError:
+        return None
+    except ConnectionResetError:
+        return data
+
+
+def test_idle_and_half_sent_connections_do_not_keep_the_estop_from_answering(daemon):
+    idle = [_connect(daemon.port) for _ in range(40)]
+    half = []
+    for _ in range(10):
+        s = _connect(daemon.port)
+        s.sendall(b"POST /api/v1/stop HTTP/1.1\r\nHost: robot\r\nContent-Le")
+        half.append(s)
+    try:
+        r = httpx.post(f"{daemon.base}/api/v1/stop", json={"reason": "flood"}, headers=auth("operator"), timeout=5.0)
+        assert r.status_code == 200, r.text
+        status = httpx.get(f"{daemon.base}/api/v1/status", headers=auth("operator"), timeout=5.0).json()
+        assert status["estop"] is True and status["command"] == {"linear": 0.0, "angular": 0.0}
+        diag = httpx.get(f"{daemon.base}/api/v1/diagnostics", headers=auth("operator"), timeout=5.0).json()
+        assert diag["connections"]["evicted"] >= 40 - 8
+        assert diag["connections"]["open"] <= 24
+    finally:
+        for s in idle + half:
+            s.close()
+        httpx.post(f"{daemon.base}/api/v1/stop/release", headers=auth("operator"), timeout=5.0)
+
+
+def test_a_half_sent_request_is_answered_408_and_closed_after_the_header_deadline(daemon):
+    s = _connect(daemon.port, "127.0.0.3")
+    try:
+        s.sendall(b"GET /api/v1/status HTTP/1.1\r\nHost: robot\r\n")
+        got = _closed_by_server(s, within=10.0)
+        assert got is not None, "the server kept a half-sent request open"
+        assert got.startswith(b"HTTP/1.1 408")
+    finally:
+        s.close()
+
+
+def test_a_body_that_stops_arriving_is_closed_after_the_body_deadline(daemon):
+    s = _connect(daemon.port, "127.0.0.4")
+    try:
+        s.sendall(
+            b"PUT /api/v1/locations/x HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+            b"Authorization: Bearer " + TOKENS["operator"].encode() + b"\r\nContent-Length: 100\r\n\r\n{\"x\": 1"
+        )
+        assert _closed_by_server(s, within=10.0) is not None
+    finally:
+        s.close()
+    locations = httpx.get(f"{daemon.base}/api/v1/locations", headers=auth("operator"), timeout=5.0).json()
+    assert "x" not in locations
+
+
+def test_a_huge_unauthenticated_body_is_refused_from_its_headers_without_reading_it(daemon):
+    s = _connect(daemon.port, "127.0.0.5")
+    try:
+        s.sendall(b"POST /api/v1/persons HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+                  b"Content-Length: 50000000\r\n\r\n")
+        got = _closed_by_server(s, within=10.0)
+        assert got is not None and got.startswith(b"HTTP/1.1 401")
+        s2 = _connect(daemon.port, "127.0.0.5")
+        s2.sendall(b"POST /api/v1/persons HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+                   b"Authorization: Bearer " + TOKENS["detector"].encode() + b"\r\nContent-Length: 50000000\r\n\r\n")
+        got2 = _closed_by_server(s2, within=10.0)
+        s2.close()
+        assert got2 is not None and got2.startswith(b"HTTP/1.1 413")
+        assert b'"payload_too_large"' in got2
+    finally:
+        s.close()
+
+
+def _get_status(s: socket.socket, role: str) -> bytes:
+    s.sendall(b"GET /api/v1/status HTTP/1.1\r\nHost: robot\r\nAuthorization: Bearer " + TOKENS[role].encode() + b"\r\n\r\n")
+    s.settimeout(5.0)
+    data = b""
+    while b"\r\n\r\n" not in data:
+        chunk = s.recv(65536)
+        if not chunk:
+            return data
+        data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    length = int(next(line.split(b":")[1] for line in head.split(b"\r\n") if line.lower().startswith(b"content-length")))
+    while len(body) < length:
+        body += s.recv(65536)
+    return head
+
+
+def test_a_trusted_keep_alive_connection_is_never_evicted_by_a_flood(daemon):
+    s = _connect(daemon.port, "127.0.0.6")
+    try:
+        assert _get_status(s, "tablet").startswith(b"HTTP/1.1 200")
+        flood = [_connect(daemon.port, "127.0.0.6") for _ in range(40)]
+        try:
+            assert _get_status(s, "tablet").startswith(b"HTTP/1.1 200")
+        finally:
+            for f in flood:
+                f.close()
+    finally:
+        s.close()
+
+
+def test_the_app_role_cannot_take_the_operators_websocket_slots(daemon):
+    async def main():
+        url = f"ws://127.0.0.1:{daemon.port}/api/v1/ws"
+        apps = [await websockets.connect(url, additional_headers=auth("app")) for _ in range(2)]
+        try:
+            third = await websockets.connect(url, additional_headers=auth("app"))
+            with pytest.raises(websockets.ConnectionClosed) as refused:
+                await asyncio.wait_for(third.recv(), 5.0)
+            assert refused.value.rcvd.code == 4429
+            async with websockets.connect(url, additional_headers=auth("operator")) as op:
+                hello = json.loads(await asyncio.wait_for(op.recv(), 5.0))
+                assert hello["type"] == "hello" and hello["role"] == "operator"
+        finally:
+            for ws in apps:
+                await ws.close()
+
+    asyncio.run(main())
+
+
+@pytest.mark.parametrize(
+    "frame, code",
+    [(b"\x00\x01binary", 1003), ("[" * 50_000 + "]" * 50_000, 1009), ("[" * 20_000 + "]" * 20_000, 1007)],
+)
+def test_bad_websocket_frames_are_closed_with_a_code_and_no_traceback(daemon, frame, code):
+    async def main():
+        url = f"ws://127.0.0.1:{daemon.port}/api/v1/ws"
+        async with websockets.connect(url, additional_headers=auth("operator")) as ws:
+            await asyncio.wait_for(ws.recv(), 5.0)
+            await ws.send(frame)
+            with pytest.raises(websockets.ConnectionClosed) as closed:
+                while True:
+                    await asyncio.wait_for(ws.recv(), 5.0)
+            return closed.value.rcvd.code
+
+    assert asyncio.run(main()) == code
+    assert "Traceback" not in daemon.output()
+
+
+class _Conn:
+    def __init__(self, name: str) -> None:
+        self.name, self.gone = name, False
+
+    def closed(self) -> bool:
+        return self.gone
+
+    def evict(self) -> None:
+        self.gone = True
+
+
+def test_the_table_evicts_the_oldest_untrusted_connection_and_never_a_trusted_one():
+    table = ConnectionTable(max_total=4, max_per_client=2)
+    a1, a2, a3 = _Conn("a1"), _Conn("a2"), _Conn("a3")
+    assert table.admit(a1, "A") == [] and table.admit(a2, "A") == []
+    assert table.admit(a3, "A") == [a1]
+    table.trust(a2)
+    table.trust(a3)
+    assert table.admit(_Conn("a4"), "A") is None
+    b = [_Conn(f"b{i}") for i in range(3)]
+    assert table.admit(b[0], "B") == [] and table.admit(b[1], "B") == []
+    c = _Conn("c")
+    assert table.admit(c, "C") == [b[0]]
+    assert table.stats()["refused"] == 1 and table.stats()["evicted"] == 2
+    a3.gone = True  # closed without telling the table (a WebSocket after its upgrade): its slot is free again
+    assert table.admit(_Conn("a5"), "A") == []
+    assert len(table) == 4
+    assert table.admit(_Conn("d"), "D") == [b[1]]
+
+
+def test_connection_attempts_beyond_every_cap_keep_the_process_responsive(daemon):
+    socks = [_connect(daemon.port, f"127.0.1.{i % 50 + 1}") for i in range(200)]
+    try:
+        r = httpx.post(f"{daemon.base}/api/v1/stop", json={}, headers=auth("operator"), timeout=5.0)
+        assert r.status_code == 200
+    finally:
+        for s in socks:
+            s.close()
+        httpx.post(f"{daemon.base}/api/v1/stop/release", headers=auth("operator"), timeout=5.0)
