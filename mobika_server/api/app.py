@@ -19,6 +19,7 @@ from ..config import PACKAGE_ROOT, Config
 from ..runtime import Robot
 from .errors import install_error_handlers
 from .guard import RequestGuard
+from .openapi import install_openapi
 from .routers import (
     approach,
     auth,
@@ -110,6 +111,7 @@ def create_app(
 
     app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
 
+    install_openapi(app)
     if STATIC_DIR.is_dir():
         app.mount("/dashboard", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
     return app

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -22,7 +22,19 @@ class StopRequest(Strict):
     reason: str = Field("api", max_length=200)
 
 
+def exactly_one_of(*names: str) -> dict[str, Any]:
+    """The JSON-schema form of "give exactly one of these fields" (the validator below each model enforces it)."""
+    return {
+        "oneOf": [
+            {"required": [n], "properties": {n: {"not": {"type": "null"}}}, "not": {"anyOf": [{"required": [o]} for o in names if o != n]}}
+            for n in names
+        ]
+    }
+
+
 class AxisRequest(Strict):
+    model_config = ConfigDict(json_schema_extra=exactly_one_of("height", "preset"))
+
     height: float | None = Field(None, description="[m] carriage height", allow_inf_nan=False)
     preset: Literal["lying", "sitting", "standing"] | None = None
 
@@ -40,6 +52,8 @@ class PoseBody(Strict):
 
 
 class NavigateRequest(Strict):
+    model_config = ConfigDict(json_schema_extra=exactly_one_of("goal", "location"))
+
     type: Literal["navigate"]
     goal: PoseBody | None = None
     location: str | None = Field(None, min_length=1, max_length=64)
