@@ -22,11 +22,14 @@ class LoopLagMonitor:
             await asyncio.sleep(self.interval)
             self.samples.append(max(0.0, loop.time() - t0 - self.interval))
 
-    def stats(self) -> dict[str, float | int]:
-        """p50, p99 and max lag [ms] over the window."""
-        if not self.samples:
+    def stats(self, seconds: float | None = None) -> dict[str, float | int]:
+        """p50, p99 and max lag [ms] over the window, or over its last ``seconds`` [s]."""
+        samples = list(self.samples)
+        if seconds is not None:
+            samples = samples[-max(1, round(seconds / self.interval)):]
+        if not samples:
             return {"samples": 0, "p50_ms": 0.0, "p99_ms": 0.0, "max_ms": 0.0}
-        a = np.fromiter(self.samples, float) * 1000.0
+        a = np.asarray(samples, float) * 1000.0
         return {
             "samples": int(a.size),
             "p50_ms": round(float(np.percentile(a, 50)), 3),

@@ -438,7 +438,7 @@ class Robot(TaskCommands):
             "inlier_fraction": None if d["inlier_fraction"] is None else round(d["inlier_fraction"], 3),
         }
 
-    def diagnostics(self) -> dict[str, Any]:
+    def diagnostics(self, lag_window: float | None = None) -> dict[str, Any]:
         devices = {}
         if self.backends is not None:
             for dev in self.backends.devices():
@@ -447,7 +447,7 @@ class Robot(TaskCommands):
             "time": utc_now(),
             "uptime_s": None if self.started_at is None else round(time.time() - self.started_at, 3),
             "start_duration_s": self.start_duration,
-            "loop_lag": self.lag.stats(),
+            "loop_lag": self.lag.stats(lag_window),
             "watchdog": None if self.watchdog is None else self.watchdog.diagnostics(),
             "server_faults": self.server_faults,
             "websocket_clients": {r.value: n for r, n in self.ws_clients.items()},

@@ -209,7 +209,8 @@ def test_the_table_evicts_the_oldest_untrusted_connection_and_never_a_trusted_on
     c = _Conn("c")
     assert table.admit(c, "C") == [b[0]]
     assert table.stats()["refused"] == 1 and table.stats()["evicted"] == 2
-    a3.gone = True  # closed without telling the table (a WebSocket after its upgrade): its slot is free again
+    table.hand_over(a3)
+    a3.gone = True  # a WebSocket now, closed without telling the table: its slot is free again
     assert table.admit(_Conn("a5"), "A") == []
     assert len(table) == 4
     assert table.admit(_Conn("d"), "D") == [b[1]]

@@ -31,6 +31,7 @@ class ConnectionTable:
         self._addr: dict[Connection, str] = {}
         self._by_addr: dict[str, OrderedDict[Connection, None]] = {}
         self._untrusted: OrderedDict[Connection, None] = OrderedDict()
+        self._handed_over: set[Connection] = set()
         self.refused = 0
         self.evicted = 0
 
@@ -65,19 +66,25 @@ class ConnectionTable:
     def trust(self, conn: Connection) -> None:
         self._untrusted.pop(conn, None)
 
+    def hand_over(self, conn: Connection) -> None:
+        """``conn`` became a WebSocket: its slot is freed when a later admission finds it closed."""
+        if conn in self._addr:
+            self._handed_over.add(conn)
+
     def release(self, conn: Connection) -> None:
         addr = self._addr.pop(conn, None)
         if addr is None:
             return
         self._untrusted.pop(conn, None)
+        self._handed_over.discard(conn)
         same = self._by_addr[addr]
         same.pop(conn, None)
         if not same:
             del self._by_addr[addr]
 
     def _purge(self) -> None:
-        """Forget connections closed without telling us (a WebSocket after its upgrade)."""
-        for conn in [c for c in self._addr if c.closed()]:
+        """Forget WebSockets that closed since (their protocol no longer tells us)."""
+        for conn in [c for c in self._handed_over if c.closed()]:
             self.release(conn)
 
     def stats(self) -> dict[str, Any]:
@@ -143,6 +150,7 @@ def guarded_protocol(
         def handle_websocket_upgrade(self) -> None:
             self._disarm()
             self._upgraded = True
+            table.hand_over(self)
             super().handle_websocket_upgrade()
 
         def _expects_body(self) -> bool:

@@ -1,8 +1,8 @@
 """GET status and diagnostics."""
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Query, Request
 
 from ..deps import Operator, RobotDep, Viewer
 
@@ -15,6 +15,11 @@ async def get_status(robot: RobotDep, _: Viewer) -> dict[str, Any]:
 
 
 @router.get("/diagnostics", summary="Tasks, devices, loop lag and message counts")
-async def get_diagnostics(robot: RobotDep, _: Operator, request: Request) -> dict[str, Any]:
+async def get_diagnostics(
+    robot: RobotDep,
+    _: Operator,
+    request: Request,
+    lag_window: Annotated[float | None, Query(gt=0, le=60, description="[s] loop lag over the last seconds only")] = None,
+) -> dict[str, Any]:
     table = getattr(request.app.state, "connections", None)
-    return {**robot.diagnostics(), "connections": None if table is None else table.stats()}
+    return {**robot.diagnostics(lag_window), "connections": None if table is None else table.stats()}
