@@ -44,7 +44,7 @@ class ServerConfig(Section):
     body_timeout: float = Field(10.0, gt=0, le=600, description="[s] to send a request's body after its headers")
     keep_alive_timeout: float = Field(5.0, gt=0, le=120, description="[s] an idle keep-alive connection is closed")
     max_body_bytes: int = Field(
-        65536, ge=1024, le=16 * 1024 * 1024, description="[bytes] larger request bodies get 413 (checked while reading)"
+        65536, ge=1024, le=1024 * 1024, description="[bytes] larger request bodies get 413 (checked while reading)"
     )
 
 

@@ -107,15 +107,18 @@ def browser() -> Iterator[object]:
 
 @contextmanager
 def open_page(browser, **context_options) -> Iterator[object]:
-    """A page in a fresh context; fails the test on JavaScript errors on the page."""
+    """A page in a fresh context; fails the test on JavaScript errors or content-security-policy violations."""
     context = browser.new_context(viewport={"width": 1280, "height": 900}, **context_options)
     pg = context.new_page()
     pg.set_default_timeout(10_000)
     js_errors: list[str] = []
+    csp_violations: list[str] = []
     pg.on("pageerror", lambda err: js_errors.append(str(err)))
+    pg.on("console", lambda m: csp_violations.append(m.text) if "Content Security Policy" in m.text else None)
     yield pg
     context.close()
     assert not js_errors, f"JavaScript errors on the page: {js_errors}"
+    assert not csp_violations, f"the page broke its content security policy: {csp_violations}"
 
 
 @pytest.fixture
@@ -138,7 +141,13 @@ def status(server: str) -> dict:
 
 
 def wait_for(page, server: str, expression: str, arg: object = None) -> None:
-    """page.wait_for_function, failing with what the page and the server show when it times out."""
+    """page.wait_for_function, failing with what the page and the server show when it times out.
+
+    A bare expression is sent as a function: Playwright would ``eval`` it in the page, which the dashboard's
+    content security policy (no 'unsafe-eval') rightly refuses.
+    """
+    if not expression.lstrip().startswith(("(", "function", "async")):
+        expression = f"() => ({expression})"
     try:
         page.wait_for_function(expression, arg=arg)
     except sync_api.TimeoutError:

@@ -157,3 +157,15 @@ def test_the_openapi_schema_is_public_but_every_api_route_needs_a_token(cfg):
 
     answers = run_app(cfg, scenario)
     assert answers and all(code == 401 for code in answers.values()), answers
+
+
+def test_a_large_valid_body_is_parsed_off_the_loop_and_taken(cfg):
+    async def scenario(h):
+        raw = b'{"linear": 0.1, ' + b" " * 200_000 + b'"angular": 0.0}'
+        headers = {**auth("operator"), "content-type": "application/json"}
+        return await h.client.post("/api/v1/teleop", content=raw, headers=headers)
+
+    cfg_big = cfg.model_copy(update={"server": cfg.server.model_copy(update={"max_body_bytes": 1_000_000})})
+    r = run_app(cfg_big, scenario)
+    assert r.status_code == 200, r.text
+    assert r.json()["linear"] == 0.1

@@ -19,6 +19,7 @@ from ..config import PACKAGE_ROOT, Config
 from ..runtime import Robot
 from .errors import install_error_handlers
 from .guard import RequestGuard
+from .jsonroute import use_json_route
 from .openapi import install_openapi
 from .routers import (
     approach,
@@ -87,12 +88,11 @@ def create_app(
     install_error_handlers(app)
     v1 = APIRouter(prefix="/api/v1")
     routers = (status, map, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
-    for r in (m.router for m in routers):
+    included = [m.router for m in routers]
+    included += [r for cls in components if cls.section(cfg) is not None for r in cls.routers]
+    use_json_route(included)
+    for r in included:
         v1.include_router(r)
-    for cls in components:
-        if cls.section(cfg) is not None:
-            for r in cls.routers:
-                v1.include_router(r)
     app.include_router(v1)
 
     @app.get("/", include_in_schema=False)

@@ -9,6 +9,7 @@ from typing import Any
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .errors import error_body
+from .jsonroute import THREAD_PARSE_BYTES, json_problem
 
 API_PREFIX = "/api/"
 DOCS_PATHS = ("/docs", "/redoc", "/static-docs/")
@@ -37,8 +38,9 @@ class RequestGuard:
     * ``/api/`` requests need a known bearer token before any byte of the body is read (401 otherwise), except
       the paths in ``public`` (e.g. pairing) and WebSocket upgrades (which authenticate with a ticket).
     * A body larger than ``max_body`` bytes gets 413 as soon as its Content-Length or its bytes say so.
-    * A JSON body is checked to decode before the app parses it: malformed, non-UTF-8, nested too deeply or with
-      integers beyond Python's limit gets 422 with the error shape, never 400.
+    * A small JSON body is checked to decode before the app parses it (a large one off the loop, by
+      :class:`~.jsonroute.JsonRoute`): malformed, non-UTF-8, nested too deeply or with integers beyond Python's
+      limit gets 422 with the error shape, never 400.
     * Every response gets no-sniff, no-framing and a content security policy.
     """
 
@@ -85,7 +87,8 @@ class RequestGuard:
         if too_big:
             await _reply(send, 413, "payload_too_large", f"body exceeds the limit of {limit} bytes")
             return
-        problem = _json_problem(body) if body and _is_json(headers.get(b"content-type")) else None
+        small = 0 < len(body) <= THREAD_PARSE_BYTES  # larger bodies are parsed (and checked) off the loop by JsonRoute
+        problem = json_problem(body) if small and _is_json(headers.get(b"content-type")) else None
         if problem is not None:
             details = [{"field": "body", "message": problem}]
             await _reply(send, 422, "invalid_request", problem, details=details)
@@ -102,19 +105,6 @@ def _is_json(content_type: bytes | None) -> bool:
         return True  # FastAPI parses a body without a content type as JSON
     main = content_type.split(b";")[0].strip().lower()
     return main == b"application/json" or main.endswith(b"+json")
-
-
-def _json_problem(body: bytes) -> str | None:
-    """Why ``body`` is not JSON the app can take, or None."""
-    try:
-        json.loads(body.decode("utf-8"))
-    except UnicodeDecodeError as err:
-        return f"body: not UTF-8 (byte {err.start})"
-    except RecursionError:
-        return "body: malformed JSON (nested too deeply)"
-    except ValueError as err:
-        return f"body: malformed JSON ({err})"
-    return None
 
 
 async def _read_body(receive: Receive, limit: int) -> tuple[bytes, bool]:
