@@ -26,7 +26,9 @@ def test_approach_a_standing_person_and_read_the_cost_field(sim_config: Config) 
     plan, created, task, truth, axis = run_app(sim_config, scenario)
     assert plan["candidates"] > 50 and plan["reachable"] > 0 and plan["goal"] is not None
     cells = plan["cells"]
-    assert len(cells["x"]) == plan["candidates"] and set(cells) >= {"c_cm", "c_path", "c_dist", "c_angle", "total"}
+    assert len(cells["x"]) == plan["candidates"] and set(cells) >= {"c_cm", "c_path", "c_dist", "c_angle", "c_vis", "total"}
+    assert set(cells["c_vis"]) <= {0, 1} and plan["visible"] == cells["c_vis"].count(0) > 0
+    assert all(t is None for t, v in zip(cells["total"], cells["c_vis"]) if v == 1)  # hidden cells are never chosen
     best = min((t, i) for i, t in enumerate(cells["total"]) if t is not None)[1]
     assert math.hypot(cells["x"][best] - plan["goal"]["x"], cells["y"][best] - plan["goal"]["y"]) < 1e-3
     assert created.status_code == 201 and created.json()["type"] == "approach"
