@@ -51,6 +51,10 @@ def _parser() -> argparse.ArgumentParser:
     ea.add_argument("--world", type=Path, help="any world file (its map beside it as WORLD.yaml); default: the lab")
     ea.add_argument("--rounds", type=int, default=10, help="rounds of the person-to-person sequence")
     ea.add_argument("--path-metric", choices=("octile", "steps"), help="override [approach] path_metric")
+    ea.add_argument(
+        "--extra-config", type=Path, help="a TOML file of more settings for the evaluated robot (any section but "
+        "[server], [auth], [sim] top-level, [map] and [sim.detector], which the evaluation sets)"
+    )
     ea.add_argument("--seed", type=int, default=1)
     ea.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p
@@ -65,7 +69,13 @@ def _eval(args: argparse.Namespace) -> int:
 
         if args.rounds < 1:
             raise InvalidArgument("--rounds must be at least 1")
-        result = approach.run(args.world, args.rounds, args.seed, path_metric=args.path_metric)
+        extra = ""
+        if args.extra_config is not None:
+            try:
+                extra = args.extra_config.read_text(encoding="utf-8")
+            except OSError as err:
+                raise InvalidArgument(f"--extra-config {args.extra_config}: {err.strerror or err}") from err
+        result = approach.run(args.world, args.rounds, args.seed, path_metric=args.path_metric, extra=extra)
         title = (
             f"approach evaluation in {result['summary']['world']} ({args.rounds} rounds, seed {args.seed}, "
             f"path metric {result['summary']['path_metric']})"

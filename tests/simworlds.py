@@ -15,3 +15,8 @@ name = "t"
 center = [3.0, 2.0]
 size = [1.6, 0.9]
 """
+
+# Until issue 9 section 1 lands (localization/, another branch: a body on the floor makes 20-25 % of the beams miss
+# the map and the robot "lost"), tests of approaching a lying person lower the inlier fraction that counts as a
+# good match; they are about the approach. Drop this once localization judges quality by the pose's consistency.
+LYING_LOCALIZATION = "[localization]\nok_inlier_fraction = 0.6\n"

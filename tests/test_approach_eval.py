@@ -2,6 +2,8 @@
 
 import math
 
+from simworlds import LYING_LOCALIZATION
+
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
 
@@ -34,14 +36,17 @@ def test_fifty_approaches_succeed_without_collision_within_distance_and_sector()
 
 
 def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
-    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1)
+    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1, extra=LYING_LOCALIZATION)
     s = result["summary"]
     persons = {"behind_wall": "sitting", "by_wardrobe": "standing", "in_doorway": "standing", "fallen": "lying"}
     expected = {f"{p}/{m}" for p, posture in persons.items() for m in approach.MODES[posture]}
     assert set(s["persons"]) == expected
     assert s["approaches"] == len(expected) + len(persons)  # from the start, then one round of the sequence
-    assert s["without_line_of_sight"] == 0 and s["collisions"] == 0
+    assert s["successes"] == s["approaches"], [f for f in result["approaches"] if f["state"] != "succeeded"]
+    assert s["without_line_of_sight"] == 0 and s["collisions"] == 0 and s["relocalized"] == 0
     for f in result["approaches"]:
-        if f["state"] == "succeeded":
-            assert s["r_min"] - 0.05 <= f["distance_m"] <= s["r_max"] + 0.05, f
-    assert s["persons"]["behind_wall/sides"]["successes"] == 1
+        assert s["r_min"] - 0.05 <= f["distance_m"] <= s["r_max"] + 0.05, f
+        assert f["goal_error_m"] <= s["xy_goal_tolerance"] + 0.02, f
+    fallen = [f for f in result["approaches"] if f["person"] == "fallen"]
+    assert all(abs(f["tablet_target_m"] - 0.10) < 1e-6 for f in fallen)  # the lying preset
+    assert all(60.0 - 5.0 <= f["orientation_deg"] <= 120.0 + 5.0 for f in fallen)  # beside the upper body

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from simworlds import LYING_LOCALIZATION
 
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation.approach import EXACT, sight_blocked, upper_body
@@ -13,10 +14,6 @@ from mobika_server.messages import Pose2D
 from mobika_server.sim.world import SimPerson
 
 FLAT = PACKAGE_ROOT / "config" / "worlds" / "flat.toml"
-# Until issue 9 section 1 lands (localization/, another branch: a body on the floor makes 20-25 % of the beams miss
-# the map and the robot "lost"), the inlier fraction that counts as a good match is lowered here; this test is about
-# the approach. Remove the override once the localization judges quality by the pose's consistency with the map.
-LYING_LOCALIZATION = "[localization]\nok_inlier_fraction = 0.6\n"
 CARE_HOME_FALL = SimPerson("fallen_otto", 6.75, 8.3, math.pi / 2, "lying")  # beside bed_2, head to the bedside box
 
 

@@ -124,20 +124,32 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
         "wait_s": task.progress.get("person_wait_s", 0.0),
         "collisions": ev.sim.collisions - c0,
         "recomputes": task.progress.get("recomputes", 0),
+        "relocalized": relocalize(ev),
     }
 
 
+def relocalize(ev: EvalRobot) -> bool:
+    """If the robot is lost, tell it where it is (POST /localization/pose with the truth); True if it was lost."""
+    if ev.robot.localization.quality != "lost":
+        return False
+    ev.place(ev.sim.truth())
+    return True
+
+
 def run(
-    world: Path | None, rounds: int, seed: int, timeout: float = 90.0, path_metric: str | None = None
+    world: Path | None, rounds: int, seed: int, timeout: float = 90.0, path_metric: str | None = None,
+    extra: str = "",
 ) -> dict[str, Any]:
     """The lab (no ``world``): the paper's sequence ``rounds`` times, each approach starting beside the previous
     person. Any other world: every person with every mode fitting their posture from the start pose, then
     ``rounds`` chains visiting every person in turn, each from beside the previously approached one.
-    ``path_metric`` overrides [approach] path_metric."""
+    ``path_metric`` overrides [approach] path_metric; ``extra`` is more config (TOML) for the evaluated robot.
+    After an approach that ended with the robot lost, the true pose is declared (as an operator would), so one
+    failure does not fail every later approach; the result says so (``relocalized``)."""
     t_wall = time.perf_counter()
     paper = world is None or Path(world).resolve() == LAB.resolve()
     metric = "" if path_metric is None else f'[approach]\npath_metric = "{path_metric}"\n'
-    ev = EvalRobot(LAB if paper else world, seed, EXACT + metric)
+    ev = EvalRobot(LAB if paper else world, seed, EXACT + metric + extra)
     finals: list[dict[str, Any]] = []
     try:
         ev.run.advance(2.0)
@@ -189,6 +201,7 @@ def summarize(finals: list[dict[str, Any]], cfg: Any) -> dict[str, Any]:
         "successes": sum(f["state"] == "succeeded" for f in finals),
         "collisions": sum(f["collisions"] for f in finals),
         "without_line_of_sight": sum(not f["line_of_sight"] for f in finals),
+        "relocalized": sum(f["relocalized"] for f in finals),
         "r_min": cfg.approach.r_min,
         "r_max": cfg.approach.r_max,
         "xy_goal_tolerance": cfg.approach_task.xy_tolerance,
@@ -223,6 +236,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("successes", f"{s['successes']}/{s['approaches']}", "all (paper: 50/50)"),
         ("collisions", str(s["collisions"]), "0"),
         ("final poses without line of sight", str(s["without_line_of_sight"]), "0"),
+        ("approaches that left the robot lost (pose then declared)", str(s["relocalized"]), "0"),
     ]
     paper = {"front": "paper 0-10 deg", "sides": "paper 79-103 deg", "auto": "lying: beside the upper body"}
     label = {"front": "front (unidirectional)", "sides": "sides (bidirectional)", "auto": "lying person"}
