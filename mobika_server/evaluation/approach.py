@@ -177,6 +177,18 @@ def run(
     return {"approaches": finals, "summary": summary, "wall_seconds": round(time.perf_counter() - t_wall, 1)}
 
 
+def _sectors(a: Any) -> dict[str, tuple[float, float]]:
+    """Bearing ranges [deg] of each mode's search area: front, sides, and a lying person's (mode auto)."""
+    def span(mean: float, width: float) -> tuple[float, float]:
+        return (max(mean - width / 2.0, 0.0), min(mean + width / 2.0, 180.0))
+
+    return {
+        "front": span(0.0, a.alpha_front_deg),
+        "sides": span(a.side_mean_deg, a.alpha_side_deg),
+        "auto": span(a.lying_mean_deg, a.lying_alpha_deg),
+    }
+
+
 def _stats(sel: list[dict[str, Any]]) -> dict[str, Any]:
     d = np.array([f["distance_m"] for f in sel])
     o = np.array([f["orientation_deg"] for f in sel])
@@ -209,6 +221,7 @@ def summarize(finals: list[dict[str, Any]], cfg: Any) -> dict[str, Any]:
         "side_mean_deg": cfg.approach.side_mean_deg,
         "alpha_deg": cfg.approach.alpha_front_deg,
         "path_metric": cfg.approach.path_metric,
+        "sectors": _sectors(cfg.approach),
         "paper": PAPER,
         "modes": {},
         "persons": {},
@@ -239,12 +252,14 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("approaches that left the robot lost (pose then declared)", str(s["relocalized"]), "0"),
     ]
     paper = {"front": "paper 0-10 deg", "sides": "paper 79-103 deg", "auto": "lying: beside the upper body"}
+    if s.get("world") != "lab":  # the paper's figures are the lab's; elsewhere the configured sectors
+        paper = {mode: f"sector {lo:.0f}-{hi:.0f} deg" for mode, (lo, hi) in s["sectors"].items()}
     label = {"front": "front (unidirectional)", "sides": "sides (bidirectional)", "auto": "lying person"}
     for mode, m in s["modes"].items():
         lines += [
             (f"{label[mode]}: distance min/median/max",
              f"{m['distance_min']:.2f} / {m['distance_median']:.2f} / {m['distance_max']:.2f} m",
-             f"[r_min, r_max] = [{s['r_min']}, {s['r_max']}] m; paper 0.57-0.92 m"),
+             f"[r_min, r_max] = [{s['r_min']}, {s['r_max']}] m" + ("; paper 0.57-0.92 m" if s["world"] == "lab" else "")),
             (f"{label[mode]}: orientation range", f"{m['orientation_min']:.0f}-{m['orientation_max']:.0f} deg",
              paper[mode]),
             (f"{label[mode]}: off the chosen pose (max)",
