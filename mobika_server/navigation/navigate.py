@@ -20,6 +20,9 @@ from ..tasks.manager import Behaviour, Outcome
 from ..tasks.model import Reason, TaskState
 from .config import NavigationConfig
 from .perception import CostmapUpdater
+from .person_wait import NO_PATH_NEAR, PersonWait, nearest
+
+GOAL_SLACK = 0.02  # [m] beyond the controller's xy tolerance (the robot coasts a little after the last command)
 from .recovery import SEQUENCE, BackUp, Recovery
 
 
@@ -59,11 +62,7 @@ class NavigateBehaviour(Behaviour):
         self._state = "planning"
         self._remaining: float | None = None
         self._last_failure: tuple[str, str] | None = None
-        self._person_wait = 0.0
-        self._wait_ref: float | None = None
-        self._noticed = False
-        self._detoured = False
-        self.detour: tuple[float, float] | None = None
+        self.persons = PersonWait(cfg, controller.cfg.person_stop_radius)
         self._no_path: str | None = None
         self._watch_best: float | None = None
         self._watch_t = 0.0
@@ -82,7 +81,7 @@ class NavigateBehaviour(Behaviour):
             "distance_to_goal": None if self._remaining is None else round(self._remaining, 3),
             "recoveries": self.recoveries,
             "recovery": self.recovery.name if self.recovery else None,
-            "person_wait_s": round(self._person_wait, 2),
+            "person_wait_s": round(self.persons.seconds, 2),
         }
 
     def stop(self) -> None:
@@ -110,7 +109,7 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self._keepout(ctx))
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius))
             self._want_plan = False
         if self.path is None:
             self._state = "planning"
@@ -141,12 +140,12 @@ class NavigateBehaviour(Behaviour):
             if not isinstance(err, NoPathError):
                 raise err
             self._plan_t = t
-            if self.detour is not None:  # no way around the person: wait on the usual path until the limit
-                self.detour = None
+            if self.persons.detour is not None:  # no way around the person: wait on the usual path until the limit
+                self.persons.detour = None
                 self._want_plan = True
                 return None
-            person = _nearest(ctx)
-            if person is not None and math.hypot(person[0] - ctx.pose.x, person[1] - ctx.pose.y) < PERSON_NO_PATH:
+            person = nearest(ctx.pose, ctx.persons)
+            if person is not None and math.hypot(person[0] - ctx.pose.x, person[1] - ctx.pose.y) < NO_PATH_NEAR:
                 self._no_path = str(err)  # a person stands in the only way: wait for them (replanning) as above
                 return None
             return self._recover_or_fail(Reason.NO_PATH, str(err))
@@ -159,7 +158,7 @@ class NavigateBehaviour(Behaviour):
         result = self.controller.compute(ctx.pose, ctx.velocity, self.path, ctx.costmap.local_costmap(ctx.pose), ctx.persons, ctx.dt)
         self._remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
         self._state = result.state
-        self._forget_detour(ctx)
+        self.persons.forget_detour(ctx.persons)
         if result.state == "arrived":
             return self._arrived(ctx)
         if result.state == "blocked" and result.blocker == "person":
@@ -197,54 +196,13 @@ class NavigateBehaviour(Behaviour):
 
     def _wait_for_person(self, ctx: NavContext, detail: str) -> Outcome | None:
         """A person stands where the robot must go: wait (counted), ask to pass, try a way around, then give up."""
-        cfg = self.cfg
         remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
-        if self._wait_ref is not None and remaining < self._wait_ref - WAIT_RESET_PROGRESS:
-            self._person_wait, self._noticed, self._detoured = 0.0, False, False
-        if self._wait_ref is None or self._person_wait == 0.0:
-            self._wait_ref = remaining
-        self._person_wait += ctx.dt
-        self._state = f"waiting for a person ({self._person_wait:.0f} s)"
-        person = _nearest(ctx)
-        if self._person_wait >= cfg.person_give_up:
-            return Outcome(
-                TaskState.FAILED, Reason.BLOCKED_BY_PERSON,
-                f"a person stayed in the way for {self._person_wait:.0f} s ({detail})",
-            )
-        if not self._noticed and self._person_wait >= cfg.person_notice_after:
-            self._noticed = True
-            ctx.notify({
-                "kind": "notice", "code": "may_i_pass", "text": "May I pass?",
-                "person": None if person is None else {"x": round(person[0], 2), "y": round(person[1], 2)},
-            })
-        if not self._detoured and self._person_wait >= cfg.person_detour_after and person is not None:
-            self._detoured = True
-            self.detour = person
-            self._want_plan = True
+        out = self.persons.step(ctx.pose, remaining, ctx.persons, ctx.dt, detail, ctx.notify)
+        self._state = f"waiting for a person ({self.persons.seconds:.0f} s)"
+        if isinstance(out, Outcome):
+            return out
+        self._want_plan = self._want_plan or out
         return None
-
-    def _keepout(self, ctx: NavContext) -> list[tuple[float, float, float, float]]:
-        """Social keep-out discs (x, y, hard, soft) [m] for the plan: around every tracked person a cost ramp out to
-        person_keepout, a hard core of the robot radius plus a body; the person being detoured gets a hard core out
-        to the controller's stop radius. A core never reaches the robot (a plan may not start inside it)."""
-        cfg, stop = self.cfg, self.controller.cfg.person_stop_radius
-        out = []
-        for px, py in ctx.persons:
-            gap = math.hypot(px - ctx.pose.x, py - ctx.pose.y)
-            if gap > KEEPOUT_RANGE:
-                continue
-            around = self.detour is not None and math.hypot(px - self.detour[0], py - self.detour[1]) < KEEPOUT_FOLLOW
-            hard = min(stop + KEEPOUT_GAP if around else ctx.radius + PERSON_BODY, gap - KEEPOUT_GAP)
-            soft = max(cfg.person_keepout, hard + KEEPOUT_GAP)
-            out.append((px, py, max(hard, 0.0), soft))
-        return out
-
-    def _forget_detour(self, ctx: NavContext) -> None:
-        """Drop the way around once its person has walked off (no person near where they stood)."""
-        if self.detour is not None and not any(
-            math.hypot(px - self.detour[0], py - self.detour[1]) < KEEPOUT_FOLLOW for px, py in ctx.persons
-        ):
-            self.detour = None
 
     def _watchdog(self, t: float, ctx: NavContext) -> Outcome | Twist | None:
         """No progress toward the goal for watchdog_time, whatever the cause → one recovery, then fail."""
@@ -272,19 +230,3 @@ class NavigateBehaviour(Behaviour):
         self._state = f"recovering ({kind.name}: {reason})"
         self.path = None
         return Twist()
-
-
-GOAL_SLACK = 0.02  # [m] beyond the controller's xy tolerance (the robot coasts a little after the last command)
-WAIT_RESET_PROGRESS = 1.0  # [m] closer to the goal than when the wait began: the person wait starts over
-KEEPOUT_GAP = 0.05  # [m] a person's hard keep-out core stays this far short of the robot (a plan starts outside it)
-KEEPOUT_FOLLOW = 0.3  # [m] the way around a person is kept while a person is this close to where they stood
-PERSON_NO_PATH = 2.0  # [m] no path while a tracked person is this close: they may be what blocks the way
-KEEPOUT_RANGE = 8.0  # [m] persons farther than this from the robot get no keep-out in its plan
-PERSON_BODY = 0.2  # [m] a person's radius at the lidar's height (legs, a walker), beside the robot's radius
-
-
-def _nearest(ctx: NavContext) -> tuple[float, float] | None:
-    """The tracked person nearest to the robot (the one the controller waits for)."""
-    if not ctx.persons:
-        return None
-    return min(ctx.persons, key=lambda p: math.hypot(p[0] - ctx.pose.x, p[1] - ctx.pose.y))
