@@ -46,10 +46,10 @@ from mobika_server.planning.approach import (
     EPS,
     TIE,
     ApproachConfig,
-    line_of_sight,
     plan_approach,
     sectors,
 )
+from mobika_server.planning.sight import line_of_sight
 from mobika_server.planning.wavefront import Wavefront
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -14,7 +14,8 @@ from mobika_server.mapping.costmap import LayeredCostmap
 from mobika_server.mapping.costmap_grid import Costmap
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
-from mobika_server.planning.approach import ApproachConfig, line_of_sight, plan_approach
+from mobika_server.planning.approach import ApproachConfig, plan_approach
+from mobika_server.planning.sight import line_of_sight
 from mobika_server.sim.world import load_world
 
 FLAT = PACKAGE_ROOT / "config" / "worlds" / "flat.toml"

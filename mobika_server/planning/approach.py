@@ -9,15 +9,13 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy.ndimage import label
 
 from mobika_server.config_base import Section
 from mobika_server.geometry import wrap_angle, wrap_angles
 from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, Costmap
 from mobika_server.messages import Pose2D
+from mobika_server.planning.sight import line_of_sight
 from mobika_server.planning.wavefront import Wavefront, path_lengths, step_lengths
-
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 POSTURES = ("standing", "sitting", "lying")
 NO_FREE_CELL = "no free cell in the search area"
@@ -295,54 +293,6 @@ def plan_approach(
         goal, reason, person, posture, geo.center, rows, cols, x, y, r, alpha, c_cm, c_path, c_dist, c_angle, total,
         np.where(reached, length, np.inf), reached, visible, best, area, limit, searched, passes,
     )
-
-
-def line_of_sight(
-    view: np.ndarray,
-    resolution: float,
-    origin: tuple[float, float],
-    rows: np.ndarray,
-    cols: np.ndarray,
-    center: tuple[float, float],
-    cfg: ApproachConfig,
-    feet: tuple[float, float] | None = None,
-) -> np.ndarray:
-    """For each cell (rows, cols): True if the segment from its centre to ``center`` (x, y) [m] crosses no blocking
-    cell of ``view`` farther than view_ignore_radius from the centre (nor within view_feet_radius of ``feet``
-    (x, y) [m], a seated person's feet, if given). Blocking cells are those of 8-connected
-    patches of at least view_min_area, measured in a window reaching one r_max past the cells (a patch running on
-    beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every quarter cell
-    along each segment, gathered from the mask at once."""
-    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
-    h, w = view.shape
-    cc = (center[0] - origin[0]) / resolution - 0.5  # the centre in (fractional) cell-index coordinates
-    cr = (center[1] - origin[1]) / resolution - 0.5
-    pad = math.ceil(cfg.r_max / resolution) + 2
-    r0, r1 = max(int(min(rows.min(), cr)) - pad, 0), min(int(max(rows.max(), cr)) + pad + 1, h)
-    c0, c1 = max(int(min(cols.min(), cc)) - pad, 0), min(int(max(cols.max(), cc)) + pad + 1, w)
-    window = np.asarray(view[r0:r1, c0:c1], dtype=bool)
-    min_cells = cfg.view_min_area / (resolution * resolution)
-    if min_cells > 1.0 and window.any():
-        labels, n = label(window, structure=_EIGHT)
-        sizes = np.bincount(labels.ravel(), minlength=n + 1)
-        big = sizes >= min_cells
-        big[0] = False
-        window = big[labels]
-    dr, dc = cr - rows, cc - cols
-    length = np.hypot(dr, dc)
-    ignore = cfg.view_ignore_radius / resolution
-    steps = math.ceil(float(length.max(initial=0.0)) * 4.0) + 1
-    u = np.linspace(0.0, 1.0, steps)[None, :]
-    sr = rows[:, None] + dr[:, None] * u
-    sc = cols[:, None] + dc[:, None] * u
-    counted = (1.0 - u) * length[:, None] > ignore
-    if feet is not None:
-        fc = (feet[0] - origin[0]) / resolution - 0.5
-        fr = (feet[1] - origin[1]) / resolution - 0.5
-        counted &= np.hypot(sr - fr, sc - fc) > cfg.view_feet_radius / resolution
-    ir = np.clip(np.floor(sr + 0.5).astype(np.int64) - r0, 0, window.shape[0] - 1)
-    ic = np.clip(np.floor(sc + 0.5).astype(np.int64) - c0, 0, window.shape[1] - 1)
-    return ~(window[ir, ic] & counted).any(axis=1)
 
 
 def facing(x: float, y: float, center: tuple[float, float]) -> Pose2D:
