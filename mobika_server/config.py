@@ -82,8 +82,18 @@ class LidarConfig(Section):
     beams: int = Field(360, ge=16, le=4096)
     range_min: float = Field(0.15, ge=0, le=1.0, description="[m]")
     range_max: float = Field(12.0, gt=1, le=40, description="[m]")
+    baudrate: int | None = Field(
+        None, ge=9600, le=4000000,
+        description="[bit/s] serial line speed; default the device's (RPLIDAR A1/A2M8 115200, A2M12/A3 256000, LD06 230400)",
+    )
+    scan_mode: Literal["standard", "force"] = Field(
+        "standard", description="RPLIDAR: legacy SCAN, or FORCE_SCAN (streams before the motor speed is stable)"
+    )
     mount: MountConfig = MountConfig(x=0.0, z=0.20)
-    stale_after: float = Field(0.5, gt=0, le=5, description="[s] drive stops when no scan arrived for this long")
+    stale_after: float = Field(
+        0.5, gt=0, le=5,
+        description="[s] drive stops when no scan arrived for this long, or for two of the lidar's own turns if longer",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> LidarConfig:

@@ -158,10 +158,10 @@ class AxisState:
 
 @dataclass(frozen=True, slots=True)
 class BumperState:
-    """The bumper contact switch."""
+    """The bumper contact switch; ``pressed`` None = unknown (the link to it failed or it was not read yet)."""
 
     stamp: float
-    pressed: bool
+    pressed: bool | None
 
 
 @dataclass(frozen=True, slots=True)

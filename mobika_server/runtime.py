@@ -111,6 +111,7 @@ class Robot(TaskCommands):
         self._loop: asyncio.AbstractEventLoop | None = None
         self._last_odom: Odometry | None = None
         self._last_scan: LaserScan | None = None
+        self._scan_arrived = 0.0  # [s] robot time the newest scan was published
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
         self.drive_lost_at: float | None = None
@@ -237,6 +238,8 @@ class Robot(TaskCommands):
     # ---- background jobs -------------------------------------------------------------------------
 
     def _publish(self, topic: str, msg: Any) -> None:
+        if topic == TOPIC_SCAN:
+            self._scan_arrived = self.clock.now()  # the gate measures lidar staleness from arrival
         self.hub.publish(topic, msg)
 
     async def _control_loop(self) -> None:
@@ -264,16 +267,17 @@ class Robot(TaskCommands):
         self.pose_history.add(self.epoch_now(), pose)
         self.costmap.update(pose, scan, self.hub.latest(TOPIC_DEPTH))
         inputs = GateInputs(
-            bumper_pressed=bool(bumper and bumper.pressed),
-            last_scan=scan.stamp if scan else None,
+            bumper_pressed=None if bumper is None else bumper.pressed,
+            last_scan=self._scan_arrived if scan else None,
             last_odom=odom.stamp if odom else None,
+            scan_period=scan.scan_time if scan else 0.0,
         )
         t = self.now()
         auto = None
         if not self._stopping and not self.gate.estop_latched and not self.gate.teleop_active(t):
             velocity = odom.twist if odom is not None else Twist()
             ctx = self.nav.context(
-                pose, velocity, self.localization.quality, inputs.bumper_pressed, 1.0 / self.cfg.server.control_rate
+                pose, velocity, self.localization.quality, bool(inputs.bumper_pressed), 1.0 / self.cfg.server.control_rate
             )
             ctx.persons = self.persons.positions()
             auto = self.tasks.step(t, ctx)

@@ -379,3 +379,40 @@ def test_build_lidar_takes_the_shared_options_from_the_lidar_section():
     assert isinstance(ld, Ld06Device) and ld.cfg.baudrate == 230400
     with pytest.raises(DeviceError):
         build_lidar(LidarConfig(backend="rplidar"), lambda topic, msg: None, Clock())
+
+
+def test_rplidar_on_a_pty_with_garbage_bursts_and_drifting_angles_has_no_holes(sim):
+    async def main():
+        emu = RplidarEmulator(sim, Clock(), rpm=420, rpm_wobble=0.03, garbage_every=2)
+        async with serving(emu):
+            rig = rplidar(sim, emu).start()
+            scans = await rig.scans_after(8)
+            health = rig.dev.health()
+            sent = emu.garbage_sent
+            await rig.stop()
+            return scans, health, sent
+
+    scans, health, sent = asyncio.run(main())
+    nulls = np.mean([np.isnan(s.ranges).mean() for s in scans])
+    assert nulls < 0.03  # 286 samples a turn into 360 beams: before hole filling ~21 % were nan
+    assert sent - 13 <= health["skipped_bytes"] <= sent and health["missed_starts"] == 0
+
+
+def test_lidar_baud_rate_and_scan_mode_come_from_the_lidar_section(sim):
+    lidar = LidarConfig(backend="rplidar", port="/dev/x", baudrate=256000, scan_mode="force")
+    dev = build_lidar(lidar, lambda topic, msg: None, Clock())
+    assert (dev.cfg.baudrate, dev.cfg.scan_mode) == (256000, "force")
+    with pytest.raises(DeviceError, match="scan_mode"):
+        build_lidar(lidar.model_copy(update={"backend": "ld06"}), lambda topic, msg: None, Clock())
+
+    async def main():
+        async with serving(RplidarEmulator(sim, Clock(), rpm=600, baudrate=230400)) as emu:
+            section = LidarConfig(backend="rplidar", port=emu.port, baudrate=230400, scan_mode="force")
+            options = RplidarConfig(**RP_FAST)
+            rig = Rig(lambda pub: build_lidar(section, pub, emu.clock, options)).start()
+            await rig.scans_after(1)
+            await rig.stop()
+            return emu.requests
+
+    requests = asyncio.run(main())
+    assert rp.CMD_FORCE_SCAN in requests and rp.CMD_SCAN not in requests

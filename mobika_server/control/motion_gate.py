@@ -21,13 +21,27 @@ class GateLimits:
     odom_stale: float = 0.5
 
 
+STALE_TURNS = 2.0  # a scan is stale after this many of the lidar's own turns without a new one (if > lidar_stale)
+
+
 @dataclass(frozen=True)
 class GateInputs:
-    """What the gate looks at each control period (stamps in robot time [s], None = never seen)."""
+    """What the gate looks at each control period (robot time [s], None = never seen).
 
-    bumper_pressed: bool
+    ``last_scan`` is when the newest scan *arrived* (not its first sample's stamp, a whole turn older) and
+    ``scan_period`` [s] the duration of that scan's turn (the device's own rate); ``bumper_pressed`` None means
+    the bumper state is unknown (not read since the drive connected): not a contact, but no motion either.
+    """
+
+    bumper_pressed: bool | None
     last_scan: float | None
     last_odom: float | None
+    scan_period: float = 0.0
+
+
+def lidar_stale_after(limit: float, scan_period: float) -> float:
+    """[s] how long after a scan arrived the lidar counts as stale: ``limit``, or STALE_TURNS turns if longer."""
+    return max(limit, STALE_TURNS * scan_period)
 
 
 def _clamp(v: float, limit: float) -> float:
@@ -107,14 +121,18 @@ class MotionGate:
             self._teleop = None
         source = "teleop"
         if self._teleop is None:
-            self._bumped = inputs.bumper_pressed
+            self._bumped = bool(inputs.bumper_pressed)
             if auto is None:
                 return Twist(), "idle"
             source = "task"
         if inputs.last_odom is None or t - inputs.last_odom > self.limits.odom_stale:
             return Twist(), "drive_stale"
-        if inputs.last_scan is None or t - inputs.last_scan > self.limits.lidar_stale:
+        if inputs.last_scan is None or t - inputs.last_scan > lidar_stale_after(
+            self.limits.lidar_stale, inputs.scan_period
+        ):
             return Twist(), "lidar_stale"
+        if inputs.bumper_pressed is None:
+            return Twist(), "bumper_unknown"
         cmd = self._teleop if source == "teleop" else auto
         cmd = Twist(
             _clamp(float(cmd.linear), self.limits.max_linear), _clamp(float(cmd.angular), self.limits.max_angular)

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
+
+WRAP_MARGIN = 8  # [samples] a wrap this close to a turn's first or last sample belongs to its start flag
+LONG_TURN = 1.6  # a turn with this many times the samples or duration of the last one lost turns in between
 
 
 @dataclass(frozen=True, slots=True)
@@ -17,6 +21,11 @@ class Revolution:
     ranges_m: np.ndarray
 
 
+def _wraps(a: np.ndarray) -> np.ndarray:
+    """Indices i where the angle drops by more than 180 deg from sample i - 1 (a new turn begins at i)."""
+    return np.flatnonzero(a[1:] < a[:-1] - 180.0) + 1
+
+
 class RevolutionAssembler:
     """Collects samples fed with their arrival time; emits each revolution once the next one begins.
 
@@ -24,7 +33,12 @@ class RevolutionAssembler:
 
     A revolution begins at a sample whose start flag is set (RPLIDAR ``S``), or, without flags, at a sample whose
     angle is more than 180 deg below the previous one (LD06). Samples before the first boundary are a partial
-    turn and dropped; so is a turn that grew beyond ``max_samples`` (a lost boundary), counted in ``overflows``.
+    turn and dropped. Turns are counted, never silently merged:
+
+    - ``missed_starts``: a flagged turn whose angle wrapped inside it lost its start flag; it is split at the wrap.
+    - ``lost_turns``: turns never published: a turn that grew beyond ``max_samples``, and the turns swallowed by
+      a revolution with ``LONG_TURN`` times the samples (a merge) or the duration (an outage) of the previous one;
+      such a revolution is dropped too, being no single turn.
     """
 
     def __init__(self, sample_period: float = 0.0, max_samples: int = 20000) -> None:
@@ -34,7 +48,10 @@ class RevolutionAssembler:
         self._count = 0
         self._t_start: float | None = None
         self._last_angle: float | None = None
+        self._typical: tuple[int, float] | None = None  # (samples, duration [s]) of the last turn
         self.overflows = 0
+        self.missed_starts = 0
+        self.lost_turns = 0
 
     def reset(self) -> None:
         """Drop the turn in progress (the stream was interrupted)."""
@@ -60,13 +77,14 @@ class RevolutionAssembler:
             t_cut = t - (n - 1 - int(c)) * self.sample_period
             self._append(a[lo:c], r[lo:c])
             if self._t_start is not None and self._count:
-                out.append(self._finish(t_cut))
+                out += self._finish(t_cut, flagged=starts is not None)
             self._angles, self._ranges, self._count = [], [], 0
             self._t_start = t_cut
             lo = int(c)
         self._append(a[lo:], r[lo:])
         if self._count > self.max_samples:
             self.overflows += 1
+            self.lost_turns += 1
             self._angles, self._ranges, self._count, self._t_start = [], [], 0, None
         return out
 
@@ -76,6 +94,31 @@ class RevolutionAssembler:
             self._ranges.append(r)
             self._count += len(a)
 
-    def _finish(self, t_end: float) -> Revolution:
+    def _finish(self, t_end: float, flagged: bool) -> list[Revolution]:
         t0 = self._t_start if self._t_start is not None else t_end
-        return Revolution(t0, t_end - t0, np.concatenate(self._angles), np.concatenate(self._ranges))
+        a, r = np.concatenate(self._angles), np.concatenate(self._ranges)
+        bounds = [0, len(a)]
+        if flagged:
+            inner = [int(i) for i in _wraps(a) if WRAP_MARGIN <= i <= len(a) - WRAP_MARGIN]
+            self.missed_starts += len(inner)
+            bounds = [0, *inner, len(a)]
+        per_sample = (t_end - t0) / len(a)
+        out = []
+        for lo, hi in pairwise(bounds):
+            rev = Revolution(t0 + lo * per_sample, (hi - lo) * per_sample, a[lo:hi], r[lo:hi])
+            if self._regular(hi - lo, rev.duration):
+                out.append(rev)
+        return out
+
+    def _regular(self, samples: int, duration: float) -> bool:
+        """False, and the turns it swallowed counted, for a revolution with LONG_TURN times the samples (a merge)
+        or the duration (bytes lost in between) of the previous one: it is no single turn."""
+        typical, self._typical = self._typical, (samples, duration)
+        if typical is None:
+            return True
+        n0, d0 = typical
+        ratio = max(samples / n0, duration / d0 if d0 > 0 else 0.0)
+        if ratio >= LONG_TURN:
+            self.lost_turns += max(1, round(ratio) - 1)
+            return False
+        return True

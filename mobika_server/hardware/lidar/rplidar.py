@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field
 
@@ -27,7 +27,9 @@ COMMAND_NAMES = {
 
 class RplidarConfig(SerialLidarConfig):
     baudrate: int = Field(115200, gt=0, description="[bit/s] A1, A2M8: 115200; A2M12, A3: 256000")
-    force_scan: bool = Field(False, description="FORCE_SCAN: stream even before the rotation speed is stable")
+    scan_mode: Literal["standard", "force"] = Field(
+        "standard", description="legacy SCAN, or FORCE_SCAN (streams even before the rotation speed is stable)"
+    )
     motor_dtr: bool = Field(True, description="switch the motor with DTR (A1 USB adapter: DTR low = motor on)")
     spin_up: float = Field(0.5, ge=0, le=5, description="[s] after motor on, before the first request")
     response_timeout: float = Field(1.0, gt=0, le=10, description="[s] for the answer to a request")
@@ -154,7 +156,7 @@ class RplidarDevice(SerialLidar):
         self.error = note
 
     async def _start_scan(self) -> None:
-        cmd = rp.CMD_FORCE_SCAN if self.cfg.force_scan else rp.CMD_SCAN
+        cmd = rp.CMD_FORCE_SCAN if self.cfg.scan_mode == "force" else rp.CMD_SCAN
         async with self.link.lock:
             self.link.discard_input()
             self.link.write_nowait(rp.encode_request(cmd))

@@ -292,16 +292,27 @@ def _decode(a: np.ndarray, starts: np.ndarray) -> NodeBatch:
     )
 
 
+MAX_STEP_Q6 = 15 * 64  # [1/64 deg] largest angle step between two nodes (A1-A3 in SCAN mode: < 2 deg)
+LOCK_NODES = 3  # consecutive consistent nodes needed to (re)gain sync
+
+
 class NodeStreamParser:
-    """Scan-node stream to NodeBatch: arbitrary chunks in; on a failed framing check it resyncs one byte on.
+    """Scan-node stream to NodeBatch: arbitrary chunks in, resync that drops only the bytes it skips.
+
+    A node is taken when it passes the framing checks and its angle follows the previous node's by less than
+    ``MAX_STEP_Q6`` (the device turns one way at a steady rate, so noise that happens to pass the framing checks
+    almost never also continues the angle sequence). Out of sync, the parser locks onto the first offset where
+    ``LOCK_NODES`` consecutive nodes pass both checks; bytes that cannot be decided yet wait for the next chunk.
 
     ``errors`` counts corrupt regions (each run of skipped bytes), ``skipped`` the bytes dropped, ``nodes`` the
-    nodes decoded. Vectorised: the checks run on every offset at once, aligned runs are taken whole.
+    nodes decoded. Vectorised: the checks run on every offset at once, consistent runs are taken whole.
     """
 
     def __init__(self) -> None:
         self._tail = b""
-        self._in_skip = False
+        self._synced = False
+        self._skipping = False  # inside a run of skipped bytes (it may span chunks)
+        self._last_q6: int | None = None
         self.nodes = 0
         self.errors = 0
         self.skipped = 0
@@ -309,7 +320,8 @@ class NodeStreamParser:
     def reset(self) -> None:
         """Forget a partial node (after the stream was interrupted by a request)."""
         self._tail = b""
-        self._in_skip = False
+        self._synced = self._skipping = False
+        self._last_q6 = None
 
     def feed(self, chunk: bytes) -> NodeBatch:
         buf = self._tail + chunk
@@ -319,32 +331,48 @@ class NodeStreamParser:
             self._tail = buf
             return _decode(a, np.zeros(0, dtype=np.int64))
         b0, b1, b2 = a[:m], a[1 : m + 1], a[2 : m + 2]
-        ok = (((b0 ^ (b0 >> 1)) & 1) == 1) & ((b1 & 1) == 1)
-        ok &= ((b2.astype(np.uint16) << 7) | (b1 >> 1)) < ANGLE_Q6_FULL
-        candidates = np.flatnonzero(ok)
+        q6 = (b2.astype(np.int64) << 7) | (b1 >> 1)
+        ok = (((b0 ^ (b0 >> 1)) & 1) == 1) & ((b1 & 1) == 1) & (q6 < ANGLE_Q6_FULL)
+        m5 = max(m - NODE_SIZE, 0)  # offsets whose successor node is available
+        link = ok[:m5] & ok[NODE_SIZE:m] & (np.mod(q6[NODE_SIZE:m] - q6[:m5], ANGLE_Q6_FULL) < MAX_STEP_Q6)
+        span = NODE_SIZE * (LOCK_NODES - 1)
+        lock = ok[: max(m - span, 0)].copy()
+        for j in range(0, span, NODE_SIZE):
+            lock &= link[j : j + len(lock)]
+        locks = np.flatnonzero(lock)
         runs: list[np.ndarray] = []
         p = 0
         while p < m:
-            k = _run_length(ok, p, m)
-            if k:
-                runs.append(np.arange(p, p + NODE_SIZE * k, NODE_SIZE))
-                p += NODE_SIZE * k
-                self._in_skip = False
+            if not self._synced:
+                j = int(np.searchsorted(locks, p))
+                q = int(locks[j]) if j < len(locks) else max(p, len(lock))
+                self._count_skip(q - p)
+                p = q
+                if j >= len(locks):
+                    break  # the rest cannot be decided before more bytes arrive
+                self._synced, self._last_q6, self._skipping = True, None, False
+            last = self._last_q6
+            if not ok[p] or (last is not None and (int(q6[p]) - last) % ANGLE_Q6_FULL >= MAX_STEP_Q6):
+                self._synced = False
                 continue
-            j = int(np.searchsorted(candidates, p + 1))
-            nxt = int(candidates[j]) if j < len(candidates) else m
-            self.errors += not self._in_skip
-            self._in_skip = True
-            self.skipped += nxt - p
-            p = nxt
+            k = 1 + _run_length(link, p, m5)
+            runs.append(np.arange(p, p + NODE_SIZE * k, NODE_SIZE))
+            p += NODE_SIZE * k
+            self._last_q6 = int(q6[p - NODE_SIZE])
         self._tail = buf[p:]
         starts = np.concatenate(runs) if runs else np.zeros(0, dtype=np.int64)
         self.nodes += len(starts)
         return _decode(a, starts)
 
+    def _count_skip(self, n: int) -> None:
+        if n > 0:
+            self.errors += not self._skipping
+            self._skipping = True
+            self.skipped += n
+
 
 def _run_length(ok: np.ndarray, p: int, m: int) -> int:
-    """Number of consecutive valid nodes at stride 5 from offset p (whole nodes before offset m only)."""
+    """Number of consecutive True entries of ``ok`` at stride 5 from offset p (offsets below m only)."""
     total, width = 0, 16
     while p < m:
         sub = ok[p : min(m, p + NODE_SIZE * width) : NODE_SIZE]

@@ -26,6 +26,10 @@ class RplidarEmulator(PtyEmulator):
 
     Any request ends a scan (as on the device). RESET reboots for ``reset_time`` [s], prints a boot banner and,
     unless the health state was set ``persistent``, clears it. In protection stop (health error) SCAN is ignored.
+
+    Like a real A1 the sample angles drift from turn to turn (samples per turn are not a whole number) and the
+    motor speed may wobble by ``rpm_wobble`` (relative amplitude of a ``wobble_period`` [s] sine). Line noise:
+    with ``garbage_every`` = n > 0, ``garbage_bytes`` random bytes precede the start node of every n-th turn.
     """
 
     def __init__(
@@ -39,6 +43,10 @@ class RplidarEmulator(PtyEmulator):
         reset_time: float = 0.02,
         quality: int = 47,
         link_dir: str | Path | None = None,
+        rpm_wobble: float = 0.0,
+        wobble_period: float = 1.7,
+        garbage_every: int = 0,
+        garbage_bytes: int = 13,
     ) -> None:
         if sample_rate * rp.NODE_SIZE * BITS_PER_BYTE > baudrate:
             raise ValueError(f"{sample_rate:.0f} samples/s do not fit into {baudrate} bit/s")
@@ -47,6 +55,12 @@ class RplidarEmulator(PtyEmulator):
         super().__init__(clock, "rplidar", link_dir)
         self.sim, self.rpm, self.sample_rate, self.baudrate = sim, rpm, sample_rate, baudrate
         self.info, self.reset_time, self.quality = info, reset_time, quality
+        if not 0.0 <= rpm_wobble < 0.5:
+            raise ValueError("rpm_wobble must lie in [0, 0.5)")
+        self.rpm_wobble, self.wobble_period = rpm_wobble, wobble_period
+        self.garbage_every, self.garbage_bytes = garbage_every, garbage_bytes
+        self._noise = np.random.default_rng(7)
+        self.garbage_sent = 0  # [bytes] of line noise injected
         self.health = rp.Health(rp.HEALTH_GOOD)
         self.persistent = False
         self.requests: list[int] = []
@@ -124,7 +138,7 @@ class RplidarEmulator(PtyEmulator):
             due = cap
         k = np.arange(self._emitted, self._emitted + due)
         self._emitted += due
-        phase = k * (self.rpm / 60.0) / self.sample_rate  # [revolutions]
+        phase = self._phase(k / self.sample_rate)  # [revolutions]
         rev = np.floor(phase).astype(np.int64)
         angle = (phase - rev) * 360.0
         start = rev != np.concatenate(([self._rev], rev[:-1]))
@@ -137,7 +151,24 @@ class RplidarEmulator(PtyEmulator):
         q2 = np.where(finite, np.clip(np.round(np.where(finite, ranges, 0.0) * 4000.0), 1, 0xFFFF), 0)
         quality = np.where(finite, self.quality, 0)
         q6 = np.round(angle * 64.0).astype(np.int64) % rp.ANGLE_Q6_FULL
-        return rp.encode_nodes(start, quality, q6, q2)
+        wire = rp.encode_nodes(start, quality, q6, q2)
+        if self.garbage_every <= 0:
+            return wire
+        noisy = np.flatnonzero(start & (rev % self.garbage_every == 0))
+        parts, lo = [], 0
+        for i in noisy:
+            parts += [wire[lo : i * rp.NODE_SIZE], self._noise.integers(0, 256, self.garbage_bytes, np.uint8).tobytes()]
+            lo = i * rp.NODE_SIZE
+            self.garbage_sent += self.garbage_bytes
+        return b"".join(parts) + wire[lo:]
+
+    def _phase(self, t: np.ndarray) -> np.ndarray:
+        """Turns made [revolutions] t [s] after SCAN: rpm/60 · t, plus the integral of the speed wobble."""
+        f = self.rpm / 60.0
+        if not self.rpm_wobble:
+            return t * f
+        w = 2.0 * np.pi / self.wobble_period
+        return f * (t + self.rpm_wobble * (1.0 - np.cos(w * t)) / w)
 
     def _scan_for(self, rev: int) -> LaserScan:
         """The simulated scan this revolution samples (one ray cast per turn)."""

@@ -147,5 +147,6 @@ class SerialLidar(LidarDevice):
             "scans": self.scans,
             "last_scan_at": self.last_scan_at,
             "bytes_in": self.link.bytes_in,
-            "lost_turns": self.assembler.overflows,
+            "lost_turns": self.assembler.lost_turns,
+            "missed_starts": self.assembler.missed_starts,
         }
