@@ -144,10 +144,10 @@ class PointCloud:
 
 @dataclass(frozen=True, slots=True)
 class AxisState:
-    """The tablet axis: height of the tablet carriage [m] above its lower limit reference."""
+    """The tablet axis: height of the tablet carriage [m] above its lower limit reference (None = unknown)."""
 
     stamp: float
-    height: float
+    height: float | None
     target: float | None
     homed: bool
     moving: bool

@@ -20,7 +20,7 @@ from mobika_server.config import AxisConfig, load_config
 from mobika_server.errors import DeviceError
 from mobika_server.hardware.axis.config import GrblConfig
 from mobika_server.hardware.axis.emulator import GrblEmulator
-from mobika_server.hardware.axis.grbl import GrblAxis
+from mobika_server.hardware.axis.grbl import AxisRefused, GrblAxis
 from mobika_server.hardware.sim_backends import SimPhysics
 from mobika_server.messages import AxisState
 from mobika_server.sim.simulator import Simulator
@@ -58,12 +58,13 @@ class Rig:
 
 
 @contextlib.asynccontextmanager
-async def rig(tmp_path: Path, **emu_kw: Any) -> AsyncIterator[Rig]:
+async def rig(tmp_path: Path, grbl: dict | None = None, **emu_kw: Any) -> AsyncIterator[Rig]:
     cfg = load_config(write_sim_config(tmp_path, extra=AXIS))
     sim = Simulator.from_config(cfg)
     clock = Clock()
     emu = GrblEmulator(sim, clock, z_at_min=Z_AT_MIN, **emu_kw)
-    gcfg = GrblConfig(port=emu.port, z_at_min=Z_AT_MIN, banner_timeout=0.2, reply_timeout=0.3, status_timeout=0.5)
+    fast = {"banner_timeout": 0.2, "reply_timeout": 0.3, "status_timeout": 0.5, **(grbl or {})}
+    gcfg = GrblConfig(port=emu.port, z_at_min=Z_AT_MIN, **fast)
     r = Rig(sim, emu, None, cfg.axis)  # type: ignore[arg-type]
     r.axis = GrblAxis(lambda t, m: r.states.append(m), gcfg, cfg.axis.min_height, cfg.axis.max_height, clock)
     background = [asyncio.create_task(emu.run()), asyncio.create_task(SimPhysics(sim, clock, 0.01).run())]
@@ -108,7 +109,9 @@ def test_moving_before_homing_is_a_fault_not_a_motion(tmp_path: Path) -> None:
             r.start()
             await r.until(lambda: r.axis.connected and r.axis.grbl_state is not None)
             assert r.axis.grbl_state.state == "Alarm"  # GRBL's homing lock after power-up
-            await r.axis.move_to(0.3)
+            assert r.axis.state().height is None and r.states[-1].height is None  # unknown, not made up
+            with pytest.raises(AxisRefused, match="not homed"):
+                await r.axis.move_to(0.3)
             assert r.axis.fault == "not homed" and r.states[-1].fault == "not homed"
             assert not any(line.startswith(b"$J") for line in r.lines())
             assert b"$X" not in r.lines()  # never unlocked without homing
@@ -227,6 +230,76 @@ def test_silent_controller_is_a_lost_link(tmp_path: Path) -> None:
     asyncio.run(main())
 
 
+
+
+def test_a_hard_limit_keeps_its_cause_while_grbl_is_silent_and_homing_recovers(tmp_path: Path) -> None:
+    async def main() -> None:
+        async with rig(tmp_path) as r:
+            r.start()
+            await r.homed()
+            await r.axis.move_to(0.4)
+            r.emu.hard_limit()
+            await r.until(lambda: r.axis.fault is not None)
+            await asyncio.sleep(1.5)  # three status timeouts of GRBL's critical-event silence
+            assert r.axis.fault.startswith("ALARM:1 (hard limit") and r.axis.status == "alarm"
+            assert not r.task.done() and r.axis.health()["awaiting_reset"]  # not "no status report", no restart
+            assert r.axis.state().height is None
+            with pytest.raises(AxisRefused, match="ALARM:1"):
+                await r.axis.move_to(0.2)
+            await r.axis.home(wait=True)  # soft reset, then $H
+            assert r.axis.homed and r.axis.fault is None and not r.task.done()
+
+    asyncio.run(main())
+
+
+@pytest.mark.parametrize("code", [8, 9])
+def test_a_failed_homing_cycle_keeps_its_alarm_not_a_reset_unexpectedly(tmp_path: Path, code: int) -> None:
+    async def main() -> None:
+        async with rig(tmp_path, homing_fail=code) as r:
+            r.start()
+            await r.until(lambda: r.axis.connected)
+            with pytest.raises(DeviceError, match=f"ALARM:{code}"):
+                await r.axis.home(wait=True)
+            await asyncio.sleep(0.3)  # GRBL's welcome after its own reset has arrived
+            assert r.axis.fault.startswith(f"ALARM:{code} (homing failed") and "unexpectedly" not in r.axis.fault
+            assert not r.task.done() and r.axis.state().height is None
+
+    asyncio.run(main())
+
+
+def test_homing_timeout_comes_from_the_boards_settings_and_does_not_restart_the_device(tmp_path: Path) -> None:
+    async def main() -> tuple[float, float, str]:
+        async with rig(tmp_path, seek_rate=500.0) as r:
+            r.start()
+            await r.until(lambda: r.axis.connected and 132 in r.axis.settings)
+            derived = r.axis.homing_timeout
+        async with rig(tmp_path, grbl={"homing_timeout": 1.1}) as r:
+            r.sim._axis.height = 0.85
+            r.sim._axis.cfg = r.sim._axis.cfg.model_copy(update={"speed": 0.2})  # 4.25 s down to the switch
+            r.start()
+            await r.until(lambda: r.axis.connected)
+            await r.axis.home()
+            await r.until(lambda: r.axis.fault is not None and "ALARM:6" in r.axis.fault, 5.0)
+            await asyncio.sleep(0.8)  # more than the status timeout after the abort
+            assert not r.task.done() and r.axis.status == "alarm"
+            return derived, r.axis.homing_timeout, r.axis.fault
+
+    derived, configured, fault = asyncio.run(main())
+    assert derived == pytest.approx(1.25 * (1.5 * 850 / 500 * 60 + 2 * 5 * 1 / 25 * 60 + 1 / 500 * 60))
+    assert configured == 1.1 and fault.startswith("homing did not finish within 1.1 s: ALARM:6")
+
+
+def test_a_move_grbl_refuses_raises_its_reason(tmp_path: Path) -> None:
+    async def main() -> None:
+        async with rig(tmp_path) as r:
+            r.start()
+            await r.homed()
+            r.emu.axis = r.emu.axis.model_copy(update={"max_height": 0.3})  # the board's travel is shorter
+            with pytest.raises(AxisRefused, match=r"error:15 \(jog target exceeds machine travel\)"):
+                await r.axis.move_to(0.35)
+            assert r.axis.homed and not r.task.done()
+
+    asyncio.run(main())
 
 
 def test_emulator_speaks_grbl_byte_for_byte(tmp_path: Path) -> None:

@@ -93,3 +93,30 @@ def test_hil_robot_drives_scans_and_moves_its_tablet_and_survives_the_base_vanis
     assert out["idle_after_reconnect"] < 1e-3
     assert out["moves_on_request"] > 0.05
     assert math.isfinite(out["zero_delay"])
+
+
+def test_hil_put_axis_answers_409_with_grbls_refusal(tmp_path: Path) -> None:
+    import httpx
+    from conftest import auth
+
+    from mobika_server.api.app import create_app
+
+    cfg = hil_config(tmp_path)
+
+    async def main() -> tuple[bool, int, dict, int]:
+        app = create_app(cfg, robot_factory=lambda c: Robot(c, environ=TOKEN_ENV))
+        async with app.router.lifespan_context(app):
+            robot: Robot = app.state.robot
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://robot") as client:
+                homed = await wait_for(lambda: bool(robot.axis_state() and robot.axis_state().homed), 15.0)
+                emu = robot.backends.emulators.items["grbl"]
+                emu.axis = emu.axis.model_copy(update={"max_height": 0.5})  # the board's travel ends below 0.8 m
+                refused = await client.put("/api/v1/axis", json={"preset": "standing"}, headers=auth("operator"))
+                ok = await client.put("/api/v1/axis", json={"height": 0.3}, headers=auth("operator"))
+                return homed, refused.status_code, refused.json(), ok.status_code
+
+    homed, code, body, ok = asyncio.run(main())
+    assert homed and ok == 200
+    assert code == 409 and body["error"]["code"] == "conflict"
+    assert "error:15 (jog target exceeds machine travel)" in body["error"]["message"]

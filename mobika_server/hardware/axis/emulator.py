@@ -3,8 +3,11 @@
 Emulated: the welcome and homing lock after power-up and reset, realtime ``?``/``!``/``~``/0x85/0x18 picked out
 of the stream, ``$H`` (``ok`` once homed, lines queued meanwhile, ``?`` ignored while homing as GRBL does),
 ``$X``, ``$J=`` jogs and G0/G1 moves with GRBL's errors (8: not idle, 9: locked in alarm, 15: beyond travel,
-16/20/22/26: bad commands), ALARM:3/6 on a reset during motion/homing. The simulator sets the speed (the feed
-word is ignored) and refuses to move an unhomed axis, so a jog after ``$X`` without homing answers error:9.
+16/20/22/26: bad commands), ALARM:3/6 on a reset during motion/homing, ``$$`` with the settings of a Z axis
+homing to min. Faults on demand: :meth:`hard_limit` (ALARM:1, then the critical-event lock: silent, even to
+``?``, until a soft reset) and ``homing_fail`` (ALARM:8/9 after ``homing_fail_after`` [s] of homing, then GRBL
+resets itself and greets again). The simulator sets the speed (the feed word is ignored) and refuses to move an
+unhomed axis, so a jog after ``$X`` without homing answers error:9.
 """
 
 from __future__ import annotations
@@ -44,12 +47,23 @@ class GrblEmulator(PtyEmulator):
         boot_delay: float = 0.0,
         version: str = "1.1h",
         name: str = "mobika-axis",
+        homing_fail: int | None = None,
+        homing_fail_after: float = 0.2,
+        seek_rate: float = 500.0,
     ) -> None:
         super().__init__(clock, name)
         self.baudrate = 115200
         self.sim, self.axis = sim, sim.cfg.axis
         self.z_at_min, self.homing_lock, self.homing_enabled = z_at_min, homing_lock, homing_enabled
         self.boot_delay, self.version = boot_delay, version
+        self.homing_fail, self.homing_fail_after = homing_fail, homing_fail_after
+        self.critical = False  # a hard/soft limit: everything but a soft reset is ignored
+        self._homing_since = 0.0
+        travel = (self.axis.max_height - self.axis.min_height) * 1000.0
+        self.settings = {
+            20: 1.0, 21: 1.0, 22: 1.0 if homing_enabled else 0.0, 23: 4.0, 24: 25.0, 25: seek_rate, 26: 250.0,
+            27: 1.0, 112: 5000.0, 122: 100.0, 132: travel,
+        }
         self.alarm = homing_lock and homing_enabled
         self.homing = False
         self.hold: int | None = None
@@ -69,6 +83,7 @@ class GrblEmulator(PtyEmulator):
         """Power-up: locked in alarm when homing is enabled (HOMING_INIT_LOCK), welcome after the bootloader."""
         self._booted_at = self.clock.now()
         self.alarm = self.homing_lock and self.homing_enabled
+        self.critical = False
         self._stop_all()
         self._welcome_due = self.boot_delay > 0.0
         if not self._welcome_due:
@@ -90,7 +105,15 @@ class GrblEmulator(PtyEmulator):
         if self.alarm:
             self._say("[MSG:'$H'|'$X' to unlock]")
 
+    def hard_limit(self) -> None:
+        """A limit switch tripped outside homing: stop dead, ALARM:1, and wait for a soft reset (GRBL 1.1)."""
+        self._stop_all()
+        self.alarm = self.critical = True
+        self._say("ALARM:1")
+        self._say("[MSG:Reset to continue]")
+
     def _soft_reset(self) -> None:
+        self.critical = False
         if self.homing:
             self._stop_all()
             self.alarm = True
@@ -110,6 +133,10 @@ class GrblEmulator(PtyEmulator):
 
     def receive(self, data: bytes) -> None:
         if self._booting():
+            return
+        if self.critical:
+            if 0x18 in data:
+                self._soft_reset()
             return
         for byte in data:
             if byte == 0x3F or byte == 0x21 or byte == 0x7E or byte == 0x18 or byte >= 0x80:
@@ -183,8 +210,13 @@ class GrblEmulator(PtyEmulator):
             if self.state() not in ("Idle", "Alarm"):
                 return 8
             self.hold, self.motion, self.homing = None, None, True
+            self._homing_since = self.clock.now()
             self.sim.axis_home()
             return None
+        if line == "$$":
+            for key, value in sorted(self.settings.items()):
+                self._say(f"${key}={value:.3f}" if key not in (20, 21, 22, 23) else f"${key}={value:.0f}")
+            return 0
         if line == "$X":
             if self.alarm:
                 self.alarm = False
@@ -260,7 +292,12 @@ class GrblEmulator(PtyEmulator):
         if self._welcome_due and not self._booting():
             self._welcome_due = False
             self._welcome()
-        if self.homing:
+        if self.homing and self.homing_fail is not None and self.clock.now() - self._homing_since > self.homing_fail_after:
+            self._stop_all()
+            self.alarm = True
+            self._say(f"ALARM:{self.homing_fail}")
+            self._welcome()  # GRBL resets itself after a failed homing cycle
+        elif self.homing:
             st = self.sim.axis_state()
             if st.homed and not st.moving:
                 self.homing, self.alarm = False, False

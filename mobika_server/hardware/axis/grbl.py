@@ -1,9 +1,13 @@
 """The tablet axis on GRBL 1.1: status polling, homing, jog moves in metres, halt; faults never crash it.
 
 Safety choices: ``$X`` (unlock without homing) is never sent; an alarm (or a reset of the board, which
-every reconnect of an Arduino-based GRBL is) means the position is unknown and only ``$H`` makes the axis
-usable again. Moves are jogs (``$J=``), so a halt is a jog cancel (0x85) that keeps the position; homing is
-halted by a soft reset (GRBL then raises ALARM:6).
+every reconnect of an Arduino-based GRBL is) means the position is unknown (height None) and only ``$H`` makes
+the axis usable again. Moves are jogs (``$J=``), so a halt is a jog cancel (0x85) that keeps the position; homing
+is halted by a soft reset (GRBL then raises ALARM:6).
+
+An alarm keeps its cause as the fault: after ALARM:3 and the homing alarms 6-9 GRBL resets itself and greets
+again (that greeting is expected, not "reset unexpectedly"); after ALARM:1/2 (hard/soft limit, a critical event)
+it is silent until a soft reset, so status reports are not expected then and the link is not declared lost.
 """
 
 from __future__ import annotations
@@ -14,11 +18,11 @@ from collections import deque
 from typing import Any
 
 from ...clock import Clock
-from ...errors import DeviceError
+from ...errors import DeviceError, MobikaError
 from ...messages import AxisState
 from ..interfaces import TOPIC_AXIS, AxisDevice, Publish
 from ..serial.link import SerialLink
-from .config import GrblConfig
+from .config import DEFAULT_HOMING_TIMEOUT, GrblConfig, homing_time_bound
 from .grbl_codec import (
     FEED_HOLD,
     JOG_CANCEL,
@@ -31,17 +35,26 @@ from .grbl_codec import (
     GrblMessage,
     GrblParseError,
     Ok,
+    Other,
     Status,
     encode_home,
     encode_jog_absolute,
+    encode_view_settings,
     height_from_z,
     parse_line,
+    parse_setting,
     z_from_height,
 )
 from .grbl_messages import alarm_text, error_text
 
 log = logging.getLogger(__name__)
 Reply = Ok | GrblError
+CRITICAL_ALARMS = frozenset({1, 2})  # hard and soft limit: GRBL blocks everything until a soft reset
+RESETTING_ALARMS = frozenset({3, 6, 7, 8, 9})  # GRBL resets itself after these and prints its welcome
+
+
+class AxisRefused(MobikaError):
+    """The axis cannot carry out a request now: not homed, or GRBL refused it (``error:N``, with its meaning)."""
 
 
 class GrblAxis(AxisDevice):
@@ -70,6 +83,7 @@ class GrblAxis(AxisDevice):
         self._flush_on_hold = False
         self._abort_reason: str | None = None
         self._ready = False
+        self.settings: dict[int, float] = {}  # GRBL's $N settings as read with '$$' at connect
 
     # ---- state -------------------------------------------------------------------------------
 
@@ -79,10 +93,18 @@ class GrblAxis(AxisDevice):
         return self._ready and self._link is not None and self._link.is_open
 
     @property
+    def homing_timeout(self) -> float:
+        """[s] ``[grbl] homing_timeout``, else derived from the board's settings, else the default."""
+        if self.cfg.homing_timeout is not None:
+            return self.cfg.homing_timeout
+        bound = homing_time_bound(self.settings)
+        return DEFAULT_HOMING_TIMEOUT if bound is None else bound
+
+    @property
     def height(self) -> float | None:
-        """Carriage height [m] from the last status report."""
+        """Carriage height [m] from the last status report; None while not homed (machine Z means nothing then)."""
         st = self.grbl_state
-        z = st.machine_z(self._wco) if st is not None else None
+        z = st.machine_z(self._wco) if st is not None and self.homed else None
         return None if z is None else height_from_z(z, self.cfg.z_at_min, self.min_height)
 
     def state(self) -> AxisState:
@@ -92,7 +114,7 @@ class GrblAxis(AxisDevice):
         here = h if h is not None else self.min_height
         return AxisState(
             stamp=self.clock.now(),
-            height=here,
+            height=h,
             target=self.target,
             homed=self.homed,
             moving=self.homing or (st is not None and st.moving) or self.target is not None or self._stale(),
@@ -124,6 +146,8 @@ class GrblAxis(AxisDevice):
             "connected": self.connected,
             "grbl_state": None if st is None else st.state,
             "homed": self.homed,
+            "homing_timeout_s": round(self.homing_timeout, 1),
+            "awaiting_reset": self._needs_reset,
         }
 
     # ---- connection --------------------------------------------------------------------------
@@ -157,6 +181,7 @@ class GrblAxis(AxisDevice):
                 )
         self.status, self._ready = "ok", True
         self._status_at = self.clock.now()
+        await self._read_settings()
         link.write_nowait(STATUS_QUERY)
         if self._home_requested:
             await self.home()
@@ -177,6 +202,19 @@ class GrblAxis(AxisDevice):
         self._banner.clear()
         return True
 
+    async def _read_settings(self) -> None:
+        """``$$`` → :attr:`settings` (for the homing timeout); a board that refuses or stays silent keeps none."""
+        assert self._link is not None
+        fut = await self._send_line(encode_view_settings(), "settings")
+        deadline = self.clock.now() + self.cfg.reply_timeout
+        while not fut.done() and (left := deadline - self.clock.now()) > 0:
+            try:
+                self._handle(await self._link.readline(left / self.clock.scale))
+            except TimeoutError:
+                break
+        if not fut.done() or isinstance(fut.result(), GrblError):
+            log.warning("axis on %s: no settings from '$$'; homing timeout %g s", self.cfg.port, self.homing_timeout)
+
     async def _serve(self) -> None:
         assert self._link is not None
         link, cfg = self._link, self.cfg
@@ -187,9 +225,9 @@ class GrblAxis(AxisDevice):
             if now >= next_poll:
                 link.write_nowait(STATUS_QUERY)
                 next_poll = now + period
-            if self.homing and now - self._homing_since > cfg.homing_timeout:
-                self._abort_homing(f"homing did not finish within {cfg.homing_timeout:g} s")
-            if not self.homing and now - self._status_at > cfg.status_timeout:
+            if self.homing and now - self._homing_since > self.homing_timeout:
+                self._abort_homing(f"homing did not finish within {self.homing_timeout:g} s")
+            if not self.homing and not self._needs_reset and now - self._status_at > cfg.status_timeout:
                 raise DeviceError(f"grbl on {cfg.port}: no status report for {cfg.status_timeout:g} s")
             try:
                 line = await link.readline(max(next_poll - now, 0.001) / self.clock.scale)
@@ -236,8 +274,16 @@ class GrblAxis(AxisDevice):
             self.homed = self.homing = False
             self.target = None
             self.status = "alarm"
+            if msg.code in CRITICAL_ALARMS:
+                self._needs_reset = True
+            elif msg.code in RESETTING_ALARMS:
+                self._expect_reset = True  # its welcome follows: the alarm stays the cause
             reason, self._abort_reason = self._abort_reason, None
             self._set_fault(f"{reason}: {alarm_text(msg.code)}" if reason else alarm_text(msg.code))
+        elif isinstance(msg, Other):
+            setting = parse_setting(msg.text)
+            if setting is not None:
+                self.settings[setting[0]] = setting[1]
         elif isinstance(msg, Banner):
             self._on_banner(msg)
         elif isinstance(msg, Feedback) and msg.kind == "MSG":
@@ -289,6 +335,7 @@ class GrblAxis(AxisDevice):
     def _on_banner(self, msg: Banner) -> None:
         log.info("axis: GRBL %s (re)started on %s", msg.version, self.cfg.port)
         self._needs_reset = False
+        self._status_at = self.clock.now()  # a fresh start: status reports are due from now
         self._fail_pending("GRBL was reset")
         self.homing = False
         self.target = None
@@ -345,7 +392,7 @@ class GrblAxis(AxisDevice):
             await self._wait_homed()
 
     async def _wait_homed(self) -> None:
-        deadline = self.clock.now() + self.cfg.homing_timeout
+        deadline = self.clock.now() + self.homing_timeout
         while self.homing and self.clock.now() < deadline:
             self._status_event.clear()
             try:
@@ -359,19 +406,21 @@ class GrblAxis(AxisDevice):
         """Stop a homing cycle with a soft reset; GRBL answers ALARM:6 and its welcome."""
         self.homing = False
         self._abort_reason = reason
+        self._status_at = self.clock.now()  # GRBL was silent while homing: status reports are due from now
         self._set_fault(reason)
         if self._link is not None and self._link.is_open:
             self._expect_reset = True
             self._link.write_nowait(SOFT_RESET)
 
     async def move_to(self, height: float) -> None:
-        """Jog to ``height`` [m] (clamped); not homed or refused → AxisState.fault, DeviceError if unreachable."""
+        """Jog to ``height`` [m] (clamped); AxisRefused if not homed or GRBL refuses, DeviceError if unreachable."""
         self._require_link()
         if self.homing:
-            raise DeviceError(f"grbl on {self.cfg.port}: homing in progress")
+            raise AxisRefused("the tablet axis is homing: wait until it finished")
         if not self.homed:
-            self._set_fault("not homed")
-            return
+            cause = f" ({self.fault})" if self.fault and self.fault != "not homed" else ""
+            self._set_fault(self.fault or "not homed")
+            raise AxisRefused(f"the tablet axis is not homed{cause}: home it first")
         h = min(max(height, self.min_height), self.max_height)
         st = self.grbl_state
         if self.target is not None or (st is not None and st.moving):
@@ -385,7 +434,7 @@ class GrblAxis(AxisDevice):
         if isinstance(reply, GrblError):
             self.target = None
             self._set_fault(f"move refused: {error_text(reply.code)}")
-            return
+            raise AxisRefused(f"GRBL refused the move to {h:.3f} m: {error_text(reply.code)}")
         self.target, self._moved_at = h, self.clock.now()
         self._set_fault(None)
 

@@ -28,6 +28,7 @@ _STATE = re.compile(r"([A-Z][a-z]+)(?::([0-9]{1,2}))?")
 _CODE = re.compile(r"(error|ALARM):([0-9]{1,3})")
 _BANNER = re.compile(r"Grbl ([0-9]+\.[0-9]+[a-z]?) \['\$' for help\]")
 _FEEDBACK = re.compile(r"\[([A-Za-z0-9]+):(.*)\]")
+_SETTING = re.compile(r"\$([0-9]{1,3})=(-?[0-9]+(?:\.[0-9]*)?)")
 
 
 class GrblParseError(DeviceError):
@@ -117,6 +118,17 @@ def _feed(feed: float) -> str:
     if not (math.isfinite(feed) and feed > 0):
         raise ValueError("feed rate must be positive")
     return f"{feed:.0f}"
+
+
+def encode_view_settings() -> bytes:
+    """``$$``: GRBL prints every setting as ``$N=value`` lines, then ``ok`` (allowed in the alarm state too)."""
+    return b"$$\n"
+
+
+def parse_setting(text: str) -> tuple[int, float] | None:
+    """``$25=500.000`` → (25, 500.0); None for any other line."""
+    m = _SETTING.fullmatch(text.strip())
+    return None if m is None else (int(m.group(1)), float(m.group(2)))
 
 
 def encode_home() -> bytes:

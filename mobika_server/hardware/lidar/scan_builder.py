@@ -45,7 +45,7 @@ def fill_holes(out: np.ndarray, empty: np.ndarray, angles_rep: np.ndarray, range
     with np.errstate(invalid="ignore"):
         agree = np.isfinite(rl) & np.isfinite(rr) & (np.abs(rl - rr) <= np.maximum(AGREE_ABS, AGREE_REL * np.minimum(rl, rr)))
         w = np.where(d_left + d_right > 0, d_left / np.maximum(d_left + d_right, 1e-12), 0.5)
-    value = np.where(agree, rl + w * (rr - rl), np.where(np.isposinf(rl) & np.isposinf(rr), np.inf, np.nan))
+        value = np.where(agree, rl + w * (rr - rl), np.where(np.isposinf(rl) & np.isposinf(rr), np.inf, np.nan))
     out[np.flatnonzero(empty)] = np.where(near, value, np.nan)
 
 
