@@ -9,6 +9,7 @@ import os
 import termios
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -59,7 +60,7 @@ async def rig(tmp_path: Path, emu_kw: dict | None = None, **cfg_kw: Any) -> Asyn
     clock = Clock()
     emu_kw = {"boot_delay": 0.02, **(emu_kw or {})}
     emu = ArduinoEmulator(sim, clock, **emu_kw)
-    acfg = ArduinoConfig(port=emu.port, reset_wait=0.05, reply_timeout=0.1, **cfg_kw)
+    acfg = ArduinoConfig(port=emu.port, **{"reset_wait": 0.05, "reply_timeout": 0.1, **cfg_kw})
     r = Rig(sim, emu, None, clock)  # type: ignore[arg-type]
     r.dev = build_arduino(acfg, r.topics.__setitem__, clock, cfg.robot.wheel_radius, cfg.robot.wheel_base, 21.0, 29.4)
     background = [asyncio.create_task(emu.run()), asyncio.create_task(SimPhysics(sim, clock, 0.01).run())]
@@ -145,11 +146,14 @@ def test_port_vanishing_mid_motion_stops_and_reconnects(tmp_path: Path) -> None:
             assert r.dev.drive.status == "error" and r.dev.drive.health()["connected"] is False
             with pytest.raises(DeviceError):
                 await asyncio.wait_for(r.tasks["bumper"], 1.0)
-            assert r.topics["bumper"].pressed is True  # an unreadable bumper counts as pressed
+            assert r.topics["bumper"].pressed is None  # unreadable: unknown, not a contact
             r.emu.reappear()  # the same port name, a new pty (like udev's /dev/mobika-base)
             r.topics.clear()
-            r.start("drive", "bumper")  # what the supervisor does after its backoff
-            await r.until(lambda: "odom" in r.topics and "bumper" in r.topics)
+            r.start("drive")  # the drive's backoff ends first: the bridge reconnects
+            await r.until(lambda: "odom" in r.topics)
+            assert "bumper" not in r.topics or r.topics["bumper"].pressed is None
+            r.start("bumper")  # what the supervisor does after its backoff
+            await r.until(lambda: "bumper" in r.topics and r.topics["bumper"].pressed is not None)
             assert r.dev.drive.status == "ok" and r.topics["bumper"].pressed is False
             await r.dev.drive.set_velocity(0.2, 0.0)
             assert r.emu.targets == (22, 22)
@@ -179,10 +183,66 @@ def test_firmware_without_base_is_a_config_error(tmp_path: Path) -> None:
             with pytest.raises(ConfigError, match="USE_BASE"):
                 await asyncio.wait_for(r.tasks["drive"], 1.0)
             assert r.dev.drive.status == "error" and "USE_BASE" in r.dev.drive.error
+            assert "'Invalid Command' to 'e' (a base command)" in r.dev.drive.error
             await r.until(lambda: "battery" in r.topics)  # the board itself still serves the battery
             assert not r.tasks["battery"].done()
 
     asyncio.run(main())
+
+
+@pytest.mark.parametrize(
+    "lacks, command, meaning",
+    [("c", "c 4 0", "pin mode: make digital pin 4 (the bumper) an input"),
+     ("w", "w 4 1", "digital write: switch on the internal pull-up of pin 4")],
+)
+def test_a_refused_pin_setup_names_the_command_not_use_base(tmp_path: Path, lacks, command, meaning) -> None:
+    async def main() -> str:
+        async with rig(tmp_path, emu_kw={"lacks": lacks}) as r:
+            r.start("drive")
+            with pytest.raises(ConfigError) as err:
+                await asyncio.wait_for(r.tasks["drive"], 1.0)
+            return str(err.value)
+
+    message = asyncio.run(main())
+    assert f"'Invalid Command' to {command!r} ({meaning})" in message
+    assert "bumper_pullup = false" in message and "USE_BASE" not in message
+
+
+def test_a_hung_board_is_declared_once_within_the_hang_budget(tmp_path: Path) -> None:
+    """Three devices queue for a silent board: one fault after hang_timeout, not 2 x 0.2 s per device."""
+
+    async def main() -> tuple[BaseException | None, float, int, dict]:
+        async with rig(tmp_path, hang_timeout=0.2) as r:
+            r.start("drive", "bumper", "battery")
+            await r.until(lambda: "odom" in r.topics and "bumper" in r.topics and "battery" in r.topics)
+            await r.dev.drive.set_velocity(0.2, 0.0)
+            loop = asyncio.get_running_loop()
+            t0 = loop.time()
+            r.emu.set_silent(True)
+            await asyncio.wait({r.tasks["drive"]}, timeout=3.0)
+            elapsed = loop.time() - t0
+            await asyncio.wait(set(r.tasks.values()), timeout=3.0)
+            return r.tasks["drive"].exception(), elapsed, r.dev.bridge.faults, r.topics
+
+    err, elapsed, faults, topics = asyncio.run(main())
+    print(f"hung board detected by the drive after {elapsed:.3f} s (hang_timeout 0.2 s)")
+    assert isinstance(err, DeviceError) and "the board is hung: no reply for 0.2 s" in str(err)
+    assert faults == 1 and topics["bumper"].pressed is None
+
+
+def test_one_writer_sends_every_motor_command_once(tmp_path: Path) -> None:
+    async def main() -> list[tuple[float, bytes]]:
+        async with rig(tmp_path) as r:
+            r.start("drive", "bumper", "battery")
+            await r.until(lambda: "odom" in r.topics)
+            for i in range(120):  # a control loop at 50 Hz changing its command every other period
+                await r.dev.drive.set_velocity(0.05 * ((i // 2) % 4), 0.0)
+                await asyncio.sleep(0.02)
+            return r.m_commands()
+
+    sent = asyncio.run(main())
+    repeats = [b for (ta, a), (tb, b) in pairwise(sent) if a == b and tb - ta < 0.2]
+    assert len(sent) >= 55 and repeats == []  # a same command again is only the 0.25 s resend
 
 
 def test_bumper_and_battery_read_through_the_pins(tmp_path: Path) -> None:

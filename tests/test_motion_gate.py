@@ -121,3 +121,28 @@ def test_task_commands_are_clamped_and_stopped_by_stale_sensors() -> None:
     assert gate._out.linear <= LIMITS.max_linear
     assert gate.update(10.05, GateInputs(False, 9.0, 10.05), auto=Twist(0.2, 0.0)) == Twist()
     assert gate.mode == "lidar_stale"
+
+
+def test_an_unknown_bumper_holds_the_drive_without_latching_a_contact() -> None:
+    """After a drive reconnect the bumper is unknown until read: zero, but teleop resumes at the first read."""
+    gate = MotionGate(LIMITS)
+    gate.update(0.0, fresh(0.0))
+    gate.teleop(0.3, 0.0, 0.0)
+    assert gate.update(0.05, GateInputs(None, 0.05, 0.05)) == Twist() and gate.mode == "bumper_unknown"
+    gate.teleop(0.3, 0.0, 0.1)
+    assert gate.update(0.1, GateInputs(False, 0.1, 0.1)).linear > 0 and gate.mode == "teleop"
+
+
+def test_lidar_staleness_counts_from_arrival_and_the_lidars_own_turn() -> None:
+    gate = MotionGate(LIMITS)
+
+    def step(t: float, arrived: float, period: float) -> Twist:
+        gate.teleop(0.3, 0.0, t)
+        return gate.update(t, GateInputs(False, arrived, t, period))
+
+    step(0.4, 0.0, 0.18)
+    assert step(0.45, 0.0, 0.18).linear > 0  # arrived 0.45 s ago; an A1 at 5.5 Hz: the 0.5 s limit holds
+    assert step(0.55, 0.0, 0.18) == Twist() and gate.mode == "lidar_stale"
+    step(0.6, 0.0, 0.5)
+    assert step(0.7, 0.0, 0.5).linear > 0  # a 2 Hz lidar: two of its own turns
+    assert step(1.05, 0.0, 0.5) == Twist() and gate.mode == "lidar_stale"

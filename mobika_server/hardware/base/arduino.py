@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 from dataclasses import dataclass
 from typing import Any
@@ -37,10 +39,11 @@ log = logging.getLogger(__name__)
 ZERO = (0, 0)
 
 
-def no_base_error(port: str) -> ConfigError:
+def no_base_error(port: str, command: str) -> ConfigError:
+    """``Invalid Command`` to a base command ('e' encoders, 'm' motor speeds): firmware without USE_BASE."""
     return ConfigError(
-        f"arduino on {port}: the firmware answers 'Invalid Command' to 'e'/'m': it was built without base "
-        "control; enable USE_BASE (and its motor/encoder driver) in ROSArduinoBridge.ino and flash it again"
+        f"arduino on {port}: the firmware answers 'Invalid Command' to {command!r} (a base command): it was built "
+        "without base control; enable USE_BASE (and its motor/encoder driver) in ROSArduinoBridge.ino and flash it"
     )
 
 
@@ -69,7 +72,11 @@ class _OnBridge:
 
 
 class ArduinoDrive(_OnBridge, DriveDevice):
-    """Velocity commands as ``m L R`` (ticks per PID frame), odometry (topic ``odom``) from ``e``."""
+    """Velocity commands as ``m L R`` (ticks per PID frame), odometry (topic ``odom``) from ``e``.
+
+    One writer: only the loop in :meth:`run` sends ``m``; :meth:`set_velocity` stores the command and wakes it,
+    so a change goes out at once and never twice. A fault of the shared board wakes it too.
+    """
 
     def __init__(self, publish: Publish, bridge: ArduinoBridge, geometry: DriveGeometry, clock: Clock) -> None:
         super().__init__(publish)
@@ -78,10 +85,12 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         self._ticks = ZERO  # the command [ticks/frame] the board should follow
         self._sent: tuple[int, int] | None = None  # last command the board acknowledged
         self._sent_at = 0.0  # [s] robot time of that acknowledgement
-        self._fault: Exception | None = None
         self._running = False
         self._generation = -1  # the bridge connection this run() started on
+        self._wake = asyncio.Event()
+        self._acked = asyncio.Event()  # set whenever the board acknowledged a command
         bridge.attach(self)
+        bridge.on_fault(self._wake.set)
 
     @property
     def ticks(self) -> tuple[int, int]:
@@ -95,15 +104,19 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         return ticks_per_frame(left, g.tpm, g.pid_rate), ticks_per_frame(right, g.tpm, g.pid_rate)
 
     async def set_velocity(self, linear: float, angular: float) -> None:
-        """Command the base; sent at once when it changed (never raises: a dead link shows in run())."""
-        self._ticks = self.command_ticks(linear, angular)
-        if self._running and self.bridge.connected and self._ticks != self._sent:
-            try:
-                await self._send(self._ticks)
-            except InvalidCommandReply:
-                self._fault = no_base_error(self.bridge.cfg.port)
-            except DeviceError as err:
-                self._fault = err
+        """Command the base: run()'s loop sends a change at once; returns when the board acknowledged it (or
+        after ``hang_timeout``). Never raises: faults show in run()."""
+        ticks = self.command_ticks(linear, angular)
+        if ticks == self._ticks:
+            return
+        self._ticks = ticks
+        self._wake.set()
+        if self._running and self.bridge.connected:
+            with contextlib.suppress(TimeoutError):
+                async with asyncio.timeout(self.bridge.cfg.hang_timeout):
+                    while self._sent != ticks and self._ticks == ticks and self._running:
+                        self._acked.clear()
+                        await self._acked.wait()
 
     def _same_connection(self) -> None:
         if self._running and self.bridge.generation != self._generation:
@@ -113,6 +126,7 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         self._same_connection()
         await self.bridge.request(encode_motor_speeds(*ticks), parse_ok)
         self._sent, self._sent_at = ticks, self.clock.now()
+        self._acked.set()
 
     async def _read_odometry(self) -> None:
         self._same_connection()
@@ -120,7 +134,7 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         self.publish(TOPIC_ODOM, self.odometry.update(left, right, self.clock.now()))
 
     async def run(self) -> None:
-        self._fault, self._sent, self._ticks = None, None, ZERO
+        self._sent, self._ticks = None, ZERO
         try:
             await self._connect()
             self._generation = self.bridge.generation
@@ -129,7 +143,7 @@ class ArduinoDrive(_OnBridge, DriveDevice):
             self._running = True
             await self._loop()
         except InvalidCommandReply as err:
-            cfg_err = no_base_error(self.bridge.cfg.port)
+            cfg_err = no_base_error(self.bridge.cfg.port, err.command)
             self._failed(cfg_err)
             raise cfg_err from err
         except (DeviceError, ConfigError) as err:
@@ -144,17 +158,23 @@ class ArduinoDrive(_OnBridge, DriveDevice):
         period = 1.0 / cfg.odom_rate
         next_odom = self.clock.now() + period
         while True:
-            if self._fault is not None:
-                raise self._fault
+            self._wake.clear()
+            if not self.bridge.connected:
+                raise DeviceError(f"arduino on {cfg.port}: link lost ({self.bridge.error or 'closed'})")
             now = self.clock.now()
-            due = self._ticks != self._sent or (self._ticks != ZERO and now - self._sent_at >= cfg.resend_period)
-            if due:
-                await self._send(self._ticks)
+            ticks = self._ticks
+            if ticks != self._sent or (ticks != ZERO and now - self._sent_at >= cfg.resend_period):
+                await self._send(ticks)
             if now >= next_odom:
                 await self._read_odometry()
                 next_odom = max(next_odom + period, now)
             wake = min(next_odom, self._sent_at + cfg.resend_period if self._ticks != ZERO else next_odom)
-            await self.clock.sleep(min(max(wake - self.clock.now(), 0.0), period))
+            delay = min(max(wake - self.clock.now(), 0.0), period)
+            try:
+                async with asyncio.timeout(delay / self.clock.scale):
+                    await self._wake.wait()
+            except TimeoutError:
+                pass
 
     async def close(self) -> None:
         """Command zero if the board still answers, then release the port."""
@@ -170,15 +190,25 @@ class ArduinoDrive(_OnBridge, DriveDevice):
 
 
 class ArduinoBumper(_OnBridge, BumperDevice):
-    """The bumper switch via ``d PIN`` (topic ``bumper``); a lost link reads as pressed (fail-safe)."""
+    """The bumper switch via ``d PIN`` (topic ``bumper``).
+
+    Until the first read on a connection, and from the moment the board's link fails, the bumper is unknown
+    (``pressed`` None): the motion gate holds the drive without taking it for a contact, so motion resumes as
+    soon as it reads released after a reconnect.
+    """
 
     def __init__(self, publish: Publish, bridge: ArduinoBridge, clock: Clock) -> None:
         super().__init__(publish)
         self.bridge, self.clock = bridge, clock
         bridge.attach(self)
+        bridge.on_fault(self._unknown)
+
+    def _unknown(self) -> None:
+        self.publish(TOPIC_BUMPER, BumperState(self.clock.now(), None))
 
     async def run(self) -> None:
         cfg = self.bridge.cfg
+        self._unknown()
         try:
             await self._connect()
             while True:
@@ -188,7 +218,7 @@ class ArduinoBumper(_OnBridge, BumperDevice):
                 await self.clock.sleep(1.0 / cfg.bumper_rate)
         except DeviceError as err:
             self._failed(err)
-            self.publish(TOPIC_BUMPER, BumperState(self.clock.now(), True))
+            self._unknown()
             raise
 
     async def close(self) -> None:

@@ -25,7 +25,10 @@ class ReplyError(DeviceError):
 
 
 class InvalidCommandReply(ReplyError):
-    """The firmware answered ``Invalid Command`` (unknown letter, or a feature compiled out)."""
+    """The firmware answered ``Invalid Command`` (unknown letter, or a feature compiled out); ``command`` is what
+    it refused (filled in by whoever sent it)."""
+
+    command = ""
 
 
 def _command(letter: str, *args: int) -> bytes:

@@ -37,7 +37,12 @@ class ArduinoConfig(Section):
         0.25, gt=0.02, le=1.0, description="[s] a non-zero motor command is repeated (the firmware stops after 2 s)"
     )
     reset_wait: float = Field(2.0, ge=0, le=10, description="[s] the board resets when the port opens: wait this long")
-    reply_timeout: float = Field(0.2, gt=0, le=5, description="[s] longest wait for one reply line")
+    reply_timeout: float = Field(0.1, gt=0, le=5, description="[s] longest wait for one reply line (then one retry)")
+    hang_timeout: float = Field(
+        0.2, gt=0, le=5,
+        description="[s] the board is hung when no reply came for this long since a command was sent (whichever "
+        "device sent it: the drive, bumper and battery share the board)",
+    )
     probe_attempts: int = Field(3, ge=1, le=20, description="tries of the connect probe (the bootloader may eat one)")
     bumper_pin: int = Field(4, ge=0, le=69, description="digital pin of the bumper switch")
     bumper_active_low: bool = Field(True, description="the switch pulls the pin to GND when pressed")
@@ -52,6 +57,8 @@ class ArduinoConfig(Section):
     def _divider_reaches(self) -> ArduinoConfig:
         if self.adc_reference * self.divider_ratio < 1.0:
             raise ValueError("adc_reference · divider_ratio must cover at least 1 V")
+        if self.reply_timeout > self.hang_timeout:
+            raise ValueError("reply_timeout must not exceed hang_timeout")
         return self
 
 

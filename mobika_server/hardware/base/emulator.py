@@ -42,6 +42,7 @@ class ArduinoEmulator(PtyEmulator):
     so the driver's odometry should match ``sim.odometry()`` to within a tick. ``use_base=False`` is firmware
     built without ``USE_BASE``. ``boot_delay`` [s] is the bootloader after power-up: input is ignored.
     ``auto_stop`` [s] is the firmware's AUTO_STOP_INTERVAL; ``garble_replies`` turns the next replies into noise.
+    ``lacks`` names command letters a firmware variant does not have (answered ``Invalid Command``).
     """
 
     def __init__(
@@ -55,6 +56,7 @@ class ArduinoEmulator(PtyEmulator):
         encoder_start: tuple[int, int] = (0, 0),
         auto_stop: float = AUTO_STOP_INTERVAL,
         name: str = "mobika-base",
+        lacks: str = "",
     ) -> None:
         super().__init__(clock, name)
         self.sim, self.cfg = sim, cfg or ArduinoConfig()
@@ -64,6 +66,7 @@ class ArduinoEmulator(PtyEmulator):
         self.use_base, self.boot_delay = use_base, boot_delay
         self.encoder_start, self.auto_stop = encoder_start, auto_stop
         self.garble_replies = 0
+        self.lacks = frozenset(lacks)
         self.received: list[tuple[float, bytes]] = []  # (robot time [s], command line) for tests
         self.last_command = (0.0, 0.0)  # (linear [m/s], angular [rad/s]) last given to the simulator
         self.targets = (0, 0)  # [ticks/frame]
@@ -126,7 +129,9 @@ class ArduinoEmulator(PtyEmulator):
         cmd, argv = self._cmd, self._argv
         self.received.append((self.clock.now(), f"{cmd or ''} {argv[0]} {argv[1]}".strip().encode()))
         arg1, arg2 = atoi16(argv[0]), atoi16(argv[1])
-        if cmd is not None and cmd in _BASE_COMMANDS and self.use_base:
+        if cmd in self.lacks:
+            self._reply("Invalid Command")
+        elif cmd is not None and cmd in _BASE_COMMANDS and self.use_base:
             self._reply(self._base_command(cmd, arg1, arg2))
         elif cmd == "b":
             self._reply(f" {self.cfg.baudrate}")
