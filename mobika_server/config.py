@@ -70,13 +70,15 @@ class RobotConfig(Section):
 
 
 class DriveConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
     port: str | None = None
     baudrate: int = Field(57600, gt=0)
 
 
 class LidarConfig(Section):
-    backend: Literal["sim", "rplidar", "ld06"] = "sim"
+    backend: Literal["sim", "rplidar", "ld06", "none"] = Field(
+        "sim", description="'none': no lidar; the motion gate then does not wait for scans (teleop on a bench)"
+    )
     port: str | None = None
     rate: float = Field(10.0, ge=1, le=40, description="[Hz] revolutions per second")
     beams: int = Field(360, ge=16, le=4096)
@@ -120,7 +122,7 @@ class AxisPresets(Section):
 
 
 class AxisConfig(Section):
-    backend: Literal["sim", "grbl"] = "sim"
+    backend: Literal["sim", "grbl", "none"] = "sim"
     port: str | None = None
     min_height: NonNegative = Field(0.0, description="[m] carriage height at the lower limit switch")
     max_height: float = Field(0.85, gt=0, le=2.0, description="[m] travel to the upper limit switch")
@@ -141,7 +143,7 @@ class AxisConfig(Section):
 
 
 class BatteryConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
     capacity_wh: float = Field(360.0, gt=1, le=5000, description="[Wh]")
     v_empty: float = Field(21.0, gt=0, le=60, description="[V]")
     v_full: float = Field(29.4, gt=0, le=60, description="[V]")
@@ -155,7 +157,10 @@ class BatteryConfig(Section):
 
 
 class BumperConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
+
+
+DEVICE_SECTIONS = ("drive", "lidar", "camera", "axis", "battery", "bumper")
 
 
 class SimStart(Section):
@@ -238,15 +243,22 @@ class Config(Section):
     def data_dir(self) -> Path:
         return self.resolve(self.server.data_dir)
 
+    def hardware_devices(self) -> list[str]:
+        """The devices that talk to real hardware (not 'sim', not 'none', not emulated by ``[sim]``)."""
+        emulated = self.sim is not None and self.sim.emulate_devices
+        return [
+            name for name in DEVICE_SECTIONS
+            if getattr(self, name).backend not in ("sim", "none") and not (emulated and name != "camera")
+        ]
+
     @model_validator(mode="after")
     def _backends_consistent(self) -> Config:
-        sim_backends = [
-            name
-            for name in ("drive", "lidar", "camera", "axis", "battery", "bumper")
-            if getattr(getattr(self, name), "backend") == "sim"
-        ]
-        if sim_backends and self.sim is None:
-            raise ValueError(f"backend 'sim' used by [{', '.join(sim_backends)}] needs a [sim] section")
+        seeing = [name for name in ("lidar", "camera") if getattr(self, name).backend == "sim"]
+        if seeing and self.sim is None:
+            raise ValueError(
+                f"backend 'sim' of [{', '.join(seeing)}] needs a simulated world to see ([sim]); "
+                "use backend = 'none' for no device"
+            )
         return self
 
 

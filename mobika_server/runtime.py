@@ -89,7 +89,7 @@ class Robot(TaskCommands):
         self.gate = MotionGate(
             GateLimits(
                 r.max_linear, r.max_angular, r.max_linear_accel, r.max_angular_accel,
-                r.teleop_deadman, cfg.lidar.stale_after,
+                r.teleop_deadman, cfg.lidar.stale_after if cfg.lidar.backend != "none" else None,
             )
         )
         self.localization: EkfLocalizer | None = None
@@ -160,7 +160,10 @@ class Robot(TaskCommands):
             sv.spawn(f"device.{dev.name}", self._device_runner(dev))
         sv.spawn("control", self._control_loop)
         if self.backends.simulator is not None and cfg.sim.detector.enabled:
-            sv.spawn("sim.detector", self._sim_detector)
+            if cfg.hardware_devices():  # simulated persons must never reach a real robot's planners
+                log.warning("simulated person detector off: real devices %s", ", ".join(cfg.hardware_devices()))
+            else:
+                sv.spawn("sim.detector", self._sim_detector)
         sv.spawn("pose_saver", self._pose_saver)
         sv.spawn("loop_lag", self.lag.run)
         if cfg.axis.home_on_start:

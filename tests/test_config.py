@@ -27,7 +27,7 @@ def test_bundled_configs_validate() -> None:
         ("[sim]\n[robot]\nmax_linear = nan\n", "robot.max_linear"),
         ("[sim]\n[lidar]\nrange_min = 0.5\nrange_max = 0.4\n", "lidar.range_max"),
         ("[sim]\n[axis]\npresets = { standing = 3.0 }\n", "presets.standing = 3.0 m lies outside"),
-        ("[robot]\n", "backend 'sim' used by [drive, lidar, camera, axis, battery, bumper] needs a [sim] section"),
+        ("[robot]\n", "backend 'sim' of [lidar, camera] needs a simulated world to see ([sim])"),
         ("[sim\n", "not valid TOML"),
         ("[sim]\nbase_dir = '/'\n", "sim.base_dir: unknown option"),
         ("[telemetry]\nx = 1\n", "telemetry: unknown option"),

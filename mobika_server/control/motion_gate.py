@@ -17,7 +17,7 @@ class GateLimits:
     max_linear_accel: float
     max_angular_accel: float
     deadman: float
-    lidar_stale: float
+    lidar_stale: float | None  # None: the robot has no lidar, scans are not waited for
     odom_stale: float = 0.5
 
 
@@ -127,8 +127,9 @@ class MotionGate:
             source = "task"
         if inputs.last_odom is None or t - inputs.last_odom > self.limits.odom_stale:
             return Twist(), "drive_stale"
-        if inputs.last_scan is None or t - inputs.last_scan > lidar_stale_after(
-            self.limits.lidar_stale, inputs.scan_period
+        stale = self.limits.lidar_stale
+        if stale is not None and (
+            inputs.last_scan is None or t - inputs.last_scan > lidar_stale_after(stale, inputs.scan_period)
         ):
             return Twist(), "lidar_stale"
         if inputs.bumper_pressed is None:

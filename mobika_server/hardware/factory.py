@@ -10,7 +10,25 @@ from ..clock import Clock
 from ..config import Config
 from ..errors import DeviceError
 from .interfaces import Backends, Publish
-from .sim_backends import SimAxis, SimBattery, SimBumper, SimDepthCamera, SimDrive, SimLidar
+from .sim_backends import (
+    SimAxis,
+    SimBattery,
+    SimBumper,
+    SimDepthCamera,
+    SimDrive,
+    SimLidar,
+)
+from .standalone import (
+    ModelAxis,
+    ModelBattery,
+    ModelBumper,
+    ModelDrive,
+    NoAxis,
+    NoBattery,
+    NoBumper,
+    NoDrive,
+    NoLidar,
+)
 
 if TYPE_CHECKING:
     from .serial.pty import PtyEmulator
@@ -86,14 +104,11 @@ def build_backends(
         from .realsense import RealsenseCamera
 
         devices["camera"] = RealsenseCamera(publish, cfg.camera, clock)
-    if sim is not None:
-        devices.setdefault("drive", SimDrive(publish, sim, clock))
-        devices.setdefault("lidar", SimLidar(publish, sim, clock, cfg.lidar.rate))
-        if cfg.camera.backend == "sim":
-            devices.setdefault("camera", SimDepthCamera(publish, sim, clock, cfg.camera.rate))
-        devices.setdefault("axis", SimAxis(publish, sim, clock))
-        devices.setdefault("bumper", SimBumper(publish, sim, clock))
-        devices.setdefault("battery", SimBattery(publish, sim, clock))
+    for kind in ("drive", "lidar", "camera", "axis", "bumper", "battery"):
+        if kind not in devices:
+            dev = _simulated_or_absent(cfg, kind, publish, clock, sim)
+            if dev is not None:
+                devices[kind] = dev
     missing = [k for k in ("drive", "lidar", "axis", "bumper", "battery") if k not in devices]
     if missing:
         raise DeviceError(f"{cfg.source}: no backend for {', '.join(missing)}")
@@ -101,6 +116,32 @@ def build_backends(
         drive=devices["drive"], lidar=devices["lidar"], camera=devices.get("camera"), axis=devices["axis"],
         bumper=devices["bumper"], battery=devices["battery"], simulator=sim, emulators=emulators,
     )
+
+
+def _simulated_or_absent(cfg: Config, kind: str, publish: Publish, clock: Clock, sim: Any) -> Any:
+    """The device for ``[kind] backend`` = "none" or "sim": in the simulated world if there is one, else a
+    model of its own (lidar and camera need the world to see; the config validator ensures it is there)."""
+    backend = getattr(cfg, kind).backend
+    if backend == "none":
+        absent = {"drive": NoDrive, "lidar": NoLidar, "axis": NoAxis, "battery": NoBattery}
+        return None if kind == "camera" else NoBumper(publish, clock) if kind == "bumper" else absent[kind](publish)
+    if backend != "sim":
+        return None
+    if sim is not None:
+        if kind == "lidar":
+            return SimLidar(publish, sim, clock, cfg.lidar.rate)
+        if kind == "camera":
+            return SimDepthCamera(publish, sim, clock, cfg.camera.rate)
+        return {"drive": SimDrive, "axis": SimAxis, "bumper": SimBumper, "battery": SimBattery}[kind](publish, sim, clock)
+    if kind == "drive":
+        return ModelDrive(publish, cfg.robot, clock)
+    if kind == "axis":
+        return ModelAxis(publish, cfg.axis, clock)
+    if kind == "battery":
+        return ModelBattery(publish, cfg.battery, clock)
+    if kind == "bumper":
+        return ModelBumper(publish, clock)
+    raise DeviceError(f"{cfg.source}: [{kind}] backend = 'sim' needs a simulated world ([sim])")
 
 
 def _emulate(cfg: Config, sim: Any, clock: Clock, emulators: Emulators) -> dict[str, str]:

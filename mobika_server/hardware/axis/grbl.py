@@ -84,6 +84,7 @@ class GrblAxis(AxisDevice):
         self._abort_reason: str | None = None
         self._ready = False
         self.settings: dict[int, float] = {}  # GRBL's $N settings as read with '$$' at connect
+        self._dropped_before = 0  # [bytes] dropped unread by the links of earlier connections
 
     # ---- state -------------------------------------------------------------------------------
 
@@ -148,6 +149,7 @@ class GrblAxis(AxisDevice):
             "homed": self.homed,
             "homing_timeout_s": round(self.homing_timeout, 1),
             "awaiting_reset": self._needs_reset,
+            "dropped_bytes": self._dropped_before + (self._link.dropped if self._link is not None else 0),
         }
 
     # ---- connection --------------------------------------------------------------------------
@@ -247,6 +249,7 @@ class GrblAxis(AxisDevice):
         self.homing = False
         self.target = None
         if link is not None:
+            self._dropped_before += link.dropped
             await link.close()
 
     def _fail_pending(self, reason: str) -> None:

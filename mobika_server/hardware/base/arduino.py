@@ -68,6 +68,8 @@ class _OnBridge:
             "error": self.error,
             "port": self.bridge.cfg.port,
             "connected": self.bridge.connected,
+            "link_faults": self.bridge.faults,
+            "dropped_bytes": self.bridge.dropped_bytes,
         }
 
 

@@ -57,6 +57,7 @@ class ArduinoBridge:
         self._unanswered_since: float | None = None  # [s] loop time the oldest unanswered command was sent
         self._reply_owed = False  # a request was cancelled while its reply was on the way
         self.faults = 0
+        self._dropped_before = 0  # [bytes] dropped unread by the links of earlier connections
 
     def on_fault(self, listener: Callable[[], None]) -> None:
         """Call ``listener()`` whenever the connection is given up."""
@@ -202,9 +203,15 @@ class ArduinoBridge:
         for listener in self._listeners:
             listener()
 
+    @property
+    def dropped_bytes(self) -> int:
+        """[bytes] received but dropped unread (input cap, overlong lines), over every connection."""
+        return self._dropped_before + (self._link.dropped if self._link is not None else 0)
+
     async def _teardown(self) -> None:
         link, self._link = self._link, None
         if link is not None:
+            self._dropped_before += link.dropped
             await link.close()
 
     async def close(self) -> None:

@@ -147,6 +147,7 @@ class SerialLidar(LidarDevice):
             "scans": self.scans,
             "last_scan_at": self.last_scan_at,
             "bytes_in": self.link.bytes_in,
+            "dropped_bytes": self.link.dropped,
             "lost_turns": self.assembler.lost_turns,
             "missed_starts": self.assembler.missed_starts,
         }

@@ -16,6 +16,8 @@ from ...errors import DeviceError
 log = logging.getLogger(__name__)
 
 MAX_LINE = 256  # [bytes] in line mode a longer line is line noise: it is dropped
+MAX_BUFFER = 65536  # [bytes] raw input kept unread at most (5.7 s of a 115200 bit/s lidar); older bytes go
+MAX_LINES = 256  # complete lines kept unread at most; older lines go
 CLOSE_TIMEOUT = 0.5  # [s] bound on waiting for the port to close before aborting it
 
 
@@ -36,12 +38,26 @@ class _Inbox(asyncio.Protocol):
         return bool(self.lines if self.lines is not None else self.data)
 
     def data_received(self, data: bytes) -> None:
-        self.link.bytes_in += len(data)
+        link = self.link
+        link.bytes_in += len(data)
         self.data += data
         if self.lines is not None:
             *complete, rest = self.data.split(b"\n")
-            self.lines.extend(bytes(line.rstrip(b"\r")) for line in complete if len(line) <= MAX_LINE)
-            self.data = rest if len(rest) <= MAX_LINE else bytearray()
+            for line in complete:
+                if len(line) <= MAX_LINE:
+                    self.lines.append(bytes(line))  # "\r" stripped when handed out
+                else:
+                    link.dropped += len(line) + 1
+            if len(rest) > MAX_LINE:
+                link.dropped += len(rest)
+                rest = bytearray()
+            self.data = rest
+            while len(self.lines) > MAX_LINES:
+                link.dropped += len(self.lines.popleft()) + 1
+        elif len(self.data) > MAX_BUFFER:
+            excess = len(self.data) - MAX_BUFFER
+            del self.data[:excess]
+            link.dropped += excess
         self.ready.set()
 
     def lose(self, reason: str) -> None:
@@ -59,9 +75,11 @@ class SerialLink:
     """A serial port owned by one driver: reads with timeouts, locked writes, DTR, idempotent close.
 
     ``lines=True`` splits what arrives into lines for :meth:`readline` (``\\n``-terminated, ``\\r`` stripped, longer
-    than MAX_LINE dropped); otherwise :meth:`read` hands out raw bytes. Every low-level failure becomes a
-    :class:`DeviceError` prefixed with ``name``; what arrived before a loss is still handed out, then the link stays
-    dead until :meth:`open` is called again.
+    than MAX_LINE dropped); otherwise :meth:`read` hands out raw bytes. Input nobody reads is capped (MAX_BUFFER
+    bytes, MAX_LINES lines): the oldest goes first and is counted in :attr:`dropped`. The port is opened in a
+    worker thread (pyserial-asyncio-fast opens it in the executor), never blocking the event loop. Every low-level
+    failure becomes a :class:`DeviceError` prefixed with ``name``; what arrived before a loss is still handed out,
+    then the link stays dead until :meth:`open` is called again.
     """
 
     def __init__(self, name: str, lines: bool = False) -> None:
@@ -69,6 +87,7 @@ class SerialLink:
         self.port = ""
         self.lock = asyncio.Lock()
         self.bytes_in = 0  # [bytes] received over every connection
+        self.dropped = 0  # [bytes] received but dropped unread (buffer cap, overlong lines), over every connection
         self._transport: serial_asyncio_fast.SerialTransport | None = None
         self._inbox: _Inbox | None = None
 
@@ -126,7 +145,7 @@ class SerialLink:
                 inbox.ready.clear()
                 await inbox.ready.wait()
                 self._check(inbox)
-        return inbox.lines.popleft()
+        return inbox.lines.popleft().rstrip(b"\r")
 
     def discard_input(self, os_buffer: bool = False) -> int:
         """Drop what was received (in line mode the complete lines); ``os_buffer`` also flushes the OS buffer.
