@@ -9,6 +9,9 @@
 3. CPU share: the real driver reads the emulator over a pseudo-terminal for --seconds at the device rate; the
    emulator runs in a subprocess so that only the driver's process CPU time (time.process_time) is counted.
 
+Every wait is bounded: a driver that gets no scan within FIRST_SCAN_TIMEOUT, or an emulator process that does not
+answer, is reported as such and the run goes on.
+
 Usage: .venv/bin/python bench/lidar_codec_bench.py [--seconds 5] [--repeats 3]
 """
 
@@ -33,6 +36,8 @@ from mobika_server.hardware.lidar import ld06_codec as ld  # noqa: E402
 from mobika_server.hardware.lidar import rplidar_codec as rp  # noqa: E402
 
 CHUNK = 1024  # [bytes] pyserial-asyncio-fast reads at most this much per callback
+FIRST_SCAN_TIMEOUT = 10.0  # [s] for the driver's first scan (the handshake takes well under a second)
+CHILD_TIMEOUT = 10.0  # [s] for the emulator process to print its port, and to exit after its run
 RATES = {"rplidar": (("A1 max", 8000.0), ("A2/A3", 16000.0)), "ld06": (("LD06/LD19", 4500.0),)}
 
 
@@ -181,33 +186,61 @@ def cpu_share(kind: str, seconds: float, sample_rate: float, baudrate: int) -> N
         stdout=subprocess.PIPE, text=True,
     )
     assert child.stdout is not None
-    port = child.stdout.readline().strip()
+    label = f"{kind:8} {sample_rate:7.0f} samples/s at {baudrate:6d} bit/s:"
+    try:
+        port = asyncio.run(_line(child, CHILD_TIMEOUT))
+    except TimeoutError:
+        child.kill()
+        child.wait(CHILD_TIMEOUT)
+        print(f"{label} the emulator process printed no port within {CHILD_TIMEOUT:.0f} s")
+        return
     scans: list[object] = []
 
-    async def main() -> tuple[float, float, dict]:
+    async def main() -> tuple[float, float, dict] | str:
         pub = lambda topic, msg: scans.append(msg)  # noqa: E731
-        if kind == "rplidar":
-            dev = RplidarDevice(pub, RplidarConfig(port=port, spin_up=0.0, reset_wait=0.05))
+        if kind == "rplidar":  # the driver at the emulator's line speed (a mismatch would only read garbage)
+            dev = RplidarDevice(pub, RplidarConfig(port=port, baudrate=baudrate, spin_up=0.0, reset_wait=0.05))
         else:
-            dev = Ld06Device(pub, Ld06Config(port=port))
+            dev = Ld06Device(pub, Ld06Config(port=port, baudrate=baudrate))
         task = asyncio.create_task(dev.run())
-        while not scans:
-            await asyncio.sleep(0.05)
-        c0, w0, s0 = time.process_time(), time.perf_counter(), len(scans)
-        await asyncio.sleep(seconds)
-        cpu, wall, n = time.process_time() - c0, time.perf_counter() - w0, len(scans) - s0
-        health = dev.health()
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
-        await dev.close()
-        return cpu / wall, n / wall, health
+        try:
+            async with asyncio.timeout(FIRST_SCAN_TIMEOUT):
+                while not scans:
+                    if task.done():
+                        return f"the driver stopped before its first scan: {task.exception()!r}"
+                    await asyncio.sleep(0.05)
+            c0, w0, s0 = time.process_time(), time.perf_counter(), len(scans)
+            await asyncio.sleep(seconds)
+            cpu, wall, n = time.process_time() - c0, time.perf_counter() - w0, len(scans) - s0
+            return cpu / wall, n / wall, dev.health()
+        except TimeoutError:
+            return f"no scan within {FIRST_SCAN_TIMEOUT:.0f} s ({dev.health().get('error')})"
+        finally:
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+            await dev.close()
 
-    share, scan_rate, health = asyncio.run(main())
-    emu_cpu = child.stdout.readline().strip().removeprefix("cpu ")
-    child.wait()
+    result = asyncio.run(main())
+    try:
+        emu_cpu = asyncio.run(_line(child, CHILD_TIMEOUT + seconds)).removeprefix("cpu ")
+        child.wait(CHILD_TIMEOUT)
+    except (TimeoutError, subprocess.TimeoutExpired):
+        child.kill()
+        child.wait(CHILD_TIMEOUT)
+        emu_cpu = "?"
+    if isinstance(result, str):
+        print(f"{label} {result}")
+        return
+    share, scan_rate, health = result
     errors = health.get("parse_errors")
-    print(f"{kind:8} {sample_rate:7.0f} samples/s at {baudrate:6d} bit/s: driver CPU {100 * share:5.2f} % of one core, "
+    print(f"{label} driver CPU {100 * share:5.2f} % of one core, "
           f"{scan_rate:5.2f} scans/s, parse errors {errors} (emulator process: {emu_cpu} s CPU in {seconds + 3.0:.0f} s)")
+
+
+async def _line(child: subprocess.Popen, timeout: float) -> str:
+    """The child's next stdout line, waiting at most ``timeout`` [s] (TimeoutError)."""
+    async with asyncio.timeout(timeout):
+        return (await asyncio.to_thread(child.stdout.readline)).strip()
 
 
 def main() -> None:

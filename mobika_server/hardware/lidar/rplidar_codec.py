@@ -331,21 +331,20 @@ class NodeStreamParser:
             self._tail = buf
             return _decode(a, np.zeros(0, dtype=np.int64))
         b0, b1, b2 = a[:m], a[1 : m + 1], a[2 : m + 2]
-        q6 = (b2.astype(np.int64) << 7) | (b1 >> 1)
+        q6 = (b2.astype(np.int32) << 7) | (b1 >> 1)
         ok = (((b0 ^ (b0 >> 1)) & 1) == 1) & ((b1 & 1) == 1) & (q6 < ANGLE_Q6_FULL)
         m5 = max(m - NODE_SIZE, 0)  # offsets whose successor node is available
-        link = ok[:m5] & ok[NODE_SIZE:m] & (np.mod(q6[NODE_SIZE:m] - q6[:m5], ANGLE_Q6_FULL) < MAX_STEP_Q6)
-        span = NODE_SIZE * (LOCK_NODES - 1)
-        lock = ok[: max(m - span, 0)].copy()
-        for j in range(0, span, NODE_SIZE):
-            lock &= link[j : j + len(lock)]
-        locks = np.flatnonzero(lock)
+        step = q6[NODE_SIZE:m] - q6[:m5]  # in (-360, 360) deg; a step forward across 0 deg is negative
+        link = ok[:m5] & ok[NODE_SIZE:m] & (((step >= 0) & (step < MAX_STEP_Q6)) | (step < MAX_STEP_Q6 - ANGLE_Q6_FULL))
+        locks: np.ndarray | None = None  # offsets where sync can be (re)gained, computed once needed
         runs: list[np.ndarray] = []
         p = 0
         while p < m:
             if not self._synced:
+                if locks is None:
+                    locks, decided = _lock_offsets(ok, link, m)
                 j = int(np.searchsorted(locks, p))
-                q = int(locks[j]) if j < len(locks) else max(p, len(lock))
+                q = int(locks[j]) if j < len(locks) else max(p, decided)
                 self._count_skip(q - p)
                 p = q
                 if j >= len(locks):
@@ -369,6 +368,15 @@ class NodeStreamParser:
             self.errors += not self._skipping
             self._skipping = True
             self.skipped += n
+
+
+def _lock_offsets(ok: np.ndarray, link: np.ndarray, m: int) -> tuple[np.ndarray, int]:
+    """Offsets where LOCK_NODES consistent nodes begin, and the first offset that cannot be decided yet."""
+    span = NODE_SIZE * (LOCK_NODES - 1)
+    lock = ok[: max(m - span, 0)].copy()
+    for j in range(0, span, NODE_SIZE):
+        lock &= link[j : j + len(lock)]
+    return np.flatnonzero(lock), len(lock)
 
 
 def _run_length(ok: np.ndarray, p: int, m: int) -> int:
