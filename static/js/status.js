@@ -7,6 +7,7 @@ const MODES = {
   task: 'Driving by itself (task)',
   estop: 'Emergency stop',
   bumper: 'Bumper contact – stopped',
+  bumper_unknown: 'Bumper not read yet – stopped',
   lidar_stale: 'Lidar data stale – stopped',
   drive_stale: 'Drive link lost – stopped',
   stopping: 'Server shutting down',
