@@ -202,3 +202,22 @@ def test_binning_semantics():
     assert np.isposinf(by_deg[10])  # no return beats invalid
     assert np.isnan(by_deg[20]) and np.isposinf(by_deg[30]) and np.isnan(by_deg[40])  # too close, too far, invalid
     assert np.isnan(by_deg[50])  # not measured
+
+
+def test_samples_at_half_degrees_leave_no_empty_beams():
+    """360 samples a turn at k + 0.5 deg (+- quantisation jitter): nearest-beam binning aliases into holes."""
+    rng = np.random.default_rng(3)
+    angles = (np.arange(360) + 0.5 + rng.uniform(-0.02, 0.02, 360)) % 360.0
+    ranges = 2.0 + 0.3 * np.sin(np.radians(angles))  # a smooth room
+    scan = bin_scan(angles, ranges, 360, 0.15, 12.0, 0.0, 0.18, MountPose())
+    assert not np.isnan(scan.ranges).any()
+    device_deg = np.mod(-np.degrees(scan.angles()), 360.0)  # each beam's direction in device angles
+    assert np.abs(scan.ranges - (2.0 + 0.3 * np.sin(np.radians(device_deg)))).max() < 0.01
+
+
+def test_an_empty_beam_between_disagreeing_samples_stays_unmeasured():
+    angles = np.array([0.0, 1.9, 3.0])  # the beam at 1 deg has no sample; its neighbours see 1 m and 4 m
+    ranges = np.array([1.0, 4.0, 4.0])
+    scan = bin_scan(angles, ranges, 360, 0.15, 12.0, 0.0, 0.18, MountPose())
+    by_deg = {round(-math.degrees(a)) % 360: r for a, r in zip(scan.angles(), scan.ranges)}
+    assert np.isnan(by_deg[1]) and by_deg[0] == 1.0 and by_deg[2] == 4.0

@@ -155,12 +155,12 @@ def _emulate(cfg: Config, sim: Any, clock: Clock, emulators: Emulators) -> dict[
     if cfg.lidar.backend == "rplidar":
         from .lidar.rplidar_emulator import RplidarEmulator
 
-        emulators.items["rplidar"] = emu = RplidarEmulator(sim, clock)
+        emulators.items["rplidar"] = emu = RplidarEmulator(sim, clock, baudrate=cfg.lidar.baudrate or 115200)
         ports["lidar"] = emu.port
     elif cfg.lidar.backend == "ld06":
         from .lidar.ld06_emulator import Ld06Emulator
 
-        emulators.items["ld06"] = emu = Ld06Emulator(sim, clock)
+        emulators.items["ld06"] = emu = Ld06Emulator(sim, clock, baudrate=cfg.lidar.baudrate or 230400)
         ports["lidar"] = emu.port
     if cfg.axis.backend == "grbl":
         from .axis.emulator import GrblEmulator
