@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simworlds import quiet_room_sim
 
 from mobika_server.clock import Clock
-from mobika_server.config import LidarConfig, load_config
+from mobika_server.config import LidarConfig
 from mobika_server.errors import DeviceError
 from mobika_server.hardware.lidar import (
     Ld06Config,
@@ -28,19 +29,7 @@ from mobika_server.hardware.lidar.ld06_emulator import Ld06Emulator
 from mobika_server.hardware.lidar.rplidar_emulator import RplidarEmulator
 from mobika_server.messages import LaserScan
 from mobika_server.sim.simulator import Simulator
-from mobika_server.sim.world import load_world
 
-# A 4 x 3 m room; the robot at (1.0, 0.8) facing +x: 3.0 m ahead, 1.0 m behind, 2.2 m left, 0.8 m right.
-ROOM = """
-[start]
-x = 1.0
-y = 0.8
-[structure]
-extent = [-0.5, -0.5, 4.5, 3.5]
-[[structure.walls]]
-points = [[-0.1, -0.1], [4.1, -0.1], [4.1, 3.1], [-0.1, 3.1], [-0.1, -0.1]]
-thickness = 0.2
-"""
 WAIT = 5.0  # [s] hang guard for conditions that normally hold within a fraction of a second
 RP_FAST = {"reset_wait": 0.05, "spin_up": 0.0, "response_timeout": 0.5, "first_data_timeout": 1.0, "data_timeout": 0.3}
 LD_FAST = {"first_data_timeout": 1.0, "data_timeout": 0.3}
@@ -48,11 +37,7 @@ LD_FAST = {"first_data_timeout": 1.0, "data_timeout": 0.3}
 
 @pytest.fixture
 def sim(tmp_path: Path) -> Simulator:
-    path = tmp_path / "room.toml"
-    path.write_text(ROOM, encoding="utf-8")
-    cfg = load_config()
-    quiet = cfg.sim.model_copy(update={"lidar_range_noise": 0.0, "lidar_dropout": 0.0})
-    return Simulator(cfg.model_copy(update={"sim": quiet}), load_world(path))
+    return quiet_room_sim(tmp_path)
 
 
 async def until(cond: Callable[[], bool], what: str, timeout: float = WAIT) -> None:

@@ -6,35 +6,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simworlds import quiet_room_sim
 
-from mobika_server.config import load_config
 from mobika_server.control.motion_gate import GateInputs, GateLimits, MotionGate
 from mobika_server.hardware.lidar import RplidarConfig, RplidarDevice
 from mobika_server.hardware.lidar.lockstep import LockstepLidar, ManualClock
 from mobika_server.hardware.lidar.rplidar_emulator import RplidarEmulator
 from mobika_server.messages import Twist
 from mobika_server.sim.simulator import Simulator
-from mobika_server.sim.world import load_world
-
-ROOM = """
-[start]
-x = 1.0
-y = 0.8
-[structure]
-extent = [-0.5, -0.5, 4.5, 3.5]
-[[structure.walls]]
-points = [[-0.1, -0.1], [4.1, -0.1], [4.1, 3.1], [-0.1, 3.1], [-0.1, -0.1]]
-thickness = 0.2
-"""
 
 
 @pytest.fixture
 def sim(tmp_path: Path) -> Simulator:
-    path = tmp_path / "room.toml"
-    path.write_text(ROOM, encoding="utf-8")
-    cfg = load_config()
-    quiet = cfg.sim.model_copy(update={"lidar_range_noise": 0.0, "lidar_dropout": 0.0})
-    return Simulator(cfg.model_copy(update={"sim": quiet}), load_world(path))
+    return quiet_room_sim(tmp_path)
 
 
 def a1_rig(sim: Simulator, **emu_kw) -> LockstepLidar:
