@@ -221,3 +221,14 @@ def test_an_empty_beam_between_disagreeing_samples_stays_unmeasured():
     scan = bin_scan(angles, ranges, 360, 0.15, 12.0, 0.0, 0.18, MountPose())
     by_deg = {round(-math.degrees(a)) % 360: r for a, r in zip(scan.angles(), scan.ranges)}
     assert np.isnan(by_deg[1]) and by_deg[0] == 1.0 and by_deg[2] == 4.0
+
+
+def test_angle_jitter_backwards_costs_no_node():
+    """Consecutive samples may step back a little (angle jitter): every node is kept, nothing counts as noise."""
+    n = 400
+    q6 = (np.arange(n) * rp.ANGLE_Q6_FULL // n) % rp.ANGLE_Q6_FULL
+    q6[::7] = np.maximum(q6[::7] - 80, 0)  # every 7th sample 1.25 deg early: a step back from its predecessor
+    wire = rp.encode_nodes(np.arange(n) == 0, np.full(n, 20), q6, np.full(n, 4000))
+    p = rp.NodeStreamParser()
+    got = np.concatenate([p.feed(wire[i : i + 97]).angle_q6 for i in range(0, len(wire), 97)])
+    assert np.array_equal(got, q6) and (p.errors, p.skipped) == (0, 0)

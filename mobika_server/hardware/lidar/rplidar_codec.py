@@ -293,6 +293,7 @@ def _decode(a: np.ndarray, starts: np.ndarray) -> NodeBatch:
 
 
 MAX_STEP_Q6 = 15 * 64  # [1/64 deg] largest angle step between two nodes (A1-A3 in SCAN mode: < 2 deg)
+MAX_BACK_Q6 = 64  # [1/64 deg] largest step back (angle jitter of consecutive samples)
 LOCK_NODES = 3  # consecutive consistent nodes needed to (re)gain sync
 
 
@@ -300,9 +301,10 @@ class NodeStreamParser:
     """Scan-node stream to NodeBatch: arbitrary chunks in, resync that drops only the bytes it skips.
 
     A node is taken when it passes the framing checks and its angle follows the previous node's by less than
-    ``MAX_STEP_Q6`` (the device turns one way at a steady rate, so noise that happens to pass the framing checks
-    almost never also continues the angle sequence). Out of sync, the parser locks onto the first offset where
-    ``LOCK_NODES`` consecutive nodes pass both checks; bytes that cannot be decided yet wait for the next chunk.
+    ``MAX_STEP_Q6`` forward or ``MAX_BACK_Q6`` back (the device turns one way at a steady rate, so noise that
+    passes the framing checks almost never also continues the angles). Out of sync, the parser locks onto the
+    first offset where ``LOCK_NODES`` consecutive nodes pass both checks; bytes that cannot be decided yet wait
+    for the next chunk.
 
     ``errors`` counts corrupt regions (each run of skipped bytes), ``skipped`` the bytes dropped, ``nodes`` the
     nodes decoded. Vectorised: the checks run on every offset at once, consistent runs are taken whole.
@@ -334,8 +336,8 @@ class NodeStreamParser:
         q6 = (b2.astype(np.int32) << 7) | (b1 >> 1)
         ok = (((b0 ^ (b0 >> 1)) & 1) == 1) & ((b1 & 1) == 1) & (q6 < ANGLE_Q6_FULL)
         m5 = max(m - NODE_SIZE, 0)  # offsets whose successor node is available
-        step = q6[NODE_SIZE:m] - q6[:m5]  # in (-360, 360) deg; a step forward across 0 deg is negative
-        link = ok[:m5] & ok[NODE_SIZE:m] & (((step >= 0) & (step < MAX_STEP_Q6)) | (step < MAX_STEP_Q6 - ANGLE_Q6_FULL))
+        step = np.mod(q6[NODE_SIZE:m] - q6[:m5] + MAX_BACK_Q6, ANGLE_Q6_FULL)  # [1/64 deg] forward, + MAX_BACK
+        link = ok[:m5] & ok[NODE_SIZE:m] & (step < MAX_STEP_Q6 + MAX_BACK_Q6)
         locks: np.ndarray | None = None  # offsets where sync can be (re)gained, computed once needed
         runs: list[np.ndarray] = []
         p = 0
@@ -351,7 +353,9 @@ class NodeStreamParser:
                     break  # the rest cannot be decided before more bytes arrive
                 self._synced, self._last_q6, self._skipping = True, None, False
             last = self._last_q6
-            if not ok[p] or (last is not None and (int(q6[p]) - last) % ANGLE_Q6_FULL >= MAX_STEP_Q6):
+            if not ok[p] or (
+                last is not None and (int(q6[p]) - last + MAX_BACK_Q6) % ANGLE_Q6_FULL >= MAX_STEP_Q6 + MAX_BACK_Q6
+            ):
                 self._synced = False
                 continue
             k = 1 + _run_length(link, p, m5)
