@@ -7,6 +7,8 @@
    arrival and the lidar's own turn. With ``--hil`` also the whole daemon (config/hil.toml, real time, all drivers on pty emulators).
 3. GRBL alarm causes shown for ALARM:1 (hard limit), ALARM:6 (homing reset) and ALARM:9 (limit switch not found),
    1.5 s after the alarm (beyond the status timeout), and whether the device task survived.
+4. ros_arduino_bridge: time from the board going silent to the drive's fault (drive, bumper and battery polling
+   the same board), and repeated motor commands in 6 s of a 50 Hz control loop (real time, pty).
 
 Usage: .venv/bin/python bench/driver_figures.py [--hil]
 """
@@ -181,6 +183,45 @@ async def alarm_cause(code: int) -> tuple[str | None, bool, str]:
         emu.close()
 
 
+async def arduino_figures() -> tuple[float, int, int]:
+    from mobika_server.hardware.base.arduino import build_arduino
+    from mobika_server.hardware.base.config import ArduinoConfig
+    from mobika_server.hardware.base.emulator import ArduinoEmulator
+
+    cfg = load_config()
+    sim = Simulator.from_config(cfg)
+    clock = Clock()
+    emu = ArduinoEmulator(sim, clock, boot_delay=0.02)
+    topics: dict[str, object] = {}
+    dev = build_arduino(ArduinoConfig(port=emu.port, reset_wait=0.05), topics.__setitem__, clock,
+                        cfg.robot.wheel_radius, cfg.robot.wheel_base, 21.0, 29.4)
+    background = [asyncio.create_task(emu.run()), asyncio.create_task(SimPhysics(sim, clock, 0.01).run())]
+    tasks = {n: asyncio.create_task(getattr(dev, n).run()) for n in ("drive", "bumper", "battery")}
+    loop = asyncio.get_running_loop()
+    try:
+        async with asyncio.timeout(WAIT):
+            while "odom" not in topics:
+                await asyncio.sleep(0.01)
+        for i in range(300):  # 6 s of a 50 Hz control loop changing its command every other period
+            await dev.drive.set_velocity(0.05 * ((i // 2) % 4), 0.0)
+            await asyncio.sleep(0.02)
+        sent = [(t, c) for t, c in emu.received if c.startswith(b"m")]
+        repeats = sum(1 for (ta, a), (tb, b) in zip(sent, sent[1:], strict=False) if a == b and tb - ta < 0.2)
+        if tasks["drive"].done():
+            raise RuntimeError(f"the drive stopped: {tasks['drive'].exception()!r}")
+        t0 = loop.time()
+        emu.set_silent(True)
+        await asyncio.wait({tasks["drive"]}, timeout=WAIT)
+        return loop.time() - t0, repeats, len(sent)
+    finally:
+        for t in (*tasks.values(), *background):
+            t.cancel()
+        await asyncio.gather(*tasks.values(), *background, return_exceptions=True)
+        for d in (dev.drive, dev.bumper, dev.battery):
+            await d.close()
+        emu.close()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hil", action="store_true", help=f"also {TELEOP_S:.0f} s of teleop on the whole HIL daemon")
@@ -199,6 +240,9 @@ def main() -> None:
     for code in (1, 6, 9):
         fault, alive, status = asyncio.run(alarm_cause(code))
         print(f"   ALARM:{code}: fault {fault!r}; device task {'running' if alive else 'ended'}, status {status!r}")
+    hang, repeats, sent = asyncio.run(arduino_figures())
+    print(f"4. ros_arduino_bridge: hung board detected by the drive after {hang:.3f} s (hang_timeout 0.2 s); "
+          f"{repeats} of {sent} motor commands sent twice")
 
 
 if __name__ == "__main__":

@@ -96,3 +96,30 @@ def test_unread_lines_are_capped_and_counted() -> None:
         pty.close()
     assert got == [line.rstrip(b"\r\n") for line in lines[-MAX_LINES:]]
     assert dropped == sum(len(line) for line in lines[:-MAX_LINES]) + len(overlong)
+
+
+def test_a_reply_that_arrived_during_a_stalled_loop_is_not_a_timeout() -> None:
+    """The loop blocks past the reply timeout while the reply comes in: readline hands it out, no TimeoutError."""
+    import time
+
+    pty = PtyPort("dev", lambda data: None)
+
+    async def main() -> bytes:
+        link = SerialLink("test", lines=True)
+        await link.open(pty.port, 115200)
+        try:
+            loop = asyncio.get_running_loop()
+
+            def stall() -> None:
+                pty.write(b"OK\r\n")
+                time.sleep(0.3)  # a blocking computation on the event loop, longer than the timeout
+
+            loop.call_later(0.01, stall)
+            return await link.readline(0.1)
+        finally:
+            await link.close()
+
+    try:
+        assert asyncio.run(main()) == b"OK"
+    finally:
+        pty.close()

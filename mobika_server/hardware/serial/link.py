@@ -130,21 +130,30 @@ class SerialLink:
                 async with asyncio.timeout(max(0.0, timeout)):  # unlike wait_for (3.11) it never eats a cancel
                     await inbox.ready.wait()
             except TimeoutError:
-                return b""
+                if not inbox.data:  # bytes that came in the same loop iteration as the timeout still count
+                    return b""
             self._check(inbox)
         data = bytes(inbox.data)
         inbox.data.clear()
         return data
 
     async def readline(self, timeout: float) -> bytes:
-        """The next line (line mode), waiting at most ``timeout`` [s]: TimeoutError if none came."""
+        """The next line (line mode), waiting at most ``timeout`` [s]: TimeoutError if none came.
+
+        A line that arrived by the time the timeout fired counts (after a stalled event loop both are due in the
+        same iteration: the reply was there, the device is not silent).
+        """
         inbox = self._check(self._inbox)
         assert inbox.lines is not None, "readline() needs SerialLink(lines=True)"
-        async with asyncio.timeout(max(0.0, timeout)):
-            while not inbox.lines:
-                inbox.ready.clear()
-                await inbox.ready.wait()
-                self._check(inbox)
+        try:
+            async with asyncio.timeout(max(0.0, timeout)):
+                while not inbox.lines:
+                    inbox.ready.clear()
+                    await inbox.ready.wait()
+                    self._check(inbox)
+        except TimeoutError:
+            if not inbox.lines:
+                raise
         return inbox.lines.popleft().rstrip(b"\r")
 
     def discard_input(self, os_buffer: bool = False) -> int:

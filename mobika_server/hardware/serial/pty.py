@@ -6,8 +6,8 @@ import asyncio
 import contextlib
 import os
 import shutil
-import termios
 import tempfile
+import termios
 import tty
 from abc import ABC, abstractmethod
 from collections.abc import Callable
