@@ -53,6 +53,9 @@ class NoDrive(_Idle, DriveDevice):
     async def set_velocity(self, linear: float, angular: float) -> None:
         return None
 
+    def zero_from_thread(self) -> None:
+        return None
+
 
 class NoLidar(_Idle, LidarDevice):
     """No lidar: no scans (the motion gate then does not wait for any, see ``[lidar] backend``)."""
@@ -113,6 +116,9 @@ class ModelDrive(DriveDevice):
 
     async def set_velocity(self, linear: float, angular: float) -> None:
         self.base.command(linear, angular)
+
+    def zero_from_thread(self) -> None:
+        self.base.command(0.0, 0.0)  # two float stores: safe from the watchdog's thread
 
     async def run(self) -> None:
         self.status = "ok"
