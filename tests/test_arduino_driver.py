@@ -297,3 +297,24 @@ def test_emulator_speaks_the_firmware_byte_for_byte(tmp_path: Path) -> None:
                 os.close(fd)
 
     asyncio.run(main())
+
+
+def test_the_watchdogs_zero_from_a_thread_does_not_desync_the_replies(tmp_path: Path) -> None:
+    """The watchdog's '\\rm 0 0\\r' draws two replies nobody asked for; they must not be taken for later ones."""
+    import threading
+
+    async def main() -> tuple[str, int, tuple[int, int]]:
+        async with rig(tmp_path) as r:
+            r.start("drive", "bumper", "battery")
+            await r.until(lambda: "odom" in r.topics)
+            await r.dev.drive.set_velocity(0.2, 0.0)
+            for _ in range(5):
+                t = threading.Thread(target=r.dev.drive.zero_from_thread)
+                t.start()
+                t.join(1.0)
+                await asyncio.sleep(0.2)
+            return r.dev.drive.status, r.dev.bridge.faults, r.emu.targets
+
+    status, faults, targets = asyncio.run(main())
+    assert status == "ok" and faults == 0
+    assert targets == (22, 22)  # the drive loop's resend restored the command after each zero

@@ -55,7 +55,9 @@ class ArduinoBridge:
         self._closed = False
         self._listeners: list[Callable[[], None]] = []
         self._unanswered_since: float | None = None  # [s] loop time the oldest unanswered command was sent
-        self._reply_owed = False  # a request was cancelled while its reply was on the way
+        self._replies_owed = 0  # replies on their way that no request waits for (of cancelled requests)
+        self._thread_replies = 0  # replies drawn by write_from_thread (written by that thread only)
+        self._thread_replies_seen = 0  # of those, the ones accounted for (written by the event loop only)
         self.faults = 0
         self._dropped_before = 0  # [bytes] dropped unread by the links of earlier connections
 
@@ -70,7 +72,10 @@ class ArduinoBridge:
     def write_from_thread(self, data: bytes) -> bool:
         """Write to the board from any thread, bypassing the request lock (the loop watchdog's zero command)."""
         link = self._link
-        return link is not None and link.write_from_thread(data)
+        if link is None or not link.write_from_thread(data):
+            return False
+        self._thread_replies += data.count(b"\r")  # the firmware answers every CR (an empty line: Invalid Command)
+        return True
 
     def attach(self, user: object) -> None:
         """Register a device sharing the connection (the port closes when the last one is released)."""
@@ -91,7 +96,8 @@ class ArduinoBridge:
             link = SerialLink("arduino", lines=True)
             await link.open(self.cfg.port, self.cfg.baudrate)
             self._link = link
-            self._unanswered_since, self._reply_owed = None, False
+            self._unanswered_since, self._replies_owed = None, 0
+            self._thread_replies_seen = self._thread_replies
             try:
                 await self.clock.sleep(self.cfg.reset_wait)
                 link.discard_input(os_buffer=True)
@@ -164,15 +170,18 @@ class ArduinoBridge:
                 if wait <= 0:
                     break
                 try:
-                    if self._reply_owed:  # the reply of a cancelled request would be taken for this one's
-                        self._reply_owed = False
+                    thread_replies = self._thread_replies
+                    self._replies_owed += thread_replies - self._thread_replies_seen
+                    self._thread_replies_seen = thread_replies
+                    while self._replies_owed > 0:  # else they would be taken for this request's reply
+                        self._replies_owed -= 1
                         with contextlib.suppress(TimeoutError):
                             await link.readline(wait)
                     link.discard_input()
                     link.write_nowait(command)
                     line = await link.readline(wait)
                 except asyncio.CancelledError:
-                    self._reply_owed = True
+                    self._replies_owed += 1
                     raise
                 except TimeoutError:
                     continue
