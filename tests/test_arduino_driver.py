@@ -313,8 +313,8 @@ def test_the_watchdogs_zero_from_a_thread_does_not_desync_the_replies(tmp_path: 
                 t.start()
                 t.join(1.0)
                 await asyncio.sleep(0.2)
+            await r.until(lambda: r.emu.targets == (22, 22))  # the drive loop's resend restores the command
             return r.dev.drive.status, r.dev.bridge.faults, r.emu.targets
 
     status, faults, targets = asyncio.run(main())
-    assert status == "ok" and faults == 0
-    assert targets == (22, 22)  # the drive loop's resend restored the command after each zero
+    assert status == "ok" and faults == 0 and targets == (22, 22)
