@@ -20,6 +20,7 @@ import asyncio
 import contextlib
 import logging
 import sys
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -206,7 +207,7 @@ async def arduino_figures() -> tuple[float, int, int]:
             await dev.drive.set_velocity(0.05 * ((i // 2) % 4), 0.0)
             await asyncio.sleep(0.02)
         sent = [(t, c) for t, c in emu.received if c.startswith(b"m")]
-        repeats = sum(1 for (ta, a), (tb, b) in zip(sent, sent[1:], strict=False) if a == b and tb - ta < 0.2)
+        repeats = sum(1 for (ta, a), (tb, b) in pairwise(sent) if a == b and tb - ta < 0.2)
         if tasks["drive"].done():
             raise RuntimeError(f"the drive stopped: {tasks['drive'].exception()!r}")
         t0 = loop.time()

@@ -30,10 +30,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mobika_server.clock import Clock  # noqa: E402
-from mobika_server.hardware.lidar import Ld06Config, Ld06Device, RplidarConfig, RplidarDevice  # noqa: E402
-from mobika_server.hardware.lidar import ld06_codec as ld  # noqa: E402
-from mobika_server.hardware.lidar import rplidar_codec as rp  # noqa: E402
+from mobika_server.clock import Clock
+from mobika_server.hardware.lidar import (
+    Ld06Config,
+    Ld06Device,
+    RplidarConfig,
+    RplidarDevice,
+)
+from mobika_server.hardware.lidar import ld06_codec as ld
+from mobika_server.hardware.lidar import rplidar_codec as rp
 
 CHUNK = 1024  # [bytes] pyserial-asyncio-fast reads at most this much per callback
 FIRST_SCAN_TIMEOUT = 10.0  # [s] for the driver's first scan (the handshake takes well under a second)
@@ -197,7 +202,7 @@ def cpu_share(kind: str, seconds: float, sample_rate: float, baudrate: int) -> N
     scans: list[object] = []
 
     async def main() -> tuple[float, float, dict] | str:
-        pub = lambda topic, msg: scans.append(msg)  # noqa: E731
+        pub = lambda topic, msg: scans.append(msg)
         if kind == "rplidar":  # the driver at the emulator's line speed (a mismatch would only read garbage)
             dev = RplidarDevice(pub, RplidarConfig(port=port, baudrate=baudrate, spin_up=0.0, reset_wait=0.05))
         else:
