@@ -190,7 +190,7 @@ def test_corrections_are_rate_limited(grid: OccupancyGrid, tmp_path: Path) -> No
 
 def test_config_validates_its_options() -> None:
     with pytest.raises(ValidationError):
-        LocalizationConfig(min_inlier_fraction=0.9, ok_inlier_fraction=0.8)
+        LocalizationConfig(min_consistency=0.95, ok_consistency=0.9)
     with pytest.raises(ValidationError):
         LocalizationConfig(gate=3.0)
     with pytest.raises(ValidationError):
@@ -271,13 +271,22 @@ def test_kidnap_is_detected_as_lost_and_set_pose_recovers(grid: OccupancyGrid, t
     assert math.hypot(ex, ey) < 0.03
 
 
-def test_lost_without_scans(grid: OccupancyGrid) -> None:
-    ekf = EkfLocalizer(grid, LocalizationConfig(lost_after=1.0))
+def test_missing_or_late_corrections_alone_never_make_it_lost(grid: OccupancyGrid) -> None:
+    ekf = EkfLocalizer(grid, LocalizationConfig(lost_sigma_xy=0.2))
     ekf.set_pose(Pose2D(1.5, 5.3, 0.0), odom(0.0, 0.0, 0.0, 0.0))
     ekf.predict(odom(0.9, 0.0, 0.0, 0.0))
+    assert ekf.quality == "degraded"  # not confirmed by a scan yet
+    ekf.predict(odom(60.0, 0.0, 0.0, 0.0))  # a minute standing still without a scan: the pose is as well known
     assert ekf.quality == "degraded"
-    ekf.predict(odom(1.1, 0.0, 0.0, 0.0))
-    assert ekf.quality == "lost"
-    assert set(ekf.diagnostics()) >= {
-        "quality", "score", "inlier_fraction", "gate_d2", "rejected_streak", "sigma_x", "sigma_y", "sigma_theta"
+    x, qualities = 0.0, []
+    for k in range(1, 1000):  # driving 10 m blind: the covariance grows with the motion until it is lost
+        x += 0.01
+        ekf.predict(odom(60.0 + 0.02 * k, x, 0.0, 0.0))
+        qualities.append(ekf.quality)
+    assert qualities[0] == "degraded" and qualities[-1] == "lost"
+    d = ekf.diagnostics()
+    assert math.hypot(d["sigma_x"], d["sigma_y"]) > 0.2
+    assert set(d) >= {
+        "quality", "score", "inlier_fraction", "consistency", "structure_beams", "through_beams", "gate_d2",
+        "rejected_streak", "contradicting_streak", "sigma_x", "sigma_y", "sigma_theta",
     }

@@ -1,8 +1,15 @@
-"""EKF localization in the map frame: wheel-odometry prediction, scan-to-map pose correction, quality monitor."""
+"""EKF localization in the map frame: wheel-odometry prediction, scan-to-map pose correction, quality monitor.
+
+Quality is judged from the pose's consistency with the map (:mod:`.consistency`), never from how much of the scan
+hits mapped walls nor from how late a correction came: beams on people and moved furniture are outliers of the
+match; beams that pass through mapped walls, a match far from the prediction and a growing covariance are not.
+"""
 
 from __future__ import annotations
 
+import bisect
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,8 +19,9 @@ from ..config_base import Section
 from ..geometry import compose, inverse, wrap_angle
 from ..mapping.grid import OccupancyGrid
 from ..messages import LaserScan, Odometry, Pose2D
+from .consistency import Consistency, MapConsistency
 from .likelihood_field import LikelihoodField
-from .scan_matcher import MatchResult, ScanMatcher, ScanMatcherConfig
+from .scan_matcher import MatchResult, ScanMatcher, ScanMatcherConfig, scan_points
 
 H = np.eye(3)  # the matcher measures the state (x, y, theta) directly
 I3 = np.eye(3)
@@ -38,23 +46,38 @@ class LocalizationConfig(Section):
     gate_chi2: float = Field(
         11.34, gt=0.0, le=1000.0, description="Mahalanobis gate on d^2 (chi^2, 3 dof: 11.34 = 99 %, 7.81 = 95 %)"
     )
-    min_inlier_fraction: float = Field(0.5, ge=0.0, le=1.0, description="matches with fewer inliers are rejected")
-    ok_inlier_fraction: float = Field(0.8, ge=0.0, le=1.0, description="an accepted match with this many is good")
+    ok_consistency: float = Field(
+        0.9, ge=0.0, le=1.0, description="share of beams on mapped structure that agree, above which a match is good"
+    )
+    min_consistency: float = Field(
+        0.85, ge=0.0, le=1.0, description="below this share a match is evidence against the pose (not fused)"
+    )
+    min_structure_beams: int = Field(
+        20, ge=1, le=2048, description="fewer beams that should see mapped structure: no evidence either way"
+    )
+    through_margin: float = Field(
+        0.3, gt=0.0, le=5.0, description="[m] a beam this far beyond the first mapped wall on its ray passes through it"
+    )
     degraded_sigma_xy: float = Field(0.1, gt=0.0, le=10.0, description="[m] position std dev above which: degraded")
     degraded_sigma_theta: float = Field(
         0.1, gt=0.0, le=math.pi, description="[rad] heading std dev above which: degraded"
     )
     lost_sigma_xy: float = Field(0.5, gt=0.0, le=100.0, description="[m] position std dev above which: lost")
-    lost_after: float = Field(1.5, gt=0.0, le=60.0, description="[s] without a good correction before: lost")
+    lost_matches: int = Field(
+        5, ge=1, le=100, description="corrections in a row that contradict the map (no good one between) before: lost"
+    )
     recover_matches: int = Field(3, ge=1, le=100, description="consecutive good corrections that end: lost")
+    odometry_history: float = Field(
+        2.0, ge=0.0, le=30.0, description="[s] odometry kept to match a scan at the pose of its own stamp"
+    )
     initial_sigma_xy: float = Field(0.1, gt=0.0, le=10.0, description="[m] position std dev after set_pose")
     initial_sigma_theta: float = Field(0.1, gt=0.0, le=math.pi, description="[rad] heading std dev after set_pose")
     matcher: ScanMatcherConfig = ScanMatcherConfig()
 
     @model_validator(mode="after")
     def _ordered(self) -> LocalizationConfig:
-        if self.min_inlier_fraction > self.ok_inlier_fraction:
-            raise ValueError("min_inlier_fraction must not exceed ok_inlier_fraction")
+        if self.min_consistency > self.ok_consistency:
+            raise ValueError("min_consistency must not exceed ok_consistency")
         if self.degraded_sigma_xy >= self.lost_sigma_xy:
             raise ValueError("degraded_sigma_xy must be below lost_sigma_xy")
         return self
@@ -66,11 +89,17 @@ class LocalizationConfig(Section):
 
 @dataclass(frozen=True, slots=True)
 class Correction:
-    """Outcome of one correction: status accepted | rejected_match | rejected_gate | skipped, gate d^2, the match."""
+    """Outcome of one correction: status accepted | rejected_match | rejected_gate | skipped, gate d^2, the match.
+
+    ``evidence`` is what the correction says about the pose: consistent, inconsistent (contradicts the map), or
+    none (too little mapped structure in view, or skipped); ``consistency`` the beam counts it was judged by.
+    """
 
     status: str
     d2: float = math.nan
     match: MatchResult | None = None
+    evidence: str = "none"
+    consistency: Consistency | None = None
 
     @property
     def accepted(self) -> bool:
@@ -113,24 +142,30 @@ class EkfLocalizer:
     """(x [m], y [m], theta [rad]) of base_link in the map frame and its covariance; pure and time-explicit.
 
     ``predict`` composes the wheel-odometry increment since the previous odometry; ``correct`` matches a scan
-    against the map around the prediction and fuses the matched pose as a direct measurement.
+    against the map around the pose predicted for the scan's own stamp and fuses the matched pose, carried forward
+    by the odometry since then, as a direct measurement.
     """
 
     def __init__(self, grid: OccupancyGrid, cfg: LocalizationConfig = LocalizationConfig(), initial: Pose2D = Pose2D()):
         self.cfg = cfg
-        self.matcher = ScanMatcher(LikelihoodField(grid, cfg.matcher.max_dist), cfg.matcher)
+        self.field = LikelihoodField(grid, cfg.matcher.max_dist)
+        self.matcher = ScanMatcher(self.field, cfg.matcher)
+        self.consistency = MapConsistency(grid, self.field, cfg.matcher.inlier_distance, cfg.through_margin)
         self._x = np.array(initial.as_tuple(), dtype=float)  # state [m, m, rad]
         self._p = cfg.initial_covariance()  # covariance [m^2, m^2, rad^2]
         self._odom: Odometry | None = None  # odometry the state was last predicted to
+        self._history: deque[Odometry] = deque()  # recent odometry, oldest first
         self._reset_monitor(None)
 
-    def _reset_monitor(self, t: float | None) -> None:
+    def _reset_monitor(self, t: float | None, lost: bool = False) -> None:
         self._now = t  # [s] latest time seen
         self._last_good_t = t  # [s] last good correction (or the last set_pose)
         self._last_match_t = -math.inf  # [s] last correction attempt
-        self._lost = False
+        self._lost = lost
         self._rejected_streak = 0
         self._good_streak = 0
+        self._bad_streak = 0  # corrections contradicting the map since the last good one
+        self._confirmed = False  # a good correction since the pose was set
         self._last: Correction | None = None
         self._counts = {"accepted": 0, "rejected_match": 0, "rejected_gate": 0}
 
@@ -138,10 +173,25 @@ class EkfLocalizer:
 
     def set_pose(self, pose: Pose2D, odom: Odometry | None, cov: np.ndarray | None = None) -> None:
         """Declare the robot to be at ``pose`` [map] at ``odom`` (or at the next odometry if None)."""
+        self._place(pose, odom, cov)
+        self._reset_monitor(odom.stamp if odom is not None else None)
+
+    def relocalize(self, pose: Pose2D, odom: Odometry, cov: np.ndarray) -> None:
+        """Take ``pose`` [map] at ``odom`` from a global search: still lost until recover_matches good corrections.
+
+        The gate stays active, so the candidate must keep agreeing with the scans and the odometry before "ok".
+        """
+        self._place(pose, odom, cov)
+        self._reset_monitor(max(self._now or odom.stamp, odom.stamp), lost=True)
+
+    def _place(self, pose: Pose2D, odom: Odometry | None, cov: np.ndarray | None) -> None:
         self._x = np.array([pose.x, pose.y, wrap_angle(pose.theta)], dtype=float)
         self._p = self.cfg.initial_covariance() if cov is None else _symmetric(np.asarray(cov, dtype=float))
+        if odom is not None and self._odom is not None and odom.stamp < self._odom.stamp:
+            u = compose(inverse(odom.pose.as_tuple()), self._odom.pose.as_tuple())  # carried to the newest odometry
+            self._x = np.array(compose(self._state(), u))
+            odom = self._odom
         self._odom = odom
-        self._reset_monitor(odom.stamp if odom is not None else None)
 
     def pose(self, odom: Odometry | None = None) -> Pose2D:
         """The estimate [map], extrapolated with ``odom`` if it is newer than the last prediction."""
@@ -165,12 +215,27 @@ class EkfLocalizer:
         """3x3 covariance [m^2, m^2, rad^2] of (x, y, theta)."""
         return self._p.copy()
 
+    def odometry_at(self, stamp: float) -> Odometry | None:
+        """The odometry interpolated at ``stamp`` [s] from the recent history (None when outside it)."""
+        h = self._history
+        if not h or not h[0].stamp - 1e-9 <= stamp <= h[-1].stamp + 1e-9:
+            return None
+        i = bisect.bisect_left([o.stamp for o in h], stamp)
+        if i == 0 or i >= len(h):
+            return h[min(i, len(h) - 1)]
+        older, newer = h[i - 1], h[i]
+        f = (stamp - older.stamp) / max(newer.stamp - older.stamp, 1e-12)
+        a, b = older.pose, newer.pose
+        pose = Pose2D(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), wrap_angle(a.theta + f * wrap_angle(b.theta - a.theta)))
+        return Odometry(stamp, pose, newer.twist)
+
     # ---- filter ----------------------------------------------------------------------------------
 
     def predict(self, odom: Odometry) -> None:
         """Advance the state by the odometry increment since the previous odometry (composed in the robot frame)."""
         self._see(odom.stamp)
         prev, self._odom = self._odom, odom
+        self._remember(odom)
         if prev is None or odom.stamp < prev.stamp:  # first odometry or an odometry restart: rebase only
             return
         u = compose(inverse(prev.pose.as_tuple()), odom.pose.as_tuple())  # increment in the previous base frame
@@ -188,36 +253,79 @@ class EkfLocalizer:
         self._x = np.array(compose(self._state(), u))
         self._p = _symmetric(f @ self._p @ f.T + q)
 
-    def correct(self, scan: LaserScan, t: float) -> Correction:
-        """Match ``scan`` around the current prediction and fuse it; at most match_rate times per second of t [s].
+    def _remember(self, odom: Odometry) -> None:
+        h = self._history
+        if h and odom.stamp < h[-1].stamp:
+            h.clear()  # an odometry restart: the old stamps mean nothing now
+        h.append(odom)
+        while len(h) > 1 and h[0].stamp < odom.stamp - self.cfg.odometry_history:
+            h.popleft()
 
-        Predict with the odometry closest to the scan's stamp first; the state is taken to be at scan time.
+    def correct(self, scan: LaserScan, t: float) -> Correction:
+        """Match ``scan`` around the pose predicted for its stamp and fuse it; at most match_rate times per s of t.
+
+        A scan older than the newest odometry (a late correction) is matched at the pose of its own stamp; the
+        matched pose is carried to the state's time with the odometry increment in between.
         """
         self._see(t)
         if t - self._last_match_t < 0.95 / self.cfg.match_rate:
             return Correction("skipped")
         self._last_match_t = t
-        match = self.matcher.match_scan(scan, Pose2D(*self._state()))
-        if match.inlier_fraction < self.cfg.min_inlier_fraction:
-            return self._record(Correction("rejected_match", math.nan, match), t)
-        return self.fuse(match.pose, match.covariance, t, match)
+        u = self._since(scan.stamp)  # odometry increment from the scan's stamp to the state's
+        guess = Pose2D(*compose(self._state(), inverse(u)))
+        pts = scan_points(scan, self.cfg.matcher.beams, self.cfg.matcher.max_range)
+        match = self.matcher.match(pts, guess)
+        laser = (scan.mount.x, scan.mount.y)
+        at_match = self.consistency.check(pts, laser, match.pose)
+        informative = at_match.structure_beams >= self.cfg.min_structure_beams
+        if not informative or at_match.fraction < self.cfg.min_consistency:
+            at_guess = at_match if match.pose == guess else self.consistency.check(pts, laser, guess)
+            return self._record(Correction("rejected_match", math.nan, match, self._judge(at_guess), at_match), t)
+        z = Pose2D(*compose(match.pose.as_tuple(), u))
+        c = self.fuse(z, match.covariance, t, match, at_match)
+        return c
 
-    def fuse(self, z: Pose2D, r: np.ndarray, t: float, match: MatchResult | None = None) -> Correction:
-        """Fuse a pose measurement z [map] with covariance r (3x3) at t [s]: gated, Joseph-form update."""
+    def _since(self, stamp: float) -> tuple[float, float, float]:
+        """Odometry increment (robot frame) from ``stamp`` [s] to the last prediction; identity if unknown."""
+        if self._odom is None or stamp >= self._odom.stamp:
+            return (0.0, 0.0, 0.0)
+        then = self.odometry_at(stamp)
+        if then is None:
+            return (0.0, 0.0, 0.0)
+        return compose(inverse(then.pose.as_tuple()), self._odom.pose.as_tuple())
+
+    def _judge(self, c: Consistency) -> str:
+        """consistent | inconsistent | none: what beam counts at a pose say about it."""
+        if c.structure_beams < self.cfg.min_structure_beams:
+            return "none"
+        if c.fraction >= self.cfg.ok_consistency:
+            return "consistent"
+        return "inconsistent" if c.fraction < self.cfg.min_consistency else "none"
+
+    def fuse(
+        self, z: Pose2D, r: np.ndarray, t: float, match: MatchResult | None = None, cons: Consistency | None = None
+    ) -> Correction:
+        """Fuse a pose measurement z [map] with covariance r (3x3) at t [s]: gated, Joseph-form update.
+
+        A plain pose measurement (no consistency given) counts as consistent evidence when it passes the gate.
+        """
         self._see(t)
         nu = np.array([z.x - self._x[0], z.y - self._x[1], wrap_angle(z.theta - self._x[2])])  # innovation
         s = H @ self._p @ H.T + r  # innovation covariance [m^2, m^2, rad^2]
         s_inv = np.linalg.inv(_symmetric(s))
         d2 = float(nu @ s_inv @ nu)  # squared Mahalanobis distance, chi^2 with 3 dof if consistent
         if not d2 <= self.cfg.gate_chi2:
-            return self._record(Correction("rejected_gate", d2, match), t)
+            # the match disagrees with the prediction: evidence against the pose unless too little is in view
+            evidence = "inconsistent" if cons is None or cons.structure_beams >= self.cfg.min_structure_beams else "none"
+            return self._record(Correction("rejected_gate", d2, match, evidence, cons), t)
         k = self._p @ H.T @ s_inv  # Kalman gain
         x = self._x + k @ nu
         x[2] = wrap_angle(float(x[2]))
         a = I3 - k @ H
         self._x = x
         self._p = _symmetric(a @ self._p @ a.T + k @ r @ k.T)  # Joseph form: stays symmetric positive-definite
-        return self._record(Correction("accepted", d2, match), t)
+        evidence = "consistent" if cons is None else self._judge(cons)
+        return self._record(Correction("accepted", d2, match, evidence, cons), t)
 
     # ---- quality ---------------------------------------------------------------------------------
 
@@ -230,14 +338,19 @@ class EkfLocalizer:
     def _record(self, c: Correction, t: float) -> Correction:
         self._last = c
         self._counts[c.status] += 1
-        # a good correction: accepted, and either a plain pose measurement or a match with enough inliers
-        good = c.accepted and (c.match is None or c.match.inlier_fraction >= self.cfg.ok_inlier_fraction)
+        good = c.accepted and c.evidence == "consistent"
         self._rejected_streak = 0 if c.accepted else self._rejected_streak + 1
         self._good_streak = self._good_streak + 1 if good else 0
         if good:
             self._last_good_t = t
+            self._bad_streak = 0
+            self._confirmed = True
             if self._lost and self._good_streak >= self.cfg.recover_matches and not self._sigma_lost():
                 self._lost = False
+        elif c.evidence == "inconsistent":
+            self._bad_streak += 1
+        if self._bad_streak >= self.cfg.lost_matches:
+            self._lost = True
         self._update_lost()
         return c
 
@@ -249,23 +362,35 @@ class EkfLocalizer:
         return not math.sqrt(max(self._p[0, 0] + self._p[1, 1], 0.0)) <= self.cfg.lost_sigma_xy
 
     def _update_lost(self) -> None:
-        if self._now is None or self._last_good_t is None:
-            return
-        if self._now - self._last_good_t > self.cfg.lost_after or self._sigma_lost():
+        if self._sigma_lost():
             self._lost = True
 
     @property
-    def quality(self) -> str:
-        """The estimate's state: ok, degraded, or lost (no good correction for lost_after [s], or sigma too big).
+    def lost_streak(self) -> int:
+        """Corrections in a row (no good one between) that contradicted the map."""
+        return self._bad_streak
 
-        Lost latches until recover_matches consecutive good corrections (or a set_pose); the gate stays active
-        while lost, so a wrong estimate is not pulled onto an aliased match.
+    @property
+    def quality(self) -> str:
+        """ok, degraded, or lost: how well the pose is known, from its consistency with the map.
+
+        Lost: lost_matches corrections in a row contradict the map (beams through mapped walls, a match far from
+        the prediction) or the position sigma exceeds lost_sigma_xy; late or missing corrections alone never
+        make it lost (the covariance grows with the motion instead). Lost latches until recover_matches good
+        corrections in a row (after a set_pose or a verified global relocalization); the gate stays active.
+        Degraded: no good correction since the pose was set, the last informative one contradicted the map, or
+        the sigmas are above the degraded thresholds.
         """
         if self._lost:
             return "lost"
         sx, sy, st = self._sigmas()
         cfg = self.cfg
-        if self._good_streak < 1 or math.hypot(sx, sy) > cfg.degraded_sigma_xy or st > cfg.degraded_sigma_theta:
+        if (
+            not self._confirmed
+            or self._bad_streak > 0
+            or math.hypot(sx, sy) > cfg.degraded_sigma_xy
+            or st > cfg.degraded_sigma_theta
+        ):
             return "degraded"
         return "ok"
 
@@ -273,15 +398,22 @@ class EkfLocalizer:
         """Quality signals of the last correction and the current uncertainty, JSON-ready."""
         c, sx, sy, st = self._last, *self._sigmas()
         m = c.match if c is not None else None
+        cons = c.consistency if c is not None else None
         return {
             "quality": self.quality,
             "last_status": c.status if c is not None else None,
+            "last_evidence": c.evidence if c is not None else None,
             "score": m.score if m is not None else None,
             "inlier_fraction": m.inlier_fraction if m is not None else None,
+            "consistency": None if cons is None or not cons.structure_beams else cons.fraction,
+            "structure_beams": None if cons is None else cons.structure_beams,
+            "through_beams": None if cons is None else cons.through,
+            "unmapped_beams": None if cons is None else cons.other,
             "mean_residual": m.mean_residual if m is not None and math.isfinite(m.mean_residual) else None,
             "gate_d2": c.d2 if c is not None and math.isfinite(c.d2) else None,
             "rejected_streak": self._rejected_streak,
             "good_streak": self._good_streak,
+            "contradicting_streak": self._bad_streak,
             "since_good": None if self._now is None or self._last_good_t is None else self._now - self._last_good_t,
             "sigma_x": sx,
             "sigma_y": sy,
