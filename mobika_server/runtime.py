@@ -32,6 +32,7 @@ from .hardware.interfaces import (
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
+from .localization.service import RelocalizationService
 from .looplag import LoopLagMonitor
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
@@ -93,6 +94,7 @@ class Robot(TaskCommands):
             )
         )
         self.localization: EkfLocalizer | None = None
+        self.relocalization: RelocalizationService | None = None
         self.costmap: CostmapUpdater | None = None
         self.nav: NavigationService | None = None
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
@@ -141,6 +143,7 @@ class Robot(TaskCommands):
             sim = self.backends.simulator
             initial = sim.truth().as_tuple() if sim is not None else (0.0, 0.0, 0.0)
         self.localization = await asyncio.to_thread(EkfLocalizer, self.grid, cfg.localization, Pose2D(*initial))
+        self.relocalization = await asyncio.to_thread(RelocalizationService, self.localization, self.grid)
         self.costmap = await asyncio.to_thread(CostmapUpdater, self.grid, cfg.robot.radius, cfg.costmap)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
@@ -250,10 +253,12 @@ class Robot(TaskCommands):
         if odom is not None and odom is not self._last_odom:
             self.localization.predict(odom)
             self._last_odom = odom
+        new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if odom is not None:
                 self.localization.correct(scan, scan.stamp)
+        self.relocalization.update(self.now(), odom, new_scan)
 
     async def _control_step(self) -> None:
         bumper: BumperState | None = self.hub.latest(TOPIC_BUMPER)
@@ -277,6 +282,10 @@ class Robot(TaskCommands):
             )
             ctx.persons = self.persons.positions()
             auto = self.tasks.step(t, ctx)
+        idle = auto is None and not self._stopping and not self.gate.estop_latched and not self.gate.teleop_active(t)
+        turn = self.relocalization.turn(odom, idle)  # a turn in place for more view, asked only when idle
+        if turn is not None:
+            auto = turn
         cmd = Twist() if self._stopping else self.gate.update(t, inputs, auto)
         self.command = cmd
         await self.backends.drive.set_velocity(cmd.linear, cmd.angular)
@@ -331,6 +340,7 @@ class Robot(TaskCommands):
         """Declare the robot's pose in the map (initial pose, or after it was carried elsewhere)."""
         self.localization.set_pose(pose, self.hub.latest(TOPIC_ODOM))
         self._last_odom = self.hub.latest(TOPIC_ODOM)
+        self.relocalization.reset()
 
     @property
     def simulated(self) -> bool:
@@ -391,6 +401,8 @@ class Robot(TaskCommands):
             "sigma_xy": round(math.hypot(d["sigma_x"], d["sigma_y"]), 4),
             "sigma_theta": round(d["sigma_theta"], 4),
             "inlier_fraction": None if d["inlier_fraction"] is None else round(d["inlier_fraction"], 3),
+            "consistency": None if d["consistency"] is None else round(d["consistency"], 3),
+            "message": self.relocalization.status()["message"] if d["quality"] == "lost" else None,
         }
 
     def diagnostics(self) -> dict[str, Any]:
@@ -407,7 +419,7 @@ class Robot(TaskCommands):
             "devices": devices,
             "topics": dict(self.hub.counts),
             "restored_pose": self.restored_pose,
-            "localization": self.localization.diagnostics(),
+            "localization": {**self.localization.diagnostics(), "relocalization": self.relocalization.status()},
             "simulator": None if not self.simulated else {
                 "time": round(self.backends.simulator.time, 4),
                 "collisions": self.backends.simulator.collisions,

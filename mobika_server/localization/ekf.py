@@ -21,6 +21,7 @@ from ..mapping.grid import OccupancyGrid
 from ..messages import LaserScan, Odometry, Pose2D
 from .consistency import Consistency, MapConsistency
 from .likelihood_field import LikelihoodField
+from .relocalization import RelocalizationConfig
 from .scan_matcher import MatchResult, ScanMatcher, ScanMatcherConfig, scan_points
 
 H = np.eye(3)  # the matcher measures the state (x, y, theta) directly
@@ -73,6 +74,7 @@ class LocalizationConfig(Section):
     initial_sigma_xy: float = Field(0.1, gt=0.0, le=10.0, description="[m] position std dev after set_pose")
     initial_sigma_theta: float = Field(0.1, gt=0.0, le=math.pi, description="[rad] heading std dev after set_pose")
     matcher: ScanMatcherConfig = ScanMatcherConfig()
+    relocalization: RelocalizationConfig = RelocalizationConfig()
 
     @model_validator(mode="after")
     def _ordered(self) -> LocalizationConfig:

@@ -1,0 +1,255 @@
+"""Global relocalization when lost: search the whole map, reject ambiguous fits, verify before "ok"; pure.
+
+The robot stands still (its tasks have failed); when the view is ambiguous (symmetric rooms) or blocked it turns
+in place for other scans, merged into one by odometry. A place is taken only if it is the one distinct place that
+fits (no other within the ambiguity ratio) and agrees with the map beam by beam; the EKF then keeps it "lost"
+until recover_matches of the following corrections agree with it and with the odometry, so a false lock is
+dropped before it is ever reported "ok".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from pydantic import Field
+
+from ..config_base import Section
+from ..geometry import compose, inverse
+from ..messages import LaserScan, Odometry, Pose2D, Twist
+from .global_search import GlobalSearch, GlobalSearchConfig, subsample
+from .scan_matcher import scan_points
+
+if TYPE_CHECKING:
+    from .ekf import EkfLocalizer
+
+MAX_POINTS = 2048  # every return of a scan is checked against a candidate place
+
+
+class RelocalizationConfig(Section):
+    """Options of the global relocalization ([localization.relocalization])."""
+
+    enabled: bool = Field(True, description="search the whole map by itself when lost")
+    retry_period: float = Field(3.0, gt=0.0, le=600.0, description="[s] between searches while still lost")
+    merge_scans: int = Field(4, ge=1, le=32, description="recent scans merged (by odometry) into one search")
+    turn_angle: float = Field(1.57, ge=0.0, le=6.3, description="[rad] turn in place for more view (0: never turn)")
+    turn_speed: float = Field(0.4, gt=0.0, le=2.0, description="[rad/s] angular speed of that turn")
+    rival_beams: float = Field(
+        0.95, gt=0.0, le=1.0,
+        description="another place explaining this share of the beams the best one explains makes the view ambiguous",
+    )
+    verify_timeout: float = Field(8.0, gt=0.0, le=120.0, description="[s] a candidate not confirmed by then is dropped")
+    search: GlobalSearchConfig = GlobalSearchConfig()
+
+
+@dataclass(frozen=True, slots=True)
+class Candidate:
+    """A place refined by the local matcher: pose [map], covariance, match score, beam consistency."""
+
+    pose: Pose2D
+    covariance: np.ndarray
+    score: float
+    consistency: float
+    structure_beams: int
+    agree: int  # beams ending on mapped structure at this pose (of the newest scan)
+
+
+@dataclass(frozen=True, slots=True)
+class SearchResult:
+    """What one search found: the candidates (best first), the odometry of the scan searched, wall time [s]."""
+
+    candidates: list[Candidate]
+    odom: Odometry
+    seconds: float
+    nodes: int
+
+
+@dataclass
+class SearchJob:
+    """The heavy part, run in a worker thread: global search, then each place refined and checked beam by beam."""
+
+    ekf: EkfLocalizer
+    search: GlobalSearch
+    merged: np.ndarray  # (N, 2) [m] points of the merged scans in the newest scan's base_link
+    points: np.ndarray  # (M, 2) [m] points of the newest scan alone
+    laser: tuple[float, float]
+    odom: Odometry  # odometry at the newest scan's stamp
+
+    def run(self) -> SearchResult:
+        t0 = time.perf_counter()
+        cfg = self.search.cfg
+        places = self.search.search(subsample(self.merged, cfg.beams, cfg.max_range, self.laser))
+        out = []
+        for p in places:
+            m = self.ekf.matcher.match(self.points, p.pose)
+            c = self.ekf.consistency.check(self.points, self.laser, m.pose)
+            frac = c.fraction if c.structure_beams else 0.0
+            out.append(Candidate(m.pose, m.covariance, m.score, frac, c.structure_beams, c.agree))
+        out.sort(key=lambda k: (-k.agree, -k.score))
+        return SearchResult(out, self.odom, time.perf_counter() - t0, self.search.last_stats.nodes)
+
+
+@dataclass
+class _Turn:
+    start_theta: float
+    turned: float = 0.0
+    last_theta: float = 0.0
+
+
+@dataclass
+class _Scan:
+    points: np.ndarray
+    odom: Odometry
+
+
+@dataclass
+class RelocalizationStatus:
+    state: str = "idle"  # idle | searching | turning | verifying
+    message: str | None = None
+    attempts: int = 0
+    searches: int = 0
+    relocalized: int = 0
+    last_search_s: float | None = None
+    candidates: list[dict] = field(default_factory=list)
+    fits_map: bool | None = None  # False: no place on the map fits the scan
+
+
+class Relocalizer:
+    """Decides when to search, what a search means, when to turn; the service runs the jobs it hands out."""
+
+    def __init__(self, ekf: EkfLocalizer, search: GlobalSearch, cfg: RelocalizationConfig = RelocalizationConfig()):
+        self.ekf, self.global_search, self.cfg = ekf, search, cfg
+        self.status = RelocalizationStatus()
+        self._scans: list[_Scan] = []
+        self._next_search = -math.inf  # [s]
+        self._turn: _Turn | None = None
+        self._want_turn = False
+        self._verify_since: float | None = None
+        self._lost_since: float | None = None
+        self._laser = (0.0, 0.0)  # [m] the laser in base_link, from the scans
+
+    def reset(self) -> None:
+        """The pose was declared by hand: forget the search."""
+        self.status = RelocalizationStatus(relocalized=self.status.relocalized, searches=self.status.searches)
+        self._scans.clear()
+        self._turn, self._want_turn, self._verify_since, self._lost_since = None, False, None, None
+        self._next_search = -math.inf
+
+    def add_scan(self, scan: LaserScan) -> None:
+        """Remember a scan with the odometry of its stamp, for merging into the next search."""
+        odom = self.ekf.odometry_at(scan.stamp)
+        if odom is None:
+            return
+        self._scans.append(_Scan(scan_points(scan, MAX_POINTS, self.ekf.cfg.matcher.max_range), odom))
+        del self._scans[: -self.cfg.merge_scans]
+        self._laser = (scan.mount.x, scan.mount.y)
+
+    def step(self, t: float, odom: Odometry | None) -> SearchJob | None:
+        """Advance at robot time t [s]; a job to run when a search is due."""
+        st, quality = self.status, self.ekf.quality
+        if not self.cfg.enabled:
+            return None
+        if st.state == "verifying":
+            if quality != "lost":
+                st.state, st.relocalized = "idle", st.relocalized + 1
+                took = t - self._lost_since if self._lost_since is not None else 0.0
+                p = self.ekf.pose()
+                st.message = f"relocalized at ({p.x:.2f}, {p.y:.2f}) m, {math.degrees(p.theta):.0f} deg after {took:.1f} s"
+                st.fits_map, self._lost_since = True, None
+                return None
+            if self.ekf.lost_streak >= 2 or t - self._verify_since > self.cfg.verify_timeout:
+                st.state, st.message = "idle", "the place found did not hold against the next scans: searching again"
+                self._next_search = t
+            else:
+                return None
+        if quality != "lost":
+            if st.state != "idle":
+                self.reset()
+            self._lost_since = None
+            return None
+        if self._lost_since is None:
+            self._lost_since = t
+        if st.state == "searching":
+            return None
+        if self._turn is not None:
+            return None
+        if t < self._next_search or not self._scans or odom is None:
+            return None
+        return self._job(t)
+
+    def _job(self, t: float) -> SearchJob:
+        st = self.status
+        st.state, st.attempts, st.searches = "searching", st.attempts + 1, st.searches + 1
+        st.message = st.message or "lost: searching the whole map for the scan"
+        newest = self._scans[-1]
+        back = inverse(newest.odom.pose.as_tuple())
+        merged = [newest.points]
+        for s in self._scans[:-1]:
+            rel = compose(back, s.odom.pose.as_tuple())  # older base frame in the newest one
+            c, sn = math.cos(rel[2]), math.sin(rel[2])
+            p = s.points
+            merged.append(np.column_stack((rel[0] + c * p[:, 0] - sn * p[:, 1], rel[1] + sn * p[:, 0] + c * p[:, 1])))
+        return SearchJob(self.ekf, self.global_search, np.vstack(merged), newest.points, self._laser, newest.odom)
+
+    def finish(self, t: float, result: SearchResult) -> None:
+        """Take a finished search's result at robot time t [s]."""
+        st, lc = self.status, self.ekf.cfg
+        st.last_search_s = round(result.seconds, 3)
+        st.candidates = [
+            {"x": round(c.pose.x, 3), "y": round(c.pose.y, 3), "theta": round(c.pose.theta, 4),
+             "score": round(c.score, 3), "consistency": round(c.consistency, 3), "agreeing_beams": c.agree}
+            for c in result.candidates
+        ]
+        self._next_search = t + self.cfg.retry_period
+        st.state = "idle"
+        good = [c for c in result.candidates if c.consistency >= lc.ok_consistency and c.structure_beams >= lc.min_structure_beams]
+        if not good:
+            best = max((c.consistency for c in result.candidates), default=0.0)
+            st.fits_map = False
+            st.message = (
+                "the scan does not fit the map here: no place on the map agrees with it "
+                f"(best {best * 100:.0f} % of the beams that should see mapped walls, {lc.ok_consistency * 100:.0f} % needed)"
+            )
+            self._ask_turn()
+            return
+        rivals = [c for c in good[1:] if c.agree >= self.cfg.rival_beams * good[0].agree]
+        if rivals:
+            st.fits_map = True
+            st.message = f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): turning for more view"
+            self._ask_turn()
+            return
+        best = good[0]
+        self.ekf.relocalize(best.pose, result.odom, best.covariance + np.diag([0.02**2, 0.02**2, 0.01**2]))
+        st.state, st.fits_map = "verifying", True
+        st.message = f"found a place at ({best.pose.x:.2f}, {best.pose.y:.2f}) m: checking it against the next scans"
+        self._verify_since = t
+
+    def _ask_turn(self) -> None:
+        self._want_turn = self.cfg.turn_angle > 0.0
+
+    def turn_command(self, odom: Odometry | None) -> Twist | None:
+        """The turn in place this period, while one is wanted (the runtime asks only when the robot is idle)."""
+        if odom is None or (self._turn is None and not self._want_turn):
+            return None
+        th = odom.pose.theta
+        if self._turn is None:
+            self._turn, self._want_turn = _Turn(th, 0.0, th), False
+            self.status.state = "turning"
+        turn = self._turn
+        turn.turned += abs(math.remainder(th - turn.last_theta, 2 * math.pi))
+        turn.last_theta = th
+        if turn.turned >= self.cfg.turn_angle:
+            self._turn = None
+            self.status.state = "idle"
+            self._next_search = -math.inf
+            return Twist()
+        return Twist(0.0, self.cfg.turn_speed)
+
+    def cancel_turn(self) -> None:
+        """A task, teleop or the e-stop took over: stop asking for the turn."""
+        if self._turn is not None:
+            self._turn = None
+            self.status.state = "idle"
