@@ -17,13 +17,14 @@ from ..messages import Pose2D
 from ..tasks.model import Task
 
 
-def eval_config(world: Path | None, seed: int, data_dir: Path, overrides: str = "") -> Config:
-    """The simulation config with the given world (its map beside it: WORLD.yaml), seed and a scratch data dir."""
+def eval_config(world: Path | None, seed: int, data_dir: Path, overrides: str = "", server: str = "") -> Config:
+    """The simulation config with the given world (its map beside it: WORLD.yaml), seed and a scratch data dir;
+    ``server`` holds extra lines of the [server] section, ``overrides`` further sections."""
     base = load_config()
     world_path = world.resolve() if world is not None else base.resolve(base.sim.world)
     map_path = world_path.with_suffix(".yaml")
     text = (
-        f'[server]\ndata_dir = "{data_dir}"\n[auth]\ngenerate = false\n'
+        f'[server]\ndata_dir = "{data_dir}"\n{server}\n[auth]\ngenerate = false\n'
         f'[sim]\nworld = "{world_path}"\nseed = {seed}\n[map]\nfile = "{map_path}"\n{overrides}'
     )
     path = data_dir / "eval.toml"
@@ -53,9 +54,9 @@ class ErrorSampler:
 class EvalRobot:
     """A lockstep robot for one scenario, with its own scratch directory."""
 
-    def __init__(self, world: Path | None, seed: int, overrides: str = "") -> None:
+    def __init__(self, world: Path | None, seed: int, overrides: str = "", server: str = "") -> None:
         self._tmp = tempfile.TemporaryDirectory(prefix="mobika-eval-")
-        self.cfg = eval_config(world, seed, Path(self._tmp.name), overrides)
+        self.cfg = eval_config(world, seed, Path(self._tmp.name), overrides, server)
         self.run = LockstepRunner(self.cfg).start()
         self.robot = self.run.robot
         self.sim = self.run.sim

@@ -1,0 +1,178 @@
+"""Localization scenarios of `mobika-server eval navigation`: seeded kidnaps, a lying person, a loaded loop."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from ..geometry import wrap_angle
+from ..messages import Pose2D
+from ..sim.shapes import rasterise
+from ..sim.world import SimPerson, World
+from .harness import EvalRobot
+
+FALSE_LOCK_M = 0.3  # [m] "ok" this far from the truth is a false lock
+RELOCALIZED_M = 0.1  # [m] "ok" this close to the truth is a relocalization
+KIDNAP_TIMEOUT = 40.0  # [s] robot time allowed per kidnap
+LYING_ID = "resident_lying"
+LYING = SimPerson(LYING_ID, 9.7, 4.85, 0.0, "lying")  # in the corridor along its south wall, head east
+LYING_GOALS = [  # beside the person (dwelling there), past them, and back beside them
+    (Pose2D(8.9, 5.65, math.pi), 30.0), (Pose2D(13.5, 5.3, 0.0), 0.0), (Pose2D(10.6, 5.6, math.pi), 30.0),
+    (Pose2D(1.5, 5.3, math.pi), 0.0),
+]
+LOADED_ROUTE = [Pose2D(4.7, 3.0, -math.pi / 2), Pose2D(7.0, 3.6, 0.0), Pose2D(13.5, 5.3, 0.0), Pose2D(1.5, 5.3, 0.0)]
+
+
+def free_poses(world: World, clearance: float) -> np.ndarray:
+    """(x, y) [m] of cells at least ``clearance`` [m] from walls and every object part (any height)."""
+    g = world.structure
+    occ = world.wall_mask().copy()
+    rasterise(occ, g.resolution, g.origin[:2], [p for o in world.objects for p in o.polygons])
+    free = distance_transform_edt(~occ) * g.resolution >= clearance
+    rows, cols = np.nonzero(free)
+    xs, ys = g.cell_to_world(rows, cols)
+    return np.column_stack((xs, ys))
+
+
+def _error(ev: EvalRobot) -> float:
+    p, t = ev.robot.pose(), ev.sim.truth()
+    return math.hypot(p.x - t.x, p.y - t.y)
+
+
+def kidnaps(world: Any, seed: int, count: int = 20) -> dict[str, Any]:
+    """``count`` seeded kidnaps to random free poses and headings, unannounced; the robot must find itself."""
+    ev = EvalRobot(world, seed)
+    rng = np.random.default_rng(seed + 900)
+    try:
+        spots = free_poses(ev.sim.world, 0.45)
+        ev.place(Pose2D(1.5, 5.3, 0.0))
+        times, false_locks, failures, searches = [], 0, [], []
+        for _ in range(count):
+            here = ev.sim.truth()
+            while True:
+                x, y = spots[rng.integers(len(spots))]
+                if math.hypot(x - here.x, y - here.y) >= 2.0:
+                    break
+            ev.sim.set_truth(Pose2D(float(x), float(y), wrap_angle(float(rng.uniform(-math.pi, math.pi)))))
+            t0, was_lost, done, false = ev.robot.now(), False, None, False
+            while ev.robot.now() - t0 < KIDNAP_TIMEOUT:
+                ev.run.advance(0.1)
+                q, err, dt = ev.robot.localization.quality, _error(ev), ev.robot.now() - t0
+                was_lost |= q == "lost"
+                if q == "ok" and err > FALSE_LOCK_M and (was_lost or dt > 5.0):
+                    false = True
+                if q == "ok" and was_lost and err <= RELOCALIZED_M:
+                    done = dt
+                    break
+            false_locks += false
+            status = ev.robot.relocalization.status()
+            if status["last_search_s"] is not None:
+                searches.append(status["last_search_s"])
+            if done is None:
+                failures.append(status["message"])
+                ev.robot.set_pose(ev.sim.truth())  # an operator's help, so that the next kidnap starts known
+                ev.run.advance(1.0)
+            else:
+                times.append(done)
+        return {
+            "kidnaps": count,
+            "relocalized": len(times),
+            "time_p50_s": None if not times else round(float(np.percentile(times, 50)), 2),
+            "time_max_s": None if not times else round(max(times), 2),
+            "false_locks": false_locks,
+            "search_wall_p50_s": None if not searches else round(float(np.percentile(searches, 50)), 3),
+            "search_wall_max_s": None if not searches else round(max(searches), 3),
+            "not_relocalized": failures,
+        }
+    finally:
+        ev.close()
+
+
+def lying_person(world: Any, seed: int) -> dict[str, Any]:
+    """A person lies in the corridor; the robot drives past, to goals beside them and waits there."""
+    ev = EvalRobot(world, seed)
+    try:
+        ev.sim.world.add_person(LYING)
+        ev.place(Pose2D(1.5, 5.3, 0.0))
+        seen = {"lost": 0, "min_inlier": 1.0, "min_consistency": 1.0, "samples": 0}
+
+        def watch() -> None:
+            d = ev.robot.localization.diagnostics()
+            seen["samples"] += 1
+            seen["lost"] += d["quality"] == "lost"
+            if d["inlier_fraction"] is not None:
+                seen["min_inlier"] = min(seen["min_inlier"], d["inlier_fraction"])
+            if d["consistency"] is not None:
+                seen["min_consistency"] = min(seen["min_consistency"], d["consistency"])
+
+        states, errors = [], []
+        for goal, dwell in LYING_GOALS:
+            task = ev.navigate(goal, 120.0, every=0.1, on_tick=watch)
+            states.append(task.state.value)
+            for _ in range(int(dwell / 0.1)):
+                ev.run.advance(0.1)
+                watch()
+            errors.append(_error(ev))
+        return {
+            "tasks": len(states),
+            "succeeded": states.count("succeeded"),
+            "lost_samples": seen["lost"],
+            "samples": seen["samples"],
+            "min_inlier_fraction": round(seen["min_inlier"], 3),
+            "min_consistency": round(seen["min_consistency"], 3),
+            "max_error_cm": round(max(errors) * 100, 1),
+            "collisions": ev.sim.collisions,
+        }
+    finally:
+        ev.close()
+
+
+async def _stalls(loop: Any, rng: np.random.Generator, log: list[float]) -> None:
+    """A CPU hog on the event loop: every 0.3-1.5 s it holds the loop for 50-420 ms (virtual time jumps)."""
+    while True:
+        await asyncio.sleep(float(rng.uniform(0.3, 1.5)))
+        stall = float(rng.uniform(0.05, 0.42))
+        loop.advance(stall)
+        log.append(stall)
+
+
+def loaded_loop(world: Any, seed: int) -> dict[str, Any]:
+    """A route at time_scale 3 while a hog stalls the event loop for up to 420 ms (1.26 s of robot time)."""
+    ev = EvalRobot(world, seed, server="time_scale = 3.0")
+    try:
+        ev.place(Pose2D(1.5, 5.3, 0.0))
+        stalls: list[float] = []
+        hog = ev.run.loop.create_task(_stalls(ev.run.loop, np.random.default_rng(seed + 77), stalls))
+        lost = [0]
+
+        def watch() -> None:
+            lost[0] += ev.robot.localization.quality == "lost"
+
+        states = [ev.navigate(goal, 150.0, every=0.1, on_tick=watch).state.value for goal in LOADED_ROUTE]
+        hog.cancel()
+        ev.run.advance(0.1)
+        lag = ev.robot.lag.stats()
+        return {
+            "time_scale": ev.cfg.server.time_scale,
+            "tasks": len(states),
+            "succeeded": states.count("succeeded"),
+            "lost_samples": lost[0],
+            "stalls": len(stalls),
+            "max_stall_ms": round(max(stalls, default=0.0) * 1000, 0),
+            "loop_lag_max_ms": lag["max_ms"],
+            "collisions": ev.sim.collisions,
+        }
+    finally:
+        ev.close()
+
+
+def run_localization(world: Any, seed: int) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    out = {"kidnaps": kidnaps(world, seed), "lying_person": lying_person(world, seed), "loaded_loop": loaded_loop(world, seed)}
+    out["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    return out
