@@ -230,7 +230,7 @@ def test_missing_files_raise(tmp_path: Path) -> None:
     with pytest.raises(MapError, match="map YAML not found"):
         load_map(tmp_path / "nope.yaml")
     (tmp_path / "m.yaml").write_text(YAML.format(image="gone.pgm", negate=0))
-    with pytest.raises(MapError, match="map image not found.*gone.pgm"):
+    with pytest.raises(MapError, match=r"m\.yaml: key .image.: the map image .gone\.pgm.*does not exist"):
         load_map(tmp_path / "m.yaml")
 
 
@@ -256,3 +256,16 @@ def test_render_map_png_is_north_up_with_map_saver_shades() -> None:
 def test_render_turtlebot3_matches_pgm() -> None:
     _, _, _, lines = decode_png(render_map_png(load_map(TB3_YAML)))
     assert np.array_equal(lines[:, 1:], tb3_pixels())
+
+
+def test_a_missing_image_names_the_yaml_the_key_the_path_and_the_fix(tmp_path: Path) -> None:
+    yaml = tmp_path / "home.yaml"
+    yaml.write_text(YAML.format(image="/home/alice/maps/home.pgm", negate=0))
+    with pytest.raises(MapError) as err:
+        load_map(yaml)
+    msg = str(err.value)
+    assert str(yaml) in msg and "key 'image'" in msg and "/home/alice/maps/home.pgm" in msg
+    assert "next to the YAML" in msg and "relative path" in msg and "image: home.pgm" in msg
+    yaml.write_text(YAML.format(image="sub/gone.pgm", negate=0))
+    with pytest.raises(MapError, match=r"relative to the YAML.*sub/gone\.pgm does not exist"):
+        load_map(yaml)

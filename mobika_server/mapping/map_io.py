@@ -312,6 +312,12 @@ def _meta_from_yaml(values: dict[str, object], path: Path) -> MapMeta:
         raise MapError(f"{path}: key 'negate': expected an integer or true/false, got {raw_negate!r}")
     negate = text.lower() == "true" if text.lower() in ("true", "false") else int(text) != 0
     image_path = Path(image) if os.path.isabs(image) else path.parent / image
+    if not image_path.is_file():
+        where = "an absolute path (map_saver writes its author's)" if os.path.isabs(image) else "relative to the YAML"
+        raise MapError(
+            f"{path}: key 'image': the map image {image!r} ({where}) is not there: {image_path} does not exist; "
+            f"put the image next to the YAML and name it with a relative path, e.g. image: {Path(image).name}"
+        )
     return MapMeta(image_path, resolution, (origin[0], origin[1], origin[2]), negate, occ, free, mode)
 
 
