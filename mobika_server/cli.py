@@ -39,9 +39,14 @@ def _parser() -> argparse.ArgumentParser:
     mg = msub.add_parser("generate", help="write the map a lidar would make of a simulated world")
     mg.add_argument("world", type=Path)
     mg.add_argument("out", type=Path, help="output YAML (the PGM is written beside it)")
+    wp = sub.add_parser("world", help="simulated world tools")
+    wsub = wp.add_subparsers(dest="world_cmd", required=True)
+    wf = wsub.add_parser("from-map", help="a simulated world from a ROS map: every occupied cell becomes a wall")
+    wf.add_argument("map", type=Path, help="map_server YAML (+ image)")
+    wf.add_argument("out", type=Path, help="world TOML to write (the map is copied beside it as OUT.yaml)")
     ev = sub.add_parser("eval", help="reproducible evaluations in lockstep simulation")
     esub = ev.add_subparsers(dest="eval_cmd", required=True)
-    en = esub.add_parser("navigation", help="patrol, table route (depth on/off), person in corridor, kidnap")
+    en = esub.add_parser("navigation", help="patrol, table route (depth on/off), person in corridor, kidnap(s), lying person, loaded loop")
     en.add_argument("--world", type=Path, help="world file (its map beside it as WORLD.yaml); default: care home")
     en.add_argument("--seed", type=int, default=1)
     en.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
@@ -91,7 +96,32 @@ def _check_config(path: Path) -> int:
     cfg = load_config(path)
     _preflight(cfg, backends=False)
     print(f"{path}: ok ({'simulation' if cfg.simulated else 'hardware'})")
+    if cfg.sim is not None:
+        warning = _world_map_warning(cfg)
+        if warning:
+            print(f"warning: {warning}", file=sys.stderr)
     return 0
+
+
+WORLD_MAP_AGREEMENT = 0.9  # share of structure on both sides below which check-config warns
+
+
+def _world_map_warning(cfg: Config) -> str | None:
+    """A sentence when the simulated world and the map disagree (the simulated robot would be lost)."""
+    from .mapping.map_io import load_map
+    from .sim.mapgen import world_map_agreement
+    from .sim.world import load_world
+
+    world_path, map_path = cfg.resolve(cfg.sim.world), cfg.resolve(cfg.map.file)
+    on_map, in_world = world_map_agreement(load_world(world_path), load_map(map_path))
+    if min(on_map, in_world) >= WORLD_MAP_AGREEMENT:
+        return None
+    return (
+        f"the simulated world {world_path} and the map {map_path} disagree: {on_map * 100:.0f} % of the world's "
+        f"walls lie on the map's and {in_world * 100:.0f} % of the map's walls are in the world "
+        f"({WORLD_MAP_AGREEMENT * 100:.0f} % expected); the simulated robot will not find itself on this map "
+        "(make the map with `mobika-server map generate` or the world with `mobika-server world from-map`)"
+    )
 
 
 def _map_info(path: Path, as_json: bool) -> int:
@@ -181,6 +211,11 @@ def main(argv: list[str] | None = None) -> int:
             return _check_config(args.file)
         if args.cmd == "eval":
             return _eval(args)
+        if args.cmd == "world":
+            from .sim.mapgen import world_from_map
+
+            print(f"wrote {world_from_map(args.map, args.out)} (its map beside it)")
+            return 0
         if args.cmd == "map":
             if args.map_cmd == "info":
                 return _map_info(args.file, args.json)

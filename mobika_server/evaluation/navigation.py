@@ -154,11 +154,20 @@ def kidnap(world: Path | None, seed: int) -> dict[str, Any]:
         resting = ev.sim.truth()
         ev.run.advance(5.0)
         moved = math.hypot(ev.sim.truth().x - resting.x, ev.sim.truth().y - resting.y)
+        relocalized_after = None
+        while ev.robot.now() - t_kidnap < 60.0 and relocalized_after is None:
+            ev.run.advance(0.1)
+            if ev.robot.localization.quality == "ok":
+                relocalized_after = ev.robot.now() - t_kidnap
+        new_task = ev.navigate(CORRIDOR_START, 120.0)
         return {
             "reported_lost_after_s": None if lost_after is None else round(lost_after, 2),
             "task_state": task.state.value,
             "task_reason": task.reason,
             "moved_after_lost_m": round(moved, 4),
+            "relocalized_after_s": None if relocalized_after is None else round(relocalized_after, 2),
+            "old_task_state": task.state.value,
+            "new_task_state": new_task.state.value,
             "collisions": ev.sim.collisions,
         }
     finally:
@@ -166,6 +175,8 @@ def kidnap(world: Path | None, seed: int) -> dict[str, Any]:
 
 
 def run_all(world: Path | None, seed: int) -> dict[str, Any]:
+    from .localization import kidnaps, loaded_loop, lying_person
+
     t0 = time.perf_counter()
     out = {
         "patrol": patrol(world, seed),
@@ -173,6 +184,9 @@ def run_all(world: Path | None, seed: int) -> dict[str, Any]:
         "table_without_depth": table_route(world, seed, depth=False),
         "person_in_corridor": person_in_corridor(world, seed),
         "kidnap": kidnap(world, seed),
+        "kidnaps": kidnaps(world, seed),
+        "lying_person": lying_person(world, seed),
+        "loaded_loop": loaded_loop(world, seed),
     }
     out["wall_seconds"] = round(time.perf_counter() - t0, 1)
     return out

@@ -32,7 +32,31 @@ def navigation_rows(r: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("kidnap: reported lost after", f"{k['reported_lost_after_s']} s", "a few s"),
         ("kidnap: task", f"{k['task_state']} ({k['task_reason']})", "failed (localization lost)"),
         ("kidnap: moved after lost", f"{k['moved_after_lost_m']} m", "0 m"),
+        ("kidnap: relocalized by itself after", f"{k['relocalized_after_s']} s", "a few s"),
+        ("kidnap: old task / new task", f"{k['old_task_state']} / {k['new_task_state']}", "failed / succeeded"),
+        *localization_rows(r),
         ("wall-clock time of the evaluation", f"{r['wall_seconds']} s", ""),
+    ]
+
+
+def localization_rows(r: dict[str, Any]) -> list[tuple[str, str, str]]:
+    k, lp, ll = r["kidnaps"], r["lying_person"], r["loaded_loop"]
+    return [
+        ("kidnaps: relocalized", f"{k['relocalized']}/{k['kidnaps']}", f"{k['kidnaps']}/{k['kidnaps']}"),
+        ("kidnaps: time to relocalize p50 / max", f"{k['time_p50_s']} / {k['time_max_s']} s", "a few s"),
+        ("kidnaps: false locks", str(k["false_locks"]), "0"),
+        ("kidnaps: search wall time p50 / max", f"{k['search_wall_p50_s']} / {k['search_wall_max_s']} s",
+         "(worker thread)"),
+        ("lying person: tasks succeeded", f"{lp['succeeded']}/{lp['tasks']}", f"{lp['tasks']}/{lp['tasks']}"),
+        ("lying person: 'lost' samples", f"{lp['lost_samples']} of {lp['samples']}", "0"),
+        ("lying person: min inliers / consistency", f"{lp['min_inlier_fraction']} / {lp['min_consistency']}",
+         "(inliers < 0.8 was 'lost' before)"),
+        ("lying person: max error, collisions", f"{lp['max_error_cm']} cm, {lp['collisions']}", "<= 5 cm, 0"),
+        (f"loaded loop x{ll['time_scale']:g}: tasks succeeded", f"{ll['succeeded']}/{ll['tasks']}",
+         f"{ll['tasks']}/{ll['tasks']}"),
+        (f"loaded loop x{ll['time_scale']:g}: 'lost' samples", str(ll["lost_samples"]), "0"),
+        (f"loaded loop x{ll['time_scale']:g}: stalls, max stall", f"{ll['stalls']}, {ll['max_stall_ms']:.0f} ms",
+         "up to 420 ms"),
     ]
 
 

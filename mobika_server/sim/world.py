@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import WorldError
+from ..errors import MapError, WorldError
 from ..geometry import wrap_angle
 from ..mapping.grid import FREE, OCCUPIED, OccupancyGrid
 from ..messages import Pose2D
@@ -133,7 +133,7 @@ def load_world(path: str | Path) -> World:
         raise WorldError(f"{p}: not a valid TOML world file: {err}") from err
     top = Spec(raw, "", str(p))
     name = top.text("name", p.stem)
-    structure = _structure(top.table("structure"))
+    structure = _structure(top.table("structure"), p.parent)
     extent = structure.extent()
     start = _start(top.table("start"), extent)
     objects = [part for i, s in enumerate(top.tables("objects")) for part in expand_object(s, i)]
@@ -144,7 +144,9 @@ def load_world(path: str | Path) -> World:
     return World(structure, objects, persons, start, name, str(p))
 
 
-def _structure(spec: Spec) -> OccupancyGrid:
+def _structure(spec: Spec, base: Path) -> OccupancyGrid:
+    if spec.has("map"):
+        return _structure_from_map(spec, base)
     res = spec.number("resolution", 0.05)
     if not 0.005 <= res <= 0.5:
         spec.fail("resolution", f"must lie in [0.005, 0.5] m, got {res}")
@@ -158,6 +160,19 @@ def _structure(spec: Spec) -> OccupancyGrid:
         w.finish()
     spec.finish()
     return wall_grid((x0, y0, x1, y1), walls, res)
+
+
+def _structure_from_map(spec: Spec, base: Path) -> OccupancyGrid:
+    """``map = "FILE.yaml"`` (relative to the world file): every occupied cell of a ROS map is a wall."""
+    from ..mapping.map_io import load_map
+
+    name = spec.text("map")
+    spec.finish()
+    try:
+        grid = load_map(base / name)
+    except MapError as err:
+        spec.fail("map", str(err))
+    return OccupancyGrid(np.where(grid.occupied_mask(), OCCUPIED, FREE).astype(np.int8), grid.resolution, grid.origin)
 
 
 def _inside(spec: Spec, key: str, x: float, y: float, extent: tuple[float, float, float, float]) -> None:
