@@ -136,11 +136,19 @@ class BatteryConfig(Section):
     v_empty: float = Field(21.0, gt=0, le=60, description="[V]")
     v_full: float = Field(29.4, gt=0, le=60, description="[V]")
     low_percentage: float = Field(0.2, ge=0, le=1, description="warn below this state of charge")
+    critical_percentage: float = Field(
+        0.05, ge=0, le=1, description="below this state of charge (0..1) motion tasks other than going to charge are refused"
+    )
+    charge_location: str = Field(
+        "charger", min_length=1, max_length=64, description="the named location a navigate task may still go to"
+    )
 
     @model_validator(mode="after")
     def _voltages(self) -> BatteryConfig:
         if self.v_empty >= self.v_full:
             raise ValueError("v_empty must be below v_full")
+        if self.critical_percentage > self.low_percentage:
+            raise ValueError("critical_percentage must not exceed low_percentage")
         return self
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-from .errors import DeviceError, InvalidRequest
+from .errors import DeviceError, InvalidRequest, MobikaError
+from .hardware.interfaces import TOPIC_BATTERY
 from .geometry import wrap_angle
 from .messages import Pose2D
 from .planning.approach import plan_approach
@@ -13,6 +14,10 @@ from .store.db import utc_now
 from .tasks.approach import ApproachBehaviour, search_posture
 from .tasks.manager import Behaviour
 from .tasks.model import Task
+
+
+class BatteryCritical(MobikaError):
+    """The battery is below its critical level: only going to charge is accepted (409)."""
 
 
 class TaskCommands:
@@ -37,10 +42,22 @@ class TaskCommands:
         if state is not None and state.homed and not self.gate.estop_latched:
             self._axis_task = asyncio.ensure_future(self.backends.axis.move_to(height))
 
+    def _check_battery(self, location: str | None) -> None:
+        """Refuse motion below [battery] critical_percentage unless the task goes to the charge location."""
+        b, cfg = self.hub.latest(TOPIC_BATTERY), self.cfg.battery
+        if b is None or b.charging or b.percentage >= cfg.critical_percentage or location == cfg.charge_location:
+            return
+        raise BatteryCritical(
+            f"battery at {b.percentage * 100:.0f} % is below the critical {cfg.critical_percentage * 100:.0f} % "
+            f"([battery] critical_percentage): only a navigate task to the charging location "
+            f"{cfg.charge_location!r} is accepted"
+        )
+
     def submit_approach(self, person_id: str, mode: str, preferred: float | None, priority: int) -> Task:
-        """Queue an approach task to a tracked person; 422 if the person is not tracked now."""
+        """Queue an approach task to a tracked person; 422 if the person is not tracked now, 409 on a critical battery."""
         if self._stopping:
             raise DeviceError("the robot is shutting down")
+        self._check_battery(None)
         if self.persons.tracker.get(person_id, self.epoch_now()) is None:
             known = ", ".join(t["id"] for t in self.persons.tracks()) or "none"
             raise InvalidRequest("person_id", f"{person_id!r} is not tracked (tracked: {known})")
@@ -66,9 +83,11 @@ class TaskCommands:
         self.hub.publish("events", {"kind": "task", "time": utc_now(), "task": task.as_dict()})
 
     def submit_navigate(self, goal: Any, location: str | None, priority: int) -> Task:
-        """Queue a navigate task to a goal pose or a named location; 422 for unknown names or off-map goals."""
+        """Queue a navigate task to a goal pose or a named location; 422 for unknown names or off-map goals, 409 on a
+        critical battery unless it goes to the charge location."""
         if self._stopping:
             raise DeviceError("the robot is shutting down")
+        self._check_battery(location)
         if location is not None:
             if location not in self.locations:
                 raise InvalidRequest("location", f"unknown location {location!r}")
