@@ -53,10 +53,18 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
+START_TIMEOUT = 60.0  # [s] a server not serving by then is a failed run
+
+
 def start(cmd: list[str], port: int) -> tuple[subprocess.Popen, float]:
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, env={**os.environ, **TOKEN_ENV}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + START_TIMEOUT
     while True:
+        if time.monotonic() > deadline:
+            proc.kill()
+            proc.wait(timeout=10)
+            raise SystemExit(f"{cmd} did not serve within {START_TIMEOUT} s")
         if proc.poll() is not None:
             raise SystemExit(f"{cmd} exited with {proc.returncode}")
         try:
@@ -96,7 +104,7 @@ def main() -> None:
     bare, bare_start = start([sys.executable, "-c", BARE_APP, str(port)], port)
     bare_rss = rss_mib(bare.pid)
     bare.terminate()
-    bare.wait()
+    bare.wait(timeout=10)
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = write_sim_config(Path(tmp))
@@ -111,7 +119,7 @@ def main() -> None:
             rss = rss_mib(proc.pid)
         finally:
             proc.terminate()
-            proc.wait()
+            proc.wait(timeout=10)
 
     rate = sum(counts) / len(counts) / args.seconds
     print(f"{'figure':46} {'mobika-server':>14} {'peer':>10} {'ratio':>7}")

@@ -124,6 +124,7 @@ class Robot(TaskCommands):
         """Start in dependency order: tokens, store, map, devices, control loop, background jobs."""
         t0 = time.perf_counter()
         self._loop = asyncio.get_running_loop()
+        self._epoch0 = time.time() - self.clock.now()  # robot epoch anchored where the robot clock starts
         cfg = self.cfg
         self.tokens, generated = load_tokens(
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl

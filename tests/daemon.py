@@ -53,7 +53,7 @@ class Daemon:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            self.proc.wait()
+            self.proc.wait(timeout=10)
         elapsed = time.monotonic() - t0
         self._log.close()
         return self.proc.returncode, elapsed, self.output()

@@ -11,6 +11,8 @@ import websockets
 from conftest import auth, write_sim_config
 from daemon import Daemon
 
+RECV_TIMEOUT = 5.0  # [s] every WebSocket receive is bounded
+
 
 @pytest.fixture
 def daemon(tmp_path: Path):
@@ -30,8 +32,8 @@ def test_stream_full_state_first_then_scans_at_10_hz(daemon: Daemon) -> None:
     async def main() -> tuple:
         url = f"ws://127.0.0.1:{daemon.port}/api/v1/ws?ticket={_ticket(daemon)}"
         async with websockets.connect(url) as ws:
-            hello = json.loads(await ws.recv())
-            first = json.loads(await ws.recv())
+            hello = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
+            first = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             await ws.send(json.dumps({"op": "subscribe", "topic": "scan", "rate": 10}))
             scans, states, errors = [], [], []
             loop = asyncio.get_running_loop()
@@ -41,7 +43,7 @@ def test_stream_full_state_first_then_scans_at_10_hz(daemon: Daemon) -> None:
                 {"scan": scans, "state": states, "error": errors}.get(msg["type"], []).append(msg)
             await ws.send(json.dumps({"op": "subscribe", "topic": "nonsense"}))
             while True:
-                msg = json.loads(await ws.recv())
+                msg = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
                 if msg["type"] == "error":
                     errors.append(msg)
                     break
@@ -63,7 +65,7 @@ def test_stream_rejects_reused_tickets_and_wrong_roles(daemon: Daemon) -> None:
         async with websockets.connect(url, additional_headers=headers) as ws:
             try:
                 while True:
-                    await ws.recv()
+                    await asyncio.wait_for(ws.recv(), RECV_TIMEOUT)
             except websockets.ConnectionClosed as closed:
                 return closed.rcvd.code
 
@@ -71,20 +73,20 @@ def test_stream_rejects_reused_tickets_and_wrong_roles(daemon: Daemon) -> None:
         ticket = _ticket(daemon)
         url = f"ws://127.0.0.1:{daemon.port}/api/v1/ws?ticket={ticket}"
         async with websockets.connect(url) as ws:
-            assert json.loads(await ws.recv())["type"] == "hello"
+            assert json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))["type"] == "hello"
         reused = await close_code(url)
         nothing = await close_code(f"ws://127.0.0.1:{daemon.port}/api/v1/ws")
         async with websockets.connect(f"ws://127.0.0.1:{daemon.port}/api/v1/ws", additional_headers=auth("detector")) as ws:
-            hello = json.loads(await ws.recv())
+            hello = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             await ws.send(json.dumps({"op": "subscribe", "topic": "scan"}))
-            refused = json.loads(await ws.recv())
+            refused = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             now = time.time()
             await ws.send(json.dumps({"op": "persons", "batch": {"stamp": now, "frame": "map", "persons": [
                 {"id": "p1", "x": 3.0, "y": 5.3, "theta": 0.0, "posture": "standing"}]}}))
-            ack = json.loads(await ws.recv())
+            ack = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             await ws.send(json.dumps({"op": "persons", "batch": {"stamp": now, "frame": "map", "persons": [
                 {"id": "p1", "x": 3.0, "y": 5.3, "posture": "flying"}]}}))
-            bad = json.loads(await ws.recv())
+            bad = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
         return reused, nothing, hello, refused, ack, bad
 
     reused, nothing, hello, refused, ack, bad = asyncio.run(main())
@@ -101,7 +103,7 @@ def test_sigterm_with_clients_stops_the_drive_first_and_exits_0_within_2_s(daemo
         async with websockets.connect(url) as ws:
             await ws.send(json.dumps({"op": "subscribe", "topic": "scan", "rate": 10}))
             for _ in range(5):
-                await ws.recv()
+                await asyncio.wait_for(ws.recv(), RECV_TIMEOUT)
             httpx.post(daemon.base + "/api/v1/teleop", json={"linear": 0.2, "angular": 0.0}, headers=auth("operator"))
             return daemon.stop()
 

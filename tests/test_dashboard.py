@@ -65,7 +65,7 @@ def run_daemon(tmp: Path) -> Iterator[str]:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-                proc.wait()
+                proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
