@@ -41,6 +41,10 @@ class RelocalizationConfig(Section):
         0.95, gt=0.0, le=1.0,
         description="another place explaining this share of the beams the best one explains makes the view ambiguous",
     )
+    min_explained: float = Field(
+        0.75, ge=0.0, le=1.0,
+        description="share of all returns a place must explain (end on mapped structure) to be taken",
+    )
     verify_timeout: float = Field(8.0, gt=0.0, le=120.0, description="[s] a candidate not confirmed by then is dropped")
     search: GlobalSearchConfig = GlobalSearchConfig()
 
@@ -55,6 +59,7 @@ class Candidate:
     consistency: float
     structure_beams: int
     agree: int  # beams ending on mapped structure at this pose (of the newest scan)
+    explained: float  # agree / all returns of the newest scan
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +92,8 @@ class SearchJob:
             m = self.ekf.matcher.match(self.points, p.pose)
             c = self.ekf.consistency.check(self.points, self.laser, m.pose)
             frac = c.fraction if c.structure_beams else 0.0
-            out.append(Candidate(m.pose, m.covariance, m.score, frac, c.structure_beams, c.agree))
+            total = max(1, c.agree + c.through + c.other)
+            out.append(Candidate(m.pose, m.covariance, m.score, frac, c.structure_beams, c.agree, c.agree / total))
         out.sort(key=lambda k: (-k.agree, -k.score))
         return SearchResult(out, self.odom, time.perf_counter() - t0, self.search.last_stats.nodes)
 
@@ -200,19 +206,26 @@ class Relocalizer:
         st.last_search_s = round(result.seconds, 3)
         st.candidates = [
             {"x": round(c.pose.x, 3), "y": round(c.pose.y, 3), "theta": round(c.pose.theta, 4),
-             "score": round(c.score, 3), "consistency": round(c.consistency, 3), "agreeing_beams": c.agree}
+             "score": round(c.score, 3), "consistency": round(c.consistency, 3), "agreeing_beams": c.agree,
+             "explained": round(c.explained, 3)}
             for c in result.candidates
         ]
         self._next_search = t + self.cfg.retry_period
         st.state = "idle"
-        good = [c for c in result.candidates if c.consistency >= lc.ok_consistency and c.structure_beams >= lc.min_structure_beams]
+        good = [
+            c for c in result.candidates
+            if c.consistency >= lc.ok_consistency and c.structure_beams >= lc.min_structure_beams
+            and c.explained >= self.cfg.min_explained
+        ]
         if not good:
-            best = max((c.consistency for c in result.candidates), default=0.0)
-            st.fits_map = False
-            st.message = (
-                "the scan does not fit the map here: no place on the map agrees with it "
-                f"(best {best * 100:.0f} % of the beams that should see mapped walls, {lc.ok_consistency * 100:.0f} % needed)"
+            best = max(result.candidates, key=lambda c: c.explained * c.consistency, default=None)
+            found = "no place found" if best is None else (
+                f"the best place explains {best.explained * 100:.0f} % of the returns "
+                f"({self.cfg.min_explained * 100:.0f} % needed) and agrees on {best.consistency * 100:.0f} % of the "
+                f"beams that should see mapped walls ({lc.ok_consistency * 100:.0f} % needed)"
             )
+            st.fits_map = False
+            st.message = f"the scan does not fit the map here: {found}"
             self._ask_turn()
             return
         rivals = [c for c in good[1:] if c.agree >= self.cfg.rival_beams * good[0].agree]
