@@ -6,8 +6,8 @@ import asyncio
 from typing import Any
 
 from .errors import DeviceError, InvalidRequest, MobikaError
-from .hardware.interfaces import TOPIC_BATTERY
 from .geometry import wrap_angle
+from .hardware.interfaces import TOPIC_BATTERY
 from .messages import Pose2D
 from .planning.approach import plan_approach
 from .store.db import utc_now
@@ -54,7 +54,7 @@ class TaskCommands:
         )
 
     def submit_approach(self, person_id: str, mode: str, preferred: float | None, priority: int) -> Task:
-        """Queue an approach task to a tracked person; 422 if the person is not tracked now, 409 on a critical battery."""
+        """Queue an approach task to a tracked person; 422 if not tracked now, 409 on a critical battery."""
         if self._stopping:
             raise DeviceError("the robot is shutting down")
         self._check_battery(None)

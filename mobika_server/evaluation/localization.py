@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -169,10 +168,3 @@ def loaded_loop(world: Any, seed: int) -> dict[str, Any]:
         }
     finally:
         ev.close()
-
-
-def run_localization(world: Any, seed: int) -> dict[str, Any]:
-    t0 = time.perf_counter()
-    out = {"kidnaps": kidnaps(world, seed), "lying_person": lying_person(world, seed), "loaded_loop": loaded_loop(world, seed)}
-    out["wall_seconds"] = round(time.perf_counter() - t0, 1)
-    return out

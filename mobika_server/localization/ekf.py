@@ -228,7 +228,8 @@ class EkfLocalizer:
         older, newer = h[i - 1], h[i]
         f = (stamp - older.stamp) / max(newer.stamp - older.stamp, 1e-12)
         a, b = older.pose, newer.pose
-        pose = Pose2D(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), wrap_angle(a.theta + f * wrap_angle(b.theta - a.theta)))
+        th = wrap_angle(a.theta + f * wrap_angle(b.theta - a.theta))
+        pose = Pose2D(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), th)
         return Odometry(stamp, pose, newer.twist)
 
     # ---- filter ----------------------------------------------------------------------------------
@@ -318,7 +319,8 @@ class EkfLocalizer:
         d2 = float(nu @ s_inv @ nu)  # squared Mahalanobis distance, chi^2 with 3 dof if consistent
         if not d2 <= self.cfg.gate_chi2:
             # the match disagrees with the prediction: evidence against the pose unless too little is in view
-            evidence = "inconsistent" if cons is None or cons.structure_beams >= self.cfg.min_structure_beams else "none"
+            seen = cons is None or cons.structure_beams >= self.cfg.min_structure_beams
+            evidence = "inconsistent" if seen else "none"
             return self._record(Correction("rejected_gate", d2, match, evidence, cons), t)
         k = self._p @ H.T @ s_inv  # Kalman gain
         x = self._x + k @ nu

@@ -86,7 +86,7 @@ class GlobalSearch:
         self.resolution = float(grid.resolution)
         self.origin = (float(grid.origin[0]), float(grid.origin[1]))
         self.height, self.width = grid.height, grid.width
-        self.margin = int(math.ceil(cfg.max_range / self.resolution)) + 2  # [cells] zero padding around the map
+        self.margin = math.ceil(cfg.max_range / self.resolution) + 2  # [cells] zero padding around the map
         score = np.exp(-0.5 * (field.distance / cfg.score_sigma) ** 2).astype(np.float32)
         valid = (np.asarray(grid.data) == FREE) & (field.distance >= cfg.min_clearance)
         self.valid_cells = int(np.count_nonzero(valid))
@@ -111,12 +111,7 @@ class GlobalSearch:
         if len(points) < 3:
             return []
         self._angles = np.arange(-math.pi, math.pi, cfg.angle_step)
-        c, s = np.cos(self._angles)[:, None], np.sin(self._angles)[:, None]
-        ox = c * points[:, 0] - s * points[:, 1]  # (A, N) [m] point offsets from the robot, map axes
-        oy = s * points[:, 0] + c * points[:, 1]
-        self._offsets = (
-            np.floor(oy / self.resolution + 0.5) * self._wp + np.floor(ox / self.resolution + 0.5)
-        ).astype(np.int64)  # (A, N) flat-index offsets of each point's cell from the robot's cell
+        self._offsets = self._cell_offsets(points, self._angles)
         self._n_eval = self._n_leaves = 0
         places: list[Place] = []
         while len(places) < cfg.max_candidates:
@@ -188,6 +183,13 @@ class GlobalSearch:
             out |= (np.hypot(x - p.x, y - p.y) < self.cfg.distinct_xy) & (dth < self.cfg.distinct_theta)
         return out
 
+    def _cell_offsets(self, points: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """(A, N) flat-index offsets of each point's cell from the robot's cell, per heading [rad]."""
+        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        ox = c * points[:, 0] - s * points[:, 1]  # [m] point offsets from the robot, map axes
+        oy = s * points[:, 0] + c * points[:, 1]
+        return (np.floor(oy / self.resolution + 0.5) * self._wp + np.floor(ox / self.resolution + 0.5)).astype(np.int64)
+
     def _keep_valid(self, level: int, a: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
         inside = (r < self.height) & (c < self.width)
         a, r, c = a[inside], r[inside], c[inside]
@@ -237,14 +239,12 @@ class GlobalSearch:
     def brute_force(self, points: np.ndarray) -> Place | None:
         """The best pose by scoring every heading and valid cell directly (the peer of the benchmark and tests)."""
         angles = np.arange(-math.pi, math.pi, self.cfg.angle_step)
-        valid = np.argwhere(self._valid[0][self.margin : self.margin + self.height, self.margin : self.margin + self.width] > 0)
+        m = self.margin
+        valid = np.argwhere(self._valid[0][m : m + self.height, m : m + self.width] > 0)
         base = (valid[:, 0] + self.margin) * self._wp + valid[:, 1] + self.margin
         flat = self._scores[0].ravel()
         best, arg = -1.0, None
-        for k, th in enumerate(angles):
-            ox = math.cos(th) * points[:, 0] - math.sin(th) * points[:, 1]
-            oy = math.sin(th) * points[:, 0] + math.cos(th) * points[:, 1]
-            off = (np.floor(oy / self.resolution + 0.5) * self._wp + np.floor(ox / self.resolution + 0.5)).astype(np.int64)
+        for k, off in enumerate(self._cell_offsets(points, angles)):
             for i in range(0, len(base), CHUNK):
                 sc = flat[base[i : i + CHUNK, None] + off[None, :]].mean(axis=1)
                 j = int(np.argmax(sc))
@@ -256,10 +256,6 @@ class GlobalSearch:
         x = self.origin[0] + (c + 0.5) * self.resolution
         y = self.origin[1] + (r + 0.5) * self.resolution
         return Place(Pose2D(float(x), float(y), wrap_angle(float(angles[arg[1]]))), best)
-
-
-def _same_place(p: Pose2D, q: Pose2D, cfg: GlobalSearchConfig) -> bool:
-    return math.hypot(p.x - q.x, p.y - q.y) < cfg.distinct_xy and abs(wrap_angle(p.theta - q.theta)) < cfg.distinct_theta
 
 
 def _max_pyramid(a: np.ndarray, levels: int) -> list[np.ndarray]:

@@ -163,7 +163,8 @@ class Relocalizer:
                 st.state, st.relocalized = "idle", st.relocalized + 1
                 took = t - self._lost_since if self._lost_since is not None else 0.0
                 p = self.ekf.pose()
-                st.message = f"relocalized at ({p.x:.2f}, {p.y:.2f}) m, {math.degrees(p.theta):.0f} deg after {took:.1f} s"
+                deg = math.degrees(p.theta)
+                st.message = f"relocalized at ({p.x:.2f}, {p.y:.2f}) m, {deg:.0f} deg after {took:.1f} s"
                 st.fits_map, self._lost_since = True, None
                 return None
             if self.ekf.lost_streak >= 2 or t - self._verify_since > self.cfg.verify_timeout:
@@ -231,7 +232,11 @@ class Relocalizer:
         rivals = [c for c in good[1:] if c.agree >= self.cfg.rival_beams * good[0].agree]
         if rivals:
             st.fits_map = True
-            st.message = f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): turning for more view"
+            where = ", ".join(f"({c.pose.x:.1f}, {c.pose.y:.1f})" for c in [good[0], *rivals])
+            st.message = (
+                f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): {where} m; "
+                "turning for more view (or set the pose)"
+            )
             self._ask_turn()
             return
         best = good[0]

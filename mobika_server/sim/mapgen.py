@@ -12,8 +12,8 @@ from scipy.ndimage import distance_transform_edt, label
 
 from ..config import LidarConfig
 from ..errors import MapError, WorldError
-from ..mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..localization.likelihood_field import LikelihoodField
+from ..mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..mapping.map_io import load_map, save_map
 from .shapes import rasterise
 from .world import World, load_world
