@@ -26,6 +26,7 @@ from ..messages import Pose2D
 from .likelihood_field import LikelihoodField
 
 CHUNK = 40_000  # nodes evaluated per numpy call (bounds memory to CHUNK x points)
+SCORE_LEVELS = 255  # the score grids hold exp(-d^2 / 2 sigma^2) quantised to uint8 (a quarter of float32's memory)
 DIVE = 16  # best nodes of each level followed greedily to a leaf for a lower bound
 
 
@@ -87,11 +88,11 @@ class GlobalSearch:
         self.origin = (float(grid.origin[0]), float(grid.origin[1]))
         self.height, self.width = grid.height, grid.width
         self.margin = math.ceil(cfg.max_range / self.resolution) + 2  # [cells] zero padding around the map
-        score = np.exp(-0.5 * (field.distance / cfg.score_sigma) ** 2).astype(np.float32)
+        score = np.rint(SCORE_LEVELS * np.exp(-0.5 * (field.distance / cfg.score_sigma) ** 2)).astype(np.uint8)
         valid = (np.asarray(grid.data) == FREE) & (field.distance >= cfg.min_clearance)
         self.valid_cells = int(np.count_nonzero(valid))
         self._scores = _max_pyramid(self._pad(score), cfg.levels)  # level k: max over 2^k x 2^k windows
-        self._valid = _max_pyramid(self._pad(valid.astype(np.float32)), cfg.levels)  # level k: any valid cell
+        self._valid = _max_pyramid(self._pad(valid), cfg.levels)  # level k: any valid cell below
         self._wp = self._scores[0].shape[1]  # [cells] padded row length
         self.last_stats = SearchStats(0, 0, 0)
 
@@ -193,7 +194,7 @@ class GlobalSearch:
     def _keep_valid(self, level: int, a: np.ndarray, r: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
         inside = (r < self.height) & (c < self.width)
         a, r, c = a[inside], r[inside], c[inside]
-        ok = self._valid[level].ravel()[(r + self.margin) * self._wp + c + self.margin] > 0.0
+        ok = self._valid[level].ravel()[(r + self.margin) * self._wp + c + self.margin]
         return a[ok], r[ok], c[ok]
 
     def _bounds(self, level: int, a: np.ndarray, r: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -203,7 +204,7 @@ class GlobalSearch:
         for i in range(0, len(a), CHUNK):
             sl = slice(i, i + CHUNK)
             base = (r[sl] + self.margin) * self._wp + c[sl] + self.margin
-            out[sl] = flat[base[:, None] + self._offsets[a[sl]]].mean(axis=1)
+            out[sl] = flat[base[:, None] + self._offsets[a[sl]]].mean(axis=1) / SCORE_LEVELS
         self._n_eval += len(a)
         return out
 
@@ -221,7 +222,7 @@ class GlobalSearch:
             r4 = np.repeat(r, 4) + np.tile([0, 0, h, h], len(r))
             c4 = np.repeat(c, 4) + np.tile([0, h, 0, h], len(c))
             ok = (r4 < self.height) & (c4 < self.width)
-            ok[ok] = self._valid[lv - 1].ravel()[(r4[ok] + self.margin) * self._wp + c4[ok] + self.margin] > 0.0
+            ok[ok] = self._valid[lv - 1].ravel()[(r4[ok] + self.margin) * self._wp + c4[ok] + self.margin]
             b = np.full(len(a4), -1.0)
             b[ok] = self._bounds(lv - 1, a4[ok], r4[ok], c4[ok])
             if lv == 1:
@@ -240,13 +241,13 @@ class GlobalSearch:
         """The best pose by scoring every heading and valid cell directly (the peer of the benchmark and tests)."""
         angles = np.arange(-math.pi, math.pi, self.cfg.angle_step)
         m = self.margin
-        valid = np.argwhere(self._valid[0][m : m + self.height, m : m + self.width] > 0)
+        valid = np.argwhere(self._valid[0][m : m + self.height, m : m + self.width])
         base = (valid[:, 0] + self.margin) * self._wp + valid[:, 1] + self.margin
         flat = self._scores[0].ravel()
         best, arg = -1.0, None
         for k, off in enumerate(self._cell_offsets(points, angles)):
             for i in range(0, len(base), CHUNK):
-                sc = flat[base[i : i + CHUNK, None] + off[None, :]].mean(axis=1)
+                sc = flat[base[i : i + CHUNK, None] + off[None, :]].mean(axis=1) / SCORE_LEVELS
                 j = int(np.argmax(sc))
                 if sc[j] > best:
                     best, arg = float(sc[j]), (i + j, k)
