@@ -100,9 +100,8 @@ class SearchJob:
 
 @dataclass
 class _Turn:
-    start_theta: float
-    turned: float = 0.0
-    last_theta: float = 0.0
+    last_theta: float  # [rad] odometry heading at the previous period
+    turned: float = 0.0  # [rad] turned so far
 
 
 @dataclass
@@ -113,6 +112,8 @@ class _Scan:
 
 @dataclass
 class RelocalizationStatus:
+    """What the relocalizer does and found, for status and diagnostics."""
+
     state: str = "idle"  # idle | searching | turning | verifying
     message: str | None = None
     attempts: int = 0
@@ -254,7 +255,7 @@ class Relocalizer:
             return None
         th = odom.pose.theta
         if self._turn is None:
-            self._turn, self._want_turn = _Turn(th, 0.0, th), False
+            self._turn, self._want_turn = _Turn(th), False
             self.status.state = "turning"
         turn = self._turn
         turn.turned += abs(math.remainder(th - turn.last_theta, 2 * math.pi))
