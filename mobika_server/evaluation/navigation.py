@@ -146,19 +146,27 @@ def kidnap(world: Path | None, seed: int) -> dict[str, Any]:
         carried = Pose2D(ev.sim.truth().x + 3.0, ev.sim.truth().y, ev.sim.truth().theta)
         ev.sim.set_truth(carried)
         t_kidnap = ev.robot.now()
-        lost_after = None
+        lost_after = relocalized_after = None
+
+        def watch() -> None:
+            nonlocal lost_after, relocalized_after
+            q, dt = ev.robot.localization.quality, ev.robot.now() - t_kidnap
+            if lost_after is None and q == "lost":
+                lost_after = dt
+            if lost_after is not None and relocalized_after is None and q == "ok":
+                relocalized_after = dt
+
         while ev.robot.now() - t_kidnap < 10.0:
             ev.run.advance(0.1)
-            if lost_after is None and ev.robot.localization.quality == "lost":
-                lost_after = ev.robot.now() - t_kidnap
+            watch()
         resting = ev.sim.truth()
-        ev.run.advance(5.0)
+        for _ in range(50):
+            ev.run.advance(0.1)
+            watch()
         moved = math.hypot(ev.sim.truth().x - resting.x, ev.sim.truth().y - resting.y)
-        relocalized_after = None
         while ev.robot.now() - t_kidnap < 60.0 and relocalized_after is None:
             ev.run.advance(0.1)
-            if ev.robot.localization.quality == "ok":
-                relocalized_after = ev.robot.now() - t_kidnap
+            watch()
         new_task = ev.navigate(CORRIDOR_START, 120.0)
         return {
             "reported_lost_after_s": None if lost_after is None else round(lost_after, 2),
