@@ -59,12 +59,12 @@ class MapConsistency:
         wy = pose.y + s * points[:, 0] + c * points[:, 1]
         lx = pose.x + c * laser_xy[0] - s * laser_xy[1]
         ly = pose.y + s * laser_xy[0] + c * laser_xy[1]
-        dx, dy = wx - lx, wy - ly
+        agree = np.abs(self.field.distance_at(np.column_stack((wx, wy)))) <= self.inlier_distance
+        out = np.nonzero(~agree)[0]  # only the outliers need a ray: did they pass through mapped structure?
+        dx, dy = wx[out] - lx, wy[out] - ly
         rng = np.hypot(dx, dy)  # [m] measured range
         with np.errstate(divide="ignore", invalid="ignore"):
             ux, uy = dx / rng, dy / rng
         expected = self._walls.first_hit(lx, ly, ux, uy, rng + 2.0 * self.through_margin)  # [m] to the first wall
-        agree = np.abs(self.field.distance_at(np.column_stack((wx, wy)))) <= self.inlier_distance
-        through = ~agree & (rng > expected + self.through_margin)
-        n_agree, n_through = int(np.count_nonzero(agree)), int(np.count_nonzero(through))
+        n_agree, n_through = len(points) - len(out), int(np.count_nonzero(rng > expected + self.through_margin))
         return Consistency(n_agree, n_through, len(points) - n_agree - n_through)

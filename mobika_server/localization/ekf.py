@@ -179,17 +179,18 @@ class EkfLocalizer:
         self._reset_monitor(odom.stamp if odom is not None else None)
 
     def relocalize(self, pose: Pose2D, odom: Odometry, cov: np.ndarray) -> None:
-        """Take ``pose`` [map] at ``odom`` from a global search: still lost until recover_matches good corrections.
+        """Take ``pose`` [map] at ``odom`` (the searched scan's, carried to the newest odometry) from a global search:
+        still lost until recover_matches good corrections.
 
         The gate stays active, so the candidate must keep agreeing with the scans and the odometry before "ok".
         """
-        self._place(pose, odom, cov)
+        self._place(pose, odom, cov, carry=True)
         self._reset_monitor(max(self._now or odom.stamp, odom.stamp), lost=True)
 
-    def _place(self, pose: Pose2D, odom: Odometry | None, cov: np.ndarray | None) -> None:
+    def _place(self, pose: Pose2D, odom: Odometry | None, cov: np.ndarray | None, carry: bool = False) -> None:
         self._x = np.array([pose.x, pose.y, wrap_angle(pose.theta)], dtype=float)
         self._p = self.cfg.initial_covariance() if cov is None else _symmetric(np.asarray(cov, dtype=float))
-        if odom is not None and self._odom is not None and odom.stamp < self._odom.stamp:
+        if carry and odom is not None and self._odom is not None and odom.stamp < self._odom.stamp:
             u = compose(inverse(odom.pose.as_tuple()), self._odom.pose.as_tuple())  # carried to the newest odometry
             self._x = np.array(compose(self._state(), u))
             odom = self._odom
