@@ -36,6 +36,7 @@ from .hardware.interfaces import (
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
+from .localization.service import RelocalizationService
 from .looplag import LoopLagMonitor
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
@@ -99,12 +100,14 @@ class Robot(TaskCommands):
             )
         )
         self.localization: EkfLocalizer | None = None
+        self.relocalization: RelocalizationService | None = None
         self.costmap: CostmapUpdater | None = None
         self.nav: NavigationService | None = None
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
         self.pose_history = PoseHistory()
         self.persons: PersonService | None = None
         self._epoch0 = time.time() if epoch is None else epoch
+        self._epoch_given = epoch is not None
         self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
         self.components: dict[str, Component] = {}
         self._task_types: dict[str, TaskFactory] = {}
@@ -134,6 +137,8 @@ class Robot(TaskCommands):
         """Start in dependency order: tokens, store, map, devices, control loop, background jobs."""
         t0 = time.perf_counter()
         self._loop = asyncio.get_running_loop()
+        if not self._epoch_given:
+            self._epoch0 = time.time() - self.clock.now()  # robot epoch anchored where the robot clock starts
         cfg = self.cfg
         self.tokens, generated = load_tokens(
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl
@@ -153,6 +158,7 @@ class Robot(TaskCommands):
             sim = self.backends.simulator
             initial = sim.truth().as_tuple() if sim is not None else (0.0, 0.0, 0.0)
         self.localization = await asyncio.to_thread(EkfLocalizer, self.grid, cfg.localization, Pose2D(*initial))
+        self.relocalization = await asyncio.to_thread(RelocalizationService, self.localization, self.grid)
         self.costmap = await asyncio.to_thread(CostmapUpdater, self.grid, cfg.robot.radius, cfg.costmap)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
@@ -301,10 +307,12 @@ class Robot(TaskCommands):
         if odom is not None and odom is not self._last_odom:
             self.localization.predict(odom)
             self._last_odom = odom
+        new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if odom is not None:
                 self.localization.correct(scan, scan.stamp)
+        self.relocalization.update(self.now(), odom, new_scan)
 
     async def _control_step(self) -> None:
         bumper: BumperState | None = self.hub.latest(TOPIC_BUMPER)
@@ -329,6 +337,10 @@ class Robot(TaskCommands):
             )
             ctx.persons = self.persons.positions()
             auto = self.tasks.step(t, ctx)
+        idle = auto is None and not self._stopping and not self.gate.estop_latched and not self.gate.teleop_active(t)
+        turn = self.relocalization.turn(odom, idle)  # a turn in place for more view, asked only when idle
+        if turn is not None:
+            auto = turn
         cmd = Twist() if self._stopping else self.gate.update(t, inputs, auto)
         self.command = cmd
         await self.backends.drive.set_velocity(cmd.linear, cmd.angular)
@@ -383,6 +395,7 @@ class Robot(TaskCommands):
         """Declare the robot's pose in the map (initial pose, or after it was carried elsewhere)."""
         self.localization.set_pose(pose, self.hub.latest(TOPIC_ODOM))
         self._last_odom = self.hub.latest(TOPIC_ODOM)
+        self.relocalization.reset()
 
     @property
     def simulated(self) -> bool:
@@ -443,6 +456,8 @@ class Robot(TaskCommands):
             "sigma_xy": round(math.hypot(d["sigma_x"], d["sigma_y"]), 4),
             "sigma_theta": round(d["sigma_theta"], 4),
             "inlier_fraction": None if d["inlier_fraction"] is None else round(d["inlier_fraction"], 3),
+            "consistency": None if d["consistency"] is None else round(d["consistency"], 3),
+            "message": self.relocalization.status()["message"] if d["quality"] == "lost" else None,
         }
 
     def diagnostics(self, lag_window: float | None = None) -> dict[str, Any]:
@@ -463,7 +478,7 @@ class Robot(TaskCommands):
             "devices": devices,
             "topics": dict(self.hub.counts),
             "restored_pose": self.restored_pose,
-            "localization": self.localization.diagnostics(),
+            "localization": {**self.localization.diagnostics(), "relocalization": self.relocalization.status()},
             "simulator": None if not self.simulated else {
                 "time": round(self.backends.simulator.time, 4),
                 "collisions": self.backends.simulator.collisions,
