@@ -81,20 +81,32 @@ class RobotConfig(Section):
 
 
 class DriveConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
     port: str | None = None
     baudrate: int = Field(57600, gt=0)
 
 
 class LidarConfig(Section):
-    backend: Literal["sim", "rplidar", "ld06"] = "sim"
+    backend: Literal["sim", "rplidar", "ld06", "none"] = Field(
+        "sim", description="'none': no lidar; the motion gate then does not wait for scans (teleop on a bench)"
+    )
     port: str | None = None
     rate: float = Field(10.0, ge=1, le=40, description="[Hz] revolutions per second")
     beams: int = Field(360, ge=16, le=4096)
     range_min: float = Field(0.15, ge=0, le=1.0, description="[m]")
     range_max: float = Field(12.0, gt=1, le=40, description="[m]")
+    baudrate: int | None = Field(
+        None, ge=9600, le=4000000,
+        description="[bit/s] serial line speed; default the device's (RPLIDAR A1/A2M8 115200, A2M12/A3 256000, LD06 230400)",
+    )
+    scan_mode: Literal["standard", "force"] = Field(
+        "standard", description="RPLIDAR: legacy SCAN, or FORCE_SCAN (streams before the motor speed is stable)"
+    )
     mount: MountConfig = MountConfig(x=0.0, z=0.20)
-    stale_after: float = Field(0.5, gt=0, le=5, description="[s] drive stops when no scan arrived for this long")
+    stale_after: float = Field(
+        0.5, gt=0, le=5,
+        description="[s] drive stops when no scan arrived for this long, or for two of the lidar's own turns if longer",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> LidarConfig:
@@ -121,7 +133,7 @@ class AxisPresets(Section):
 
 
 class AxisConfig(Section):
-    backend: Literal["sim", "grbl"] = "sim"
+    backend: Literal["sim", "grbl", "none"] = "sim"
     port: str | None = None
     min_height: NonNegative = Field(0.0, description="[m] carriage height at the lower limit switch")
     max_height: float = Field(0.85, gt=0, le=2.0, description="[m] travel to the upper limit switch")
@@ -142,21 +154,32 @@ class AxisConfig(Section):
 
 
 class BatteryConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
     capacity_wh: float = Field(360.0, gt=1, le=5000, description="[Wh]")
     v_empty: float = Field(21.0, gt=0, le=60, description="[V]")
     v_full: float = Field(29.4, gt=0, le=60, description="[V]")
     low_percentage: float = Field(0.2, ge=0, le=1, description="warn below this state of charge")
+    critical_percentage: float = Field(
+        0.05, ge=0, le=1, description="below this state of charge (0..1) motion tasks other than going to charge are refused"
+    )
+    charge_location: str = Field(
+        "charger", min_length=1, max_length=64, description="the named location a navigate task may still go to"
+    )
 
     @model_validator(mode="after")
     def _voltages(self) -> BatteryConfig:
         if self.v_empty >= self.v_full:
             raise ValueError("v_empty must be below v_full")
+        if self.critical_percentage > self.low_percentage:
+            raise ValueError("critical_percentage must not exceed low_percentage")
         return self
 
 
 class BumperConfig(Section):
-    backend: Literal["sim", "ros_arduino_bridge"] = "sim"
+    backend: Literal["sim", "ros_arduino_bridge", "none"] = "sim"
+
+
+DEVICE_SECTIONS = ("drive", "lidar", "camera", "axis", "battery", "bumper")
 
 
 class SimStart(Section):
@@ -248,15 +271,22 @@ class Config(Section):
     def data_dir(self) -> Path:
         return self.resolve(self.server.data_dir)
 
+    def hardware_devices(self) -> list[str]:
+        """The devices that talk to real hardware (not 'sim', not 'none', not emulated by ``[sim]``)."""
+        emulated = self.sim is not None and self.sim.emulate_devices
+        return [
+            name for name in DEVICE_SECTIONS
+            if getattr(self, name).backend not in ("sim", "none") and not (emulated and name != "camera")
+        ]
+
     @model_validator(mode="after")
     def _backends_consistent(self) -> Config:
-        sim_backends = [
-            name
-            for name in ("drive", "lidar", "camera", "axis", "battery", "bumper")
-            if getattr(getattr(self, name), "backend") == "sim"
-        ]
-        if sim_backends and self.sim is None:
-            raise ValueError(f"backend 'sim' used by [{', '.join(sim_backends)}] needs a [sim] section")
+        seeing = [name for name in ("lidar", "camera") if getattr(self, name).backend == "sim"]
+        if seeing and self.sim is None:
+            raise ValueError(
+                f"backend 'sim' of [{', '.join(seeing)}] needs a simulated world to see ([sim]); "
+                "use backend = 'none' for no device"
+            )
         return self
 
 

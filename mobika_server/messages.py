@@ -144,10 +144,10 @@ class PointCloud:
 
 @dataclass(frozen=True, slots=True)
 class AxisState:
-    """The tablet axis: height of the tablet carriage [m] above its lower limit reference."""
+    """The tablet axis: height of the tablet carriage [m] above its lower limit reference (None = unknown)."""
 
     stamp: float
-    height: float
+    height: float | None
     target: float | None
     homed: bool
     moving: bool
@@ -158,10 +158,10 @@ class AxisState:
 
 @dataclass(frozen=True, slots=True)
 class BumperState:
-    """The bumper contact switch."""
+    """The bumper contact switch; ``pressed`` None = unknown (the link to it failed or it was not read yet)."""
 
     stamp: float
-    pressed: bool
+    pressed: bool | None
 
 
 @dataclass(frozen=True, slots=True)

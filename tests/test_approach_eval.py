@@ -2,8 +2,6 @@
 
 import math
 
-from simworlds import LYING_LOCALIZATION
-
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
 
@@ -36,7 +34,7 @@ def test_fifty_approaches_succeed_without_collision_within_distance_and_sector()
 
 
 def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
-    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1, extra=LYING_LOCALIZATION)
+    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1)
     s = result["summary"]
     persons = {"behind_wall": "sitting", "by_wardrobe": "standing", "in_doorway": "standing", "fallen": "lying"}
     expected = {f"{p}/{m}" for p, posture in persons.items() for m in approach.MODES[posture]}

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import pytest
-from simworlds import LYING_LOCALIZATION
 
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation.approach import EXACT, sight_blocked, upper_body
@@ -19,7 +18,7 @@ CARE_HOME_FALL = SimPerson("fallen_otto", 6.75, 8.3, math.pi / 2, "lying")  # be
 
 @pytest.mark.parametrize(("world", "person_id", "added"), [(None, "fallen_otto", CARE_HOME_FALL), (FLAT, "fallen", None)])
 def test_a_fallen_person_is_approached_beside_the_upper_body_with_the_tablet_down(world, person_id, added) -> None:
-    ev = EvalRobot(world, seed=1, overrides=EXACT + LYING_LOCALIZATION)
+    ev = EvalRobot(world, seed=1, overrides=EXACT)
     try:
         if added is not None:
             ev.sim.world.add_person(added)

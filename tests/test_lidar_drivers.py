@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simworlds import quiet_room_sim
 
 from mobika_server.clock import Clock
-from mobika_server.config import LidarConfig, load_config
+from mobika_server.config import LidarConfig
 from mobika_server.errors import DeviceError
 from mobika_server.hardware.lidar import (
     Ld06Config,
@@ -28,19 +29,7 @@ from mobika_server.hardware.lidar.ld06_emulator import Ld06Emulator
 from mobika_server.hardware.lidar.rplidar_emulator import RplidarEmulator
 from mobika_server.messages import LaserScan
 from mobika_server.sim.simulator import Simulator
-from mobika_server.sim.world import load_world
 
-# A 4 x 3 m room; the robot at (1.0, 0.8) facing +x: 3.0 m ahead, 1.0 m behind, 2.2 m left, 0.8 m right.
-ROOM = """
-[start]
-x = 1.0
-y = 0.8
-[structure]
-extent = [-0.5, -0.5, 4.5, 3.5]
-[[structure.walls]]
-points = [[-0.1, -0.1], [4.1, -0.1], [4.1, 3.1], [-0.1, 3.1], [-0.1, -0.1]]
-thickness = 0.2
-"""
 WAIT = 5.0  # [s] hang guard for conditions that normally hold within a fraction of a second
 RP_FAST = {"reset_wait": 0.05, "spin_up": 0.0, "response_timeout": 0.5, "first_data_timeout": 1.0, "data_timeout": 0.3}
 LD_FAST = {"first_data_timeout": 1.0, "data_timeout": 0.3}
@@ -48,11 +37,7 @@ LD_FAST = {"first_data_timeout": 1.0, "data_timeout": 0.3}
 
 @pytest.fixture
 def sim(tmp_path: Path) -> Simulator:
-    path = tmp_path / "room.toml"
-    path.write_text(ROOM, encoding="utf-8")
-    cfg = load_config()
-    quiet = cfg.sim.model_copy(update={"lidar_range_noise": 0.0, "lidar_dropout": 0.0})
-    return Simulator(cfg.model_copy(update={"sim": quiet}), load_world(path))
+    return quiet_room_sim(tmp_path)
 
 
 async def until(cond: Callable[[], bool], what: str, timeout: float = WAIT) -> None:
@@ -379,3 +364,40 @@ def test_build_lidar_takes_the_shared_options_from_the_lidar_section():
     assert isinstance(ld, Ld06Device) and ld.cfg.baudrate == 230400
     with pytest.raises(DeviceError):
         build_lidar(LidarConfig(backend="rplidar"), lambda topic, msg: None, Clock())
+
+
+def test_rplidar_on_a_pty_with_garbage_bursts_and_drifting_angles_has_no_holes(sim):
+    async def main():
+        emu = RplidarEmulator(sim, Clock(), rpm=420, rpm_wobble=0.03, garbage_every=2)
+        async with serving(emu):
+            rig = rplidar(sim, emu).start()
+            scans = await rig.scans_after(8)
+            health = rig.dev.health()
+            sent = emu.garbage_sent
+            await rig.stop()
+            return scans, health, sent
+
+    scans, health, sent = asyncio.run(main())
+    nulls = np.mean([np.isnan(s.ranges).mean() for s in scans])
+    assert nulls < 0.03  # 286 samples a turn into 360 beams: before hole filling ~21 % were nan
+    assert sent - 13 <= health["skipped_bytes"] <= sent and health["missed_starts"] == 0
+
+
+def test_lidar_baud_rate_and_scan_mode_come_from_the_lidar_section(sim):
+    lidar = LidarConfig(backend="rplidar", port="/dev/x", baudrate=256000, scan_mode="force")
+    dev = build_lidar(lidar, lambda topic, msg: None, Clock())
+    assert (dev.cfg.baudrate, dev.cfg.scan_mode) == (256000, "force")
+    with pytest.raises(DeviceError, match="scan_mode"):
+        build_lidar(lidar.model_copy(update={"backend": "ld06"}), lambda topic, msg: None, Clock())
+
+    async def main():
+        async with serving(RplidarEmulator(sim, Clock(), rpm=600, baudrate=230400)) as emu:
+            section = LidarConfig(backend="rplidar", port=emu.port, baudrate=230400, scan_mode="force")
+            options = RplidarConfig(**RP_FAST)
+            rig = Rig(lambda pub: build_lidar(section, pub, emu.clock, options)).start()
+            await rig.scans_after(1)
+            await rig.stop()
+            return emu.requests
+
+    requests = asyncio.run(main())
+    assert rp.CMD_FORCE_SCAN in requests and rp.CMD_SCAN not in requests

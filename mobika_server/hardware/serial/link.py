@@ -17,6 +17,8 @@ from ...errors import DeviceError
 log = logging.getLogger(__name__)
 
 MAX_LINE = 256  # [bytes] in line mode a longer line is line noise: it is dropped
+MAX_BUFFER = 65536  # [bytes] raw input kept unread at most (5.7 s of a 115200 bit/s lidar); older bytes go
+MAX_LINES = 256  # complete lines kept unread at most; older lines go
 CLOSE_TIMEOUT = 0.5  # [s] bound on waiting for the port to close before aborting it
 
 
@@ -37,12 +39,26 @@ class _Inbox(asyncio.Protocol):
         return bool(self.lines if self.lines is not None else self.data)
 
     def data_received(self, data: bytes) -> None:
-        self.link.bytes_in += len(data)
+        link = self.link
+        link.bytes_in += len(data)
         self.data += data
         if self.lines is not None:
             *complete, rest = self.data.split(b"\n")
-            self.lines.extend(bytes(line.rstrip(b"\r")) for line in complete if len(line) <= MAX_LINE)
-            self.data = rest if len(rest) <= MAX_LINE else bytearray()
+            for line in complete:
+                if len(line) <= MAX_LINE:
+                    self.lines.append(bytes(line))  # "\r" stripped when handed out
+                else:
+                    link.dropped += len(line) + 1
+            if len(rest) > MAX_LINE:
+                link.dropped += len(rest)
+                rest = bytearray()
+            self.data = rest
+            while len(self.lines) > MAX_LINES:
+                link.dropped += len(self.lines.popleft()) + 1
+        elif len(self.data) > MAX_BUFFER:
+            excess = len(self.data) - MAX_BUFFER
+            del self.data[:excess]
+            link.dropped += excess
         self.ready.set()
 
     def lose(self, reason: str) -> None:
@@ -60,9 +76,11 @@ class SerialLink:
     """A serial port owned by one driver: reads with timeouts, locked writes, DTR, idempotent close.
 
     ``lines=True`` splits what arrives into lines for :meth:`readline` (``\\n``-terminated, ``\\r`` stripped, longer
-    than MAX_LINE dropped); otherwise :meth:`read` hands out raw bytes. Every low-level failure becomes a
-    :class:`DeviceError` prefixed with ``name``; what arrived before a loss is still handed out, then the link stays
-    dead until :meth:`open` is called again.
+    than MAX_LINE dropped); otherwise :meth:`read` hands out raw bytes. Input nobody reads is capped (MAX_BUFFER
+    bytes, MAX_LINES lines): the oldest goes first and is counted in :attr:`dropped`. The port is opened in a
+    worker thread (pyserial-asyncio-fast opens it in the executor), never blocking the event loop. Every low-level
+    failure becomes a :class:`DeviceError` prefixed with ``name``; what arrived before a loss is still handed out,
+    then the link stays dead until :meth:`open` is called again.
     """
 
     def __init__(self, name: str, lines: bool = False) -> None:
@@ -70,6 +88,7 @@ class SerialLink:
         self.port = ""
         self.lock = asyncio.Lock()
         self.bytes_in = 0  # [bytes] received over every connection
+        self.dropped = 0  # [bytes] received but dropped unread (buffer cap, overlong lines), over every connection
         self._transport: serial_asyncio_fast.SerialTransport | None = None
         self._inbox: _Inbox | None = None
 
@@ -112,22 +131,31 @@ class SerialLink:
                 async with asyncio.timeout(max(0.0, timeout)):  # unlike wait_for (3.11) it never eats a cancel
                     await inbox.ready.wait()
             except TimeoutError:
-                return b""
+                if not inbox.data:  # bytes that came in the same loop iteration as the timeout still count
+                    return b""
             self._check(inbox)
         data = bytes(inbox.data)
         inbox.data.clear()
         return data
 
     async def readline(self, timeout: float) -> bytes:
-        """The next line (line mode), waiting at most ``timeout`` [s]: TimeoutError if none came."""
+        """The next line (line mode), waiting at most ``timeout`` [s]: TimeoutError if none came.
+
+        A line that arrived by the time the timeout fired counts (after a stalled event loop both are due in the
+        same iteration: the reply was there, the device is not silent).
+        """
         inbox = self._check(self._inbox)
         assert inbox.lines is not None, "readline() needs SerialLink(lines=True)"
-        async with asyncio.timeout(max(0.0, timeout)):
-            while not inbox.lines:
-                inbox.ready.clear()
-                await inbox.ready.wait()
-                self._check(inbox)
-        return inbox.lines.popleft()
+        try:
+            async with asyncio.timeout(max(0.0, timeout)):
+                while not inbox.lines:
+                    inbox.ready.clear()
+                    await inbox.ready.wait()
+                    self._check(inbox)
+        except TimeoutError:
+            if not inbox.lines:
+                raise
+        return inbox.lines.popleft().rstrip(b"\r")
 
     def discard_input(self, os_buffer: bool = False) -> int:
         """Drop what was received (in line mode the complete lines); ``os_buffer`` also flushes the OS buffer.
