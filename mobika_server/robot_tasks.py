@@ -8,12 +8,13 @@ from typing import Any
 from .errors import DeviceError, EstopLatched, InvalidRequest, MobikaError
 from .geometry import wrap_angle
 from .hardware.interfaces import TOPIC_BATTERY
+from .mapping.costmap_grid import INSCRIBED, LETHAL
 from .messages import Pose2D
 from .planning.approach import plan_approach
 from .store.db import utc_now
 from .tasks.approach import ApproachBehaviour, search_posture
 from .tasks.manager import Behaviour
-from .tasks.model import Task
+from .tasks.model import STUCK_REASONS, Task, TaskState
 
 
 class BatteryCritical(MobikaError):
@@ -92,11 +93,24 @@ class TaskCommands:
         preferred = self.cfg.approach_task.preferred_distances.get(person_id)
         posture = search_posture(mode, d.posture)
         return plan_approach(
-            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred
+            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred,
+            view=self.costmap.view_blockers(), body_posture=d.posture,
         )
 
     def _task_event(self, task: Task) -> None:
-        self.hub.publish("events", {"kind": "task", "time": utc_now(), "task": task.as_dict()})
+        now = utc_now()
+        self.hub.publish("events", {"kind": "task", "time": now, "task": task.as_dict()})
+        if task.state is TaskState.FAILED and task.reason in STUCK_REASONS:
+            pose = self.pose()
+            self.hub.publish("events", {
+                "kind": "robot_stuck", "time": now, "task": task.id, "task_type": task.type, "reason": task.reason,
+                "detail": task.detail, "pose": {"x": round(pose.x, 3), "y": round(pose.y, 3)},
+            })
+
+    def _nav_notice(self, event: dict[str, Any]) -> None:
+        """A running behaviour's notice for the tablet (e.g. "May I pass?"), with the time and the task."""
+        task = self.tasks.active
+        self.hub.publish("events", {**event, "time": utc_now(), "task": None if task is None else task.id})
 
     def submit_navigate(self, goal: Any, location: str | None, priority: int) -> Task:
         """Queue a navigate task to a goal pose or a named location; 422 for unknown names or off-map goals."""
@@ -106,11 +120,25 @@ class TaskCommands:
             if location not in self.locations:
                 raise InvalidRequest("location", f"unknown location {location!r}")
             pose = self.locations[location][0]
+            self._check_goal_free(pose, "location")
         else:
             self.check_on_map(goal.x, goal.y, "goal")
             pose = Pose2D(goal.x, goal.y, wrap_angle(goal.theta))
+            self._check_goal_free(pose, "goal.x/y")
         params = {"goal": {"x": pose.x, "y": pose.y, "theta": pose.theta}, "location": location}
         return self.submit_task(Task("navigate", params, priority=priority))
+
+    def _check_goal_free(self, pose: Pose2D, field: str) -> None:
+        """422 if the robot's centre cannot stand at ``pose``: an occupied, inscribed or unknown costmap cell."""
+        costmap = self.costmap.global_costmap()
+        row, col = (int(v) for v in costmap.world_to_cell(pose.x, pose.y))
+        cost = costmap.cost_at(pose.x, pose.y)
+        if cost >= INSCRIBED:
+            what = {INSCRIBED: "too close to an obstacle for the robot", LETHAL: "occupied"}.get(cost, "unknown")
+            raise InvalidRequest(
+                field, f"({pose.x:.2f}, {pose.y:.2f}) m lies in costmap cell (row {row}, col {col}), which is {what} "
+                f"(cost {cost}); choose a free spot"
+            )
 
     def _task_status(self) -> dict[str, Any] | None:
         task = self.tasks.active

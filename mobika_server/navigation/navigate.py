@@ -1,4 +1,10 @@
-"""The navigate behaviour: plan on the global costmap, follow on the local one, replan, recover, or fail."""
+"""The navigate behaviour: plan on the global costmap, follow on the local one, replan, recover, or fail.
+
+Waiting for a person in the way is bounded: after ``person_notice_after`` [s] of waiting (summed over the task) the
+tablet is asked to say "May I pass?", after ``person_detour_after`` a way around is planned that keeps
+``person_keepout`` from the person, and after ``person_give_up`` the task fails as ``blocked by person``. An overall
+watchdog ends any behaviour that makes no progress toward its goal for ``watchdog_time`` (one recovery first).
+"""
 
 from __future__ import annotations
 
@@ -14,6 +20,9 @@ from ..tasks.manager import Behaviour, Outcome
 from ..tasks.model import Reason, TaskState
 from .config import NavigationConfig
 from .perception import CostmapUpdater
+from .person_wait import NO_PATH_NEAR, PersonWait, nearest
+
+GOAL_SLACK = 0.02  # [m] beyond the controller's xy tolerance (the robot coasts a little after the last command)
 from .recovery import SEQUENCE, BackUp, Recovery
 
 
@@ -28,8 +37,9 @@ class NavContext:
     costmap: CostmapUpdater
     radius: float
     dt: float
-    request_plan: Callable[[Pose2D, Pose2D], asyncio.Future[Any]]
+    request_plan: Callable[..., asyncio.Future[Any]]
     persons: list[tuple[float, float]] = field(default_factory=list)
+    notify: Callable[[dict[str, Any]], None] = lambda _event: None
 
 
 class NavigateBehaviour(Behaviour):
@@ -52,9 +62,16 @@ class NavigateBehaviour(Behaviour):
         self._state = "planning"
         self._remaining: float | None = None
         self._last_failure: tuple[str, str] | None = None
+        self.persons = PersonWait(cfg, controller.cfg.person_stop_radius)
+        self._no_path: str | None = None
+        self._watch_best: float | None = None
+        self._watch_t = 0.0
+        self._watch_recovered = False
 
     def retarget(self, goal: Pose2D) -> None:
         """Drive to a new goal from here on (the current path is followed until the new plan arrives)."""
+        if self._watch_best is not None:  # the best distance so far, carried over to the new goal (triangle bound)
+            self._watch_best += math.hypot(goal.x - self.goal.x, goal.y - self.goal.y)
         self.goal = goal
         self._want_plan = True
 
@@ -64,6 +81,7 @@ class NavigateBehaviour(Behaviour):
             "distance_to_goal": None if self._remaining is None else round(self._remaining, 3),
             "recoveries": self.recoveries,
             "recovery": self.recovery.name if self.recovery else None,
+            "person_wait_s": round(self.persons.seconds, 2),
         }
 
     def stop(self) -> None:
@@ -76,6 +94,9 @@ class NavigateBehaviour(Behaviour):
         if ctx.bumper and not self._bumped:
             return self._on_bump(t, ctx)
         self._bumped = ctx.bumper
+        stuck = self._watchdog(t, ctx)
+        if stuck is not None:
+            return stuck
         if self.recovery is not None:
             cmd = self.recovery.step(t, ctx)
             if cmd is not None:
@@ -88,10 +109,12 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            self._future = ctx.request_plan(ctx.pose, self.goal)
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius))
             self._want_plan = False
         if self.path is None:
             self._state = "planning"
+            if self._no_path is not None:
+                return self._wait_for_person(ctx, f"no way past: {self._no_path}") or Twist()
             return Twist()
         return self._follow(t, ctx)
 
@@ -116,23 +139,35 @@ class NavigateBehaviour(Behaviour):
             self.path = None
             if not isinstance(err, NoPathError):
                 raise err
+            self._plan_t = t
+            if self.persons.detour is not None:  # no way around the person: wait on the usual path until the limit
+                self.persons.detour = None
+                self._want_plan = True
+                return None
+            person = nearest(ctx.pose, ctx.persons)
+            if person is not None and math.hypot(person[0] - ctx.pose.x, person[1] - ctx.pose.y) < NO_PATH_NEAR:
+                self._no_path = str(err)  # a person stands in the only way: wait for them (replanning) as above
+                return None
             return self._recover_or_fail(Reason.NO_PATH, str(err))
         self.path = future.result()
         self._plan_t = t
+        self._no_path = None
         return None
 
     def _follow(self, t: float, ctx: NavContext) -> Twist | Outcome:
         result = self.controller.compute(ctx.pose, ctx.velocity, self.path, ctx.costmap.local_costmap(ctx.pose), ctx.persons, ctx.dt)
         self._remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
         self._state = result.state
+        self.persons.forget_detour(ctx.persons)
         if result.state == "arrived":
-            return Outcome(TaskState.SUCCEEDED, None, "goal reached")
+            return self._arrived(ctx)
+        if result.state == "blocked" and result.blocker == "person":
+            self._blocked_since = None
+            self.progress_checker.reset()
+            return self._wait_for_person(ctx, result.detail) or result.cmd
         if result.state == "blocked":
             if self._blocked_since is None:
                 self._blocked_since = t
-            if result.blocker == "person":
-                self.progress_checker.reset()
-                return result.cmd
             self._want_plan = True
             if t - self._blocked_since > self.cfg.blocked_timeout:
                 self._blocked_since = None
@@ -142,6 +177,47 @@ class NavigateBehaviour(Behaviour):
         if not self.progress_checker.check(ctx.pose, t):
             return self._recover_or_fail(Reason.NO_PROGRESS, "stuck: too little movement")
         return result.cmd
+
+    def _arrived(self, ctx: NavContext) -> Outcome | Twist:
+        """Succeeded only within the controller's tolerance of the goal itself (the plan may end elsewhere, e.g. when
+        the planner moved a goal that became occupied to the nearest free cell)."""
+        tol = self.controller.cfg.xy_goal_tolerance
+        end = self.path.points[-1]
+        stale = math.hypot(end[0] - self.goal.x, end[1] - self.goal.y) > GOAL_SLACK
+        if self._remaining > tol + GOAL_SLACK and stale and (self._future is not None or self._want_plan):
+            self._state = "replanning"
+            return Twist()
+        if self._remaining > tol + GOAL_SLACK:
+            return Outcome(
+                TaskState.FAILED, Reason.GOAL_UNREACHABLE,
+                f"stopped {self._remaining:.2f} m from the goal (tolerance {tol:.2f} m): the goal is occupied",
+            )
+        return Outcome(TaskState.SUCCEEDED, None, "goal reached")
+
+    def _wait_for_person(self, ctx: NavContext, detail: str) -> Outcome | None:
+        """A person stands where the robot must go: wait (counted), ask to pass, try a way around, then give up."""
+        remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
+        out = self.persons.step(ctx.pose, remaining, ctx.persons, ctx.dt, detail, ctx.notify)
+        self._state = f"waiting for a person ({self.persons.seconds:.0f} s)"
+        if isinstance(out, Outcome):
+            return out
+        self._want_plan = self._want_plan or out
+        return None
+
+    def _watchdog(self, t: float, ctx: NavContext) -> Outcome | Twist | None:
+        """No progress toward the goal for watchdog_time, whatever the cause → one recovery, then fail."""
+        remaining = math.dist((ctx.pose.x, ctx.pose.y), (self.goal.x, self.goal.y))
+        if self._watch_best is None or remaining < self._watch_best - self.cfg.watchdog_distance:
+            self._watch_best, self._watch_t = remaining, t
+            return None
+        if t - self._watch_t <= self.cfg.watchdog_time:
+            return None
+        detail = f"no progress toward the goal for {self.cfg.watchdog_time:.0f} s ({remaining:.2f} m away)"
+        if self._watch_recovered or self.recoveries >= self.cfg.max_recoveries:
+            return Outcome(TaskState.FAILED, Reason.NO_PROGRESS, detail)
+        self._watch_recovered, self._watch_t = True, t
+        self.recovery = None
+        return self._recover_or_fail(Reason.NO_PROGRESS, detail)
 
     def _recover_or_fail(self, reason: str, detail: str, first: type[Recovery] | None = None) -> Twist | Outcome:
         if self.recoveries >= self.cfg.max_recoveries:

@@ -13,7 +13,12 @@ from ..geometry import wrap_angle
 from ..messages import Pose2D, Twist
 from ..navigation.navigate import NavContext, NavigateBehaviour
 from ..perception.persons import PersonTracker
-from ..planning.approach import ApproachConfig, ApproachPlan, ApproachTracker, plan_approach
+from ..planning.approach import (
+    ApproachConfig,
+    ApproachPlan,
+    ApproachTracker,
+    plan_approach,
+)
 from .manager import Behaviour, Outcome
 from .model import TaskState
 
@@ -26,8 +31,20 @@ class ApproachTaskConfig(Section):
 
     rate: float = Field(20.0, ge=1, le=50, description="[Hz] goal recomputation while approaching (at most the control rate)")
     no_pose_grace: float = Field(2.0, ge=0, le=30, description="[s] without any reachable pose before failing")
-    retarget_distance: float = Field(0.05, ge=0, le=1, description="[m] goal change that triggers a replan")
-    retarget_angle_deg: float = Field(5.0, ge=0, le=90, description="[deg] goal heading change that triggers a replan")
+    retarget_distance: float = Field(
+        0.02, ge=0, le=1, description="[m] goal change that triggers a replan (below xy_tolerance, so the robot "
+        "ends within xy_tolerance of the goal chosen last)"
+    )
+    retarget_angle_deg: float = Field(
+        1.5, ge=0, le=90, description="[deg] goal heading change that triggers a replan (below yaw_tolerance_deg)"
+    )
+    xy_tolerance: float = Field(
+        0.03, gt=0, le=0.5, description="[m] the approach ends this close to the chosen cell's centre (the navigate "
+        "controller's xy_goal_tolerance, made tight so the final distance stays within [r_min, r_max])"
+    )
+    yaw_tolerance_deg: float = Field(
+        2.0, gt=0, le=45, description="[deg] the approach ends this close to facing the person's centre"
+    )
     preferred_distances: dict[str, Annotated[float, Field(ge=0.3, le=2.0)]] = Field(
         default_factory=dict, description="[m] per person id: the distance that person likes (c_dist = |r − r_pref|)"
     )
@@ -50,7 +67,7 @@ class ApproachBehaviour(Behaviour):
         preferred_distance: float | None,
         tracks: PersonTracker,
         now: Callable[[], float],
-        navigate: Callable[[Pose2D], NavigateBehaviour],
+        navigate: Callable[[Pose2D, float, float], NavigateBehaviour],
         cfg: ApproachConfig,
         task_cfg: ApproachTaskConfig,
         on_arrival: Callable[[str], None],
@@ -106,7 +123,10 @@ class ApproachBehaviour(Behaviour):
 
     def _recompute(self, t: float, ctx: NavContext, person: Pose2D) -> Outcome | None:
         posture = search_posture(self.mode, self._posture)
-        self.plan = plan_approach(ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred)
+        self.plan = plan_approach(
+            ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred,
+            view=ctx.costmap.view_blockers(), body_posture=self._posture,
+        )
         self.recomputes += 1
         goal = self.tracker.update(self.plan)
         if goal is None:
@@ -117,7 +137,7 @@ class ApproachBehaviour(Behaviour):
             return None
         self._no_pose_since = None
         if self.nav is None:
-            self.nav = self.navigate(goal)
+            self.nav = self.navigate(goal, self.task_cfg.xy_tolerance, self.task_cfg.yaw_tolerance_deg)
         elif self._differs(goal, self.nav.goal):
             self.nav.retarget(goal)
         return None
