@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 from typing import Any
 
 from .errors import DeviceError, EstopLatched, InvalidRequest, MobikaError
@@ -19,6 +20,15 @@ from .tasks.model import STUCK_REASONS, Task, TaskState
 
 class BatteryCritical(MobikaError):
     """The battery is below its critical level: only going to charge is accepted (409)."""
+
+
+log = logging.getLogger(__name__)
+
+
+def _report_axis_failure(task: asyncio.Future[None]) -> None:
+    """The tablet could not move at the person (e.g. GRBL refused): log it; the approach itself stands."""
+    if not task.cancelled() and task.exception() is not None:
+        log.warning("the tablet did not move to the posture preset: %s", task.exception())
 
 
 class TaskCommands:
@@ -59,6 +69,7 @@ class TaskCommands:
         state = self.axis_state()
         if state is not None and state.homed and not self.gate.estop_latched:
             self._axis_task = asyncio.ensure_future(self.backends.axis.move_to(height))
+            self._axis_task.add_done_callback(_report_axis_failure)
 
     def _check_battery(self, location: str | None) -> None:
         """Refuse motion below [battery] critical_percentage unless the task goes to the charge location."""
