@@ -50,7 +50,7 @@ const QUALITY = {
     'loc-state loc-lost', 'alert'],
 };
 
-/** The prominent banner in the safety card and the detail line (σ, inliers) in the robot card. */
+/** The prominent banner in the safety card and the detail line (σ, map agreement, why lost) in the robot card. */
 function renderLocalization(loc) {
   const q = loc && loc.quality;
   const [text, cls, detailCls] = QUALITY[q] || ['Localization: no data yet.', 'loc-state', 'muted'];
@@ -65,7 +65,8 @@ function renderLocalization(loc) {
   const parts = [q];
   if (typeof loc.sigma_xy === 'number') parts.push(`±${(loc.sigma_xy * 100).toFixed(1)} cm`);
   if (typeof loc.sigma_theta === 'number') parts.push(`±${deg(loc.sigma_theta).toFixed(1)}°`);
-  if (typeof loc.inlier_fraction === 'number') parts.push(`${Math.round(loc.inlier_fraction * 100)} % scan match`);
+  if (typeof loc.consistency === 'number') parts.push(`${Math.round(loc.consistency * 100)} % agrees with the map`);
+  if (loc.message) parts.push(loc.message);
   setText('localization', parts.join(', '), detailCls);
 }
 
