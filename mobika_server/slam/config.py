@@ -1,0 +1,56 @@
+"""Options of the mapping pipeline ([mapping]): front end, keyframes, loop closure, pose graph, occupancy grid."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from ..config_base import Section
+from ..localization.scan_matcher import ScanMatcherConfig
+
+FRONT_END_MATCHER = ScanMatcherConfig(
+    beams=180, max_range=15.0, max_dist=0.3, search_xy=0.15, search_xy_step=0.03, search_theta=0.12,
+    search_theta_step=0.02, score_sigma=0.05, coarse_margin=0.0, huber_delta=0.05, iterations=15,
+    inlier_distance=0.1,
+)
+LOOP_MATCHER = ScanMatcherConfig(
+    beams=120, max_range=15.0, max_dist=0.5, search_xy=1.0, search_xy_step=0.1, search_theta=0.4,
+    search_theta_step=0.035, score_sigma=0.1, coarse_margin=0.0, huber_delta=0.05, iterations=20,
+    inlier_distance=0.1,
+)
+
+
+class SlamConfig(Section):
+    """The SLAM pipeline (scan-to-submap front end, loop closure, pose graph, log-odds grid)."""
+
+    resolution: float = Field(0.05, ge=0.01, le=0.5, description="[m/cell] of the built map and the submaps")
+    match_resolution: float = Field(
+        0.05, ge=0.005, le=0.2, description="[m/cell] of the front end's submap likelihood field"
+    )
+    keyframe_distance: float = Field(0.2, gt=0.0, le=5.0, description="[m] travel that makes a new keyframe")
+    keyframe_angle: float = Field(0.2, gt=0.0, le=3.2, description="[rad] rotation that makes a new keyframe")
+    submap_keyframes: int = Field(20, ge=1, le=500, description="recent keyframes that form the matching submap")
+    submap_radius: float = Field(8.0, gt=1.0, le=50.0, description="[m] half-side of the submap around the robot")
+    submap_every: int = Field(1, ge=1, le=50, description="keyframes between rebuilds of the submap")
+    min_match_score: float = Field(0.3, ge=0.0, le=1.0, description="front-end match score below which odometry is kept")
+    max_range: float = Field(15.0, gt=0.5, le=80.0, description="[m] returns farther are neither matched nor mapped")
+    odom_sigma_xy: float = Field(0.05, gt=0.0, le=5.0, description="[m] std dev of a keyframe edge, translation")
+    odom_sigma_theta: float = Field(0.02, gt=0.0, le=3.2, description="[rad] std dev of a keyframe edge, heading")
+    loop_closure: bool = Field(True, description="search for loop closures and optimise the pose graph")
+    loop_search_radius: float = Field(4.0, gt=0.0, le=50.0, description="[m] keyframes this near are candidates")
+    loop_min_travel: float = Field(8.0, ge=0.0, le=1000.0, description="[m] path travelled since a candidate")
+    loop_candidates: int = Field(2, ge=1, le=20, description="nearest candidates tried per searched keyframe")
+    loop_every: int = Field(2, ge=1, le=100, description="search every n-th keyframe")
+    loop_window: int = Field(10, ge=1, le=200, description="keyframes either side of a candidate in its local map")
+    loop_min_score: float = Field(0.6, ge=0.0, le=1.0, description="match score a loop closure must reach")
+    loop_min_inliers: float = Field(0.75, ge=0.0, le=1.0, description="inlier fraction a loop closure must reach")
+    loop_consistency_xy: float = Field(0.3, gt=0.0, le=5.0, description="[m] two closures agree within this")
+    loop_consistency_theta: float = Field(0.06, gt=0.0, le=3.2, description="[rad] two closures agree within this")
+    loop_consistency_window: int = Field(15, ge=1, le=500, description="keyframes between two agreeing closures")
+    loop_sigma_xy: float = Field(0.05, gt=0.0, le=5.0, description="[m] std dev of a loop-closure edge, translation")
+    loop_sigma_theta: float = Field(0.02, gt=0.0, le=3.2, description="[rad] std dev of a loop-closure edge, heading")
+    robust_loss: Literal["huber", "cauchy", "soft_l1", "linear"] = Field("huber", description="scipy loss of edges")
+    robust_scale: float = Field(3.0, gt=0.0, le=100.0, description="[std devs] where the robust loss bends")
+    p_hit: float = Field(0.7, gt=0.5, lt=1.0, description="probability a beam's end cell is occupied")
+    p_miss: float = Field(0.4, gt=0.0, lt=0.5, description="probability a passed cell is occupied")

@@ -1,0 +1,50 @@
+"""Point-to-line ICP: sub-cell refinement of a scan pose against the raw points of a submap (scipy cKDTree)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+MIN_PAIRS = 10
+
+
+class PointToLine:
+    """Reference points with unit normals from the principal axes of their ``k`` nearest neighbours."""
+
+    def __init__(self, points: np.ndarray, k: int = 6) -> None:
+        self.points = points
+        self.tree = cKDTree(points)
+        _, nb = self.tree.query(points, k=min(k, len(points)))
+        q = points[nb] - points[nb].mean(axis=1, keepdims=True)  # (N, k, 2)
+        cov = np.einsum("nki,nkj->nij", q, q)
+        _, vecs = np.linalg.eigh(cov)
+        self.normals = vecs[:, :, 0]  # eigenvector of the smallest eigenvalue: across the local line
+
+    def refine(
+        self, scan: np.ndarray, pose: np.ndarray, max_pair: float = 0.2, huber: float = 0.03, iterations: int = 10
+    ) -> tuple[np.ndarray, float]:
+        """Gauss-Newton on Σ ρ(n_q · (R p + t - q)) from ``pose`` (x, y, θ); returns (pose, paired fraction)."""
+        x = np.asarray(pose, dtype=float).copy()
+        frac = 0.0
+        for _ in range(iterations):
+            c, s = math.cos(x[2]), math.sin(x[2])
+            rx = c * scan[:, 0] - s * scan[:, 1]
+            ry = s * scan[:, 0] + c * scan[:, 1]
+            world = np.column_stack((rx + x[0], ry + x[1]))
+            d, idx = self.tree.query(world, distance_upper_bound=max_pair)
+            ok = np.isfinite(d)
+            frac = float(np.count_nonzero(ok)) / max(len(scan), 1)
+            if np.count_nonzero(ok) < MIN_PAIRS:
+                break
+            n = self.normals[idx[ok]]
+            r = np.einsum("ij,ij->i", n, world[ok] - self.points[idx[ok]])  # [m] signed point-to-line distance
+            jac = np.column_stack((n[:, 0], n[:, 1], n[:, 1] * rx[ok] - n[:, 0] * ry[ok]))
+            w = np.minimum(1.0, huber / np.maximum(np.abs(r), 1e-12))
+            jw = jac * w[:, None]
+            step = np.linalg.solve(jw.T @ jac + 1e-9 * np.eye(3), -(jw.T @ r))
+            x += step
+            if abs(step[0]) < 1e-4 and abs(step[1]) < 1e-4 and abs(step[2]) < 1e-5:
+                break
+        return x, frac

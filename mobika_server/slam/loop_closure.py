@@ -1,0 +1,69 @@
+"""Loop-closure search: old keyframes near the current one, a wide correlative match, a score gate, consistency."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..messages import Pose2D
+from .config import LOOP_MATCHER, SlamConfig
+from .se2 import between, compose, inverse
+from .submap import local_matcher
+
+
+@dataclass(frozen=True, slots=True)
+class LoopCandidate:
+    """Keyframe i seen from keyframe j: measured z = x_j⁻¹ ⊕ x_i with the match quality."""
+
+    i: int
+    j: int
+    z: np.ndarray
+    score: float
+    inliers: float
+
+
+def candidates(poses: np.ndarray, travel: np.ndarray, i: int, cfg: SlamConfig) -> list[int]:
+    """Keyframes within loop_search_radius of keyframe i that lie loop_min_travel of path behind it, nearest first."""
+    old = np.nonzero(travel[i] - travel[: i + 1] >= cfg.loop_min_travel)[0]
+    if not len(old):
+        return []
+    d = np.hypot(*(poses[old, :2] - poses[i, :2]).T)
+    near = old[d <= cfg.loop_search_radius]
+    near = near[np.argsort(np.hypot(*(poses[near, :2] - poses[i, :2]).T))]
+    picked: list[int] = []
+    for j in near:  # spread the tries: skip candidates next to one already picked
+        if all(abs(int(j) - k) > cfg.loop_window for k in picked):
+            picked.append(int(j))
+        if len(picked) == cfg.loop_candidates:
+            break
+    return picked
+
+
+def match_candidate(
+    poses: np.ndarray, clouds: list[np.ndarray], i: int, j: int, cfg: SlamConfig
+) -> LoopCandidate | None:
+    """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes); None below the gates."""
+    lo, hi = max(0, j - cfg.loop_window), min(len(clouds), j + cfg.loop_window + 1, i - cfg.loop_window)
+    if hi <= lo:
+        return None
+    matcher, _ = local_matcher(poses[lo:hi], clouds[lo:hi], cfg.resolution, LOOP_MATCHER)
+    res = matcher.match(clouds[i], Pose2D(*poses[i]))
+    if res.score < cfg.loop_min_score or res.inlier_fraction < cfg.loop_min_inliers:
+        return None
+    z = between(poses[j], np.array(res.pose.as_tuple()))
+    return LoopCandidate(i, j, z, res.score, res.inlier_fraction)
+
+
+def correction(poses: np.ndarray, c: LoopCandidate) -> np.ndarray:
+    """The map-frame transform T that moves keyframe i onto where the closure puts it: T ⊕ x_i = x_j ⊕ z."""
+    return compose(compose(poses[c.j], c.z), inverse(poses[c.i]))
+
+
+def consistent(poses: np.ndarray, a: LoopCandidate, b: LoopCandidate, cfg: SlamConfig) -> bool:
+    """Two closures agree if their corrections, applied to the later keyframe, differ by less than the tolerances."""
+    if abs(a.i - b.i) > cfg.loop_consistency_window:
+        return False
+    k = max(a.i, b.i)
+    d = between(compose(correction(poses, a), poses[k]), compose(correction(poses, b), poses[k]))
+    return bool(np.hypot(d[0], d[1]) <= cfg.loop_consistency_xy and abs(d[2]) <= cfg.loop_consistency_theta)

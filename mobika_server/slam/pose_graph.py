@@ -1,0 +1,145 @@
+"""An SE(2) pose graph solved by sparse nonlinear least squares (scipy) with a robust loss."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.sparse import csr_matrix
+
+from ..geometry import wrap_angles
+from .se2 import between
+
+
+@dataclass(slots=True)
+class Edge:
+    """A relative-pose measurement z = x_i⁻¹ ⊕ x_j with its information's square root (3x3, upper triangular)."""
+
+    i: int
+    j: int
+    z: np.ndarray  # (3,) [m, m, rad]
+    sqrt_info: np.ndarray  # (3, 3) [1/m, 1/m, 1/rad]
+    loop: bool = False
+
+
+def sqrt_information(sigma_xy: float, sigma_theta: float) -> np.ndarray:
+    """Square-root information of independent errors with std devs sigma_xy [m] and sigma_theta [rad]."""
+    return np.diag([1.0 / sigma_xy, 1.0 / sigma_xy, 1.0 / sigma_theta])
+
+
+@dataclass(slots=True)
+class PoseGraph:
+    """Nodes x_k (N, 3) in the map frame and edges; node 0 is held fixed (the gauge)."""
+
+    nodes: list[np.ndarray] = field(default_factory=list)
+    edges: list[Edge] = field(default_factory=list)
+
+    def add_node(self, pose: np.ndarray) -> int:
+        self.nodes.append(np.asarray(pose, dtype=float).copy())
+        return len(self.nodes) - 1
+
+    def add_edge(self, edge: Edge) -> None:
+        self.edges.append(edge)
+
+    @property
+    def loop_edges(self) -> int:
+        return sum(1 for e in self.edges if e.loop)
+
+    def optimise(self, loss: str = "huber", f_scale: float = 1.0, max_nfev: int = 30) -> OptimiseResult:
+        """Minimise Σ ρ(|S_ij e_ij|²) over nodes 1..N-1 (scipy ``least_squares``, 'trf' with a sparse Jacobian).
+
+        e_ij = (R_z^T (R_i^T (t_j - t_i) - t_z), wrap(θ_j - θ_i - θ_z)); ρ is scipy's robust loss with scale
+        ``f_scale`` in units of the whitened residual (1 = one standard deviation of the edge).
+        """
+        n = len(self.nodes)
+        if n < 2 or not self.edges:
+            return OptimiseResult(0.0, 0.0, 0, True)
+        ii = np.array([e.i for e in self.edges], dtype=np.intp)
+        jj = np.array([e.j for e in self.edges], dtype=np.intp)
+        z = np.array([e.z for e in self.edges])
+        s = np.array([e.sqrt_info for e in self.edges])
+        x0 = np.array(self.nodes)
+        problem = _Problem(ii, jj, z, s, x0[0])
+        cost0 = 0.5 * float(np.sum(problem.residuals(x0[1:].ravel()) ** 2))
+        res = least_squares(
+            problem.residuals, x0[1:].ravel(), jac=problem.jacobian, method="trf", loss=loss, f_scale=f_scale,
+            x_scale="jac", max_nfev=max_nfev, tr_solver="lsmr",
+        )
+        x = res.x.reshape(-1, 3)
+        x[:, 2] = wrap_angles(x[:, 2])
+        for k in range(1, n):
+            self.nodes[k] = x[k - 1]
+        return OptimiseResult(cost0, 0.5 * float(np.sum(res.fun**2)), int(res.nfev), bool(res.success))
+
+    def edge_errors(self) -> np.ndarray:
+        """Whitened error norm |S e| of every edge at the current nodes."""
+        x = np.array(self.nodes)
+        out = []
+        for e in self.edges:
+            err = between(e.z, between(x[e.i], x[e.j]))
+            out.append(float(np.linalg.norm(e.sqrt_info @ err)))
+        return np.array(out)
+
+
+@dataclass(frozen=True, slots=True)
+class OptimiseResult:
+    initial_cost: float
+    final_cost: float
+    evaluations: int
+    converged: bool
+
+
+class _Problem:
+    """Residuals and the analytic sparse Jacobian of the pose graph, node 0 fixed at ``anchor``."""
+
+    def __init__(self, ii: np.ndarray, jj: np.ndarray, z: np.ndarray, s: np.ndarray, anchor: np.ndarray) -> None:
+        self.ii, self.jj, self.z, self.s, self.anchor = ii, jj, z, s, anchor
+        self.m, self.nvar = len(ii), 0
+        cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
+        self.rzt = np.stack((np.stack((cz, sz), -1), np.stack((-sz, cz), -1)), axis=1)  # (M, 2, 2) R_z^T
+
+    def _poses(self, v: np.ndarray) -> np.ndarray:
+        return np.vstack((self.anchor[None, :], v.reshape(-1, 3)))
+
+    def _parts(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        x = self._poses(v)
+        xi, xj = x[self.ii], x[self.jj]
+        c, s = np.cos(xi[:, 2]), np.sin(xi[:, 2])
+        rit = np.stack((np.stack((c, s), -1), np.stack((-s, c), -1)), axis=1)  # (M, 2, 2) R_i^T
+        dt = xj[:, :2] - xi[:, :2]
+        return xi, xj, rit, dt
+
+    def residuals(self, v: np.ndarray) -> np.ndarray:
+        xi, xj, rit, dt = self._parts(v)
+        et = np.einsum("mab,mb->ma", self.rzt, np.einsum("mab,mb->ma", rit, dt) - self.z[:, :2])
+        eth = wrap_angles(xj[:, 2] - xi[:, 2] - self.z[:, 2])
+        e = np.column_stack((et, eth))
+        return np.einsum("mab,mb->ma", self.s, e).ravel()
+
+    def jacobian(self, v: np.ndarray) -> csr_matrix:
+        xi, _, rit, dt = self._parts(v)
+        c, s = np.cos(xi[:, 2]), np.sin(xi[:, 2])
+        drit = np.stack((np.stack((-s, c), -1), np.stack((-c, -s), -1)), axis=1)  # d R_i^T / d θ_i
+        a = np.einsum("mab,mbc->mac", self.rzt, rit)  # R_z^T R_i^T
+        ji = np.zeros((self.m, 3, 3))
+        jj = np.zeros((self.m, 3, 3))
+        ji[:, :2, :2] = -a
+        ji[:, :2, 2] = np.einsum("mab,mbc,mc->ma", self.rzt, drit, dt)
+        ji[:, 2, 2] = -1.0
+        jj[:, :2, :2] = a
+        jj[:, 2, 2] = 1.0
+        ji = np.einsum("mab,mbc->mac", self.s, ji)
+        jj = np.einsum("mab,mbc->mac", self.s, jj)
+        rows = (np.arange(self.m)[:, None] * 3 + np.arange(3)[None, :])[:, :, None].repeat(3, axis=2)
+        data, r_idx, c_idx = [], [], []
+        for blocks, nodes in ((ji, self.ii), (jj, self.jj)):
+            keep = nodes > 0
+            cols = ((nodes[:, None] - 1) * 3 + np.arange(3)[None, :])[:, None, :].repeat(3, axis=1)
+            data.append(blocks[keep].ravel())
+            r_idx.append(rows[keep].ravel())
+            c_idx.append(cols[keep].ravel())
+        nvar = len(v)
+        return csr_matrix(
+            (np.concatenate(data), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(3 * self.m, nvar)
+        )
