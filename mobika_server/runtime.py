@@ -3,19 +3,23 @@
 from __future__ import annotations
 
 import asyncio
+from collections import Counter
 import logging
 import math
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from .auth import TokenStore, load_tokens
-from .clock import Clock
+from .auth import Role, TokenStore, load_tokens
+from .clock import Clock, VirtualTimeLoop
+from .component import Component, Core, TaskFactory
+from .components import COMPONENTS
 from .config import Config
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
+from .control.watchdog import LoopWatchdog
 from .errors import DeviceError, InvalidRequest, MobikaError
 from .geometry import wrap_angle
 from .hardware.factory import build_backends
@@ -73,6 +77,8 @@ class Robot(TaskCommands):
         clock: Clock | None = None,
         backend_factory: BackendFactory = build_backends,
         environ: Mapping[str, str] | None = None,
+        components: Sequence[type[Component]] = COMPONENTS,
+        epoch: float | None = None,
     ) -> None:
         self.cfg = cfg
         self.clock = clock or Clock(cfg.server.time_scale)
@@ -98,7 +104,10 @@ class Robot(TaskCommands):
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
         self.pose_history = PoseHistory()
         self.persons: PersonService | None = None
-        self._epoch0 = time.time()
+        self._epoch0 = time.time() if epoch is None else epoch
+        self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
+        self.components: dict[str, Component] = {}
+        self._task_types: dict[str, TaskFactory] = {}
         self.grid: OccupancyGrid | None = None
         self.command = Twist()
         self.started_at: float | None = None
@@ -114,7 +123,9 @@ class Robot(TaskCommands):
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
         self.drive_lost_at: float | None = None
-        self.ws_clients = 0
+        self.ws_clients: Counter[Role] = Counter()
+        self.watchdog: LoopWatchdog | None = None
+        self.server_faults: dict[str, Any] = {}
 
     # ---- lifecycle -------------------------------------------------------------------------------
 
@@ -158,14 +169,43 @@ class Robot(TaskCommands):
         for dev in self.backends.devices():
             sv.spawn(f"device.{dev.name}", self._device_runner(dev))
         sv.spawn("control", self._control_loop)
+        if not isinstance(self._loop, VirtualTimeLoop):
+            self.watchdog = LoopWatchdog(cfg.server.loop_watchdog, self.backends.drive.zero_from_thread)
+            self.watchdog.start()
         if self.backends.simulator is not None and cfg.sim.detector.enabled:
             sv.spawn("sim.detector", self._sim_detector)
         sv.spawn("pose_saver", self._pose_saver)
         sv.spawn("loop_lag", self.lag.run)
         if cfg.axis.home_on_start:
             await self.backends.axis.home()
+        await self._start_components()
         self.started_at = time.time()
         self.start_duration = time.perf_counter() - t0
+
+    async def _start_components(self) -> None:
+        """Build each configured component from its section, bring its tables up to date, start it, in order."""
+        core = Core(self)
+        for cls in self.component_classes:
+            await self.store.migrate(cls.name, cls.migrations)
+            comp = cls(core, cls.section(self.cfg))
+            self.components[cls.name] = comp
+            await comp.start()
+
+    async def _close_components(self) -> None:
+        for name, comp in reversed(list(self.components.items())):
+            try:
+                await asyncio.wait_for(comp.close(), SHUTDOWN_TIMEOUT)
+            except (Exception, asyncio.TimeoutError) as err:  # noqa: BLE001 - shutdown must go on
+                log.error("closing component %s failed: %s", name, err)
+
+    def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
+        if task_type in self._task_types or task_type in ("navigate", "approach"):
+            raise ValueError(f"task type {task_type!r} is registered already")
+        self._task_types[task_type] = factory
+
+    def ws_topics(self) -> dict[str, frozenset[Any]]:
+        """Event-driven WebSocket topics of the running components, with the roles that may subscribe."""
+        return {t: roles for c in self.components.values() for t, roles in c.topics.items()}
 
     def _device_runner(self, dev: Any) -> Callable[[], Any]:
         async def run() -> None:
@@ -217,8 +257,11 @@ class Robot(TaskCommands):
         if self.backends is not None:
             await self._zero_drive()
         self.command = Twist()
+        await self._close_components()
         for name in ("control", "pose_saver"):
             await self.supervisor.stop(name, SHUTDOWN_TIMEOUT)
+        if self.watchdog is not None:
+            self.watchdog.stop()
         await self._save_pose_now()
         await self.supervisor.stop_all(SHUTDOWN_TIMEOUT)
         if self.backends is not None:
@@ -242,6 +285,8 @@ class Robot(TaskCommands):
     async def _control_loop(self) -> None:
         period = 1.0 / self.cfg.server.control_rate
         while True:
+            if self.watchdog is not None:
+                self.watchdog.tick()
             await self._control_step()
             await self.clock.sleep(period)
 
@@ -403,6 +448,10 @@ class Robot(TaskCommands):
             "uptime_s": None if self.started_at is None else round(time.time() - self.started_at, 3),
             "start_duration_s": self.start_duration,
             "loop_lag": self.lag.stats(),
+            "watchdog": None if self.watchdog is None else self.watchdog.diagnostics(),
+            "server_faults": self.server_faults,
+            "websocket_clients": {r.value: n for r, n in self.ws_clients.items()},
+            "components": {name: c.diagnostics() for name, c in self.components.items()},
             "tasks": self.supervisor.report(),
             "devices": devices,
             "topics": dict(self.hub.counts),

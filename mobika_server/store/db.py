@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import sqlite3
+import time
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
@@ -12,6 +15,10 @@ from typing import Any
 
 from ..errors import StoreError
 from ..messages import Pose2D
+from .files import backup_path, private_dir, private_file, rotate_backup
+
+log = logging.getLogger(__name__)
+BACKUP_EVERY = 3600.0  # [s] at start, a new backup unless the newest is younger than this
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -20,6 +27,7 @@ CREATE TABLE IF NOT EXISTS last_pose (
     x REAL NOT NULL, y REAL NOT NULL, theta REAL NOT NULL,
     saved_at TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS component_schema (name TEXT PRIMARY KEY, version INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS locations (
     name TEXT PRIMARY KEY,
     x REAL NOT NULL, y REAL NOT NULL, theta REAL NOT NULL,
@@ -27,6 +35,30 @@ CREATE TABLE IF NOT EXISTS locations (
 );
 """
 SCHEMA_VERSION = "1"
+
+
+def _explain(path: Path, err: sqlite3.DatabaseError) -> str:
+    """One line for the operator: what is wrong with the database file and what to do."""
+    text = str(err)
+    if "readonly" in text or "unable to open" in text or "disk I/O" in text:
+        return f"{path}: cannot write ({text}): the data folder and file must be writable by the robot's user"
+    return (
+        f"{path}: not a usable database ({text}): move it aside and copy the newest backup "
+        f"{backup_path(path, 1).name} in its place (README: 'Recovering the store')"
+    )
+
+
+def _statements(script: str) -> list[str]:
+    """Split an SQL script into complete statements (so a migration runs inside one transaction)."""
+    out, buf = [], ""
+    for line in script.splitlines(keepends=True):
+        buf += line
+        if sqlite3.complete_statement(buf):
+            out.append(buf.strip())
+            buf = ""
+    if buf.strip():
+        raise sqlite3.ProgrammingError(f"incomplete SQL statement in migration: {buf.strip()[:80]!r}")
+    return out
 
 
 def utc_now() -> str:
@@ -48,9 +80,64 @@ class Store:
         except sqlite3.Error as err:
             raise StoreError(f"{self.path}: {err}") from err
 
+    async def call(self, fn: Any, *args: Any) -> Any:
+        """Run ``fn(conn, *args)`` in the store's thread (a component's own queries); sqlite errors become StoreError."""
+        return await self._run(lambda: fn(self._db(), *args))
+
+    def _migrate(self, name: str, scripts: Sequence[str]) -> int:
+        conn = self._db()
+        row = conn.execute("SELECT version FROM component_schema WHERE name = ?", (name,)).fetchone()
+        done = 0 if row is None else row[0]
+        if done > len(scripts):
+            raise sqlite3.DatabaseError(f"tables of {name!r} are at version {done}, newer than this program ({len(scripts)})")
+        for version, script in enumerate(scripts[done:], start=done + 1):
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                for statement in _statements(script):
+                    conn.execute(statement)
+                conn.execute(
+                    "INSERT INTO component_schema(name, version) VALUES (?, ?) "
+                    "ON CONFLICT(name) DO UPDATE SET version=excluded.version",
+                    (name, version),
+                )
+                conn.execute("COMMIT")
+            except BaseException:
+                conn.execute("ROLLBACK")
+                raise
+        return len(scripts)
+
+    async def migrate(self, name: str, scripts: Sequence[str]) -> int:
+        """Bring component ``name``'s tables to ``len(scripts)``: each script runs once, in order, in a transaction."""
+        return await self._run(self._migrate, name, tuple(scripts))
+
     def _open(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        try:
+            private_dir(self.path.parent)
+            private_file(self.path)
+        except OSError as err:
+            raise StoreError(f"{self.path}: cannot create the data folder or file ({err.strerror or err})") from err
+        try:
+            conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+        except sqlite3.Error as err:
+            raise StoreError(f"{self.path}: cannot open ({err})") from err
+        try:
+            self._prepare(conn)
+        except sqlite3.DatabaseError as err:
+            conn.close()
+            raise StoreError(_explain(self.path, err)) from err
+        self._conn = conn
+        newest = backup_path(self.path, 1)
+        if not newest.exists() or time.time() - newest.stat().st_mtime > BACKUP_EVERY:
+            try:
+                rotate_backup(conn, self.path)
+            except (OSError, sqlite3.Error) as err:
+                log.warning("%s: backup failed: %s", self.path, err)
+
+    @staticmethod
+    def _prepare(conn: sqlite3.Connection) -> None:
+        check = conn.execute("PRAGMA quick_check").fetchone()
+        if check is None or check[0] != "ok":
+            raise sqlite3.DatabaseError(f"integrity check failed: {check[0] if check else 'no answer'}")
         conn.execute("PRAGMA journal_mode=WAL")
         conn.execute("PRAGMA synchronous=NORMAL")
         conn.execute("PRAGMA busy_timeout=2000")
@@ -59,9 +146,17 @@ class Store:
         if row is None:
             conn.execute("INSERT INTO meta(key, value) VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
         elif row[0] != SCHEMA_VERSION:
-            conn.close()
             raise sqlite3.DatabaseError(f"schema version {row[0]} is not supported (expected {SCHEMA_VERSION})")
-        self._conn = conn
+
+    @classmethod
+    def check(cls, path: Path) -> None:
+        """Open and close the store in this thread (start-up preflight): StoreError names the file and the cause."""
+        store = cls(path)
+        try:
+            store._open()
+        finally:
+            store._close()
+            store._pool.shutdown(wait=False)
 
     async def open(self) -> None:
         await self._run(self._open)
