@@ -12,6 +12,7 @@ from pathlib import Path
 from .config import DEFAULT_CONFIG, Config, load_config
 from .errors import ConfigError, MobikaError
 from .logthrottle import install as install_logging
+from .slam import commands as slam_commands
 
 
 class InvalidArgument(MobikaError):
@@ -38,6 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     mg = msub.add_parser("generate", help="write the map a lidar would make of a simulated world")
     mg.add_argument("world", type=Path)
     mg.add_argument("out", type=Path, help="output YAML (the PGM is written beside it)")
+    slam_commands.add_build_parser(msub)
+    slam_commands.add_record_parser(sub)
     ev = sub.add_parser("eval", help="reproducible evaluations in lockstep simulation")
     esub = ev.add_subparsers(dest="eval_cmd", required=True)
     en = esub.add_parser("navigation", help="patrol, table route (depth on/off), person in corridor, kidnap")
@@ -154,10 +157,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.cmd == "map":
             if args.map_cmd == "info":
                 return _map_info(args.file, args.json)
+            if args.map_cmd == "build":
+                return slam_commands.build(args)
             return _map_generate(args.world, args.out)
         cfg = load_config(args.config)
         host = args.host or cfg.server.host
         port = args.port if args.port is not None else cfg.server.port
+        if args.cmd == "record":
+            cfg = slam_commands.record_config(cfg, args.out)
         _preflight(cfg, backends=True)
         return _run(cfg, host, port, args.log_level)
     except MobikaError as err:

@@ -3,5 +3,6 @@
 from __future__ import annotations
 
 from .component import Component
+from .slam.service import MappingComponent
 
-COMPONENTS: tuple[type[Component], ...] = ()
+COMPONENTS: tuple[type[Component], ...] = (MappingComponent,)

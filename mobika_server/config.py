@@ -13,6 +13,7 @@ from .config_base import Metres, NonNegative, Section
 from .errors import ConfigError
 from .localization.ekf import LocalizationConfig
 from .mapping.costmap import CostmapConfig
+from .slam.config import MappingConfig
 from .navigation.config import NavigationConfig
 from .perception.persons import PersonsConfig
 from .hardware.axis.config import GrblConfig
@@ -232,6 +233,7 @@ class Config(Section):
     grbl: GrblConfig = GrblConfig()
     store: StoreConfig = StoreConfig()
     websocket: WebSocketConfig = WebSocketConfig()
+    mapping: MappingConfig | None = MappingConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")
     source: str = Field("<defaults>", exclude=True)

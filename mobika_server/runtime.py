@@ -9,6 +9,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -138,7 +139,8 @@ class Robot(TaskCommands):
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl
         )
         self.generated_tokens = {r.value: t for r, t in generated.items()}
-        self.grid = await asyncio.to_thread(load_map, cfg.resolve(cfg.map.file))
+        self.map_path = cfg.resolve(cfg.map.file)
+        self.grid = await asyncio.to_thread(load_map, self.map_path)
         await self.store.open()
         self.locations = await self.store.locations()
         restored = await self.store.load_pose()
@@ -152,7 +154,7 @@ class Robot(TaskCommands):
             sim = self.backends.simulator
             initial = sim.truth().as_tuple() if sim is not None else (0.0, 0.0, 0.0)
         self.localization = await asyncio.to_thread(EkfLocalizer, self.grid, cfg.localization, Pose2D(*initial))
-        self.costmap = await asyncio.to_thread(CostmapUpdater, self.grid, cfg.robot.radius, cfg.costmap)
+        self.costmap = await self._costmap_for(self.map_path, self.grid)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
             self.grid, cfg.robot.radius, self.costmap, cfg.navigation, cfg.planner, cfg.controller
@@ -509,6 +511,32 @@ class Robot(TaskCommands):
         if self._map_png is None:
             self._map_png = render_map_png(self.grid)
         return self._map_png
+
+    async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
+        """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
+        (restarted at ``pose`` [new map]), the costmap (with the keep-out mask stored beside the map) and the
+        planner are replaced. Not persisted: ``[map] file`` names the map of the next start."""
+        grid = await asyncio.to_thread(load_map, path)
+        localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
+        costmap = await self._costmap_for(path, grid)
+        self.tasks.cancel_all(Reason.CANCELED)
+        old_nav, c = self.nav, self.cfg
+        self.grid, self.localization, self.costmap, self.map_path = grid, localization, costmap, Path(path)
+        self.nav = NavigationService(grid, c.robot.radius, costmap, c.navigation, c.planner, c.controller)
+        self.persons.grid = grid
+        self._map_png = None
+        self.set_pose(pose)
+        old_nav.close()
+
+    async def _costmap_for(self, path: str | os.PathLike[str], grid: OccupancyGrid) -> CostmapUpdater:
+        """The costmap of a map, with the keep-out mask stored beside the map file (if any)."""
+        from .mapping.keepout import load_keepout
+
+        costmap = await asyncio.to_thread(CostmapUpdater, grid, self.cfg.robot.radius, self.cfg.costmap)
+        _, mask = await asyncio.to_thread(load_keepout, path, grid)
+        if mask is not None:
+            await asyncio.to_thread(costmap.costmap.set_keepout, mask)
+        return costmap
 
     def check_on_map(self, x: float, y: float, field: str) -> None:
         """Raise InvalidRequest (422) unless (x, y) [m] lies on the map."""

@@ -26,6 +26,7 @@ from .routers import (
     localization,
     locations,
     map,
+    mapping,
     motion,
     persons,
     sim,
@@ -85,7 +86,7 @@ def create_app(
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)
     v1 = APIRouter(prefix="/api/v1")
-    routers = (status, map, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
+    routers = (status, map, mapping, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
     for r in (m.router for m in routers):
         v1.include_router(r)
     for cls in components:

@@ -85,6 +85,7 @@ class LayeredCostmap:
         self._obstacle = np.full(grid.data.shape, unknown, dtype=np.uint8)
         self._depth = np.full(grid.data.shape, unknown, dtype=np.uint8)
         self._contact = np.full(grid.data.shape, unknown, dtype=np.uint8)
+        self._keepout = np.full(grid.data.shape, NO_INFORMATION, dtype=np.uint8)
         self._depth_enabled = self.cfg.depth_layer
         c = self.cfg
         self._table = cost_table(self.resolution, inscribed_radius, c.inflation_radius, c.cost_scaling_factor)
@@ -134,6 +135,16 @@ class LayeredCostmap:
             hit[r_mid - r0, c_mid - c0] = True
         self._contact[r0:r1, c0:c1][hit] = LETHAL
         self._refresh((r0, r1, c0, c1))
+
+    def set_keepout(self, mask: np.ndarray | None) -> None:
+        """Keep-out zones (Nav2 keepout filter): cells where ``mask`` (the map's shape) is True are lethal whatever
+        the sensors see, until replaced; None removes them. Sensors and clear_obstacles never touch this layer."""
+        if mask is not None and mask.shape != self._keepout.shape:
+            raise ValueError(f"keep-out mask shape {mask.shape} differs from the costmap's {self._keepout.shape}")
+        self._keepout = np.where(mask, np.uint8(LETHAL), np.uint8(NO_INFORMATION)) if mask is not None else (
+            np.full(self._keepout.shape, NO_INFORMATION, dtype=np.uint8)
+        )
+        self._refresh(self._full())
 
     def clear_obstacles(self) -> None:
         """Recovery: reset the obstacle, depth and contact layers (Nav2 clear_entirely); the static map stays."""
@@ -217,7 +228,7 @@ class LayeredCostmap:
         """Static layer, then each active layer merged with Nav2 updateWithMax."""
         out = self._static[sl].copy()
         layers = (self._obstacle, self._contact, self._depth) if self._depth_enabled else (self._obstacle, self._contact)
-        for layer in layers:
+        for layer in (*layers, self._keepout):
             v = layer[sl]
             take = (v != NO_INFORMATION) & ((out == NO_INFORMATION) | (out < v))
             out[take] = v[take]

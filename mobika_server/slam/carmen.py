@@ -32,7 +32,8 @@ class CarmenLog:
 def read_carmen(path: str | os.PathLike[str], max_range: float = NO_RETURN) -> CarmenLog:
     """Read every ``FLASER n r1..rn x y theta odom_x odom_y odom_theta timestamp ...`` line of a (gzipped) log.
 
-    The beams span 180° (-90° .. +90°) as on the SICK LMS of the CARMEN logs; readings ≥ ``max_range`` become +inf.
+    The beams are 1° apart, centred on the laser's axis (-89.5° .. +89.5° for 180 beams), as on the SICK LMS of
+    the CARMEN logs; readings ≥ ``max_range`` become +inf.
     """
     p = Path(path)
     opener = gzip.open if p.suffix == ".gz" else open
@@ -64,8 +65,8 @@ def _flaser(f: list[str], max_range: float, where: str) -> tuple[LaserScan, tupl
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th) and np.isfinite(ranges).all()):
         raise LogError(f"{where}: non-finite value in a FLASER line")
     ranges = np.where(ranges >= max_range, np.inf, ranges)
-    inc = math.pi / (n - 1)
-    scan = LaserScan(stamp, -math.pi / 2.0, inc, 0.02, max_range, ranges, scan_time=0.0)
+    inc = math.radians(1.0)
+    scan = LaserScan(stamp, -0.5 * (n - 1) * inc, inc, 0.02, max_range, ranges, scan_time=0.0)
     return scan, (x, y, th)
 
 

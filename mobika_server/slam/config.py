@@ -54,3 +54,13 @@ class SlamConfig(Section):
     robust_scale: float = Field(3.0, gt=0.0, le=100.0, description="[std devs] where the robust loss bends")
     p_hit: float = Field(0.7, gt=0.5, lt=1.0, description="probability a beam's end cell is occupied")
     p_miss: float = Field(0.4, gt=0.0, lt=0.5, description="probability a passed cell is occupied")
+
+
+class MappingConfig(Section):
+    """The mapping service ([mapping]): where recordings and built maps go, the live map's rate, the pipeline."""
+
+    recordings_dir: str = Field("recordings", description="MCAP recordings, relative to [server] data_dir")
+    maps_dir: str = Field("maps", description="built maps (YAML + PGM), relative to [server] data_dir")
+    record_to: str | None = Field(None, description="record the whole run to this MCAP file (mobika-server record)")
+    live_rate: float = Field(2.0, gt=0.0, le=20.0, description="[Hz] live map updates published while recording")
+    slam: SlamConfig = SlamConfig()

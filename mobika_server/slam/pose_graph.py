@@ -46,11 +46,13 @@ class PoseGraph:
     def loop_edges(self) -> int:
         return sum(1 for e in self.edges if e.loop)
 
-    def optimise(self, loss: str = "huber", f_scale: float = 1.0, max_nfev: int = 30) -> OptimiseResult:
+    def optimise(self, loss: str = "huber", f_scale: float = 1.0, max_nfev: int = 50) -> OptimiseResult:
         """Minimise Σ ρ(|S_ij e_ij|²) over nodes 1..N-1 (scipy ``least_squares``, 'trf' with a sparse Jacobian).
 
         e_ij = (R_z^T (R_i^T (t_j - t_i) - t_z), wrap(θ_j - θ_i - θ_z)); ρ is scipy's robust loss with scale
-        ``f_scale`` in units of the whitened residual (1 = one standard deviation of the edge).
+        ``f_scale`` in units of the whitened residual (1 = one standard deviation of the edge). From a start
+        drifted by tens of σ a robust loss barely moves (true closures look like outliers), so the scale is
+        graduated (GNC-style): solved at 100, 10 and then 1 times ``f_scale``, each from the last result.
         """
         n = len(self.nodes)
         if n < 2 or not self.edges:
@@ -61,16 +63,20 @@ class PoseGraph:
         s = np.array([e.sqrt_info for e in self.edges])
         x0 = np.array(self.nodes)
         problem = _Problem(ii, jj, z, s, x0[0])
-        cost0 = 0.5 * float(np.sum(problem.residuals(x0[1:].ravel()) ** 2))
-        res = least_squares(
-            problem.residuals, x0[1:].ravel(), jac=problem.jacobian, method="trf", loss=loss, f_scale=f_scale,
-            x_scale="jac", max_nfev=max_nfev, tr_solver="lsmr",
-        )
-        x = res.x.reshape(-1, 3)
+        v = x0[1:].ravel()
+        cost0 = 0.5 * float(np.sum(problem.residuals(v) ** 2))
+        nfev, success = 0, True
+        for scale in (100.0 * f_scale, 10.0 * f_scale, f_scale) if loss != "linear" else (f_scale,):
+            res = least_squares(
+                problem.residuals, v, jac=problem.jacobian, method="trf", loss=loss, f_scale=scale,
+                x_scale="jac", max_nfev=max_nfev, tr_solver="lsmr",
+            )
+            v, nfev, success = res.x, nfev + int(res.nfev), bool(res.success)
+        x = v.reshape(-1, 3)
         x[:, 2] = wrap_angles(x[:, 2])
         for k in range(1, n):
             self.nodes[k] = x[k - 1]
-        return OptimiseResult(cost0, 0.5 * float(np.sum(res.fun**2)), int(res.nfev), bool(res.success))
+        return OptimiseResult(cost0, 0.5 * float(np.sum(problem.residuals(v) ** 2)), nfev, success)
 
     def edge_errors(self) -> np.ndarray:
         """Whitened error norm |S e| of every edge at the current nodes."""

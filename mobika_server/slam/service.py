@@ -1,0 +1,258 @@
+"""The mapping service: records drives to MCAP, maps them live and builds the final map, in worker threads."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import re
+import time
+from concurrent.futures import ThreadPoolExecutor
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..auth import Role
+from ..component import Component, Core
+from ..errors import MobikaError
+from ..hardware.interfaces import TOPIC_DEPTH, TOPIC_ODOM, TOPIC_SCAN
+from ..mapping.grid import OccupancyGrid
+from ..mapping.map_io import save_map
+from ..messages import DepthFrame, LaserScan, Odometry, Pose2D
+from ..perception.virtual_scan import pointcloud_to_laserscan
+from .builder import BuildResult, build_map
+from .config import MappingConfig
+from .online import OnlineMapper
+from .recording import McapRecorder, read_recording
+from .se2 import between, compose
+
+log = logging.getLogger(__name__)
+TOPIC_MAPPING = "mapping"
+STOP_TIMEOUT = 5.0  # [s] for the recording to finish its file
+NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+class MappingBusy(MobikaError):
+    """A mapping request that conflicts with what the service is doing (e.g. start while recording)."""
+
+
+class MappingComponent(Component):
+    """States: idle → recording (MCAP + live map) → building (offline pipeline) → idle with a built map."""
+
+    name = "mapping"
+    topics: ClassVar = {TOPIC_MAPPING: frozenset({Role.OPERATOR, Role.TABLET, Role.APP})}
+
+    def __init__(self, core: Core, cfg: MappingConfig) -> None:
+        super().__init__(core, cfg)
+        self.cfg: MappingConfig = cfg
+        data = core.cfg.data_dir()
+        self.recordings_dir = data / cfg.recordings_dir
+        self.maps_dir = data / cfg.maps_dir
+        self.state = "idle"
+        self.recorder: McapRecorder | None = None
+        self.online: OnlineMapper | None = None
+        self.last_recording: dict[str, Any] | None = None
+        self.build: dict[str, Any] = {"stage": None, "done": 0, "total": 0, "error": None, "result": None}
+        self._live_png: tuple[int, bytes] | None = None
+        self._latest_odom: Odometry | None = None
+        self._built: tuple[str, np.ndarray, np.ndarray] | None = None  # map name, last scan pose [map], its odom
+        self._io = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-io")
+        self._cpu = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-slam")
+        self._pending: tuple[np.ndarray, LaserScan] | None = None
+        self._wake = asyncio.Event()
+
+    async def start(self) -> None:
+        """Spawn the service's three supervised jobs; they wait until there is something to do."""
+        self._recording, self._stopping, self._stopped = asyncio.Event(), asyncio.Event(), asyncio.Event()
+        self._builds: asyncio.Queue[dict[str, Any]] = asyncio.Queue()
+        self.core.spawn("mapping.record", self._record_job)
+        self.core.spawn("mapping.online", self._online_job)
+        self.core.spawn("mapping.build", self._build_job)
+        if self.cfg.record_to is not None:
+            path = Path(self.cfg.record_to)
+            await self.start_recording(path.stem, path)
+
+    # ---- recording -------------------------------------------------------------------------------
+
+    async def start_recording(self, name: str | None = None, path: Path | None = None) -> dict[str, Any]:
+        """Record /scan, /odom, /virtual_scan to ``path`` (default recordings_dir/NAME.mcap) and map live."""
+        if self.state != "idle":
+            raise MappingBusy(f"mapping is {self.state}: wait or stop it first")
+        stamp = datetime.fromtimestamp(self.core.epoch_now(), UTC).strftime("%Y%m%dT%H%M%SZ")
+        name = name or f"drive-{stamp}"
+        if path is None:
+            self.recordings_dir.mkdir(parents=True, exist_ok=True)
+            path = self.recordings_dir / f"{name}.mcap"
+        loop = asyncio.get_running_loop()
+        self.recorder = await loop.run_in_executor(self._io, McapRecorder, path)
+        self.online = OnlineMapper(self.cfg.slam)
+        self.state = "recording"
+        self.last_recording = {"name": name, "path": str(path), "started": self.core.now()}
+        self._recording.set()
+        self._publish()
+        return self.status()
+
+    async def stop_recording(self, build: bool = True) -> dict[str, Any]:
+        """Finish the MCAP file; then build the map from it in the background (``build``)."""
+        if self.state != "recording":
+            raise MappingBusy(f"mapping is {self.state}, not recording")
+        self._stopping.set()
+        await asyncio.wait_for(self._stopped.wait(), STOP_TIMEOUT)
+        self._stopped.clear()
+        self.state = "idle"
+        if build:
+            self.state = "building"
+            self.build = {"stage": "queued", "done": 0, "total": 0, "error": None, "result": None}
+            self._builds.put_nowait(dict(self.last_recording))
+        self._publish()
+        return self.status()
+
+    async def _record_job(self) -> None:
+        """While recording: write every scan, odometry and depth frame (as a virtual scan) in order, feed scans
+        to the live map; when asked to stop, finish the file."""
+        loop = asyncio.get_running_loop()
+        vcfg = self.core.cfg.costmap.virtual_scan
+        while True:
+            await self._recording.wait()
+            subs = {t: self.core.subscribe(t, n) for t, n in ((TOPIC_SCAN, 64), (TOPIC_ODOM, 512), (TOPIC_DEPTH, 4))}
+            getters = {t: asyncio.ensure_future(s.get()) for t, s in subs.items()}
+            stop = asyncio.ensure_future(self._stopping.wait())
+            try:
+                while not self._stopping.is_set():
+                    done, _ = await asyncio.wait([*getters.values(), stop], return_when=asyncio.FIRST_COMPLETED)
+                    for topic, fut in list(getters.items()):
+                        if fut in done:
+                            getters[topic] = asyncio.ensure_future(subs[topic].get())
+                            await self._write(loop, topic, fut.result(), vcfg)
+            finally:
+                for fut in (*getters.values(), stop):
+                    fut.cancel()
+                for sub in subs.values():
+                    sub.close()
+            rec, self.recorder = self.recorder, None
+            if rec is not None:
+                await loop.run_in_executor(self._io, rec.close)
+                self.last_recording.update(
+                    counts=dict(rec.counts), duration=round(self.core.now() - self.last_recording["started"], 3)
+                )
+            self._recording.clear()
+            self._stopping.clear()
+            self._stopped.set()
+
+    async def _write(self, loop: asyncio.AbstractEventLoop, topic: str, msg: Any, vcfg: Any) -> None:
+        rec = self.recorder
+        if rec is None:
+            return
+        if topic == TOPIC_ODOM:
+            self._latest_odom = msg
+            await loop.run_in_executor(self._io, rec.odometry, msg)
+        elif topic == TOPIC_SCAN:
+            await loop.run_in_executor(self._io, rec.scan, msg)
+            if self._latest_odom is not None:
+                self._pending = (np.array(self._latest_odom.pose.as_tuple()), msg)
+                self._wake.set()
+        elif isinstance(msg, DepthFrame):
+            def virtual() -> None:
+                rec.virtual_scan(pointcloud_to_laserscan(msg.to_point_cloud().points, vcfg, msg.stamp))
+
+            await loop.run_in_executor(self._io, virtual)
+
+    async def _online_job(self) -> None:
+        """Match the newest scan whenever the worker is free; publish progress at most live_rate times a second."""
+        loop = asyncio.get_running_loop()
+        last_pub = 0.0
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            pending, self._pending = self._pending, None
+            if pending is None or self.online is None:
+                continue
+            await loop.run_in_executor(self._cpu, self.online.update, *pending)
+            now = time.monotonic()
+            if now - last_pub >= 1.0 / self.cfg.live_rate:
+                last_pub = now
+                self._publish()
+
+    # ---- building --------------------------------------------------------------------------------
+
+    async def _build_job(self) -> None:
+        """Build each queued recording in a worker thread; the map goes to maps_dir under the recording's name."""
+        while True:
+            rec = await self._builds.get()
+            await self._build(rec)
+
+    async def _build(self, rec: dict[str, Any]) -> None:
+        loop = asyncio.get_running_loop()
+        name = rec["name"]
+        self.build = {"stage": "reading", "done": 0, "total": 0, "error": None, "result": None}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            self.build.update(stage=stage, done=done, total=total)
+
+        def work() -> tuple[BuildResult, np.ndarray]:
+            recording = read_recording(rec["path"])
+            result = build_map(recording.odometry, recording.scans, self.cfg.slam, progress)
+            self.maps_dir.mkdir(parents=True, exist_ok=True)
+            save_map(result.grid, self.maps_dir / f"{name}.yaml")
+            return result, recording.odometry[-1]
+
+        try:
+            result, last_odom = await loop.run_in_executor(self._cpu, work)
+            self._built = (name, result.trajectory[-1], last_odom)
+            self.build.update(stage="done", result={
+                "map": name, "scans": result.stats.scans, "keyframes": result.stats.keyframes,
+                "loop_closures": result.loop_edges, "seconds": round(result.seconds, 2),
+            })
+        except MobikaError as err:
+            self.build.update(stage="failed", error=str(err))
+        finally:
+            self.state = "idle"
+            self._publish()
+
+    # ---- queries ---------------------------------------------------------------------------------
+
+    def maps(self) -> list[str]:
+        return sorted(p.stem for p in self.maps_dir.glob("*.yaml") if not p.stem.endswith(".keepout"))
+
+    def map_path(self, name: str) -> Path:
+        if not NAME_RE.match(name) or not (self.maps_dir / f"{name}.yaml").is_file():
+            raise KeyError(name)
+        return self.maps_dir / f"{name}.yaml"
+
+    def pose_in(self, name: str) -> Pose2D | None:
+        """Where the robot is now in a map built from this run's recording: its last scan pose moved on by the
+        odometry since (None for other maps)."""
+        if self._built is None or self._built[0] != name or self._latest_odom is None:
+            return None
+        _, last_pose, last_odom = self._built
+        p = compose(last_pose, between(last_odom, np.array(self._latest_odom.pose.as_tuple())))
+        return Pose2D(float(p[0]), float(p[1]), float(p[2]))
+
+    def live_grid(self) -> tuple[int, OccupancyGrid] | None:
+        if self.online is None:
+            return None
+        grid = self.online.grid()
+        return None if grid is None else (self.online.version, grid)
+
+    def status(self) -> dict[str, Any]:
+        online = None
+        if self.online is not None:
+            st = self.online.status()
+            online = {"scans": st.scans, "keyframes": st.keyframes, "loop_closures": st.loop_closures,
+                      "pose": {"x": st.pose[0], "y": st.pose[1], "theta": st.pose[2]}, "version": st.version}
+        rec = None
+        if self.last_recording is not None:
+            rec = {k: v for k, v in self.last_recording.items() if k != "started"}
+            if self.recorder is not None:
+                rec.update(counts=dict(self.recorder.counts), duration=self.core.now() - self.last_recording["started"])
+        return {"state": self.state, "recording": rec, "online": online, "build": dict(self.build), "maps": self.maps()}
+
+    def _publish(self) -> None:
+        self.core.publish(TOPIC_MAPPING, self.status())
+
+    async def close(self) -> None:
+        if self.state == "recording":
+            await self.stop_recording(build=False)
+        self._io.shutdown(wait=False, cancel_futures=True)
+        self._cpu.shutdown(wait=False, cancel_futures=True)
