@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,7 @@ def rasterise(keepout: KeepOut, grid: OccupancyGrid) -> np.ndarray:
     reach = max(keepout.wall_width / 2.0, 0.75 * grid.resolution)
     for wall in keepout.walls:
         w = np.asarray(wall, dtype=float)
-        for a, b in zip(w[:-1], w[1:], strict=True):
+        for a, b in pairwise(w):
             mask |= _near_segment(px, py, a, b, reach)
     return mask
 

@@ -10,9 +10,9 @@ from ..geometry import wrap_angle
 from ..localization.scan_matcher import scan_points
 from ..messages import LaserScan, Pose2D
 from .config import FRONT_END_MATCHER, SlamConfig
+from .icp import PointToLine
 from .loop_closure import LoopCandidate, candidates, consistent, match_candidate
 from .pose_graph import Edge, PoseGraph, sqrt_information
-from .icp import PointToLine
 from .se2 import between, compose
 from .submap import local_matcher
 

@@ -48,12 +48,12 @@ class LogOddsGrid:
             x1, y1 = max(x1, ox + w * res), max(y1, oy + h * res)
         nox = math.floor((x0 - GROW) / res) * res
         noy = math.floor((y0 - GROW) / res) * res
-        nw = int(math.ceil((x1 + GROW - nox) / res))
-        nh = int(math.ceil((y1 + GROW - noy) / res))
+        nw = math.ceil((x1 + GROW - nox) / res)
+        nh = math.ceil((y1 + GROW - noy) / res)
         lo, seen = np.zeros((nh, nw)), np.zeros((nh, nw), dtype=bool)
         if h and w:
-            c0 = int(round((self.origin[0] - nox) / res))
-            r0 = int(round((self.origin[1] - noy) / res))
+            c0 = round((self.origin[0] - nox) / res)
+            r0 = round((self.origin[1] - noy) / res)
             lo[r0 : r0 + h, c0 : c0 + w] = self.logodds
             seen[r0 : r0 + h, c0 : c0 + w] = self.seen
         self.logodds, self.seen, self.origin = lo, seen, (nox, noy)
@@ -74,10 +74,10 @@ class LogOddsGrid:
         ex, ey = sx + dist * np.cos(a), sy + dist * np.sin(a)
         self._ensure(min(sx, ex.min()), min(sy, ey.min()), max(sx, ex.max()), max(sy, ey.max()))
         res, (ox, oy) = self.resolution, self.origin
-        h, w = self.logodds.shape
+        w = self.logodds.shape[1]
         cols = np.floor((ex - ox) / res).astype(np.int64)
         rows = np.floor((ey - oy) / res).astype(np.int64)
-        col0, row0 = int(math.floor((sx - ox) / res)), int(math.floor((sy - oy) / res))
+        col0, row0 = math.floor((sx - ox) / res), math.floor((sy - oy) / res)
         rr, cc = bresenham_cells(col0, row0, cols, rows, int(self.max_range / res) + 2)
         passed = np.unique(rr * w + cc)
         ends = np.unique(rows[hit] * w + cols[hit])

@@ -28,7 +28,7 @@ class ProgressBar:
             return
         self._last = now
         frac = done / total if total else 1.0
-        bar = "#" * int(round(frac * WIDTH))
+        bar = "#" * round(frac * WIDTH)
         self.stream.write(f"\r{stage:>14} [{bar:<{WIDTH}}] {done}/{total} {100 * frac:5.1f} % {now - self._t0:6.1f} s")
         self.stream.flush()
 

@@ -60,7 +60,7 @@ class McapRecorder:
         return self._writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
 
     def _write(self, topic: str, stamp: float, payload: dict) -> None:
-        ns = max(0, int(round(stamp * 1e9)))
+        ns = max(0, round(stamp * 1e9))
         data = json.dumps(payload, separators=(",", ":")).encode()
         self._writer.add_message(self._channels[topic], ns, data, ns, self.counts[topic])
         self.counts[topic] += 1

@@ -44,7 +44,7 @@ class DecodeError(ValueError):
 
 
 def _time(stamp: float) -> dict[str, int]:
-    ns = max(0, int(round(stamp * 1e9)))
+    ns = max(0, round(stamp * 1e9))
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 

@@ -56,6 +56,7 @@ class MappingComponent(Component):
         self.build: dict[str, Any] = {"stage": None, "done": 0, "total": 0, "error": None, "result": None}
         self._live_png: tuple[int, bytes] | None = None
         self._latest_odom: Odometry | None = None
+        self._odom_at_scan: Odometry | None = None  # the recording's newest odometry
         self._built: tuple[str, np.ndarray, np.ndarray] | None = None  # map name, last scan pose [map], its odom
         self._io = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-io")
         self._cpu = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-slam")
@@ -63,12 +64,13 @@ class MappingComponent(Component):
         self._wake = asyncio.Event()
 
     async def start(self) -> None:
-        """Spawn the service's three supervised jobs; they wait until there is something to do."""
+        """Spawn the service's supervised jobs; all but the odometry tracker wait until there is something to do."""
         self._recording, self._stopping, self._stopped = asyncio.Event(), asyncio.Event(), asyncio.Event()
         self._builds: asyncio.Queue[dict[str, Any]] = asyncio.Queue()
         self.core.spawn("mapping.record", self._record_job)
         self.core.spawn("mapping.online", self._online_job)
         self.core.spawn("mapping.build", self._build_job)
+        self.core.spawn("mapping.odom", self._odom_job)
         if self.cfg.record_to is not None:
             path = Path(self.cfg.record_to)
             await self.start_recording(path.stem, path)
@@ -145,18 +147,27 @@ class MappingComponent(Component):
         if rec is None:
             return
         if topic == TOPIC_ODOM:
-            self._latest_odom = msg
+            self._odom_at_scan = msg
             await loop.run_in_executor(self._io, rec.odometry, msg)
         elif topic == TOPIC_SCAN:
             await loop.run_in_executor(self._io, rec.scan, msg)
-            if self._latest_odom is not None:
-                self._pending = (np.array(self._latest_odom.pose.as_tuple()), msg)
+            if self._odom_at_scan is not None:
+                self._pending = (np.array(self._odom_at_scan.pose.as_tuple()), msg)
                 self._wake.set()
         elif isinstance(msg, DepthFrame):
             def virtual() -> None:
                 rec.virtual_scan(pointcloud_to_laserscan(msg.to_point_cloud().points, vcfg, msg.stamp))
 
             await loop.run_in_executor(self._io, virtual)
+
+    async def _odom_job(self) -> None:
+        """Keep the newest odometry, to place the robot in a map built from a recording made in this run."""
+        sub = self.core.subscribe(TOPIC_ODOM, 1)
+        try:
+            while True:
+                self._latest_odom = await sub.get()
+        finally:
+            sub.close()
 
     async def _online_job(self) -> None:
         """Match the newest scan whenever the worker is free; publish progress at most live_rate times a second."""

@@ -16,7 +16,7 @@ def points_grid(points: np.ndarray, resolution: float, margin: float) -> Occupan
     """An occupancy grid with the cells holding ``points`` (N, 2) [map] occupied, the rest free."""
     lo = np.floor((points.min(axis=0) - margin) / resolution) * resolution
     hi = points.max(axis=0) + margin
-    w, h = (int(math.ceil(v)) for v in (hi - lo) / resolution)
+    w, h = (math.ceil(v) for v in (hi - lo) / resolution)
     data = np.full((h, w), FREE, dtype=np.int8)
     cols = np.floor((points[:, 0] - lo[0]) / resolution).astype(np.intp)
     rows = np.floor((points[:, 1] - lo[1]) / resolution).astype(np.intp)

@@ -38,7 +38,7 @@ async function errorFrom(res) {
   return new ApiError(res.status, code, message);
 }
 
-async function request(method, path, body, { as = 'json' } = {}) {
+export async function request(method, path, body, { as = 'json' } = {}) {
   const headers = {};
   if (token) headers.Authorization = `Bearer ${token}`;
   const init = { method, headers, cache: 'no-store' };

@@ -6,6 +6,7 @@ import { AxisControls } from './axis.js';
 import { CostmapOverlay } from './costmap.js';
 import { Locations } from './locations.js';
 import { MapView } from './mapview.js';
+import { MappingPanel } from './mapping.js';
 import { clearMessages, dismissMatching, showMessage } from './messages.js';
 import { NavControls } from './navigation.js';
 import { PersonsPanel } from './persons.js';
@@ -47,6 +48,7 @@ const persons = new PersonsPanel({
   },
   onTask: addTask, onInfo: info, onError: error,
 });
+const mapping = new MappingPanel({ mapView, onInfo: info, onError: error, reloadMap: () => loadMap() });
 const nav = new NavControls({ mapView, currentPose, onTask: addTask, onInfo: info, onError: error });
 const stream = new Stream({
   onState: applyState,
@@ -95,6 +97,7 @@ function logout(message = '') {
   persons.clear();
   tasks.clear();
   locations.clear();
+  mapping.stop();
   mapView.clear();
   forgetToken();
   setToken(null);
@@ -145,6 +148,7 @@ function enter(role) {
   stream.wanted.set('events', null);
   stream.start();
   loadMap();
+  mapping.start();
   tasks.load();
   locations.load();
   persons.load();

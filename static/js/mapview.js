@@ -38,6 +38,7 @@ export class MapView {
     this.personsStale = false;
     this.approach = null; // {plan, term, min, max} of the approach cost field, or null
     this.pick = null; // {x, y, theta|null, mode} while the user chooses a pose
+    this.layers = []; // more layers: functions drawing on this view after the built-in ones
     this.scale = 1;
     this.pending = false;
     this.frames = 0;
@@ -165,6 +166,7 @@ export class MapView {
     const persons = drawPersons(this, this.persons, { stale: this.personsStale });
     this.drawRobot();
     drawPick(this, this.pick);
+    for (const layer of this.layers) layer(this);
     this.drawScaleBar();
     this.frames += 1;
     Object.assign(canvas.dataset, {
