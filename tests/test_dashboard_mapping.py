@@ -9,6 +9,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+import test_dashboard
 from test_dashboard import (  # noqa: F401 - browser and fresh_server are fixtures
     OPERATOR,
     browser,
@@ -21,6 +22,8 @@ from test_dashboard import (  # noqa: F401 - browser and fresh_server are fixtur
     wait_server,
 )
 
+# the daemon's start-up is slower on a shared, loaded machine than the dashboard tests' default allows
+test_dashboard.READY_TIMEOUT = max(test_dashboard.READY_TIMEOUT, 60.0)
 BUILD_TIMEOUT = 120.0  # [s] real time for the build of a short drive on a loaded machine
 
 
