@@ -12,8 +12,8 @@ WIDTH = 30  # [characters] of the bar
 class ProgressBar:
     """Call with (stage, done, total); a new stage starts a new line."""
 
-    def __init__(self, stream: TextIO = sys.stderr, period: float = 0.1) -> None:
-        self.stream, self.period = stream, period
+    def __init__(self, stream: TextIO | None = None, period: float = 0.1) -> None:
+        self.stream, self.period = stream or sys.stderr, period
         self._stage: str | None = None
         self._last = 0.0
         self._t0 = time.monotonic()

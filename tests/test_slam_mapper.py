@@ -1,0 +1,135 @@
+"""Graph SLAM on scans of the simulated care home: a there-and-back drive on drifting odometry closes its loop,
+the map build CLI reads MCAP recordings and CARMEN logs, and the loop-closure gates hold."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from mobika_server.cli import main
+from mobika_server.config import LidarConfig
+from mobika_server.mapping.map_io import load_map
+from mobika_server.messages import Odometry, Pose2D, Twist
+from mobika_server.sim.lidar import SimLidar
+from mobika_server.sim.world import load_world
+from mobika_server.slam.carmen import synthetic_odometry
+from mobika_server.slam.config import SlamConfig
+from mobika_server.slam.loop_closure import LoopCandidate, consistent
+from mobika_server.slam.mapper import GraphSlam
+from mobika_server.slam.recording import McapRecorder
+from mobika_server.slam.se2 import between
+
+LOG = Path(__file__).parent / "data" / "datasets" / "intel-corrected.log.gz"
+
+
+def _there_and_back() -> np.ndarray:
+    """Down the care home's corridor (y = 5.3 m) from x = 1.5 m to 12 m, turn on the spot, and back to 2 m."""
+    out = [(x, 5.3, 0.0) for x in np.arange(1.5, 12.0, 0.2)]
+    out += [(12.0, 5.3, th) for th in np.linspace(0.0, math.pi, 12)[1:]]
+    out += [(x, 5.3, math.pi) for x in np.arange(11.8, 2.0, -0.2)]
+    return np.array(out)
+
+
+def _scans(truth: np.ndarray) -> list:
+    lidar = SimLidar(load_world(WORLDS / "care_home.toml"), LidarConfig(), 0.005, 0.0, np.random.default_rng(2))
+    return [lidar.scan(Pose2D(*p), 0.1 * k) for k, p in enumerate(truth)]
+
+
+@pytest.fixture(scope="module")
+def drive() -> tuple[np.ndarray, np.ndarray, list]:
+    truth = _there_and_back()
+    odom = synthetic_odometry(truth, np.random.default_rng(5), noise=0.05, drift=0.04)
+    return truth, odom, _scans(truth)
+
+
+def _final_error(traj: np.ndarray, truth: np.ndarray) -> float:
+    est = between(traj[0], traj[-1])
+    ref = between(truth[0], truth[-1])
+    return float(np.hypot(*(est[:2] - ref[:2])))
+
+
+def test_the_loop_closes_and_beats_the_front_end_alone(drive) -> None:
+    truth, odom, scans = drive
+    errors, closures = {}, {}
+    for lc in (False, True):
+        slam = GraphSlam(SlamConfig(loop_closure=lc, loop_min_travel=6.0))
+        for o, s in zip(odom, scans, strict=True):
+            slam.update(o, s)
+        errors[lc], closures[lc] = _final_error(slam.trajectory(), truth), slam.graph.loop_edges
+    assert _final_error(odom, truth) > 0.3  # the odometry drifted
+    assert closures[False] == 0 and closures[True] >= 2
+    assert errors[True] < 0.05, errors
+    assert errors[True] <= errors[False]
+
+
+def test_map_build_from_a_recording(drive, tmp_path: Path, capsys) -> None:
+    truth, odom, scans = drive
+    rec = McapRecorder(tmp_path / "drive.mcap")
+    for k, (o, s) in enumerate(zip(odom, scans, strict=True)):
+        rec.odometry(Odometry(s.stamp - 0.01, Pose2D(*o), Twist()))
+        rec.scan(s)
+        rec.odometry(Odometry(s.stamp + 0.01, Pose2D(*o), Twist()))
+        if k == 0:
+            rec.virtual_scan(s)
+    rec.close()
+    out = tmp_path / "built.yaml"
+    assert main(["map", "build", str(tmp_path / "drive.mcap"), str(out), "--json"]) == 0
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out.strip().splitlines()[-1])
+    assert summary["scans"] == len(scans) and summary["loop_closures"] >= 2
+    assert "scan matching [" in captured.err and "grid [" in captured.err  # the progress bars
+    grid = load_map(out)
+    assert grid.resolution == 0.05 and (grid.data == 100).sum() > 500
+    # the map frame starts at the first scan; the walls beside the drive (0.8 m either side, with doorways) are
+    # in the map where they are in the world, within 3 cells
+    world_walls = load_map(WORLDS / "care_home.yaml")
+    hits = total = 0
+    for x in np.arange(0.5, 10.0, 0.25):
+        for y in (-0.8, 0.8):
+            wr, wc = world_walls.world_to_cell(truth[0, 0] + x, truth[0, 1] + y)
+            if world_walls.data[int(wr), int(wc)] < 65:
+                continue  # a doorway
+            r, c = grid.world_to_cell(x, y)
+            total += 1
+            hits += bool((grid.data[int(r) - 3 : int(r) + 4, int(c) - 3 : int(c) + 4] == 100).any())
+    assert total > 40 and hits >= 0.9 * total, (hits, total)
+
+
+def test_map_build_from_a_carmen_log_prints_the_rpe(tmp_path: Path, capsys) -> None:
+    short = tmp_path / "short.log.gz"
+    with gzip.open(LOG, "rt") as src, gzip.open(short, "wt") as dst:
+        n = 0
+        for line in src:
+            if line.startswith("FLASER"):
+                n += 1
+                if n > 40:
+                    break
+            dst.write(line)
+    out = tmp_path / "intel.yaml"
+    assert main(["map", "build", "--carmen", str(short), str(out), "--json", "--seed", "3"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["scans"] == 40 and summary["rpe"]["pairs"] == 39
+    assert summary["rpe"]["rot_mean_deg"] < summary["rpe_odometry"]["rot_mean_deg"]
+    assert summary["rpe"]["trans_mean_m"] < 0.06
+    assert main(["map", "build", "--carmen", str(short), str(out), str(out)]) == 2
+    assert main(["map", "build", str(tmp_path / "missing.mcap"), str(out)]) == 2
+    assert "cannot read recording" in capsys.readouterr().err
+
+
+def test_closures_agree_only_when_their_corrections_do() -> None:
+    cfg = SlamConfig()
+    poses = np.array([[0.1 * k, 0.0, 0.0] for k in range(60)])
+    shift = np.array([0.0, 0.5, 0.0])  # the recent poses drifted 0.5 m to the left
+    a = LoopCandidate(50, 2, between(poses[2], poses[50] - shift), 0.9, 0.9)
+    b = LoopCandidate(54, 6, between(poses[6], poses[54] - shift), 0.9, 0.9)
+    wrong = LoopCandidate(54, 6, between(poses[6], poses[54] + shift), 0.9, 0.9)
+    far = LoopCandidate(10, 2, between(poses[2], poses[10] - shift), 0.9, 0.9)
+    assert consistent(poses, a, b, cfg)
+    assert not consistent(poses, a, wrong, cfg)
+    assert not consistent(poses, a, far, cfg)  # more than loop_consistency_window keyframes apart
