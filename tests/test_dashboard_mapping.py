@@ -4,20 +4,18 @@ the new map active, draw a keep-out zone on it and save it."""
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
-import pytest
 import test_dashboard
-from test_dashboard import (  # noqa: F401 - browser and fresh_server are fixtures
+from test_dashboard import (  # noqa: F401 - browser, fresh_server and page are fixtures
     OPERATOR,
     browser,
     fresh_server,
     login,
     map_meta,
     map_point,
-    open_page,
+    page,
     wait_for,
     wait_server,
 )
@@ -25,13 +23,6 @@ from test_dashboard import (  # noqa: F401 - browser and fresh_server are fixtur
 # the daemon's start-up is slower on a shared, loaded machine than the dashboard tests' default allows
 test_dashboard.READY_TIMEOUT = max(test_dashboard.READY_TIMEOUT, 60.0)
 BUILD_TIMEOUT = 120.0  # [s] real time for the build of a short drive on a loaded machine
-
-
-@pytest.fixture
-def page(browser) -> Iterator[object]:  # noqa: F811
-    """A page whose wait_for_function expressions may run under the dashboard's CSP (script-src 'self')."""
-    with open_page(browser, bypass_csp=True) as pg:
-        yield pg
 
 
 def _mapping(server: str) -> dict:
