@@ -24,7 +24,8 @@ class OnlineStatus:
 
 class OnlineMapper:
     """``update(odom, scan)`` per scan (skipping scans is fine); the grid is re-cast from the optimised poses after
-    each loop closure, otherwise each scan is added at its matched pose."""
+    each loop closure, otherwise each scan is added at its matched pose. ``update`` runs in a worker thread while
+    the event loop reads :meth:`grid` and :meth:`status`: they only read snapshots replaced whole after each scan."""
 
     def __init__(self, cfg: SlamConfig | None = None) -> None:
         self.cfg = cfg or SlamConfig()
@@ -34,6 +35,8 @@ class OnlineMapper:
         self._grid = self._new_grid()
         self._optimisations = 0
         self.version = 0
+        self._snapshot: OccupancyGrid | None = None
+        self._status = OnlineStatus(0, 0, 0, (0.0, 0.0, 0.0), 0)
 
     def _new_grid(self) -> LogOddsGrid:
         c = self.cfg
@@ -52,12 +55,13 @@ class OnlineMapper:
         else:
             self._grid.integrate(pose, scan)
         self.version += 1
-        return self.status()
+        st = self.slam.stats
+        self._snapshot = self._grid.occupancy() if self._grid.scans else None
+        self._status = OnlineStatus(st.scans, st.keyframes, st.loop_closures, tuple(float(v) for v in pose), self.version)
+        return self._status
 
     def status(self) -> OnlineStatus:
-        st = self.slam.stats
-        pose = self.slam.pose if self.slam.pose is not None else np.zeros(3)
-        return OnlineStatus(st.scans, st.keyframes, st.loop_closures, tuple(float(v) for v in pose), self.version)
+        return self._status
 
     def grid(self) -> OccupancyGrid | None:
-        return self._grid.occupancy() if self._grid.scans else None
+        return self._snapshot

@@ -241,10 +241,11 @@ class MappingComponent(Component):
         return Pose2D(float(p[0]), float(p[1]), float(p[2]))
 
     def live_grid(self) -> tuple[int, OccupancyGrid] | None:
-        if self.online is None:
+        online = self.online
+        if online is None:
             return None
-        grid = self.online.grid()
-        return None if grid is None else (self.online.version, grid)
+        grid, version = online.grid(), online.status().version
+        return None if grid is None else (version, grid)
 
     def status(self) -> dict[str, Any]:
         online = None
