@@ -514,7 +514,7 @@ class Robot(TaskCommands):
 
     async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
-        (restarted at ``pose`` [new map]), the costmap (with the keep-out mask stored beside the map) and the
+        (restarted at ``pose`` [new map]), the costmap (with the map's stored keep-out mask) and the
         planner are replaced. Not persisted: ``[map] file`` names the map of the next start."""
         grid = await asyncio.to_thread(load_map, path)
         localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
@@ -529,11 +529,11 @@ class Robot(TaskCommands):
         old_nav.close()
 
     async def _costmap_for(self, path: str | os.PathLike[str], grid: OccupancyGrid) -> CostmapUpdater:
-        """The costmap of a map, with the keep-out mask stored beside the map file (if any)."""
+        """The costmap of a map, with its stored keep-out mask (if any)."""
         from .mapping.keepout import load_keepout
 
         costmap = await asyncio.to_thread(CostmapUpdater, grid, self.cfg.robot.radius, self.cfg.costmap)
-        _, mask = await asyncio.to_thread(load_keepout, path, grid)
+        _, mask = await asyncio.to_thread(load_keepout, path, grid, self.cfg.data_dir())
         if mask is not None:
             await asyncio.to_thread(costmap.costmap.set_keepout, mask)
         return costmap

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 from apiharness import Harness, run_app
@@ -79,10 +78,7 @@ def test_record_build_activate(tmp_path: Path) -> None:
 
 
 def test_keepout_zones_are_saved_and_lethal(tmp_path: Path) -> None:
-    for suffix in (".yaml", ".pgm"):
-        shutil.copy(WORLDS / f"care_home{suffix}", tmp_path / f"care_home{suffix}")
-    cfg = load_config(write_sim_config(tmp_path))
-    cfg = cfg.model_copy(update={"map": cfg.map.model_copy(update={"file": str(tmp_path / "care_home.yaml")})})
+    cfg = load_config(write_sim_config(tmp_path))  # the bundled map, outside data_dir
     zone = [[2.0, 2.0], [3.0, 2.0], [3.0, 3.0], [2.0, 3.0]]
 
     async def first(h: Harness) -> tuple:
@@ -101,7 +97,9 @@ def test_keepout_zones_are_saved_and_lethal(tmp_path: Path) -> None:
     assert ok.status_code == 200 and ok.json()["cells"] > 400
     r, c = int((2.5 - cost.origin[1]) / cost.resolution), int((2.5 - cost.origin[0]) / cost.resolution)
     assert cost.data[r, c] == LETHAL
-    assert (tmp_path / "care_home.keepout.yaml").exists() and (tmp_path / "care_home.keepout.json").exists()
+    # the configured map lies outside data_dir (its folder may be read-only): the mask goes to data_dir/keepout
+    assert sorted(p.suffix for p in (tmp_path / "data" / "keepout").iterdir()) == [".json", ".pgm", ".yaml"]
+    assert not list(WORLDS.glob("*.keepout.*"))
 
     async def second(h: Harness) -> tuple:  # a restart loads the mask with the map
         return (await h.get("/api/v1/mapping/keepout")).json(), h.robot.costmap.global_costmap()

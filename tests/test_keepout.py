@@ -67,3 +67,18 @@ def test_a_mask_of_another_map_is_refused(tmp_path: Path) -> None:
     other = OccupancyGrid(np.zeros((10, 10), dtype=np.int8), 0.05)
     with pytest.raises(MapError, match="keep-out mask"):
         load_keepout(yaml, other)
+
+
+def test_a_configured_map_outside_data_dir_keeps_its_mask_in_data_dir(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    inside = paths(data / "maps" / "flat.yaml", data)
+    assert inside[0] == (data / "maps" / "flat.keepout.yaml").resolve()
+    a = paths(tmp_path / "etc" / "home.yaml", data)
+    b = paths(tmp_path / "other" / "home.yaml", data)
+    assert a[0].parent == data / "keepout" and a[0].name.startswith("home-") and a[0].name.endswith(".keepout.yaml")
+    assert a[0] != b[0]  # two maps of the same name do not share a mask
+    g = _grid()
+    save_keepout(KeepOut(walls=[[(0.0, 0.0), (1.0, 1.0)]]), g, tmp_path / "etc" / "home.yaml", data)
+    zones, mask = load_keepout(tmp_path / "etc" / "home.yaml", g, data)
+    assert zones.walls == [[(0.0, 0.0), (1.0, 1.0)]] and mask.any()
+    assert not (tmp_path / "etc").exists()

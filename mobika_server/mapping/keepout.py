@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -65,17 +66,28 @@ def rasterise(keepout: KeepOut, grid: OccupancyGrid) -> np.ndarray:
     return mask
 
 
-def paths(map_yaml: str | os.PathLike[str]) -> tuple[Path, Path]:
-    """The mask YAML and the zones JSON kept next to a map: NAME.keepout.yaml (+ .pgm) and NAME.keepout.json."""
-    p = Path(map_yaml)
-    stem = p.with_suffix("")
-    return stem.with_name(stem.name + ".keepout.yaml"), stem.with_name(stem.name + ".keepout.json")
+def paths(map_yaml: str | os.PathLike[str], data_dir: str | os.PathLike[str] | None = None) -> tuple[Path, Path]:
+    """The mask YAML (+ .pgm) and the zones JSON of a map: NAME.keepout.yaml and NAME.keepout.json beside a map
+    that lies in ``data_dir`` (maps built here), else in data_dir/keepout/ as NAME-HASH.keepout.* (a configured
+    map's folder may be read-only, e.g. /etc/mobika for the service user; HASH tells same-named maps apart)."""
+    p = Path(map_yaml).resolve()
+    if data_dir is None or p.is_relative_to(Path(data_dir).resolve()):
+        folder, stem = p.parent, p.stem
+    else:
+        folder, stem = Path(data_dir) / "keepout", f"{p.stem}-{hashlib.sha256(str(p).encode()).hexdigest()[:8]}"
+    return folder / f"{stem}.keepout.yaml", folder / f"{stem}.keepout.json"
 
 
-def save_keepout(keepout: KeepOut, grid: OccupancyGrid, map_yaml: str | os.PathLike[str]) -> np.ndarray:
+def save_keepout(
+    keepout: KeepOut, grid: OccupancyGrid, map_yaml: str | os.PathLike[str], data_dir: str | os.PathLike[str] | None = None
+) -> np.ndarray:
     """Write the mask (keep-out cells occupied, the rest free; trinary map_server YAML + PGM) and the zones."""
     mask = rasterise(keepout, grid)
-    yaml_path, json_path = paths(map_yaml)
+    yaml_path, json_path = paths(map_yaml, data_dir)
+    try:
+        yaml_path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise MapError(f"cannot create {yaml_path.parent}: {err}") from err
     save_map(OccupancyGrid(np.where(mask, OCCUPIED, FREE).astype(np.int8), grid.resolution, grid.origin), yaml_path)
     try:
         json_path.write_text(json.dumps(keepout.as_dict()), encoding="utf-8")
@@ -84,9 +96,11 @@ def save_keepout(keepout: KeepOut, grid: OccupancyGrid, map_yaml: str | os.PathL
     return mask
 
 
-def load_keepout(map_yaml: str | os.PathLike[str], grid: OccupancyGrid) -> tuple[KeepOut, np.ndarray | None]:
-    """The zones and mask stored next to a map (empty and None when it has none); the mask must fit the map."""
-    yaml_path, json_path = paths(map_yaml)
+def load_keepout(
+    map_yaml: str | os.PathLike[str], grid: OccupancyGrid, data_dir: str | os.PathLike[str] | None = None
+) -> tuple[KeepOut, np.ndarray | None]:
+    """The zones and mask stored for a map (empty and None when it has none); the mask must fit the map."""
+    yaml_path, json_path = paths(map_yaml, data_dir)
     if not yaml_path.exists():
         return KeepOut(), None
     mask_grid = load_map(yaml_path)

@@ -117,13 +117,13 @@ async def activate(body: ActivateBody, robot: RobotDep, mapping: Mapping, _: Ope
 @router.get("/mapping/keepout", summary="Keep-out zones and virtual walls of the active map")
 async def get_keepout(robot: RobotDep, _: Viewer) -> dict[str, Any]:
     try:
-        zones, _mask = await asyncio.to_thread(load_keepout, robot.map_path, robot.grid)
+        zones, _mask = await asyncio.to_thread(load_keepout, robot.map_path, robot.grid, robot.cfg.data_dir())
     except MapError as err:
         raise HTTPException(409, str(err)) from err
     return zones.as_dict()
 
 
-@router.put("/mapping/keepout", summary="Replace the keep-out zones (lethal in the costmap), saved beside the map")
+@router.put("/mapping/keepout", summary="Replace the keep-out zones (lethal in the costmap), saved as a Nav2 keepout mask")
 async def put_keepout(body: KeepOutBody, robot: RobotDep, _: Operator) -> dict[str, Any]:
     for kind, shapes in (("zones", body.zones), ("walls", body.walls)):
         for i, shape in enumerate(shapes):
@@ -134,7 +134,7 @@ async def put_keepout(body: KeepOutBody, robot: RobotDep, _: Operator) -> dict[s
                       body.wall_width)
     grid, costmap = robot.grid, robot.costmap
     try:
-        mask = await asyncio.to_thread(save_keepout, keepout, grid, robot.map_path)
+        mask = await asyncio.to_thread(save_keepout, keepout, grid, robot.map_path, robot.cfg.data_dir())
     except MapError as err:
         raise HTTPException(409, f"cannot save the keep-out mask: {err}") from err
     await asyncio.to_thread(costmap.costmap.set_keepout, mask)
