@@ -18,6 +18,7 @@ from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Odometry, Pose2D, Twist
 from mobika_server.sim.lidar import SimLidar
 from mobika_server.sim.world import load_world
+from mobika_server.slam.agreement import map_agreement
 from mobika_server.slam.carmen import synthetic_odometry
 from mobika_server.slam.config import SlamConfig
 from mobika_server.slam.loop_closure import LoopCandidate, consistent
@@ -86,19 +87,9 @@ def test_map_build_from_a_recording(drive, tmp_path: Path, capsys) -> None:
     assert "scan matching [" in captured.err and "grid [" in captured.err  # the progress bars
     grid = load_map(out)
     assert grid.resolution == 0.05 and (grid.data == 100).sum() > 500
-    # the map frame starts at the first scan; the walls beside the drive (0.8 m either side, with doorways) are
-    # in the map where they are in the world, within 3 cells
-    world_walls = load_map(WORLDS / "care_home.yaml")
-    hits = total = 0
-    for x in np.arange(0.5, 10.0, 0.25):
-        for y in (-0.8, 0.8):
-            wr, wc = world_walls.world_to_cell(truth[0, 0] + x, truth[0, 1] + y)
-            if world_walls.data[int(wr), int(wc)] < 65:
-                continue  # a doorway
-            r, c = grid.world_to_cell(x, y)
-            total += 1
-            hits += bool((grid.data[int(r) - 3 : int(r) + 4, int(c) - 3 : int(c) + 4] == 100).any())
-    assert total > 40 and hits >= 0.9 * total, (hits, total)
+    # the map frame starts at the first scan (the truth's start): the walls it saw are where the world has them
+    agree = map_agreement(grid, load_map(WORLDS / "care_home.yaml"), (truth[0, 0], truth[0, 1]))
+    assert agree.truth_cells > 500 and agree.truth_found >= 0.85 and agree.built_true >= 0.95, agree
 
 
 def test_map_build_from_a_carmen_log_prints_the_rpe(tmp_path: Path, capsys) -> None:
