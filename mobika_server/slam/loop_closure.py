@@ -8,6 +8,7 @@ import numpy as np
 
 from ..messages import Pose2D
 from .config import LOOP_MATCHER, SlamConfig
+from .icp import PointToLine
 from .se2 import between, compose, inverse
 from .submap import local_matcher
 
@@ -43,15 +44,17 @@ def candidates(poses: np.ndarray, travel: np.ndarray, i: int, cfg: SlamConfig) -
 def match_candidate(
     poses: np.ndarray, clouds: list[np.ndarray], i: int, j: int, cfg: SlamConfig
 ) -> LoopCandidate | None:
-    """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes); None below the gates."""
+    """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes): the wide correlative
+    search and robust refinement on the likelihood field, gated by score and inliers, then point-to-line ICP."""
     lo, hi = max(0, j - cfg.loop_window), min(len(clouds), j + cfg.loop_window + 1, i - cfg.loop_window)
     if hi <= lo:
         return None
-    matcher, _ = local_matcher(poses[lo:hi], clouds[lo:hi], cfg.resolution, LOOP_MATCHER)
+    matcher, points = local_matcher(poses[lo:hi], clouds[lo:hi], cfg.resolution, LOOP_MATCHER)
     res = matcher.match(clouds[i], Pose2D(*poses[i]))
     if res.score < cfg.loop_min_score or res.inlier_fraction < cfg.loop_min_inliers:
         return None
-    z = between(poses[j], np.array(res.pose.as_tuple()))
+    pose, _ = PointToLine(points).refine(clouds[i], np.array(res.pose.as_tuple()))  # sub-cell, as the front end
+    z = between(poses[j], pose)
     return LoopCandidate(i, j, z, res.score, res.inlier_fraction)
 
 
