@@ -62,6 +62,7 @@ class MappingComponent(Component):
         self._cpu = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-slam")
         self._pending: tuple[np.ndarray, LaserScan] | None = None
         self._wake = asyncio.Event()
+        self._closing = False
 
     async def start(self) -> None:
         """Spawn the service's supervised jobs; all but the odometry tracker wait until there is something to do."""
@@ -199,6 +200,8 @@ class MappingComponent(Component):
         self.build = {"stage": "reading", "done": 0, "total": 0, "error": None, "result": None}
 
         def progress(stage: str, done: int, total: int) -> None:
+            if self._closing:  # the server stops: end the worker thread now, not after the whole build
+                raise MappingBusy("the server is stopping")
             self.build.update(stage=stage, done=done, total=total)
 
         def work() -> tuple[BuildResult, np.ndarray]:
@@ -264,6 +267,7 @@ class MappingComponent(Component):
         self.core.publish(TOPIC_MAPPING, self.status())
 
     async def close(self) -> None:
+        self._closing = True
         if self.state == "recording":
             await self.stop_recording(build=False)
         self._io.shutdown(wait=False, cancel_futures=True)
