@@ -5,14 +5,19 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-from .errors import DeviceError, EstopLatched, InvalidRequest
+from .errors import DeviceError, EstopLatched, InvalidRequest, MobikaError
 from .geometry import wrap_angle
+from .hardware.interfaces import TOPIC_BATTERY
 from .messages import Pose2D
 from .planning.approach import plan_approach
 from .store.db import utc_now
 from .tasks.approach import ApproachBehaviour, search_posture
 from .tasks.manager import Behaviour
 from .tasks.model import Task
+
+
+class BatteryCritical(MobikaError):
+    """The battery is below its critical level: only going to charge is accepted (409)."""
 
 
 class TaskCommands:
@@ -38,11 +43,13 @@ class TaskCommands:
         )
 
     def submit_task(self, task: Task) -> Task:
-        """Queue a motion task; refused while shutting down or while the e-stop is latched."""
+        """Queue a motion task; refused while shutting down, while the e-stop is latched, or on a critical battery
+        unless it is a navigate task to the charge location."""
         if self._stopping:
             raise DeviceError("the robot is shutting down")
         if self.gate.estop_latched:
             raise EstopLatched("the e-stop is latched: release it before giving the robot a task")
+        self._check_battery(task.params.get("location") if task.type == "navigate" else None)
         return self.tasks.submit(task)
 
     def _on_arrival(self, posture: str) -> None:
@@ -51,6 +58,17 @@ class TaskCommands:
         state = self.axis_state()
         if state is not None and state.homed and not self.gate.estop_latched:
             self._axis_task = asyncio.ensure_future(self.backends.axis.move_to(height))
+
+    def _check_battery(self, location: str | None) -> None:
+        """Refuse motion below [battery] critical_percentage unless the task goes to the charge location."""
+        b, cfg = self.hub.latest(TOPIC_BATTERY), self.cfg.battery
+        if b is None or b.charging or b.percentage >= cfg.critical_percentage or location == cfg.charge_location:
+            return
+        raise BatteryCritical(
+            f"battery at {b.percentage * 100:.0f} % is below the critical {cfg.critical_percentage * 100:.0f} % "
+            f"([battery] critical_percentage): only a navigate task to the charging location "
+            f"{cfg.charge_location!r} is accepted"
+        )
 
     def submit_approach(self, person_id: str, mode: str, preferred: float | None, priority: int) -> Task:
         """Queue an approach task to a tracked person; 422 if the person is not tracked now."""

@@ -37,6 +37,7 @@ from .hardware.interfaces import (
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
+from .localization.service import RelocalizationService
 from .looplag import LoopLagMonitor
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
@@ -96,16 +97,18 @@ class Robot(TaskCommands):
         self.gate = MotionGate(
             GateLimits(
                 r.max_linear, r.max_angular, r.max_linear_accel, r.max_angular_accel,
-                r.teleop_deadman, cfg.lidar.stale_after,
+                r.teleop_deadman, cfg.lidar.stale_after if cfg.lidar.backend != "none" else None,
             )
         )
         self.localization: EkfLocalizer | None = None
+        self.relocalization: RelocalizationService | None = None
         self.costmap: CostmapUpdater | None = None
         self.nav: NavigationService | None = None
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
         self.pose_history = PoseHistory()
         self.persons: PersonService | None = None
         self._epoch0 = time.time() if epoch is None else epoch
+        self._epoch_given = epoch is not None
         self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
         self.components: dict[str, Component] = {}
         self._task_types: dict[str, TaskFactory] = {}
@@ -121,6 +124,7 @@ class Robot(TaskCommands):
         self._loop: asyncio.AbstractEventLoop | None = None
         self._last_odom: Odometry | None = None
         self._last_scan: LaserScan | None = None
+        self._scan_arrived = 0.0  # [s] robot time the newest scan was published
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
         self.drive_lost_at: float | None = None
@@ -134,6 +138,8 @@ class Robot(TaskCommands):
         """Start in dependency order: tokens, store, map, devices, control loop, background jobs."""
         t0 = time.perf_counter()
         self._loop = asyncio.get_running_loop()
+        if not self._epoch_given:
+            self._epoch0 = time.time() - self.clock.now()  # robot epoch anchored where the robot clock starts
         cfg = self.cfg
         self.tokens, generated = load_tokens(
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl
@@ -154,6 +160,7 @@ class Robot(TaskCommands):
             sim = self.backends.simulator
             initial = sim.truth().as_tuple() if sim is not None else (0.0, 0.0, 0.0)
         self.localization = await asyncio.to_thread(EkfLocalizer, self.grid, cfg.localization, Pose2D(*initial))
+        self.relocalization = await asyncio.to_thread(RelocalizationService, self.localization, self.grid)
         self.costmap = await self._costmap_for(self.map_path, self.grid)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
@@ -175,7 +182,10 @@ class Robot(TaskCommands):
             self.watchdog = LoopWatchdog(cfg.server.loop_watchdog, self.backends.drive.zero_from_thread)
             self.watchdog.start()
         if self.backends.simulator is not None and cfg.sim.detector.enabled:
-            sv.spawn("sim.detector", self._sim_detector)
+            if cfg.hardware_devices():  # simulated persons must never reach a real robot's planners
+                log.warning("simulated person detector off: real devices %s", ", ".join(cfg.hardware_devices()))
+            else:
+                sv.spawn("sim.detector", self._sim_detector)
         sv.spawn("pose_saver", self._pose_saver)
         sv.spawn("loop_lag", self.lag.run)
         if cfg.axis.home_on_start:
@@ -282,6 +292,8 @@ class Robot(TaskCommands):
     # ---- background jobs -------------------------------------------------------------------------
 
     def _publish(self, topic: str, msg: Any) -> None:
+        if topic == TOPIC_SCAN:
+            self._scan_arrived = self.clock.now()  # the gate measures lidar staleness from arrival
         self.hub.publish(topic, msg)
 
     async def _control_loop(self) -> None:
@@ -297,10 +309,12 @@ class Robot(TaskCommands):
         if odom is not None and odom is not self._last_odom:
             self.localization.predict(odom)
             self._last_odom = odom
+        new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if odom is not None:
                 self.localization.correct(scan, scan.stamp)
+        self.relocalization.update(self.now(), odom, new_scan)
 
     async def _control_step(self) -> None:
         bumper: BumperState | None = self.hub.latest(TOPIC_BUMPER)
@@ -311,19 +325,24 @@ class Robot(TaskCommands):
         self.pose_history.add(self.epoch_now(), pose)
         self.costmap.update(pose, scan, self.hub.latest(TOPIC_DEPTH))
         inputs = GateInputs(
-            bumper_pressed=bool(bumper and bumper.pressed),
-            last_scan=scan.stamp if scan else None,
+            bumper_pressed=None if bumper is None else bumper.pressed,
+            last_scan=self._scan_arrived if scan else None,
             last_odom=odom.stamp if odom else None,
+            scan_period=scan.scan_time if scan else 0.0,
         )
         t = self.now()
         auto = None
         if not self._stopping and not self.gate.estop_latched and not self.gate.teleop_active(t):
             velocity = odom.twist if odom is not None else Twist()
             ctx = self.nav.context(
-                pose, velocity, self.localization.quality, inputs.bumper_pressed, 1.0 / self.cfg.server.control_rate
+                pose, velocity, self.localization.quality, bool(inputs.bumper_pressed), 1.0 / self.cfg.server.control_rate
             )
             ctx.persons = self.persons.positions()
             auto = self.tasks.step(t, ctx)
+        idle = auto is None and not self._stopping and not self.gate.estop_latched and not self.gate.teleop_active(t)
+        turn = self.relocalization.turn(odom, idle)  # a turn in place for more view, asked only when idle
+        if turn is not None:
+            auto = turn
         cmd = Twist() if self._stopping else self.gate.update(t, inputs, auto)
         self.command = cmd
         await self.backends.drive.set_velocity(cmd.linear, cmd.angular)
@@ -378,6 +397,7 @@ class Robot(TaskCommands):
         """Declare the robot's pose in the map (initial pose, or after it was carried elsewhere)."""
         self.localization.set_pose(pose, self.hub.latest(TOPIC_ODOM))
         self._last_odom = self.hub.latest(TOPIC_ODOM)
+        self.relocalization.reset()
 
     @property
     def simulated(self) -> bool:
@@ -438,6 +458,8 @@ class Robot(TaskCommands):
             "sigma_xy": round(math.hypot(d["sigma_x"], d["sigma_y"]), 4),
             "sigma_theta": round(d["sigma_theta"], 4),
             "inlier_fraction": None if d["inlier_fraction"] is None else round(d["inlier_fraction"], 3),
+            "consistency": None if d["consistency"] is None else round(d["consistency"], 3),
+            "message": self.relocalization.status()["message"] if d["quality"] == "lost" else None,
         }
 
     def diagnostics(self, lag_window: float | None = None) -> dict[str, Any]:
@@ -458,7 +480,7 @@ class Robot(TaskCommands):
             "devices": devices,
             "topics": dict(self.hub.counts),
             "restored_pose": self.restored_pose,
-            "localization": self.localization.diagnostics(),
+            "localization": {**self.localization.diagnostics(), "relocalization": self.relocalization.status()},
             "simulator": None if not self.simulated else {
                 "time": round(self.backends.simulator.time, 4),
                 "collisions": self.backends.simulator.collisions,
@@ -518,10 +540,12 @@ class Robot(TaskCommands):
         planner are replaced. Not persisted: ``[map] file`` names the map of the next start."""
         grid = await asyncio.to_thread(load_map, path)
         localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
+        relocalization = await asyncio.to_thread(RelocalizationService, localization, grid)
         costmap = await self._costmap_for(path, grid)
         self.tasks.cancel_all(Reason.CANCELED)
         old_nav, c = self.nav, self.cfg
         self.grid, self.localization, self.costmap, self.map_path = grid, localization, costmap, Path(path)
+        self.relocalization = relocalization
         self.nav = NavigationService(grid, c.robot.radius, costmap, c.navigation, c.planner, c.controller)
         self.persons.grid = grid
         self._map_png = None
