@@ -28,6 +28,7 @@ from .routers import (
     localization,
     locations,
     map,
+    mapping,
     motion,
     persons,
     sim,
@@ -87,7 +88,7 @@ def create_app(
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)
     v1 = APIRouter(prefix="/api/v1")
-    routers = (status, map, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
+    routers = (status, map, mapping, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
     included = [m.router for m in routers]
     included += [r for cls in components if cls.section(cfg) is not None for r in cls.routers]
     use_json_route(included)
