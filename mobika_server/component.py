@@ -146,6 +146,11 @@ class Core:
         """The robot's status as ``GET /status`` gives it (battery, axis, mode, localization, ...)."""
         return self._robot.status()
 
+    def devices(self) -> dict[str, dict[str, Any]]:
+        """Each device's health by name: ``{"status": "running" | "error" | ..., "error": text or None}``."""
+        backends = self._robot.backends
+        return {} if backends is None else {dev.name: dev.health() for dev in backends.devices()}
+
     async def move_axis(self, preset: str) -> float:
         """Move the tablet to a preset height ('lying', 'sitting', 'standing'); returns the target [m]."""
         return await self._robot.set_axis_height(getattr(self._robot.cfg.axis.presets, preset))

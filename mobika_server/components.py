@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from .care.alerts.component import AlertsComponent
+from .care.reminders.component import Reminders
+from .care.residents.component import Residents
 from .component import Component
 
-COMPONENTS: tuple[type[Component], ...] = ()
+COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders)

@@ -23,6 +23,7 @@ from .sim.detector import SimDetectorConfig
 from .planning.controller import ControllerConfig
 from .planning.global_planner import PlannerConfig
 from .messages import MountPose
+from .care.alerts.config import AlertsConfig
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = PACKAGE_ROOT / "config" / "sim.toml"
@@ -212,6 +213,7 @@ class Config(Section):
     grbl: GrblConfig = GrblConfig()
     store: StoreConfig = StoreConfig()
     websocket: WebSocketConfig = WebSocketConfig()
+    alerts: AlertsConfig = AlertsConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")
     source: str = Field("<defaults>", exclude=True)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from ..auth import Role
-from ..runtime import Robot
+
+if TYPE_CHECKING:  # components import these dependencies while the runtime imports the component registry
+    from ..runtime import Robot
 
 _bearer = HTTPBearer(auto_error=False, description="a role token: Authorization: Bearer <token>")
 
@@ -20,7 +22,7 @@ async def get_robot(request: Request) -> Robot:
     return robot
 
 
-RobotDep = Annotated[Robot, Depends(get_robot)]
+RobotDep = Annotated[Any, Depends(get_robot)]
 
 
 async def get_role(

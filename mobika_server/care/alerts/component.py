@@ -1,0 +1,341 @@
+"""The alerts service: raises, stores and escalates alerts, and raises the robot's own (stuck, battery, faults)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+from typing import Any, ClassVar
+
+from ...auth import Role
+from ...component import Component
+from ...errors import InvalidRequest
+from . import store
+from .conditions import HealthWatch, Spec, from_event
+from .config import AlertsConfig
+from .dispatch import TOPIC, Sender, SenderFactory, build_senders
+from .errors import AlertNotFound
+from .ladder import Ladder, StepDue
+from .model import Kind, Severity, State, next_state
+from .router import router, webhooks_router
+
+log = logging.getLogger(__name__)
+
+MAX_MESSAGE = 500
+
+
+def _webhook(name: str, cfg: Any, core: Any) -> Sender:
+    from ...integrations.webhooks.sender import WebhookSender
+
+    return WebhookSender(name, cfg, core)
+
+
+def _apprise(name: str, cfg: Any, core: Any) -> Sender:
+    from ...integrations.apprise_sender import AppriseSender
+
+    return AppriseSender(name, cfg, core)
+
+
+def _espa(name: str, cfg: Any, core: Any) -> Sender:
+    from ...integrations.espa444.sender import EspaSender
+
+    return EspaSender(name, cfg, core)
+
+
+FACTORIES: dict[str, SenderFactory] = {"webhook": _webhook, "apprise": _apprise, "espa444": _espa}
+
+
+def check_place(place: Any) -> dict[str, Any] | None:
+    """``{"location": name}`` or ``{"x": .., "y": ..}`` [m], or None; anything else is an InvalidRequest."""
+    if place is None:
+        return None
+    if (
+        isinstance(place, dict) and set(place) == {"location"} and isinstance(place["location"], str)
+        and 1 <= len(place["location"]) <= 64
+    ):
+        return {"location": place["location"]}
+    if isinstance(place, dict) and set(place) == {"x", "y"}:
+        x, y = place["x"], place["y"]
+        if all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in (x, y)):
+            return {"x": float(x), "y": float(y)}
+    raise InvalidRequest("place", 'must be {"location": name} or {"x": metres, "y": metres}')
+
+
+class AlertsComponent(Component):
+    """Everything staff must know, one model: open → acknowledged → resolved, with an escalation ladder."""
+
+    name = "alerts"
+    routers = (router, webhooks_router)
+    topics: ClassVar = {TOPIC: frozenset({Role.OPERATOR, Role.TABLET})}
+    migrations = store.MIGRATIONS
+    cfg: AlertsConfig
+
+    @classmethod
+    def section(cls, cfg: Any) -> AlertsConfig | None:
+        section = getattr(cfg, cls.name, None)
+        return section if section is not None and section.enabled else None
+
+    def __init__(self, core: Any, cfg: AlertsConfig) -> None:
+        super().__init__(core, cfg)
+        self.ladder = Ladder([s.after for s in cfg.ladder], cfg.repeat_interval, cfg.repeat_max)
+        self.senders = build_senders(cfg.targets, core, FACTORIES)
+        self.health = HealthWatch(cfg.fault_after, cfg.clear_after, cfg.battery_critical, cfg.battery_clear)
+        self._open: dict[int, list[float]] = {}  # open alert id -> [created [s], steps sent]
+        self._lock = asyncio.Lock()
+        self._wake = asyncio.Event()
+        self._inflight: set[asyncio.Task[None]] = set()
+        self.steps_sent = 0
+
+    # ---- lifecycle -------------------------------------------------------------------------------
+    async def start(self) -> None:
+        for alert, sent in await self.core.store.call(store.open_alerts):
+            self._open[alert["id"]] = [alert["created"], sent]
+        for sender in self.senders.values():
+            await sender.start()
+        for delivery in await self.core.store.call(lambda c: store.deliveries(c, state="pending", limit=10_000)):
+            self._launch(delivery)
+        self.core.spawn("alerts.ladder", self._run_ladder)
+        self.core.spawn("alerts.events", self._watch_events)
+        self.core.spawn("alerts.health", self._watch_health)
+
+    async def close(self) -> None:
+        for task in list(self._inflight):
+            task.cancel()
+        for task in list(self._inflight):
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        for sender in self.senders.values():
+            with contextlib.suppress(Exception):
+                await sender.close()
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {
+            "open": len(self._open), "steps_sent": self.steps_sent, "deliveries_in_flight": len(self._inflight),
+            "targets": {name: s.diagnostics() for name, s in self.senders.items()},
+        }
+
+    # ---- the interface other components use ------------------------------------------------------
+    async def raise_alert(
+        self, kind: str, severity: str, message: str, *, resident_id: str | None = None,
+        place: dict[str, Any] | None = None, source: str | None = None, dedupe_key: str | None = None,
+    ) -> dict[str, Any]:
+        """Raise an alert (or return the unresolved one with the same ``dedupe_key``) and start its ladder."""
+        try:
+            kind, severity = Kind(kind), Severity(severity)
+        except ValueError as err:
+            field = "kind" if not isinstance(kind, Kind) else "severity"
+            allowed = ", ".join(k.value for k in (Kind if field == "kind" else Severity))
+            raise InvalidRequest(field, f"{err} (allowed: {allowed})") from err
+        if not isinstance(message, str) or not 1 <= len(message) <= MAX_MESSAGE:
+            raise InvalidRequest("message", f"must be text of 1 to {MAX_MESSAGE} characters")
+        row = {
+            "kind": kind.value, "severity": severity.value, "message": message, "resident_id": resident_id,
+            "place": check_place(place), "source": source, "dedupe_key": dedupe_key, "created": self.core.epoch_now(),
+        }
+        async with self._lock:
+            result = await self.core.store.call(store.insert_alert, row)
+            alert = result["alert"]
+            if result["new"]:
+                self._open[alert["id"]] = [alert["created"], 0]
+        if result["new"]:
+            log.warning("alert %d raised: %s %s: %s", alert["id"], alert["severity"], alert["kind"], message)
+            self.core.publish(TOPIC, {"event": "raised", "alert": alert})
+            self._wake.set()
+        return alert
+
+    async def acknowledge(self, alert_id: int, by: str) -> dict[str, Any]:
+        """Acknowledge an open alert (its ladder stops); TransitionError (409) if it is not open."""
+        return await self._transition(alert_id, "ack", by)
+
+    async def resolve(self, alert_id: int, by: str) -> dict[str, Any]:
+        """Resolve an alert (its ladder stops); TransitionError (409) if it is resolved already."""
+        return await self._transition(alert_id, "resolve", by)
+
+    async def _transition(self, alert_id: int, action: str, by: str) -> dict[str, Any]:
+        async with self._lock:
+            alert = await self.core.store.call(store.get_alert, alert_id)
+            if alert is None:
+                raise AlertNotFound(f"no alert with id {alert_id}")
+            state = next_state(State(alert["state"]), action)
+            alert = await self.core.store.call(store.set_state, alert_id, state.value, self.core.epoch_now(), by)
+            self._open.pop(alert_id, None)
+        self.core.publish(TOPIC, {"event": state.value, "alert": alert})
+        self._wake.set()
+        return alert
+
+    # ---- queries ---------------------------------------------------------------------------------
+    async def get(self, alert_id: int) -> dict[str, Any]:
+        """An alert with its ladder steps, their deliveries and when the next step falls due."""
+
+        def read(conn: Any) -> dict[str, Any] | None:
+            alert = store.get_alert(conn, alert_id)
+            if alert is None:
+                return None
+            return {**alert, "steps": store.steps_of(conn, alert_id), "deliveries": store.deliveries(conn, alert_id=alert_id)}
+
+        alert = await self.core.store.call(read)
+        if alert is None:
+            raise AlertNotFound(f"no alert with id {alert_id}")
+        progress = self._open.get(alert_id)
+        due = None if progress is None else self.ladder.next_due(*progress)
+        alert["next_step_at"] = store.iso(due)
+        return alert
+
+    async def list(self, states: list[str], kinds: list[str], since: float | None) -> list[dict[str, Any]]:
+        return await self.core.store.call(store.list_alerts, states, kinds, since, self.cfg.list_limit)
+
+    # ---- the ladder ------------------------------------------------------------------------------
+    async def _run_ladder(self) -> None:
+        while True:
+            self._wake.clear()
+            now = self.core.epoch_now()
+            wait: float | None = None
+            for alert_id in list(self._open):
+                progress = self._open.get(alert_id)
+                if progress is None:
+                    continue
+                for step in self.ladder.due(progress[0], progress[1], now):
+                    await self._send_step(alert_id, step, now)
+                progress = self._open.get(alert_id)
+                due = None if progress is None else self.ladder.next_due(*progress)
+                if due is not None:
+                    wait = due - now if wait is None else min(wait, due - now)
+            await self._sleep_or_wake(wait)
+
+    async def _sleep_or_wake(self, seconds: float | None) -> None:
+        woken = asyncio.ensure_future(self._wake.wait())
+        waits: set[asyncio.Future[Any]] = {woken}
+        if seconds is not None:
+            waits.add(asyncio.ensure_future(self.core.sleep(max(seconds, 0.0))))
+        try:
+            await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for w in waits:
+                w.cancel()
+
+    async def _send_step(self, alert_id: int, step: StepDue, now: float) -> None:
+        """Record the step and its deliveries in one transaction (so no step is sent twice), then deliver."""
+        names = self.cfg.ladder[step.step].targets
+        async with self._lock:
+            if alert_id not in self._open:
+                return
+            targets = [(name, self.senders[name].type) for name in names]
+            _, ids = await self.core.store.call(
+                store.insert_step, alert_id, step.n, step.step, step.repeat, step.due, now, targets
+            )
+            self._open[alert_id][1] = step.n + 1
+            self.steps_sent += 1
+        log.warning("alert %d: escalation step %d (repeat %d) to %s", alert_id, step.step, step.repeat, ", ".join(names))
+        for delivery_id in ids:
+            delivery = await self.core.store.call(store.get_delivery, delivery_id)
+            self._launch(delivery)
+
+    def _launch(self, delivery: dict[str, Any]) -> None:
+        sender = self.senders.get(delivery["target"])
+        if sender is None:
+            return
+        task = asyncio.ensure_future(self._deliver(sender, delivery))
+        self._inflight.add(task)
+        task.add_done_callback(self._inflight.discard)
+
+    async def _deliver(self, sender: Sender, delivery: dict[str, Any]) -> None:
+        def read(conn: Any) -> tuple[Any, Any]:
+            steps = store.steps_of(conn, delivery["alert_id"])
+            return store.get_alert(conn, delivery["alert_id"]), next((s for s in steps if s["id"] == delivery["step_id"]), None)
+
+        alert, step = await self.core.store.call(read)
+        try:
+            await sender.deliver(delivery, alert, step or {})
+        except asyncio.CancelledError:
+            raise
+        except Exception as err:  # noqa: BLE001 - one target's failure must not stop the others
+            log.error("delivery %d to %s failed: %s", delivery["id"], sender.name, err)
+            await sender.record(delivery["id"], state="failed", detail=f"{type(err).__name__}: {err}"[:500])
+
+    async def replay(self, delivery_id: int, webhook_only: bool = False) -> dict[str, Any]:
+        """Send a stored delivery again (same message), now; returns the delivery as it is queued."""
+        delivery = await self.core.store.call(store.get_delivery, delivery_id)
+        if delivery is None or (webhook_only and delivery["type"] != "webhook"):
+            raise AlertNotFound(f"no {'webhook ' if webhook_only else ''}delivery with id {delivery_id}")
+        sender = self.senders.get(delivery["target"])
+        if sender is None:
+            raise InvalidRequest("id", f"target {delivery['target']!r} of delivery {delivery_id} is not configured now")
+        await sender.replay(delivery)
+        delivery = await self.core.store.call(store.get_delivery, delivery_id)
+        self._launch(delivery)
+        return delivery
+
+    # ---- webhooks --------------------------------------------------------------------------------
+    async def webhook_deliveries(self, state: str | None, target: str | None, limit: int) -> list[dict[str, Any]]:
+        return await self.core.store.call(
+            lambda c: store.deliveries(c, kind="webhook", state=state, target=target, limit=limit)
+        )
+
+    async def webhook_delivery(self, delivery_id: int) -> dict[str, Any]:
+        """A webhook delivery with every attempt and the response it got."""
+
+        def read(conn: Any) -> dict[str, Any] | None:
+            d = store.get_delivery(conn, delivery_id)
+            return None if d is None or d["type"] != "webhook" else {**d, "attempts_log": store.attempts_of(conn, delivery_id)}
+
+        delivery = await self.core.store.call(read)
+        if delivery is None:
+            raise AlertNotFound(f"no webhook delivery with id {delivery_id}")
+        return delivery
+
+    def _webhook_names(self) -> list[str]:
+        return [name for name, s in self.senders.items() if s.type == "webhook"]
+
+    async def webhook_endpoints(self) -> list[dict[str, Any]]:
+        disabled = await self.core.store.call(store.disabled_endpoints)
+        return [
+            {"name": n, "url": self.cfg.targets[n].url, "enabled": n not in disabled, **disabled.get(n, {})}
+            for n in self._webhook_names()
+        ]
+
+    async def enable_endpoint(self, name: str) -> dict[str, Any]:
+        """Deliver to an endpoint again after a 410 Gone disabled it."""
+        if name not in self._webhook_names():
+            raise AlertNotFound(f"no webhook target named {name!r}")
+        await self.core.store.call(store.enable_endpoint, name)
+        return next(e for e in await self.webhook_endpoints() if e["name"] == name)
+
+    # ---- the robot's own alerts ------------------------------------------------------------------
+    async def _raise_spec(self, spec: Spec) -> None:
+        await self.raise_alert(
+            spec.kind, spec.severity, spec.message, place=spec.place, source=spec.source, dedupe_key=spec.dedupe_key
+        )
+
+    async def _watch_events(self) -> None:
+        sub = self.core.subscribe("events", maxsize=256)
+        try:
+            while True:
+                spec = from_event(await sub.get())
+                if spec is None:
+                    continue
+                if spec.place is None:
+                    pose = self.core.pose()
+                    spec = Spec(spec.kind, spec.severity, spec.message, spec.dedupe_key, {"x": pose.x, "y": pose.y})
+                await self._raise_spec(spec)
+        finally:
+            sub.close()
+
+    async def _watch_health(self) -> None:
+        while True:
+            raised, cleared = self.health.update(self.core.status(), self.core.devices(), self.core.now())
+            for spec in raised:
+                await self._raise_spec(spec)
+            for key in cleared:
+                await self._resolve_key(key)
+            await self.core.sleep(self.cfg.watch_interval)
+
+    async def _resolve_key(self, dedupe_key: str) -> None:
+        """The condition behind ``dedupe_key`` is gone: resolve its alert, by the robot."""
+        ids = await self.core.store.call(
+            lambda c: [r[0] for r in c.execute(
+                "SELECT id FROM alerts WHERE dedupe_key = ? AND state != 'resolved'", (dedupe_key,)
+            )]
+        )
+        for alert_id in ids:
+            await self.resolve(alert_id, "robot: condition cleared")

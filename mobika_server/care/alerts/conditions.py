@@ -1,0 +1,125 @@
+"""The robot's own alert conditions (pure): events that raise alerts, and debounced battery and device checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from .model import Kind, Severity
+
+LOCALIZATION_LOST = "localization lost"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """An alert to raise: what ``AlertsComponent.raise_alert`` takes."""
+
+    kind: Kind
+    severity: Severity
+    message: str
+    dedupe_key: str
+    place: dict[str, float] | None = None
+    source: str = "robot"
+
+
+def _place(d: Any) -> dict[str, float] | None:
+    if isinstance(d, dict) and isinstance(d.get("x"), int | float) and isinstance(d.get("y"), int | float):
+        return {"x": round(float(d["x"]), 3), "y": round(float(d["y"]), 3)}
+    return None
+
+
+def from_event(event: Any) -> Spec | None:
+    """The alert an ``events`` message calls for: a robot_stuck notice, or a task failed as 'localization lost'."""
+    if not isinstance(event, dict):
+        return None
+    if event.get("kind") == "robot_stuck":
+        detail = event.get("detail") or event.get("reason") or "no progress, recoveries exhausted"
+        task = event.get("task") if isinstance(event.get("task"), dict) else {}
+        where = _place(event.get("pose")) or _place(event)
+        suffix = f" (task {task['id']})" if task.get("id") else ""
+        return Spec(Kind.ROBOT_STUCK, Severity.WARNING, f"robot stuck: {detail}{suffix}", "robot_stuck", where)
+    task = event.get("task")
+    if (
+        event.get("kind") == "task" and isinstance(task, dict)
+        and task.get("state") == "failed" and task.get("reason") == LOCALIZATION_LOST
+    ):
+        message = f"localization lost during {task.get('type', 'a')} task {task.get('id', '')}".rstrip()
+        return Spec(Kind.LOCALIZATION_LOST, Severity.WARNING, message, f"localization_lost:{task.get('id')}")
+    return None
+
+
+class Debounce:
+    """A condition that must hold ``raise_after`` [s] to count as present and be gone ``clear_after`` [s] to clear."""
+
+    def __init__(self, raise_after: float, clear_after: float) -> None:
+        self.raise_after, self.clear_after = raise_after, clear_after
+        self.present = False
+        self._since: float | None = None  # when the raw condition last changed against ``present``
+
+    def update(self, active: bool, t: float) -> str | None:
+        """'raise' or 'clear' when the debounced state changes at ``t`` [s], else None."""
+        if active == self.present:
+            self._since = None
+            return None
+        if self._since is None:
+            self._since = t
+        if t - self._since >= (self.raise_after if active else self.clear_after):
+            self.present, self._since = active, None
+            return "raise" if active else "clear"
+        return None
+
+
+def battery_low(status: dict[str, Any], raised: bool, critical: float, clear: float) -> tuple[bool, str]:
+    """Whether the battery is critical (hysteresis: once raised, until ``clear`` or charging) and why."""
+    b = status.get("battery")
+    if not b:
+        return False, ""
+    threshold = clear if raised else critical
+    low = b["percentage"] < threshold and not b["charging"]
+    return low, f"battery critical: {b['percentage'] * 100:.0f} % ({b['voltage']:.1f} V), not charging"
+
+
+def device_faults(status: dict[str, Any], devices: dict[str, dict[str, Any]]) -> dict[str, str]:
+    """Devices in error now, by name, with their error text (a faulted tablet axis counts)."""
+    out = {name: h.get("error") or "in error" for name, h in devices.items() if h.get("status") == "error"}
+    axis = status.get("axis") or {}
+    if axis.get("fault") and axis.get("fault") != "no data" and "axis" not in out:
+        out["axis"] = str(axis["fault"])
+    return out
+
+
+class HealthWatch:
+    """Turns periodic status snapshots into alerts to raise and conditions to resolve, each debounced."""
+
+    def __init__(self, fault_after: float, clear_after: float, critical: float, clear: float) -> None:
+        self.fault_after, self.clear_after, self.critical, self.clear = fault_after, clear_after, critical, clear
+        self._watch: dict[str, Debounce] = {}
+        self._text: dict[str, str] = {}
+
+    def _debounce(self, key: str, raise_after: float) -> Debounce:
+        if key not in self._watch:
+            self._watch[key] = Debounce(raise_after, self.clear_after)
+        return self._watch[key]
+
+    def update(
+        self, status: dict[str, Any], devices: dict[str, dict[str, Any]], t: float
+    ) -> tuple[list[Spec], list[str]]:
+        """(alerts to raise, dedupe keys whose condition cleared) at ``t`` [s]."""
+        active: dict[str, tuple[Spec, float]] = {}
+        bat = self._watch.get("battery_critical")
+        low, why = battery_low(status, bat is not None and bat.present, self.critical, self.clear)
+        if low:
+            active["battery_critical"] = (Spec(Kind.BATTERY_CRITICAL, Severity.CRITICAL, why, "battery_critical"), 0.0)
+        for name, error in device_faults(status, devices).items():
+            key = f"device_fault:{name}"
+            spec = Spec(Kind.DEVICE_FAULT, Severity.CRITICAL, f"device fault: {name}: {error}", key)
+            active[key] = (spec, self.fault_after)
+        raised, cleared = [], []
+        for key in set(self._watch) | set(active):
+            spec, after = active.get(key, (None, 0.0))
+            change = self._debounce(key, after).update(spec is not None, t)
+            if change == "raise":
+                raised.append(spec)
+            elif change == "clear":
+                cleared.append(key)
+        return sorted(raised, key=lambda s: s.dedupe_key), sorted(cleared)

@@ -1,0 +1,105 @@
+"""REST API of alerts (list, one with its ladder, ack, resolve) and of webhook deliveries (list, replay)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, HTTPException, Query
+from pydantic import Field
+
+from ...api.deps import Operator, component, require
+from ...api.schemas import Strict
+from ...auth import Role
+from .errors import AlertNotFound
+from .model import Kind, State
+
+router = APIRouter(prefix="/alerts", tags=["alerts"])
+webhooks_router = APIRouter(prefix="/webhooks", tags=["alerts"])
+Alerts = Annotated[Any, component("alerts")]
+Reader = Annotated[Role, require(Role.OPERATOR, Role.TABLET)]
+
+
+class ActionBody(Strict):
+    by: str | None = Field(None, min_length=1, max_length=80, description="who acts (a name); the role if left out")
+
+
+def _not_found(err: AlertNotFound) -> HTTPException:
+    return HTTPException(404, str(err))
+
+
+@router.get("")
+async def list_alerts(
+    alerts: Alerts, _: Reader,
+    state: Annotated[list[State] | None, Query(description="open, acknowledged, resolved (repeatable)")] = None,
+    kind: Annotated[list[Kind] | None, Query(description="alert kinds (repeatable)")] = None,
+    since: Annotated[datetime | None, Query(description="ISO 8601 with a UTC offset: alerts raised at or after")] = None,
+) -> list[dict[str, Any]]:
+    if since is not None and since.tzinfo is None:
+        raise HTTPException(422, "since: needs a UTC offset, e.g. 2026-12-16T08:00:00Z")
+    states = [s.value for s in state or ()]
+    kinds = [k.value for k in kind or ()]
+    return await alerts.list(states, kinds, None if since is None else since.timestamp())
+
+
+@router.get("/{alert_id}")
+async def get_alert(alert_id: int, alerts: Alerts, _: Reader) -> dict[str, Any]:
+    try:
+        return await alerts.get(alert_id)
+    except AlertNotFound as err:
+        raise _not_found(err) from err
+
+
+@router.post("/{alert_id}/ack")
+async def acknowledge(alert_id: int, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+    try:
+        return await alerts.acknowledge(alert_id, (body.by if body and body.by else role.value))
+    except AlertNotFound as err:
+        raise _not_found(err) from err
+
+
+@router.post("/{alert_id}/resolve")
+async def resolve(alert_id: int, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+    try:
+        return await alerts.resolve(alert_id, (body.by if body and body.by else role.value))
+    except AlertNotFound as err:
+        raise _not_found(err) from err
+
+
+@webhooks_router.get("/deliveries")
+async def list_deliveries(
+    alerts: Alerts, _: Reader,
+    state: Literal["pending", "delivered", "failed", "skipped"] | None = None,
+    target: Annotated[str | None, Query(max_length=32)] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> list[dict[str, Any]]:
+    return await alerts.webhook_deliveries(state, target, limit)
+
+
+@webhooks_router.get("/deliveries/{delivery_id}")
+async def get_delivery(delivery_id: int, alerts: Alerts, _: Reader) -> dict[str, Any]:
+    try:
+        return await alerts.webhook_delivery(delivery_id)
+    except AlertNotFound as err:
+        raise _not_found(err) from err
+
+
+@webhooks_router.post("/deliveries/{delivery_id}/replay", status_code=202)
+async def replay(delivery_id: int, alerts: Alerts, _: Operator) -> dict[str, Any]:
+    try:
+        return await alerts.replay(delivery_id, webhook_only=True)
+    except AlertNotFound as err:
+        raise _not_found(err) from err
+
+
+@webhooks_router.get("/endpoints")
+async def endpoints(alerts: Alerts, _: Reader) -> list[dict[str, Any]]:
+    return await alerts.webhook_endpoints()
+
+
+@webhooks_router.post("/endpoints/{name}/enable")
+async def enable(name: str, alerts: Alerts, _: Operator) -> dict[str, Any]:
+    try:
+        return await alerts.enable_endpoint(name)
+    except AlertNotFound as err:
+        raise _not_found(err) from err

@@ -1,0 +1,1 @@
+"""Outbound webhooks signed per the Standard Webhooks specification, retried with backoff, stored, replayable."""
