@@ -1,0 +1,426 @@
+"""The reminders component: stores occurrences ahead, delivers each as a motion task, escalates, recovers."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import uuid
+from typing import Any, ClassVar
+
+from ...auth import Role
+from ...component import Component, Core
+from ...config_base import Section
+from ...errors import Conflict, InvalidRequest, MobikaError
+from ...store.db import utc_now
+from ...tasks.model import Reason, Task, TaskState
+from .delivery import NOT_FOUND, UNANSWERED, DeliveryBehaviour, DeliveryPlan
+from .model import ANSWER_STATE, ANSWERABLE, OPEN, NotFound, ReminderBody, State
+from .router import router
+from .schedule import Recurrence, parse_schedule
+from .scheduler import ReminderScheduler
+from .store import MIGRATIONS, Occurrence, get_occurrence, histories, insert_occurrences, iso, load_open, load_reminders
+from .store import query_occurrences, save_state
+
+log = logging.getLogger(__name__)
+TASK_TYPE = "reminder"
+SEVERITY = {"medication": "warning", "appointment": "warning", "drink": "info", "custom": "info"}
+
+
+class Reminders(Component):
+    """Reminder schedules → stored occurrences → delivery tasks → answers, escalations; see the README."""
+
+    name = "reminders"
+    routers = (router,)
+    topics: ClassVar = {"reminders": frozenset({Role.OPERATOR, Role.TABLET})}
+    migrations = MIGRATIONS
+
+    def __init__(self, core: Core, cfg: Section) -> None:
+        super().__init__(core, cfg)
+        self.scheduler = ReminderScheduler()
+        self._reminders: dict[str, dict[str, Any]] = {}
+        self._rules: dict[str, Recurrence] = {}
+        self._open: dict[int, Occurrence] = {}
+        self._behaviours: dict[int, DeliveryBehaviour] = {}
+        self._jobs: set[asyncio.Task[Any]] = set()
+        self._lock = asyncio.Lock()
+        self.residents: Any = None
+        self.stats = {"delivered": 0, "late": 0, "missed": 0, "escalated": 0, "recovered": 0}
+
+    @classmethod
+    def section(cls, cfg: Any) -> Section | None:
+        sec = getattr(cfg, cls.name, None)
+        residents = getattr(cfg, "residents", None)
+        return sec if sec is not None and sec.enabled and residents is not None and residents.enabled else None
+
+    # ---- lifecycle -------------------------------------------------------------------------------
+    async def start(self) -> None:
+        self.residents = self.core.component("residents")
+        self.residents.on_delete(self._resident_deleted)
+        for rid, body, cursor, created, updated in await self.core.store.call(load_reminders):
+            self._install(rid, ReminderBody.model_validate(body, strict=False), created, updated, cursor)
+        now = self.core.epoch_now()
+        for occ in await self.core.store.call(load_open):
+            self._open[occ.id] = occ
+            if occ.state is State.DELIVERING:  # its task ended with the old process: decide again, now
+                occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
+                self.stats["recovered"] += 1
+                await self._save(occ, now, "restart", "delivery interrupted by a restart", next_at=now)
+        self.core.register_task_type(TASK_TYPE, self._behaviour)
+        self.core.spawn("reminders.scheduler", self._run)
+
+    async def close(self) -> None:
+        for job in list(self._jobs):
+            job.cancel()
+
+    async def _run(self) -> None:
+        while True:
+            await self.step()
+            await self.core.sleep(self.cfg.tick)
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {"reminders": len(self._reminders), "open_occurrences": len(self._open), **self.stats}
+
+    # ---- reminders -------------------------------------------------------------------------------
+    def _install(self, rid: str, body: ReminderBody, created: str, updated: str, cursor: float) -> None:
+        resident = self.residents.find(body.resident_id)
+        tz = body.schedule.timezone or (resident["timezone"] if resident else "UTC")
+        rule = parse_schedule(body.schedule.start, tz, body.schedule.rrule)
+        data = body.model_dump()
+        data["schedule"]["timezone"] = tz
+        self._reminders[rid] = {"id": rid, **data, "created_at": created, "updated_at": updated}
+        self._rules[rid] = rule
+        self.scheduler.set(rid, rule, cursor)
+
+    def _validate(self, body: ReminderBody) -> Recurrence:
+        resident = self.residents.find(body.resident_id)
+        if resident is None:
+            raise InvalidRequest("resident_id", f"no resident {body.resident_id!r}")
+        return parse_schedule(body.schedule.start, body.schedule.timezone or resident["timezone"], body.schedule.rrule)
+
+    def list(self, resident_id: str | None = None) -> list[dict[str, Any]]:
+        out = [r for r in self._reminders.values() if resident_id is None or r["resident_id"] == resident_id]
+        return [self._with_next(r) for r in out]
+
+    def get(self, rid: str) -> dict[str, Any]:
+        if rid not in self._reminders:
+            raise NotFound(f"no reminder {rid!r}")
+        return self._with_next(self._reminders[rid])
+
+    def _with_next(self, r: dict[str, Any]) -> dict[str, Any]:
+        nxt = next(self._rules[r["id"]].iter_after(self.core.epoch_now()), None)
+        return {**r, "next_due": iso(nxt)}
+
+    async def create(self, body: ReminderBody) -> dict[str, Any]:
+        self._validate(body)
+        if len(self._reminders) >= self.cfg.max_reminders:
+            raise Conflict(f"{self.cfg.max_reminders} reminders at most ([reminders] max_reminders)")
+        rid, now, at = uuid.uuid4().hex[:12], utc_now(), self.core.epoch_now()
+        data = json.dumps(body.model_dump())
+        await self.core.store.call(
+            lambda c: c.execute(
+                "INSERT INTO reminders VALUES (?, ?, ?, ?, ?, ?, NULL)", (rid, body.resident_id, data, at, now, now)
+            ) and c.commit()
+        )
+        self._install(rid, body, now, now, at)
+        await self.step()
+        return self.get(rid)
+
+    async def replace(self, rid: str, body: ReminderBody) -> dict[str, Any]:
+        old = self.get(rid)
+        self._validate(body)
+        now, at = utc_now(), self.core.epoch_now()
+        data = json.dumps(body.model_dump())
+        await self.core.store.call(
+            lambda c: c.execute(
+                "UPDATE reminders SET body = ?, resident_id = ?, cursor = ?, updated_at = ? WHERE id = ?",
+                (data, body.resident_id, at, now, rid),
+            ) and c.commit()
+        )
+        await self._cancel_open(rid, lambda o: o.state is State.SCHEDULED and o.due > at, "the reminder was changed")
+        self._install(rid, body, old["created_at"], now, at)
+        await self.step()
+        return self.get(rid)
+
+    async def delete(self, rid: str, why: str = "the reminder was deleted") -> None:
+        self.get(rid)
+        now = utc_now()
+        await self.core.store.call(
+            lambda c: c.execute("UPDATE reminders SET deleted_at = ? WHERE id = ?", (now, rid)) and c.commit()
+        )
+        self.scheduler.remove(rid)
+        await self._cancel_open(rid, lambda o: True, why)
+        del self._reminders[rid]
+        del self._rules[rid]
+
+    async def _resident_deleted(self, resident_id: str) -> None:
+        for rid in [r for r, v in self._reminders.items() if v["resident_id"] == resident_id]:
+            await self.delete(rid, "the resident was deleted")
+
+    async def _cancel_open(self, rid: str, which: Any, why: str) -> None:
+        t = self.core.epoch_now()
+        for occ in [o for o in self._open.values() if o.reminder_id == rid and which(o)]:
+            self._end_task(occ, why)
+            occ.state = State.CANCELED
+            await self._save(occ, t, "operator", why)
+
+    # ---- occurrences -----------------------------------------------------------------------------
+    async def occurrences(
+        self, t0: float | None, t1: float | None, resident: str | None, state: str | None
+    ) -> list[dict[str, Any]]:
+        return await self.core.store.call(query_occurrences, t0, t1, resident, state, self.cfg.list_limit)
+
+    async def occurrence(self, oid: int) -> dict[str, Any]:
+        occ = self._open.get(oid) or await self.core.store.call(get_occurrence, oid)
+        if occ is None:
+            raise NotFound(f"no occurrence {oid}")
+        hist = await self.core.store.call(histories, [oid])
+        return occ.view(hist.get(oid, []))
+
+    async def answer(self, oid: int, action: str, by: str, seconds: float | None = None, note: str = "") -> dict[str, Any]:
+        """The resident (tablet) or staff answered: confirm, snooze or decline."""
+        async with self._lock:
+            occ = self._open.get(oid) or await self.core.store.call(get_occurrence, oid)
+            if occ is None:
+                raise NotFound(f"no occurrence {oid}")
+            if occ.state not in ANSWERABLE[action]:
+                raise Conflict(f"occurrence {oid} is {occ.state.value}: it cannot be answered with {action!r}")
+            t = self.core.epoch_now()
+            behaviour = self._behaviours.get(oid)
+            occ.state = ANSWER_STATE[action]
+            if action == "snooze":
+                wait = seconds or self.cfg.snooze
+                detail = f"again at {iso(t + wait)}"
+                await self._save(occ, t, by, (note + "; " if note else "") + detail, next_at=t + wait)
+            else:
+                occ.answered_at = t
+                await self._save(occ, t, by, note)
+            if behaviour is not None:
+                behaviour.answer(action)
+            self.core.publish("reminders", {"event": "hide", "occurrence_id": oid, "state": occ.state.value})
+            if occ.state is State.CONFIRMED and occ.alert_id and self.core.has_component("alerts"):
+                try:
+                    await self.core.component("alerts").resolve(occ.alert_id, by)
+                except MobikaError as err:
+                    log.warning("resolving alert %s failed: %s", occ.alert_id, err)
+            return occ.view()
+
+    async def _save(self, occ: Occurrence, t: float, by: str, detail: str, next_at: float | None = None) -> None:
+        """Write the occurrence's new state and its history line; only then is it acted on."""
+        occ.updated_at = t
+        if next_at is not None:
+            occ.next_at = next_at
+        await self.core.store.call(save_state, occ, by, detail)
+        if occ.state in OPEN:
+            self._open[occ.id] = occ
+        else:
+            self._open.pop(occ.id, None)
+            self._behaviours.pop(occ.id, None)
+
+    # ---- the scheduler step ----------------------------------------------------------------------
+    async def step(self) -> None:
+        """Store what falls due within the horizon, then act on every open occurrence whose time has come."""
+        async with self._lock:
+            t = self.core.epoch_now()
+            await self._materialize(t)
+            for occ in sorted(self._open.values(), key=lambda o: (o.due, o.id)):
+                if occ.id in self._open:
+                    await self._act(occ, t)
+
+    async def _materialize(self, t: float) -> None:
+        due = self.scheduler.pop_until(t + self.cfg.horizon)
+        if not due:
+            return
+        items, cursors = [], {}
+        for rid, at in due:
+            r = self._reminders[rid]
+            items.append((rid, r["resident_id"], r["kind"], r["title"], at))
+            cursors[rid] = at
+        for occ in await self.core.store.call(insert_occurrences, items, cursors, t):
+            self._open[occ.id] = occ
+
+    def _late_end(self, occ: Occurrence) -> float:
+        return occ.due + self._reminders[occ.reminder_id]["late_window"]
+
+    def _deadline(self, occ: Occurrence) -> float:
+        return occ.due + self._reminders[occ.reminder_id]["escalate_after"]
+
+    def _window_end(self, occ: Occurrence) -> float:
+        """Until when a delivery may (re)start: the late window before the first ask, the deadline after it."""
+        return self._late_end(occ) if occ.asks == 0 else self._deadline(occ)
+
+    async def _act(self, occ: Occurrence, t: float) -> None:
+        task = self.core.task(occ.task_id) if occ.task_id else None
+        if task is not None and task.state.final:
+            if occ.state in (State.DELIVERING, State.SHOWN):
+                await self._task_ended(occ, task, t)
+                return
+            occ.task_id, task = None, None
+        if t < occ.next_at:
+            return
+        if occ.state in (State.SCHEDULED, State.SNOOZED):
+            if t > self._window_end(occ):
+                if occ.asks == 0:
+                    await self._miss(occ, t, "not delivered within its late window")
+                else:
+                    await self._escalate(occ, t, "reminder_unconfirmed", "not confirmed by its deadline")
+                return
+            await self._deliver(occ, t)
+        elif occ.state is State.DELIVERING:
+            if task is None or t >= self._deadline(occ) or (task.state is TaskState.QUEUED and t > self._window_end(occ)):
+                self._end_task(occ, "out of time")
+                if occ.asks == 0 and t <= self._deadline(occ):
+                    await self._miss(occ, t, "the robot was busy for the whole late window")
+                else:
+                    await self._escalate(occ, t, "reminder_unconfirmed", "not confirmed by its deadline")
+        elif occ.state is State.SHOWN and t >= self._deadline(occ):
+            self._end_task(occ, "out of time")
+            await self._escalate(occ, t, "reminder_unconfirmed", f"shown {occ.asks} times, not confirmed")
+
+    async def _deliver(self, occ: Occurrence, t: float) -> None:
+        occ.state = State.DELIVERING
+        occ.attempts += 1
+        lateness = t - occ.due
+        detail = f"attempt {occ.attempts}" + (f", {lateness / 60:.0f} min after due" if lateness >= 60 else "")
+        nxt = min(self._window_end(occ), self._deadline(occ))
+        await self._save(occ, t, "scheduler", detail, next_at=nxt)
+        self._submit(occ, t)
+
+    def _submit(self, occ: Occurrence, t: float) -> None:
+        try:
+            task = self.core.submit_task(TASK_TYPE, {"occurrence_id": occ.id}, self.cfg.priority)
+        except MobikaError as err:  # e-stop latched or shutting down: the next tick tries again
+            occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
+            occ.next_at = t + 10.0
+            log.info("reminder %s not submitted: %s", occ.id, err)
+            return
+        occ.task_id = task.id
+
+    async def _task_ended(self, occ: Occurrence, task: Task, t: float) -> None:
+        occ.task_id = None
+        self._behaviours.pop(occ.id, None)
+        if task.state is TaskState.SUCCEEDED:  # answered, or shown without a confirmation: those set the state
+            return
+        if task.state is TaskState.CANCELED:
+            if task.reason == Reason.SHUTDOWN:
+                return
+            if task.reason == Reason.PREEMPTED:
+                occ.state = State.DELIVERING
+                await self._save(occ, t, "robot", f"preempted ({task.detail}); queued again")
+                self._submit(occ, t)
+                return
+            occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
+            retry = t + self.cfg.search_retry
+            await self._save(occ, t, "robot", f"task canceled ({task.reason}); again at {iso(retry)}", next_at=retry)
+        elif task.reason == UNANSWERED:
+            await self._escalate(occ, t, "reminder_unconfirmed", f"no answer ({task.detail})")
+        else:
+            retry = t + self.cfg.search_retry
+            kind = "resident_not_found" if task.reason == NOT_FOUND else "reminder_unconfirmed"
+            if retry <= self._window_end(occ) and retry < self._deadline(occ):
+                occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
+                await self._save(occ, t, "robot", f"{task.reason} ({task.detail}); again at {iso(retry)}", next_at=retry)
+            else:
+                await self._escalate(occ, t, kind, f"{task.reason} ({task.detail})")
+
+    def _end_task(self, occ: Occurrence, why: str) -> None:
+        if occ.task_id is not None:
+            self.core.cancel_task(occ.task_id, why)
+            occ.task_id = None
+        self._behaviours.pop(occ.id, None)
+
+    async def _miss(self, occ: Occurrence, t: float, why: str) -> None:
+        occ.state = State.MISSED
+        await self._save(occ, t, "scheduler", why)
+        self.stats["missed"] += 1
+        await self._alert(occ, t, "reminder_unconfirmed", f"missed: {why}")
+
+    async def _escalate(self, occ: Occurrence, t: float, kind: str, why: str) -> None:
+        occ.state = State.ESCALATED
+        await self._save(occ, t, "scheduler", f"{kind}: {why}")
+        self.stats["escalated"] += 1
+        await self._alert(occ, t, kind, why)
+
+    async def _alert(self, occ: Occurrence, t: float, kind: str, why: str) -> None:
+        resident = self.residents.find(occ.resident_id) or {"name": occ.resident_id, "room": None}
+        message = f"{resident['name']}: {occ.kind} '{occ.title}' due {iso(occ.due)}: {why}"
+        if not self.core.has_component("alerts"):
+            log.warning("no alerts service for: %s", message)
+            return
+        dedupe = f"resident_not_found:{occ.resident_id}" if kind == "resident_not_found" else f"reminder:{occ.id}"
+        place = {"location": resident["room"]} if resident.get("room") else None
+        severity = "warning" if kind == "resident_not_found" else SEVERITY[occ.kind]
+        try:
+            alert = await self.core.component("alerts").raise_alert(
+                kind, severity, message, resident_id=occ.resident_id, place=place, source="reminders", dedupe_key=dedupe
+            )
+        except MobikaError as err:
+            log.error("raising the alert for occurrence %s failed: %s", occ.id, err)
+            return
+        occ.alert_id = str(alert["id"])
+        await self._save(occ, t, "scheduler", f"alert {occ.alert_id}")
+
+    # ---- the delivery task -----------------------------------------------------------------------
+    def _behaviour(self, task: Task) -> DeliveryBehaviour:
+        oid = task.params.get("occurrence_id")
+        occ = self._open.get(oid)
+        if occ is None or occ.state is not State.DELIVERING:
+            raise ValueError(f"occurrence {oid} is not being delivered")
+        reminder = self._reminders[occ.reminder_id]
+        resident = self.residents.find(occ.resident_id)
+        if resident is None:
+            raise ValueError(f"resident {occ.resident_id!r} is gone")
+        known = self.core.locations()
+        places = [(n, known[n]) for n in [resident["room"], *resident["usual_places"]] if n in known]
+        plan = DeliveryPlan(
+            resident["person_id"], places, resident["mode"], resident["preferred_distance"],
+            reminder["needs_confirmation"], reminder["reask_interval"], reminder["reask_count"],
+            self.cfg.look_around_speed, self.cfg.reapproach,
+        )
+        pid = resident["person_id"]
+        behaviour = DeliveryBehaviour(
+            plan,
+            find=lambda: self.core.person(pid) if pid else None,
+            navigate=self.core.navigate_behaviour,
+            approach=lambda: self.core.approach_behaviour(pid, resident["mode"], resident["preferred_distance"]),
+            on_shown=lambda asks: self._spawn(self._shown(occ, asks)),
+        )
+        self._behaviours[oid] = behaviour
+        return behaviour
+
+    def _spawn(self, coro: Any) -> None:
+        job = asyncio.ensure_future(coro)
+        self._jobs.add(job)
+        job.add_done_callback(self._jobs.discard)
+
+    async def _shown(self, occ: Occurrence, asks: int) -> None:
+        """At the resident: tablet to their preset, the state stored, then the reminder on the tablet."""
+        async with self._lock:
+            if occ.state not in (State.DELIVERING, State.SHOWN) or occ.id not in self._open:
+                return
+            resident = self.residents.find(occ.resident_id) or {}
+            preset = resident.get("tablet_preset", "auto")
+            if preset != "auto":
+                try:
+                    await self.core.move_axis(preset)
+                except MobikaError as err:
+                    log.warning("tablet to %s failed: %s", preset, err)
+            t = self.core.epoch_now()
+            reminder = self._reminders[occ.reminder_id]
+            needs = reminder["needs_confirmation"]
+            occ.asks += 1
+            occ.shown_at = t
+            occ.state = State.SHOWN
+            await self._save(occ, t, "robot", f"shown (ask {asks})", next_at=self._deadline(occ))
+            if not needs:  # nothing to wait for: shown is where it ends
+                self._open.pop(occ.id, None)
+            if asks == 1:
+                self.stats["delivered"] += 1
+                if t - occ.due > 60.0:
+                    self.stats["late"] += 1
+            self.core.publish("reminders", {
+                "event": "show", "occurrence_id": occ.id, "reminder_id": occ.reminder_id, "kind": occ.kind,
+                "title": occ.title, "text": reminder["text"], "due": iso(occ.due), "ask": asks,
+                "asks_left": reminder["reask_count"] + 1 - asks, "needs_confirmation": needs,
+                "resident": {"id": occ.resident_id, "name": resident.get("name"), "language": resident.get("language")},
+            })

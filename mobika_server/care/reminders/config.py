@@ -1,0 +1,26 @@
+"""The [reminders] section: scheduler period, delivery priority, search and snooze timings."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from ...config_base import Section
+
+
+class RemindersConfig(Section):
+    enabled: bool = Field(True, description="false turns reminders off (no tables, no routes, no task type)")
+    tick: float = Field(1.0, ge=0.1, le=60, description="[s] period at which due occurrences are looked at")
+    horizon: float = Field(
+        86400.0, ge=600, le=7 * 86400, description="[s] occurrences are stored (as 'scheduled') this far ahead"
+    )
+    priority: int = Field(
+        40, ge=0, le=100, description="task priority of a delivery: below the default 50, so an emergency preempts it"
+    )
+    search_retry: float = Field(
+        600.0, ge=10, le=7200, description="[s] a resident not found is searched for again after this (within the late window)"
+    )
+    look_around_speed: float = Field(0.6, ge=0.1, le=1.5, description="[rad/s] turning on the spot at each place searched")
+    reapproach: int = Field(2, ge=0, le=10, description="times the person is searched again when lost while approaching")
+    snooze: float = Field(600.0, ge=60, le=7200, description="[s] 'later' asks again after this")
+    max_reminders: int = Field(20000, ge=1, le=1_000_000, description="reminders at most")
+    list_limit: int = Field(2000, ge=1, le=100000, description="occurrences GET /reminders/occurrences returns at most")

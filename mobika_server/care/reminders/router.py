@@ -1,0 +1,95 @@
+"""/api/v1/reminders: schedules (operator), occurrences (read: viewers) and answers (tablet, operator)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, HTTPException, Query
+
+from ...api.deps import Driver, Operator, Viewer, component
+from ...errors import InvalidRequest
+from .model import NotFound, ReminderBody, SnoozeBody, State
+
+router = APIRouter(prefix="/reminders", tags=["reminders"])
+RemindersDep = Annotated[Any, component("reminders")]
+
+
+def _instant(value: str | None, field: str) -> float | None:
+    if value is None:
+        return None
+    try:
+        dt = datetime.fromisoformat(value.replace("Z", "+00:00"))
+    except ValueError as err:
+        raise InvalidRequest(field, f"not an ISO 8601 date-time: {value!r}") from err
+    if dt.tzinfo is None:
+        raise InvalidRequest(field, f"give an offset or Z: {value!r}")
+    return dt.timestamp()
+
+
+async def _call(coro: Any) -> Any:
+    try:
+        return await coro
+    except NotFound as err:
+        raise HTTPException(404, str(err)) from err
+
+
+@router.get("")
+async def list_reminders(reminders: RemindersDep, _: Viewer, resident: str | None = None) -> list[dict[str, Any]]:
+    return reminders.list(resident)
+
+
+@router.post("", status_code=201)
+async def create_reminder(body: ReminderBody, reminders: RemindersDep, _: Operator) -> dict[str, Any]:
+    return await reminders.create(body)
+
+
+@router.get("/occurrences")
+async def list_occurrences(
+    reminders: RemindersDep,
+    _: Viewer,
+    from_: Annotated[str | None, Query(alias="from", description="ISO 8601 with offset: due at or after")] = None,
+    to: Annotated[str | None, Query(description="ISO 8601 with offset: due before")] = None,
+    resident: str | None = None,
+    state: State | None = None,
+) -> list[dict[str, Any]]:
+    t0, t1 = _instant(from_, "from"), _instant(to, "to")
+    return await reminders.occurrences(t0, t1, resident, None if state is None else state.value)
+
+
+@router.get("/occurrences/{oid}")
+async def get_occurrence(oid: int, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
+    return await _call(reminders.occurrence(oid))
+
+
+@router.post("/occurrences/{oid}/{action}")
+async def answer_occurrence(
+    oid: int,
+    action: Literal["confirm", "snooze", "decline"],
+    reminders: RemindersDep,
+    role: Driver,
+    body: SnoozeBody | None = None,
+) -> dict[str, Any]:
+    if action != "snooze" and body is not None and body.seconds is not None:
+        raise InvalidRequest("seconds", "only a snooze takes seconds")
+    seconds = None if body is None else body.seconds
+    return await _call(reminders.answer(oid, action, role.value, seconds))
+
+
+@router.get("/{rid}")
+async def get_reminder(rid: str, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
+    return await _call(_sync(reminders.get, rid))
+
+
+@router.put("/{rid}")
+async def put_reminder(rid: str, body: ReminderBody, reminders: RemindersDep, _: Operator) -> dict[str, Any]:
+    return await _call(reminders.replace(rid, body))
+
+
+@router.delete("/{rid}", status_code=204)
+async def delete_reminder(rid: str, reminders: RemindersDep, _: Operator) -> None:
+    await _call(reminders.delete(rid))
+
+
+async def _sync(fn: Any, *args: Any) -> Any:
+    return fn(*args)

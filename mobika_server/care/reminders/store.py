@@ -1,0 +1,192 @@
+"""The reminders' tables and their queries (each function runs in the store's thread with its connection)."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+from .model import State
+
+MIGRATIONS = (
+    """
+    CREATE TABLE reminders (
+        id TEXT PRIMARY KEY,
+        resident_id TEXT NOT NULL,
+        body TEXT NOT NULL,
+        cursor REAL NOT NULL,
+        created_at TEXT NOT NULL,
+        updated_at TEXT NOT NULL,
+        deleted_at TEXT
+    );
+    CREATE TABLE occurrences (
+        id INTEGER PRIMARY KEY,
+        reminder_id TEXT NOT NULL,
+        resident_id TEXT NOT NULL,
+        kind TEXT NOT NULL,
+        title TEXT NOT NULL,
+        due REAL NOT NULL,
+        state TEXT NOT NULL,
+        next_at REAL NOT NULL,
+        attempts INTEGER NOT NULL DEFAULT 0,
+        asks INTEGER NOT NULL DEFAULT 0,
+        alert_id TEXT,
+        shown_at REAL,
+        answered_at REAL,
+        updated_at REAL NOT NULL,
+        UNIQUE (reminder_id, due)
+    );
+    CREATE INDEX occurrences_due ON occurrences (due);
+    CREATE INDEX occurrences_state ON occurrences (state);
+    CREATE TABLE occurrence_history (
+        occurrence_id INTEGER NOT NULL,
+        at REAL NOT NULL,
+        state TEXT NOT NULL,
+        by TEXT NOT NULL,
+        detail TEXT NOT NULL
+    );
+    CREATE INDEX occurrence_history_id ON occurrence_history (occurrence_id);
+    """,
+)
+
+OCC_COLUMNS = (
+    "id, reminder_id, resident_id, kind, title, due, state, next_at, attempts, asks, alert_id, shown_at, "
+    "answered_at, updated_at"
+)
+
+
+def iso(t: float | None) -> str | None:
+    """UNIX time [s] as UTC ISO 8601 with a Z."""
+    if t is None:
+        return None
+    return datetime.fromtimestamp(t, UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+
+
+@dataclass
+class Occurrence:
+    """One due instance of a reminder, as stored; ``next_at`` [UNIX s] is when the scheduler looks at it next."""
+
+    id: int
+    reminder_id: str
+    resident_id: str
+    kind: str
+    title: str
+    due: float
+    state: State
+    next_at: float
+    attempts: int = 0
+    asks: int = 0
+    alert_id: str | None = None
+    shown_at: float | None = None
+    answered_at: float | None = None
+    updated_at: float = 0.0
+    task_id: str | None = field(default=None, compare=False)
+
+    @classmethod
+    def from_row(cls, row: tuple[Any, ...]) -> Occurrence:
+        values = list(row)
+        values[6] = State(values[6])
+        return cls(*values)
+
+    def view(self, history: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+        out = {
+            "id": self.id, "reminder_id": self.reminder_id, "resident_id": self.resident_id, "kind": self.kind,
+            "title": self.title, "due": iso(self.due), "state": self.state.value, "attempts": self.attempts,
+            "asks": self.asks, "alert_id": self.alert_id, "shown_at": iso(self.shown_at),
+            "answered_at": iso(self.answered_at), "updated_at": iso(self.updated_at),
+        }
+        if history is not None:
+            out["history"] = history
+        return out
+
+
+def load_reminders(c: sqlite3.Connection) -> list[tuple[str, dict[str, Any], float, str, str]]:
+    rows = c.execute(
+        "SELECT id, body, cursor, created_at, updated_at FROM reminders WHERE deleted_at IS NULL ORDER BY id"
+    ).fetchall()
+    return [(r[0], json.loads(r[1]), r[2], r[3], r[4]) for r in rows]
+
+
+def load_open(c: sqlite3.Connection) -> list[Occurrence]:
+    marks = ",".join("?" * 4)
+    opened = (State.SCHEDULED, State.DELIVERING, State.SHOWN, State.SNOOZED)
+    rows = c.execute(f"SELECT {OCC_COLUMNS} FROM occurrences WHERE state IN ({marks}) ORDER BY due", opened)
+    return [Occurrence.from_row(r) for r in rows.fetchall()]
+
+
+def insert_occurrences(
+    c: sqlite3.Connection, items: list[tuple[str, str, str, str, float]], cursors: dict[str, float], at: float
+) -> list[Occurrence]:
+    """Store new occurrences (reminder, resident, kind, title, due) as scheduled and move the reminders' cursors.
+
+    One transaction: after a crash either both the rows and the cursor are there or neither (UNIQUE keeps a
+    re-expanded occurrence from being stored twice).
+    """
+    out = []
+    with c:
+        for rid, resident, kind, title, due in items:
+            cur = c.execute(
+                "INSERT OR IGNORE INTO occurrences (reminder_id, resident_id, kind, title, due, state, next_at, updated_at)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (rid, resident, kind, title, due, State.SCHEDULED.value, due, at),
+            )
+            if cur.rowcount:
+                oid = cur.lastrowid
+                c.execute(
+                    "INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')", (oid, at, State.SCHEDULED.value)
+                )
+                out.append(Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at))
+        for rid, cursor in cursors.items():
+            c.execute("UPDATE reminders SET cursor = MAX(cursor, ?) WHERE id = ?", (cursor, rid))
+    return out
+
+
+def save_state(c: sqlite3.Connection, occ: Occurrence, by: str, detail: str) -> None:
+    with c:
+        c.execute(
+            "UPDATE occurrences SET state = ?, next_at = ?, attempts = ?, asks = ?, alert_id = ?, shown_at = ?,"
+            " answered_at = ?, updated_at = ? WHERE id = ?",
+            (occ.state.value, occ.next_at, occ.attempts, occ.asks, occ.alert_id, occ.shown_at, occ.answered_at,
+             occ.updated_at, occ.id),
+        )
+        c.execute(
+            "INSERT INTO occurrence_history VALUES (?, ?, ?, ?, ?)", (occ.id, occ.updated_at, occ.state.value, by, detail)
+        )
+
+
+def get_occurrence(c: sqlite3.Connection, oid: int) -> Occurrence | None:
+    row = c.execute(f"SELECT {OCC_COLUMNS} FROM occurrences WHERE id = ?", (oid,)).fetchone()
+    return None if row is None else Occurrence.from_row(row)
+
+
+def query_occurrences(
+    c: sqlite3.Connection, t0: float | None, t1: float | None, resident: str | None, state: str | None, limit: int
+) -> list[dict[str, Any]]:
+    where, args = [], []
+    for clause, value in (("due >= ?", t0), ("due < ?", t1), ("resident_id = ?", resident), ("state = ?", state)):
+        if value is not None:
+            where.append(clause)
+            args.append(value)
+    sql = f"SELECT {OCC_COLUMNS} FROM occurrences"
+    if where:
+        sql += " WHERE " + " AND ".join(where)
+    occs = [Occurrence.from_row(r) for r in c.execute(sql + " ORDER BY due, id LIMIT ?", (*args, limit)).fetchall()]
+    history = histories(c, [o.id for o in occs])
+    return [o.view(history.get(o.id, [])) for o in occs]
+
+
+def histories(c: sqlite3.Connection, ids: list[int]) -> dict[int, list[dict[str, Any]]]:
+    out: dict[int, list[dict[str, Any]]] = {}
+    for i in range(0, len(ids), 500):
+        chunk = ids[i:i + 500]
+        marks = ",".join("?" * len(chunk))
+        rows = c.execute(
+            f"SELECT occurrence_id, at, state, by, detail FROM occurrence_history WHERE occurrence_id IN ({marks})"
+            " ORDER BY rowid",
+            chunk,
+        ).fetchall()
+        for oid, at, state, by, detail in rows:
+            out.setdefault(oid, []).append({"at": iso(at), "state": state, "by": by, "detail": detail})
+    return out
