@@ -24,6 +24,8 @@ from .planning.controller import ControllerConfig
 from .planning.global_planner import PlannerConfig
 from .messages import MountPose
 from .care.alerts.config import AlertsConfig
+from .care.residents.config import ResidentsConfig
+from .care.reminders.config import RemindersConfig
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = PACKAGE_ROOT / "config" / "sim.toml"
@@ -214,6 +216,8 @@ class Config(Section):
     store: StoreConfig = StoreConfig()
     websocket: WebSocketConfig = WebSocketConfig()
     alerts: AlertsConfig = AlertsConfig()
+    residents: ResidentsConfig = ResidentsConfig()
+    reminders: RemindersConfig = RemindersConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")
     source: str = Field("<defaults>", exclude=True)
