@@ -176,6 +176,12 @@ def steps_of(conn: sqlite3.Connection, alert_id: int) -> list[dict[str, Any]]:
     ]
 
 
+def delivery_row(conn: sqlite3.Connection, delivery_id: int) -> dict[str, Any] | None:
+    """A delivery as stored (times as UNIX seconds), for the senders."""
+    row = conn.execute(f"SELECT {DELIVERY_COLUMNS} FROM alert_deliveries WHERE id = ?", (delivery_id,)).fetchone()
+    return None if row is None else dict(zip(DELIVERY_COLUMNS.split(", "), row, strict=True))
+
+
 def delivery_view(row: tuple[Any, ...]) -> dict[str, Any]:
     (did, aid, sid, target, kind, state, attempts, created, updated, next_attempt, msg_id, payload, detail) = row
     return {

@@ -1,0 +1,136 @@
+"""The webhook target: signed POSTs from a worker thread, retried with backoff, every attempt and response stored."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import random
+import time
+import uuid
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import httpx
+
+from ... import __version__
+from ...care.alerts import store
+from ...care.alerts.dispatch import Sender
+from ...errors import Conflict
+from .config import WebhookTarget
+from .retry import DELIVERED, GONE, backoff, outcome, retry_after
+from .signing import headers
+
+log = logging.getLogger(__name__)
+
+MAX_RESPONSE = 2000  # [characters] of a response body kept
+
+
+def payload(alert: dict[str, Any], step: dict[str, Any], at: str) -> bytes:
+    """The event as Standard Webhooks recommends: type, timestamp, data; minified JSON (the signed bytes)."""
+    keep = ("id", "kind", "severity", "message", "resident_id", "place", "source", "state", "created_at")
+    data = {"alert": {k: alert.get(k) for k in keep}, "step": {k: step.get(k) for k in ("n", "step", "repeat")}}
+    return json.dumps({"type": "alert.escalated", "timestamp": at, "data": data}, separators=(",", ":")).encode()
+
+
+class WebhookSender(Sender):
+    """One endpoint; requests run in its own worker thread, so the loop never waits on the network."""
+
+    type = "webhook"
+
+    def __init__(self, name: str, cfg: WebhookTarget, core: Any) -> None:
+        super().__init__(name, core)
+        self.cfg = cfg
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"webhook-{name}")
+        self._client: httpx.Client | None = None
+        self._rng = random.Random()
+        self.latencies: deque[float] = deque(maxlen=200)  # [s] of the last answered requests
+        self.counts = {"delivered": 0, "failed": 0, "attempts": 0}
+
+    async def start(self) -> None:
+        self._client = httpx.Client(
+            timeout=self.cfg.timeout, follow_redirects=False, headers={"user-agent": f"mobika-server/{__version__}"}
+        )
+
+    async def close(self) -> None:
+        client, self._client = self._client, None
+        if client is not None:
+            self._pool.submit(client.close)
+        self._pool.shutdown(wait=False, cancel_futures=False)
+
+    def diagnostics(self) -> dict[str, Any]:
+        lat = sorted(self.latencies)
+        return {
+            "type": self.type, "url": self.cfg.url, **self.counts,
+            "latency_p50_s": lat[len(lat) // 2] if lat else None,
+        }
+
+    def _post(self, body: bytes, hdrs: dict[str, str]) -> tuple[int | None, str | None, str | None, float, str | None]:
+        """(status, response text, error, latency [s], Retry-After) of one POST, in the worker thread."""
+        t0 = time.perf_counter()
+        try:
+            r = self._client.post(self.cfg.url, content=body, headers=hdrs)
+        except httpx.HTTPError as err:
+            return None, None, f"{type(err).__name__}: {err}"[:500], time.perf_counter() - t0, None
+        return r.status_code, r.text[:MAX_RESPONSE], None, time.perf_counter() - t0, r.headers.get("retry-after")
+
+    async def _disabled(self) -> dict[str, Any] | None:
+        return (await self.core.store.call(store.disabled_endpoints)).get(self.name)
+
+    async def replay(self, delivery: dict[str, Any]) -> None:
+        """Queue the same message (same webhook-id and body) again, with a fresh round of attempts."""
+        disabled = await self._disabled()
+        if disabled is not None:
+            raise Conflict(f"webhook endpoint {self.name!r} is disabled ({disabled['reason']}): enable it first")
+        await self.record(delivery["id"], state="pending", attempts=0, next_attempt=None, detail="replay requested")
+
+    async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
+        d = await self.core.store.call(store.delivery_row, delivery["id"])
+        if d["msg_id"] is None:  # first time: fix the message id and the bytes, so retries and replays send the same
+            d["msg_id"] = f"msg_{uuid.uuid4().hex}"
+            d["payload"] = payload(alert, step, store.iso(self.core.epoch_now())).decode()
+            await self.record(d["id"], msg_id=d["msg_id"], payload=d["payload"])
+        body = d["payload"].encode()
+        attempts = d["attempts"]
+        if d["next_attempt"] is not None:  # resumed after a restart: keep to the schedule
+            await self.core.sleep(max(0.0, d["next_attempt"] - self.core.epoch_now()))
+        while True:
+            disabled = await self._disabled()
+            if disabled is not None:
+                await self.record(d["id"], state="skipped", next_attempt=None, detail=f"endpoint disabled: {disabled['reason']}")
+                return
+            # the timestamp is the host's real clock: receivers check it against theirs to refuse replays
+            hdrs = headers(self.cfg.secret, d["msg_id"], int(time.time()), body)
+            loop = asyncio.get_running_loop()
+            status, text, error, latency, after = await loop.run_in_executor(self._pool, self._post, body, hdrs)
+            attempts += 1
+            now = self.core.epoch_now()
+            self.counts["attempts"] += 1
+            await self.core.store.call(store.add_attempt, d["id"], now, status, text, error, round(latency, 6))
+            result = outcome(status)
+            if status is not None:
+                self.latencies.append(latency)
+            if result == DELIVERED:
+                self.counts["delivered"] += 1
+                await self.record(d["id"], state="delivered", attempts=attempts, next_attempt=None, detail=f"HTTP {status}")
+                return
+            what = error or f"HTTP {status}"
+            if result == GONE:
+                reason = f"HTTP 410 Gone from {self.cfg.url}"
+                await self.core.store.call(store.disable_endpoint, self.name, now, reason)
+                log.warning("webhook %s: %s: endpoint disabled", self.name, reason)
+                self.counts["failed"] += 1
+                await self.record(d["id"], state="failed", attempts=attempts, next_attempt=None, detail=f"{reason}: endpoint disabled")
+                return
+            if attempts >= self.cfg.attempts:
+                self.counts["failed"] += 1
+                await self.record(d["id"], state="failed", attempts=attempts, next_attempt=None, detail=f"gave up after {attempts} attempts: {what}")
+                return
+            c = self.cfg
+            wait = backoff(attempts, c.backoff_initial, c.backoff_factor, c.backoff_max, self._rng.random(), c.jitter)
+            asked = retry_after(after, time.time())
+            if asked is not None:
+                wait = min(c.backoff_max, max(wait, asked))
+            await self.record(d["id"], attempts=attempts, next_attempt=now + wait, detail=f"{what}; retry in {wait:.1f} s")
+            await self.core.sleep(wait)

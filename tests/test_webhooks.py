@@ -1,0 +1,124 @@
+"""Webhooks: signed per Standard Webhooks (checked by the standardwebhooks library), retried with backoff, stored,
+listed, replayed; a 410 disables the endpoint. A real HTTP server on loopback receives them."""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import hmac
+from datetime import datetime
+
+import pytest
+from alerts_receivers import EPOCH, SECRET, WebhookReceiver, light_config, webhook_target
+from apiharness import run_app
+from standardwebhooks.webhooks import Webhook
+
+from mobika_server.config import load_config
+from mobika_server.errors import ConfigError
+from mobika_server.integrations.webhooks.retry import backoff, outcome, retry_after
+from mobika_server.integrations.webhooks.signing import headers, sign
+
+
+def _t(iso: str) -> float:
+    return datetime.fromisoformat(iso.replace("Z", "+00:00")).timestamp()
+
+
+def test_signature_is_hmac_sha256_of_id_timestamp_body_and_the_library_accepts_it():
+    key = bytes(range(32))
+    body = b'{"type":"alert.escalated","data":{}}'
+    expected = base64.b64encode(hmac.new(key, b"msg_1.1700000000." + body, hashlib.sha256).digest()).decode()
+    assert sign(key, "msg_1", 1700000000, body) == "v1," + expected
+    h = headers(SECRET, "msg_1", 1700000000, body)
+    assert Webhook(SECRET).sign("msg_1", datetime.fromtimestamp(1700000000), body) == h["webhook-signature"]
+    with pytest.raises(ValueError):
+        sign(key, "msg.1", 1, body)
+
+
+def test_retry_schedule_outcomes_and_retry_after():
+    assert [outcome(s) for s in (200, 204, 301, 404, 410, 429, 500, None)] == [
+        "delivered", "delivered", "retry", "retry", "gone", "retry", "retry", "retry"
+    ]
+    assert [backoff(n, 5, 4, 3600, 0.5, 0.1) for n in (1, 2, 3, 4, 5, 6)] == [5, 20, 80, 320, 1280, 3600]
+    assert backoff(1, 5, 4, 3600, 0.0, 0.1) == pytest.approx(4.5)
+    assert retry_after("120", 0) == 120 and retry_after(None, 0) is None and retry_after("soon", 0) is None
+    assert retry_after("Wed, 21 Oct 2026 07:28:00 GMT", 1792567650.0) == pytest.approx(30.0)
+
+
+def test_bad_webhook_config_is_refused_naming_the_key(tmp_path):
+    for bad, says in (
+        ('secret = "nope"', "must start with 'whsec_'"),
+        (f'secret = "whsec_{base64.b64encode(b"short").decode()}"', "24 to 64 bytes"),
+    ):
+        text = f'[alerts]\n[alerts.targets.hook]\ntype = "webhook"\nurl = "http://127.0.0.1:9/x"\n{bad}\n'
+        with pytest.raises(ConfigError, match="alerts.targets.hook") as err:
+            load_config(light_config(tmp_path, text))
+        assert says in str(err.value)
+    with pytest.raises(ConfigError, match="unknown target 'pager'"):
+        load_config(light_config(tmp_path, '[alerts]\nladder = [{after = 0, targets = ["pager"]}]\n'))
+
+
+def test_delivery_is_signed_retried_with_backoff_stored_listed_and_replayed(tmp_path):
+    receiver = WebhookReceiver([503, 500, 200])
+    extra = (
+        '[alerts]\nladder = [{after = 0, targets = ["dashboard", "hook"]}]\n'
+        + webhook_target("hook", receiver.url, backoff_initial=5.0, backoff_factor=4.0, jitter=0.0)
+    )
+    cfg = load_config(light_config(tmp_path, extra))
+
+    async def scenario(h):
+        alert = await h.robot.components["alerts"].raise_alert("help", "critical", "Anna pressed help")
+        await h.sleep(30.0)
+        listed = (await h.get("/api/v1/webhooks/deliveries")).json()
+        assert len(listed) == 1 and listed[0]["state"] == "delivered" and listed[0]["attempts"] == 3
+        one = (await h.get(f"/api/v1/webhooks/deliveries/{listed[0]['id']}", role="tablet")).json()
+        r = await h.post(f"/api/v1/webhooks/deliveries/{listed[0]['id']}/replay")
+        assert r.status_code == 202, r.text
+        await h.sleep(1.0)
+        again = (await h.get(f"/api/v1/webhooks/deliveries/{listed[0]['id']}")).json()
+        assert (await h.post("/api/v1/webhooks/deliveries/999/replay")).status_code == 404
+        assert (await h.post(f"/api/v1/webhooks/deliveries/{listed[0]['id']}/replay", role="tablet")).status_code == 403
+        return alert, one, again
+
+    with receiver.running():
+        alert, one, again = run_app(cfg, scenario, epoch=EPOCH)
+    assert [r["status"] for r in receiver.requests] == [503, 500, 200, 200]
+    assert all(r["verified"] for r in receiver.requests)
+    assert len({r["id"] for r in receiver.requests}) == 1  # one message id across retries and the replay
+    body = receiver.requests[0]["body"]
+    assert body["type"] == "alert.escalated" and body["data"]["alert"]["id"] == alert["id"]
+    assert body["data"]["alert"]["message"] == "Anna pressed help" and body["data"]["step"] == {"n": 0, "step": 0, "repeat": 0}
+    log = one["attempts_log"]
+    assert [a["status"] for a in log] == [503, 500, 200] and all(a["response"] == "ok" for a in log)
+    gaps = [round(_t(b["at"]) - _t(a["at"]), 1) for a, b in zip(log, log[1:], strict=False)]
+    assert gaps == [5.0, 20.0]  # backoff_initial, then ×4, in virtual time
+    assert again["state"] == "delivered" and [a["status"] for a in again["attempts_log"]] == [503, 500, 200, 200]
+
+
+def test_410_gone_disables_the_endpoint_until_an_operator_enables_it(tmp_path):
+    receiver = WebhookReceiver([410, 200])
+    extra = '[alerts]\nladder = [{after = 0, targets = ["hook"]}]\n' + webhook_target("hook", receiver.url)
+    cfg = load_config(light_config(tmp_path, extra))
+
+    async def scenario(h):
+        alerts = h.robot.components["alerts"]
+        await alerts.raise_alert("fall", "critical", "first")
+        await h.sleep(2.0)
+        endpoints = (await h.get("/api/v1/webhooks/endpoints")).json()
+        await alerts.raise_alert("fall", "critical", "second")
+        await h.sleep(2.0)
+        states = [d["state"] for d in (await h.get("/api/v1/webhooks/deliveries")).json()]
+        replay = await h.post(f"/api/v1/webhooks/deliveries/{(await h.get('/api/v1/webhooks/deliveries')).json()[0]['id']}/replay")
+        enabled = await h.post("/api/v1/webhooks/endpoints/hook/enable")
+        await alerts.raise_alert("fall", "critical", "third")
+        await h.sleep(2.0)
+        final = [d["state"] for d in (await h.get("/api/v1/webhooks/deliveries")).json()]
+        return endpoints, states, replay, enabled.json(), final
+
+    with receiver.running():
+        endpoints, states, replay, enabled, final = run_app(cfg, scenario, epoch=EPOCH)
+    assert endpoints[0]["enabled"] is False and "410" in endpoints[0]["reason"]
+    assert states == ["skipped", "failed"]  # newest first: the second alert was not sent at all
+    assert replay.status_code == 409 and "disabled" in replay.json()["error"]["message"]
+    assert enabled["enabled"] is True
+    assert final == ["delivered", "skipped", "failed"]
+    assert [r["status"] for r in receiver.requests] == [410, 200]
