@@ -6,10 +6,17 @@ from __future__ import annotations
 import base64
 import hashlib
 import hmac
+import itertools
 from datetime import datetime
 
 import pytest
-from alerts_receivers import EPOCH, SECRET, WebhookReceiver, light_config, webhook_target
+from alerts_receivers import (
+    EPOCH,
+    SECRET,
+    WebhookReceiver,
+    light_config,
+    webhook_target,
+)
 from apiharness import run_app
 from standardwebhooks.webhooks import Webhook
 
@@ -20,7 +27,7 @@ from mobika_server.integrations.webhooks.signing import headers, sign
 
 
 def _t(iso: str) -> float:
-    return datetime.fromisoformat(iso.replace("Z", "+00:00")).timestamp()
+    return datetime.fromisoformat(iso).timestamp()
 
 
 def test_signature_is_hmac_sha256_of_id_timestamp_body_and_the_library_accepts_it():
@@ -89,7 +96,7 @@ def test_delivery_is_signed_retried_with_backoff_stored_listed_and_replayed(tmp_
     assert body["data"]["alert"]["message"] == "Anna pressed help" and body["data"]["step"] == {"n": 0, "step": 0, "repeat": 0}
     log = one["attempts_log"]
     assert [a["status"] for a in log] == [503, 500, 200] and all(a["response"] == "ok" for a in log)
-    gaps = [round(_t(b["at"]) - _t(a["at"]), 1) for a, b in zip(log, log[1:], strict=False)]
+    gaps = [round(_t(b["at"]) - _t(a["at"]), 1) for a, b in itertools.pairwise(log)]
     assert gaps == [5.0, 20.0]  # backoff_initial, then ×4, in virtual time
     assert again["state"] == "delivered" and [a["status"] for a in again["attempts_log"]] == [503, 500, 200, 200]
 
