@@ -11,7 +11,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from typing import Any
 
-from conftest import WORLDS
+from conftest import WORLDS, free_port
 from standardwebhooks.webhooks import Webhook, WebhookVerificationError
 
 SECRET = "whsec_" + base64.b64encode(bytes(range(32))).decode()
@@ -107,3 +107,31 @@ def webhook_target(name: str, url: str, **options: Any) -> str:
     lines = [f"[alerts.targets.{name}]", 'type = "webhook"', f'url = "{url}"', f'secret = "{SECRET}"']
     lines += [f"{k} = {json.dumps(v)}" for k, v in options.items()]
     return "\n".join(lines) + "\n"
+
+
+class MailBox:
+    """A real SMTP server (aiosmtpd) on loopback that keeps every message it receives."""
+
+    def __init__(self) -> None:
+        from aiosmtpd.controller import Controller
+
+        self.messages: list[dict[str, Any]] = []
+        box = self
+
+        class Handler:
+            async def handle_DATA(self, server: Any, session: Any, envelope: Any) -> str:
+                box.messages.append(
+                    {"from": envelope.mail_from, "to": list(envelope.rcpt_tos), "content": envelope.content.decode()}
+                )
+                return "250 OK"
+
+        self.port = free_port()
+        self.controller = Controller(Handler(), hostname="127.0.0.1", port=self.port)
+
+    @contextmanager
+    def running(self) -> Iterator[MailBox]:
+        self.controller.start()
+        try:
+            yield self
+        finally:
+            self.controller.stop()

@@ -12,7 +12,9 @@ from ..config_base import Section
 class AppriseTarget(Section):
     type: Literal["apprise"]
     urls: list[str] = Field(..., min_length=1, max_length=20, description="apprise notification URLs")
-    timeout: float = Field(30.0, ge=1, le=300, description="[s] longest a notification may take before it fails")
+    timeout: float = Field(30.0, ge=1, le=300, description="[s] longest one notification may take before it fails")
+    attempts: int = Field(3, ge=1, le=10, description="attempts per delivery before it is marked failed")
+    retry_delay: float = Field(60.0, ge=1, le=3600, description="[s] wait between two attempts (doubling each time)")
 
     @field_validator("urls")
     @classmethod

@@ -1,0 +1,89 @@
+"""The apprise target: notification URLs (e-mail, ntfy, Matrix, Signal, Telegram, ...) sent from a worker thread."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import apprise
+
+from ..care.alerts.dispatch import Sender
+from ..errors import ConfigError
+from .apprise_config import AppriseTarget
+
+log = logging.getLogger(__name__)
+
+NOTIFY_TYPE = {"critical": apprise.NotifyType.FAILURE, "warning": apprise.NotifyType.WARNING, "info": apprise.NotifyType.INFO}
+
+
+def message(alert: dict[str, Any], step: dict[str, Any]) -> tuple[str, str]:
+    """(title, body) of an alert's notification, in plain text."""
+    kind = alert["kind"].replace("_", " ")
+    title = f"[{alert['severity'].upper()}] {kind}: {alert['message']}"[:200]
+    lines = [alert["message"], "", f"Alert {alert['id']} ({kind}, {alert['severity']}) raised {alert['created_at']}"]
+    if alert.get("resident_id"):
+        lines.append(f"Resident: {alert['resident_id']}")
+    place = alert.get("place") or {}
+    if "location" in place:
+        lines.append(f"Place: {place['location']}")
+    elif "x" in place:
+        lines.append(f"Place: x = {place['x']:.2f} m, y = {place['y']:.2f} m on the map")
+    if step.get("n"):
+        lines.append(f"Escalation step {step['step'] + 1}" + (f", repeat {step['repeat']}" if step.get("repeat") else ""))
+    lines.append("Acknowledge it on the MobiKa dashboard.")
+    return title, "\n".join(lines)
+
+
+class AppriseSender(Sender):
+    """A set of notification URLs; apprise's blocking I/O runs in this target's own worker thread."""
+
+    type = "apprise"
+
+    def __init__(self, name: str, cfg: AppriseTarget, core: Any) -> None:
+        super().__init__(name, core)
+        self.cfg = cfg
+        self._apprise = apprise.Apprise()
+        for i, url in enumerate(cfg.urls):
+            if not self._apprise.add(url):
+                scheme = url.split("://", 1)[0]
+                raise ConfigError(f"alerts.targets.{name}.urls[{i}]: apprise does not accept this {scheme}:// URL")
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"apprise-{name}")
+        self.counts = {"delivered": 0, "failed": 0, "attempts": 0}
+
+    async def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {"type": self.type, "urls": len(self.cfg.urls), **self.counts}
+
+    def _notify(self, title: str, body: str, severity: str) -> tuple[bool, str]:
+        """Send to every URL (in the worker thread); (all succeeded, what went wrong)."""
+        result = self._apprise.notify(body=body, title=title, notify_type=NOTIFY_TYPE[severity], timeout=self.cfg.timeout)
+        if result:
+            return True, f"sent to {len(self.cfg.urls)} URL(s)"
+        entries = list(result.logs())
+        errors = [e.message for e in entries if str(e.level).upper() in ("WARNING", "ERROR", "CRITICAL")]
+        return False, "; ".join(errors)[-500:] or f"{result.failed_count} URL(s) failed"
+
+    async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
+        title, body = message(alert, step)
+        attempts, wait = delivery["attempts"], self.cfg.retry_delay
+        loop = asyncio.get_running_loop()
+        while True:
+            ok, detail = await loop.run_in_executor(self._pool, self._notify, title, body, alert["severity"])
+            attempts += 1
+            self.counts["attempts"] += 1
+            if ok:
+                self.counts["delivered"] += 1
+                await self.record(delivery["id"], state="delivered", attempts=attempts, detail=detail)
+                return
+            log.warning("apprise target %s: %s", self.name, detail)
+            if attempts >= self.cfg.attempts:
+                self.counts["failed"] += 1
+                await self.record(delivery["id"], state="failed", attempts=attempts, detail=detail)
+                return
+            await self.record(delivery["id"], attempts=attempts, detail=f"{detail}; retry in {wait:.0f} s")
+            await self.core.sleep(wait)
+            wait *= 2

@@ -1,0 +1,73 @@
+"""Apprise target: an alert reaches a real SMTP server (aiosmtpd) as e-mail, from a worker thread; failures are
+retried and stored; a URL apprise does not accept is refused at start."""
+
+from __future__ import annotations
+
+import email
+from email.policy import default
+
+import pytest
+from alerts_receivers import EPOCH, MailBox, light_config
+from apiharness import run_app
+from conftest import free_port
+
+from mobika_server.config import load_config
+from mobika_server.errors import ConfigError
+
+
+def _target(url: str, **options: str) -> str:
+    rest = "".join(f"{k} = {v}\n" for k, v in options.items())
+    return f'[alerts]\nladder = [{{after = 0, targets = ["mail"]}}]\n[alerts.targets.mail]\ntype = "apprise"\nurls = ["{url}"]\n{rest}'
+
+
+def test_an_alert_arrives_as_e_mail_at_a_real_smtp_server(tmp_path):
+    box = MailBox()
+    with box.running():
+        url = f"mailto://127.0.0.1:{box.port}?from=robot@care.example&to=night-staff@care.example&mode=insecure"
+        cfg = load_config(light_config(tmp_path, _target(url)))
+
+        async def scenario(h):
+            alerts = h.robot.components["alerts"]
+            a = await alerts.raise_alert(
+                "fall", "critical", "Anna fell in her room", resident_id="anna", place={"location": "room_3"}
+            )
+            await h.sleep(3.0)
+            return (await h.get(f"/api/v1/alerts/{a['id']}")).json()
+
+        detail = run_app(cfg, scenario, epoch=EPOCH)
+    assert [(d["target"], d["type"], d["state"], d["attempts"]) for d in detail["deliveries"]] == [
+        ("mail", "apprise", "delivered", 1)
+    ]
+    assert len(box.messages) == 1
+    m = box.messages[0]
+    assert m["to"] == ["night-staff@care.example"] and m["from"] == "robot@care.example"
+    parsed = email.message_from_string(m["content"], policy=default)
+    assert parsed["subject"] == "[CRITICAL] fall: Anna fell in her room"
+    text = parsed.get_body(("plain",)).get_content()
+    assert "Resident: anna" in text and "Place: room_3" in text and f"Alert {detail['id']}" in text
+
+
+def test_an_unreachable_mail_server_is_retried_then_the_delivery_fails_with_the_reason(tmp_path):
+    url = f"mailto://127.0.0.1:{free_port()}?from=robot@care.example&to=staff@care.example&mode=insecure"
+    cfg = load_config(light_config(tmp_path, _target(url, attempts="2", retry_delay="30.0", timeout="2.0")))
+
+    async def scenario(h):
+        a = await h.robot.components["alerts"].raise_alert("help", "warning", "help wanted")
+        await h.sleep(5.0)
+        first = (await h.get(f"/api/v1/alerts/{a['id']}")).json()["deliveries"][0]
+        await h.sleep(40.0)
+        return first, (await h.get(f"/api/v1/alerts/{a['id']}")).json()["deliveries"][0]
+
+    first, last = run_app(cfg, scenario, epoch=EPOCH)
+    assert first["state"] == "pending" and first["attempts"] == 1 and "retry in 30 s" in first["detail"]
+    assert last["state"] == "failed" and last["attempts"] == 2 and last["detail"]
+
+
+def test_a_url_apprise_does_not_accept_is_refused_at_start(tmp_path):
+    cfg = load_config(light_config(tmp_path, _target("nosuchservice://x")))
+
+    async def scenario(h):
+        return None
+
+    with pytest.raises(ConfigError, match=r"alerts.targets.mail.urls\[0\]: apprise does not accept this nosuchservice://"):
+        run_app(cfg, scenario)
