@@ -1,0 +1,115 @@
+"""Reminders through the API in lockstep: validation, delivery to the person, answers, escalation, restarts."""
+
+import math
+from datetime import UTC, datetime
+
+from apiharness import Harness, run_app
+from conftest import write_sim_config
+from test_residents import ANNA, add_places
+
+from mobika_server.config import load_config
+
+# 2026-10-25 05:58 UTC = 06:58 in Berlin, five hours after daylight-saving time ended there
+EPOCH = datetime(2026, 10, 25, 5, 58, tzinfo=UTC).timestamp()
+DAILY_7 = {"start": "2026-10-20T07:00", "rrule": "FREQ=DAILY"}
+
+
+def reminder(**kw):
+    return {"resident_id": "anna", "kind": "medication", "title": "Blood pressure", "text": "One tablet, please",
+            "schedule": DAILY_7, **kw}
+
+
+async def wait_state(h: Harness, oid: int, states: set, seconds: float) -> dict:
+    for _ in range(int(seconds)):
+        occ = (await h.get(f"/api/v1/reminders/occurrences/{oid}")).json()
+        if occ["state"] in states:
+            return occ
+        await h.sleep(1.0)
+    return occ
+
+
+def test_bad_schedules_are_refused_naming_the_field(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        bad = {
+            "rrule": reminder(schedule={"start": "2026-10-20T07:00", "rrule": "FREQ=SOMETIMES"}),
+            "minutely": reminder(schedule={"start": "2026-10-20T07:00", "rrule": "FREQ=MINUTELY"}),
+            "timezone": reminder(schedule={"start": "2026-10-20T07:00", "timezone": "Europe/Atlantis"}),
+            "start": reminder(schedule={"start": "tomorrow at seven"}),
+            "offset": reminder(schedule={"start": "2026-10-20T07:00+02:00"}),
+            "resident_id": reminder(resident_id="nobody"),
+            "kind": reminder(kind="cake"),
+            "escalate_after": reminder(late_window=7200, escalate_after=600),
+        }
+        out = {k: await h.post("/api/v1/reminders", body) for k, body in bad.items()}
+        out["listed"] = (await h.get("/api/v1/reminders")).json()
+        out["tablet"] = await h.post("/api/v1/reminders", reminder(), role="tablet")
+        out["missing"] = await h.post("/api/v1/reminders/occurrences/999/confirm", role="tablet")
+        return out
+
+    out = run_app(cfg, scenario, epoch=EPOCH)
+    fields = {"rrule": "schedule.rrule", "minutely": "schedule.rrule", "timezone": "schedule.timezone",
+              "start": "schedule.start", "offset": "schedule.start", "resident_id": "resident_id", "kind": "kind",
+              "escalate_after": "escalate_after"}
+    for key, field in fields.items():
+        assert out[key].status_code == 422, (key, out[key].text)
+        assert field in out[key].json()["error"]["message"], (key, out[key].text)
+    assert "Europe/Atlantis" in out["timezone"].json()["error"]["message"]
+    assert out["listed"] == []
+    assert out["tablet"].status_code == 403
+    assert out["missing"].status_code == 404
+
+
+def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unanswered_one_escalates(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def scenario(h: Harness) -> dict:
+        shown = h.robot.hub.subscribe("reminders", 64)
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        created = (await h.post("/api/v1/reminders", reminder())).json()
+        later = (await h.post("/api/v1/reminders", reminder(
+            title="Water", kind="drink", schedule={"start": "2026-10-25T07:06"}, reask_interval=10, reask_count=1,
+        ))).json()
+        today = (await h.get("/api/v1/reminders/occurrences?from=2026-10-25T00:00:00Z&to=2026-10-26T00:00:00Z")).json()
+        first = today[0]
+        assert first["state"] == "scheduled" and first["due"] == "2026-10-25T06:00:00Z"
+        occ = await wait_state(h, first["id"], {"shown"}, 300)
+        event = shown.queue.get_nowait()
+        truth = h.robot.sim_truth()
+        confirm = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/confirm", role="tablet")
+        again = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/snooze", role="tablet")
+        await h.sleep(2.0)
+        tasks = (await h.get("/api/v1/tasks")).json()["tasks"]
+        second = today[1]
+        await wait_state(h, second["id"], {"escalated"}, 600)
+        await h.sleep(1.0)
+        escalated = (await h.get(f"/api/v1/reminders/occurrences/{second['id']}")).json()
+        alerts = (await h.get("/api/v1/alerts")).json()
+        history = (await h.get("/api/v1/reminders/occurrences?resident=anna")).json()
+        return locals()
+
+    r = run_app(cfg, scenario, epoch=EPOCH)
+    assert r["created"]["next_due"] == "2026-10-25T06:00:00Z"  # 07:00 in Berlin on the day the clocks went back
+    assert r["occ"]["state"] == "shown", r["occ"]
+    ev = r["event"]
+    assert ev["event"] == "show" and ev["kind"] == "medication" and ev["text"] == "One tablet, please"
+    assert ev["resident"] == {"id": "anna", "name": "Anna Schmidt", "language": "de"}
+    anna = next(p for p in r["truth"]["persons"] if p["id"] == "resident_anna")
+    robot = r["truth"]["robot"]
+    assert math.hypot(robot["x"] - anna["x"], robot["y"] - anna["y"]) < 1.2
+    assert r["confirm"].status_code == 200 and r["confirm"].json()["state"] == "confirmed"
+    assert r["again"].status_code == 409
+    reminder_tasks = [t for t in r["tasks"] if t["type"] == "reminder"]
+    assert reminder_tasks[-1]["state"] == "succeeded" and reminder_tasks[-1]["priority"] == 40
+    states = [e["state"] for e in r["history"][0]["history"]]
+    assert states == ["scheduled", "delivering", "shown", "confirmed"], r["history"][0]
+    assert r["history"][0]["history"][-1]["by"] == "tablet"
+    esc = r["escalated"]
+    assert esc["state"] == "escalated", esc
+    assert [e["state"] for e in esc["history"]].count("shown") == 2  # asked, asked again, then escalated
+    alert = next(a for a in r["alerts"] if str(a["id"]) == esc["alert_id"])
+    assert alert["kind"] == "reminder_unconfirmed" and alert["resident_id"] == "anna"
