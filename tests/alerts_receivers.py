@@ -18,8 +18,9 @@ SECRET = "whsec_" + base64.b64encode(bytes(range(32))).decode()
 EPOCH = 1_797_400_800.0  # 2026-12-16T06:00:00Z
 
 
-def light_config(directory: Path, extra: str = "") -> Path:
-    """A simulation config that runs fast in virtual time (slow sensors, no camera, no detector), plus ``extra``."""
+def light_config(directory: Path, extra: str = "", sim_extra: str = "") -> Path:
+    """A simulation config that runs fast in virtual time (slow sensors, no camera, no detector), plus ``extra``
+    (top-level tables) and ``sim_extra`` (options of [sim])."""
     path = directory / "sim.toml"
     path.write_text(
         f"""
@@ -41,6 +42,7 @@ backend = "none"
 world = "{WORLDS / 'care_home.toml'}"
 seed = 7
 physics_rate = 10.0
+{sim_extra}
 
 [sim.detector]
 enabled = false
