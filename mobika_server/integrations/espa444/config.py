@@ -21,4 +21,5 @@ class EspaTarget(Section):
     pager_address: str = Field("2", pattern=r"^[1-9A-Za-z]$", description="the paging system's address")
     answer_timeout: float = Field(3.0, ge=0.1, le=30, description="[s] wait for ACK/NAK/EOT before retrying")
     attempts: int = Field(3, ge=1, le=10, description="transmissions of one call before it fails")
+    poll_interval: float = Field(30.0, ge=0, le=3600, description="[s] link check by polling the pager, 0: never")
     max_message: int = Field(64, ge=8, le=160, description="[characters] longest display text the pagers show")
