@@ -6,7 +6,19 @@ from pathlib import Path
 
 from ...clock import Clock
 from ...hardware.serial.pty import PtyEmulator
-from .codec import ACK, EOT, Block, Control, Decoder, Header, NakCode, add_parity, enq, nak, strip_parity
+from .codec import (
+    ACK,
+    EOT,
+    Block,
+    Control,
+    Decoder,
+    Header,
+    NakCode,
+    add_parity,
+    enq,
+    nak,
+    strip_parity,
+)
 
 
 class PagingSystemEmulator(PtyEmulator):
