@@ -63,6 +63,8 @@ async function request(method, path, body, { as = 'json' } = {}) {
 export const api = {
   whoami: () => request('GET', '/auth/whoami'),
   wsTicket: () => request('POST', '/auth/ws-ticket'),
+  alerts: (query = '') => request('GET', `/alerts${query}`),
+  alertAction: (id, action) => request('POST', `/alerts/${encodeURIComponent(id)}/${action}`, {}),
   status: () => request('GET', '/status'),
   map: () => request('GET', '/map'),
   mapImage: () => request('GET', '/map.png', undefined, { as: 'blob' }),

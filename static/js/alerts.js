@@ -1,0 +1,250 @@
+// Alerts on the dashboard: the open and acknowledged alerts, live from the WebSocket topic "alerts", a WebAudio
+// beep when one is raised or escalated (and again every minute while any is open), acknowledge / resolve buttons.
+// Self-contained: it starts when the dashboard signs in (body loses "logged-out") and stops when it signs out.
+
+import { api } from './api.js';
+
+const $ = (id) => document.getElementById(id);
+const BACKOFF_MIN = 500; // [ms]
+const BACKOFF_MAX = 10000; // [ms]
+const REMIND_EVERY = 60000; // [ms] beep again while an alert is open
+const SOUND_KEY = 'mobika.alerts.sound';
+const BEEPS = { critical: [880, 3], warning: [660, 2], info: [440, 1] }; // [Hz], count
+const KIND = {
+  fall: 'Fall', help: 'Help request', emergency: 'Emergency', reminder_unconfirmed: 'Reminder not confirmed',
+  resident_not_found: 'Resident not found', robot_stuck: 'Robot stuck', localization_lost: 'Localization lost',
+  battery_critical: 'Battery critical', device_fault: 'Device fault',
+};
+
+class Beeper {
+  constructor() {
+    this.ctx = null;
+    this.count = 0;
+    const unlock = () => this.unlock();
+    document.addEventListener('pointerdown', unlock, { capture: true });
+    document.addEventListener('keydown', unlock, { capture: true });
+  }
+
+  unlock() {
+    // browsers start audio only after a user gesture: the sign-in click or key is one
+    const Ctx = window.AudioContext || window.webkitAudioContext;
+    if (!Ctx) return;
+    if (!this.ctx) this.ctx = new Ctx();
+    if (this.ctx.state === 'suspended') this.ctx.resume();
+  }
+
+  beep(severity) {
+    if (!this.ctx || !$('alerts-sound').checked) return false;
+    const [freq, n] = BEEPS[severity] || BEEPS.info;
+    const t0 = this.ctx.currentTime + 0.02;
+    for (let i = 0; i < n; i += 1) {
+      const osc = this.ctx.createOscillator();
+      const gain = this.ctx.createGain();
+      osc.type = 'square';
+      osc.frequency.value = freq;
+      const start = t0 + i * 0.3;
+      gain.gain.setValueAtTime(0.0001, start);
+      gain.gain.exponentialRampToValueAtTime(0.3, start + 0.02);
+      gain.gain.exponentialRampToValueAtTime(0.0001, start + 0.2);
+      osc.connect(gain).connect(this.ctx.destination);
+      osc.start(start);
+      osc.stop(start + 0.22);
+    }
+    this.count += 1;
+    $('alerts-card').dataset.beeps = String(this.count);
+    return true;
+  }
+}
+
+function placeText(place) {
+  if (!place) return '';
+  if (place.location) return place.location;
+  return `x ${place.x.toFixed(1)} m, y ${place.y.toFixed(1)} m`;
+}
+
+function timeText(iso) {
+  const d = new Date(iso);
+  return Number.isNaN(d.getTime()) ? iso : d.toLocaleTimeString([], { hour: '2-digit', minute: '2-digit', second: '2-digit' });
+}
+
+const RANK = { critical: 0, warning: 1, info: 2 };
+
+class AlertsPanel {
+  constructor() {
+    this.alerts = new Map(); // id -> alert (open or acknowledged)
+    this.beeper = new Beeper();
+    this.ws = null;
+    this.running = false;
+    this.backoff = BACKOFF_MIN;
+    this.timer = null;
+    this.remind = null;
+    this.canAct = false;
+    const sound = $('alerts-sound');
+    sound.checked = localStorage.getItem(SOUND_KEY) !== 'off';
+    sound.addEventListener('change', () => localStorage.setItem(SOUND_KEY, sound.checked ? 'on' : 'off'));
+    $('alert-list').addEventListener('click', (ev) => this.clicked(ev));
+  }
+
+  async start() {
+    if (this.running) return;
+    this.running = true;
+    this.canAct = $('role').textContent === 'operator';
+    try {
+      await this.load();
+    } catch (err) {
+      this.running = false;
+      $('alerts-empty').textContent = err.status === 403 ? 'Alerts are not shown to this role.' : `Alerts: ${err.message}`;
+      return;
+    }
+    this.connect();
+    this.remind = setInterval(() => this.remindOpen(), REMIND_EVERY);
+  }
+
+  stop() {
+    this.running = false;
+    clearTimeout(this.timer);
+    clearInterval(this.remind);
+    if (this.ws) {
+      this.ws.onclose = null;
+      this.ws.close(1000, 'logout');
+      this.ws = null;
+    }
+    this.alerts.clear();
+    this.render();
+  }
+
+  async load() {
+    const list = await api.alerts('?state=open&state=acknowledged');
+    this.alerts = new Map(list.map((a) => [a.id, a]));
+    this.render();
+  }
+
+  async connect() {
+    if (!this.running) return;
+    let ticket;
+    try {
+      ({ ticket } = await api.wsTicket());
+    } catch {
+      this.retry();
+      return;
+    }
+    const scheme = location.protocol === 'https:' ? 'wss' : 'ws';
+    const ws = new WebSocket(`${scheme}://${location.host}/api/v1/ws?ticket=${encodeURIComponent(ticket)}`);
+    this.ws = ws;
+    ws.onmessage = (ev) => this.receive(JSON.parse(ev.data));
+    ws.onclose = () => {
+      this.ws = null;
+      if (this.running) this.retry();
+    };
+  }
+
+  retry() {
+    clearTimeout(this.timer);
+    this.timer = setTimeout(() => this.connect(), this.backoff);
+    this.backoff = Math.min(this.backoff * 2, BACKOFF_MAX);
+  }
+
+  send(msg) {
+    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(msg));
+  }
+
+  receive(msg) {
+    if (msg.type === 'hello') {
+      this.backoff = BACKOFF_MIN;
+      this.send({ op: 'unsubscribe', topic: 'state' }); // this socket carries alerts only
+      this.send({ op: 'subscribe', topic: 'alerts' });
+      this.load().catch(() => {}); // alerts may have changed while disconnected
+      return;
+    }
+    if (msg.type !== 'alerts') return;
+    const { event, alert } = msg.data;
+    if (alert.state === 'resolved') this.alerts.delete(alert.id);
+    else this.alerts.set(alert.id, alert);
+    this.render();
+    const sounds = event === 'raised' || (event === 'escalated' && msg.data.step && msg.data.step.n > 0);
+    if (sounds && alert.state === 'open') this.beeper.beep(alert.severity);
+  }
+
+  remindOpen() {
+    const open = [...this.alerts.values()].filter((a) => a.state === 'open');
+    if (open.length) this.beeper.beep(open.sort((a, b) => RANK[a.severity] - RANK[b.severity])[0].severity);
+  }
+
+  async clicked(ev) {
+    const button = ev.target.closest('button[data-action]');
+    if (!button) return;
+    button.disabled = true;
+    const { action, id } = button.dataset;
+    try {
+      const alert = await api.alertAction(id, action);
+      if (alert.state === 'resolved') this.alerts.delete(alert.id);
+      else this.alerts.set(alert.id, alert);
+      this.render();
+    } catch (err) {
+      button.disabled = false;
+      $('alerts-empty').hidden = false;
+      $('alerts-empty').textContent = `Could not ${action === 'ack' ? 'acknowledge' : 'resolve'}: ${err.message}`;
+    }
+  }
+
+  render() {
+    const list = $('alert-list');
+    const sorted = [...this.alerts.values()].sort(
+      (a, b) => (a.state === b.state ? 0 : a.state === 'open' ? -1 : 1) || RANK[a.severity] - RANK[b.severity] || b.id - a.id,
+    );
+    list.replaceChildren(...sorted.map((a) => this.item(a)));
+    const open = sorted.filter((a) => a.state === 'open').length;
+    $('alerts-count').textContent = String(open);
+    $('alerts-count').className = `pill ${open ? 'pill-off' : 'pill-ok'}`;
+    $('alerts-card').classList.toggle('alerts-open', open > 0);
+    $('alerts-empty').hidden = sorted.length > 0;
+    if (!sorted.length) $('alerts-empty').textContent = 'No open alerts.';
+  }
+
+  item(a) {
+    const li = document.createElement('li');
+    li.className = `alert alert-${a.severity} alert-${a.state}`;
+    li.dataset.id = String(a.id);
+    const head = document.createElement('div');
+    head.className = 'alert-head';
+    const kind = document.createElement('strong');
+    kind.textContent = KIND[a.kind] || a.kind;
+    const when = document.createElement('span');
+    when.className = 'muted';
+    when.textContent = timeText(a.created_at);
+    head.append(kind, when);
+    const text = document.createElement('p');
+    text.className = 'alert-message';
+    text.textContent = a.message;
+    const meta = document.createElement('p');
+    meta.className = 'alert-meta muted';
+    const where = placeText(a.place);
+    meta.textContent = [a.resident_id && `Resident: ${a.resident_id}`, where && `Place: ${where}`,
+      a.state === 'acknowledged' && `Acknowledged by ${a.acknowledged_by} at ${timeText(a.acknowledged_at)}`]
+      .filter(Boolean).join(' · ');
+    li.append(head, text, meta);
+    if (this.canAct) {
+      const buttons = document.createElement('div');
+      buttons.className = 'alert-buttons';
+      if (a.state === 'open') buttons.append(button('ack', a.id, 'Acknowledge', 'primary'));
+      buttons.append(button('resolve', a.id, 'Resolve', 'secondary'));
+      li.append(buttons);
+    }
+    return li;
+  }
+}
+
+function button(action, id, label, cls) {
+  const b = document.createElement('button');
+  b.type = 'button';
+  b.className = cls;
+  b.dataset.action = action;
+  b.dataset.id = String(id);
+  b.textContent = label;
+  return b;
+}
+
+const panel = new AlertsPanel();
+const follow = () => (document.body.classList.contains('logged-out') ? panel.stop() : panel.start());
+new MutationObserver(follow).observe(document.body, { attributes: true, attributeFilter: ['class'] });
+follow();

@@ -1,0 +1,83 @@
+"""The dashboard's alerts card in a real headless Chromium against the real daemon: open alerts listed live, a
+WebAudio beep when one escalates, acknowledge and resolve buttons for operators, read-only for the tablet."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from conftest import TOKENS, write_sim_config
+from daemon import Daemon
+from playwright import sync_api
+from test_dashboard import CHROMIUM, CHROMIUM_ARGS, open_page, wait_for
+
+SCREENSHOT = Path(__file__).resolve().parent.parent / "var" / "screenshots" / "alerts.png"
+# the simulated battery starts at 30 %: with "critical" below 50 % the robot raises its own alert at start,
+# and the ladder's second dashboard step (5 s) and its repeats (every 10 s) sound on the open page
+ALERTS = """
+[alerts]
+battery_critical = 0.5
+battery_clear = 0.6
+repeat_interval = 10.0
+ladder = [{after = 0, targets = ["dashboard"]}, {after = 5, targets = ["dashboard"]}]
+"""
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    daemon = Daemon(write_sim_config(tmp_path_factory.mktemp("alerts-dashboard"), extra=ALERTS, sim_extra="battery_start = 0.3"))
+    try:
+        yield daemon.base
+    finally:
+        daemon.stop()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[object]:
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+def _open_alerts(server: str) -> list[dict]:
+    r = httpx.get(server + "/api/v1/alerts?state=open", headers={"Authorization": f"Bearer {TOKENS['operator']}"})
+    assert r.status_code == 200, r.text
+    return r.json()
+
+
+def test_the_tablet_sees_alerts_without_buttons(browser, server: str) -> None:
+    with open_page(browser) as page:
+        page.goto(f"{server}/dashboard/#token={TOKENS['tablet']}")
+        wait_for(page, server, "document.getElementById('role').textContent === 'tablet'")
+        wait_for(page, server, "document.querySelector('#alert-list li.alert-open') !== null")
+        assert page.locator("#alert-list button").count() == 0
+
+
+def test_open_alert_is_shown_beeps_and_is_acknowledged_then_resolved(browser, server: str) -> None:
+    with open_page(browser) as page:
+        page.goto(f"{server}/dashboard/#token={TOKENS['operator']}")
+        wait_for(page, server, "document.getElementById('role').textContent === 'operator'")
+        page.click("#alerts-title")  # a user gesture: browsers start WebAudio only after one
+        wait_for(page, server, "document.querySelector('#alert-list li.alert-critical.alert-open') !== null")
+        item = page.locator("#alert-list li.alert-open").first
+        assert item.locator("strong").text_content() == "Battery critical"
+        assert "battery critical: 30 %" in item.locator(".alert-message").text_content()
+        assert page.text_content("#alerts-count") == "1"
+        page.wait_for_function("Number(document.getElementById('alerts-card').dataset.beeps) >= 1", timeout=25_000)
+        assert page.evaluate("document.querySelector('#alert-list li') && true")
+        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        page.locator("#alerts-card").screenshot(path=str(SCREENSHOT))
+        alert_id = int(item.get_attribute("data-id"))
+        item.locator("button[data-action=ack]").click()
+        wait_for(page, server, f"document.querySelector('#alert-list li[data-id=\"{alert_id}\"].alert-acknowledged') !== null")
+        assert page.text_content("#alerts-count") == "0"
+        assert "Acknowledged by operator" in page.text_content(f"#alert-list li[data-id='{alert_id}'] .alert-meta")
+        assert _open_alerts(server) == []
+        page.locator(f"#alert-list li[data-id='{alert_id}'] button[data-action=resolve]").click()
+        wait_for(page, server, f"document.querySelector('#alert-list li[data-id=\"{alert_id}\"]') === null")
+        assert page.is_visible("#alerts-empty")
