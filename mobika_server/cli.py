@@ -50,6 +50,10 @@ def _parser() -> argparse.ArgumentParser:
     ea.add_argument("--rounds", type=int, default=10)
     ea.add_argument("--seed", type=int, default=1)
     ea.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
+    ec = esub.add_parser("care", help="a compressed day in the care home: 3 residents, 21 reminders, a restart")
+    ec.add_argument("--short", action="store_true", help="the tests' 75-minute day around the restart")
+    ec.add_argument("--seed", type=int, default=1)
+    ec.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p
 
 
@@ -57,6 +61,15 @@ def _eval(args: argparse.Namespace) -> int:
     from .evaluation.report import navigation_rows, print_report
 
     logging.getLogger("mobika_server").setLevel(logging.WARNING)
+    if args.eval_cmd == "care":
+        from dataclasses import replace
+
+        from .evaluation import care
+
+        scenario = replace(care.SHORT if args.short else care.Scenario(), seed=args.seed)
+        result = care.run(scenario)
+        print_report(f"care evaluation (seed {args.seed})", care.rows(result), result, args.json)
+        return 0
     if args.eval_cmd == "approach":
         from .evaluation import approach
 
