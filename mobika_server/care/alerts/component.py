@@ -46,6 +46,14 @@ def _espa(name: str, cfg: Any, core: Any) -> Sender:
 FACTORIES: dict[str, SenderFactory] = {"webhook": _webhook, "apprise": _apprise, "espa444": _espa}
 
 
+def _member(enum: Any, value: Any, field: str) -> Any:
+    try:
+        return enum(value)
+    except ValueError as err:
+        allowed = ", ".join(m.value for m in enum)
+        raise InvalidRequest(field, f"{value!r} is not one of {allowed}") from err
+
+
 def check_place(place: Any) -> dict[str, Any] | None:
     """``{"location": name}`` or ``{"x": .., "y": ..}`` [m], or None; anything else is an InvalidRequest."""
     if place is None:
@@ -121,12 +129,7 @@ class AlertsComponent(Component):
         place: dict[str, Any] | None = None, source: str | None = None, dedupe_key: str | None = None,
     ) -> dict[str, Any]:
         """Raise an alert (or return the unresolved one with the same ``dedupe_key``) and start its ladder."""
-        try:
-            kind, severity = Kind(kind), Severity(severity)
-        except ValueError as err:
-            field = "kind" if not isinstance(kind, Kind) else "severity"
-            allowed = ", ".join(k.value for k in (Kind if field == "kind" else Severity))
-            raise InvalidRequest(field, f"{err} (allowed: {allowed})") from err
+        kind, severity = _member(Kind, kind, "kind"), _member(Severity, severity, "severity")
         if not isinstance(message, str) or not 1 <= len(message) <= MAX_MESSAGE:
             raise InvalidRequest("message", f"must be text of 1 to {MAX_MESSAGE} characters")
         row = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Path, Query
 from pydantic import Field
 
 from ...api.deps import Operator, component, require
@@ -18,6 +18,9 @@ router = APIRouter(prefix="/alerts", tags=["alerts"])
 webhooks_router = APIRouter(prefix="/webhooks", tags=["alerts"])
 Alerts = Annotated[Any, component("alerts")]
 Reader = Annotated[Role, require(Role.OPERATOR, Role.TABLET)]
+AlertId = Annotated[int, Path(ge=1, le=2**62, description="the alert's id")]
+DeliveryId = Annotated[int, Path(ge=1, le=2**62, description="the delivery's id")]
+TargetName = Annotated[str, Path(pattern=r"^[a-z][a-z0-9_\-]{0,31}$", description="a webhook target's name")]
 
 
 class ActionBody(Strict):
@@ -28,7 +31,7 @@ def _not_found(err: AlertNotFound) -> HTTPException:
     return HTTPException(404, str(err))
 
 
-@router.get("")
+@router.get("", summary="Alerts, newest first (filters: state, kind, since)")
 async def list_alerts(
     alerts: Alerts, _: Reader,
     state: Annotated[list[State] | None, Query(description="open, acknowledged, resolved (repeatable)")] = None,
@@ -42,31 +45,31 @@ async def list_alerts(
     return await alerts.list(states, kinds, None if since is None else since.timestamp())
 
 
-@router.get("/{alert_id}")
-async def get_alert(alert_id: int, alerts: Alerts, _: Reader) -> dict[str, Any]:
+@router.get("/{alert_id}", summary="One alert with its escalation steps and deliveries")
+async def get_alert(alert_id: AlertId, alerts: Alerts, _: Reader) -> dict[str, Any]:
     try:
         return await alerts.get(alert_id)
     except AlertNotFound as err:
         raise _not_found(err) from err
 
 
-@router.post("/{alert_id}/ack")
-async def acknowledge(alert_id: int, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+@router.post("/{alert_id}/ack", summary="Acknowledge an open alert: its escalation stops")
+async def acknowledge(alert_id: AlertId, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
     try:
         return await alerts.acknowledge(alert_id, (body.by if body and body.by else role.value))
     except AlertNotFound as err:
         raise _not_found(err) from err
 
 
-@router.post("/{alert_id}/resolve")
-async def resolve(alert_id: int, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+@router.post("/{alert_id}/resolve", summary="Resolve an alert")
+async def resolve(alert_id: AlertId, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
     try:
         return await alerts.resolve(alert_id, (body.by if body and body.by else role.value))
     except AlertNotFound as err:
         raise _not_found(err) from err
 
 
-@webhooks_router.get("/deliveries")
+@webhooks_router.get("/deliveries", summary="Webhook deliveries, newest first")
 async def list_deliveries(
     alerts: Alerts, _: Reader,
     state: Literal["pending", "delivered", "failed", "skipped"] | None = None,
@@ -76,29 +79,29 @@ async def list_deliveries(
     return await alerts.webhook_deliveries(state, target, limit)
 
 
-@webhooks_router.get("/deliveries/{delivery_id}")
-async def get_delivery(delivery_id: int, alerts: Alerts, _: Reader) -> dict[str, Any]:
+@webhooks_router.get("/deliveries/{delivery_id}", summary="One webhook delivery with every attempt and response")
+async def get_delivery(delivery_id: DeliveryId, alerts: Alerts, _: Reader) -> dict[str, Any]:
     try:
         return await alerts.webhook_delivery(delivery_id)
     except AlertNotFound as err:
         raise _not_found(err) from err
 
 
-@webhooks_router.post("/deliveries/{delivery_id}/replay", status_code=202)
-async def replay(delivery_id: int, alerts: Alerts, _: Operator) -> dict[str, Any]:
+@webhooks_router.post("/deliveries/{delivery_id}/replay", status_code=202, summary="Send a delivery again (same id)")
+async def replay(delivery_id: DeliveryId, alerts: Alerts, _: Operator) -> dict[str, Any]:
     try:
         return await alerts.replay(delivery_id, webhook_only=True)
     except AlertNotFound as err:
         raise _not_found(err) from err
 
 
-@webhooks_router.get("/endpoints")
+@webhooks_router.get("/endpoints", summary="Webhook endpoints and whether a 410 disabled them")
 async def endpoints(alerts: Alerts, _: Reader) -> list[dict[str, Any]]:
     return await alerts.webhook_endpoints()
 
 
-@webhooks_router.post("/endpoints/{name}/enable")
-async def enable(name: str, alerts: Alerts, _: Operator) -> dict[str, Any]:
+@webhooks_router.post("/endpoints/{name}/enable", summary="Deliver to an endpoint again after a 410")
+async def enable(name: TargetName, alerts: Alerts, _: Operator) -> dict[str, Any]:
     try:
         return await alerts.enable_endpoint(name)
     except AlertNotFound as err:
