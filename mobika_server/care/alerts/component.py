@@ -229,7 +229,7 @@ class AlertsComponent(Component):
             )
             self._open[alert_id][1] = step.n + 1
             self.steps_sent += 1
-        log.warning("alert %d: escalation step %d (repeat %d) to %s", alert_id, step.step, step.repeat, ", ".join(names))
+        log.info("alert %d: escalation step %d (repeat %d) to %s", alert_id, step.step, step.repeat, ", ".join(names))
         for delivery_id in ids:
             delivery = await self.core.store.call(store.get_delivery, delivery_id)
             self._launch(delivery)
