@@ -45,6 +45,11 @@ async def list_alerts(
     return await alerts.list(states, kinds, None if since is None else since.timestamp())
 
 
+@router.get("/targets", summary="The ladder's targets and how they fare (link, counts, latency)")
+async def targets(alerts: Alerts, _: Reader) -> dict[str, Any]:
+    return alerts.diagnostics()
+
+
 @router.get("/{alert_id}", summary="One alert with its escalation steps and deliveries")
 async def get_alert(alert_id: AlertId, alerts: Alerts, _: Reader) -> dict[str, Any]:
     try:
