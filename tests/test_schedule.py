@@ -90,3 +90,17 @@ def test_the_heap_scheduler_gives_what_a_scan_of_every_reminder_gives(reminders,
         t += dt
     assert sorted(got, key=lambda p: (p[1], p[0])) == want
     assert [x for _, x in got] == sorted(x for _, x in got)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(["FREQ=DAILY", "FREQ=DAILY;INTERVAL=3", "FREQ=WEEKLY;BYDAY=MO,FR", "FREQ=WEEKLY;INTERVAL=2",
+                        "FREQ=HOURLY;INTERVAL=5", "FREQ=HOURLY;INTERVAL=3;BYMINUTE=0,30",
+                        "FREQ=DAILY;UNTIL=20270101T000000Z"]),
+       st.sampled_from(["Europe/Berlin", "America/New_York", "Australia/Sydney"]),
+       st.integers(0, 900 * 86400), st.integers(0, 86399))
+def test_a_rule_moved_forward_by_whole_periods_gives_the_same_occurrences(rule, zone, offset, tod):
+    rec = parse_schedule(f"2025-01-01T{tod // 3600:02d}:{tod % 3600 // 60:02d}", zone, rule)
+    after = day(2025, 1, 1) + offset
+    quick = rec.iter_after(after)
+    full = (dt.timestamp() for dt in rec.rule.xafter(datetime.fromtimestamp(after, UTC), inc=False))
+    assert [next(quick, None) for _ in range(12)] == [next(full, None) for _ in range(12)]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
+from math import gcd
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from dateutil.rrule import rrule, rrulestr
@@ -26,6 +27,7 @@ class Recurrence:
 
     start: datetime
     rule: rrule | None
+    period_days: int | None = None  # whole days after which the rule repeats itself exactly (None: unknown)
 
     def iter_after(self, t: float) -> Iterator[float]:
         """Occurrences strictly after UNIX time ``t`` [s], in order."""
@@ -34,8 +36,24 @@ class Recurrence:
             if self.start > after:
                 yield self.start.timestamp()
             return
-        for dt in self.rule.xafter(after, inc=False):
+        for dt in self._rebased(after).xafter(after, inc=False):
             yield dt.timestamp()
+
+    def _rebased(self, after: datetime) -> rrule:
+        """The rule with its start moved forward by whole periods to just before ``after``.
+
+        dateutil walks a rule from its start, so a daily reminder set up years ago would cost a thousand steps
+        to find tomorrow's dose. A rule without COUNT or BYSETPOS repeats itself after ``period_days`` of wall
+        time (INTERVAL days, INTERVAL weeks, or the whole days an hourly INTERVAL fits into), so starting it a
+        multiple of that later, at the same wall-clock time, yields the same occurrences from there on.
+        """
+        if self.period_days is None:
+            return self.rule
+        days = (after.date() - self.start.date()).days - 1
+        shift = days // self.period_days * self.period_days
+        if shift <= 0:
+            return self.rule
+        return self.rule.replace(dtstart=self.start + timedelta(days=shift))
 
     def between(self, t0: float, t1: float) -> list[float]:
         """Occurrences in (t0, t1] [UNIX s]."""
@@ -79,4 +97,19 @@ def parse_schedule(start: str, timezone: str, rule: str | None) -> Recurrence:
         raise InvalidRequest("schedule.rrule", f"not a valid RFC 5545 RRULE {rule!r}: {err}") from err
     if not isinstance(parsed, rrule):
         raise InvalidRequest("schedule.rrule", f"not a single RRULE: {rule!r}")
-    return Recurrence(begin, parsed)
+    return Recurrence(begin, parsed, _period_days(parts))
+
+
+def _period_days(parts: dict[str, str]) -> int | None:
+    """Days after which a rule repeats exactly in wall time, for the simple frequencies; None otherwise."""
+    if "COUNT" in parts or "BYSETPOS" in parts:
+        return None
+    interval = int(parts.get("INTERVAL", "1"))
+    freq = parts.get("FREQ")
+    if freq == "DAILY":
+        return interval
+    if freq == "WEEKLY":
+        return 7 * interval
+    if freq == "HOURLY" and "BYDAY" not in parts and "BYMONTHDAY" not in parts:
+        return interval // gcd(24, interval)
+    return None
