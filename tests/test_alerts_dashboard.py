@@ -8,11 +8,12 @@ from pathlib import Path
 
 import httpx
 import pytest
+import test_dashboard
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
-from playwright import sync_api
-from test_dashboard import CHROMIUM, CHROMIUM_ARGS, open_page, wait_for
+from test_dashboard import open_page, wait_for
 
+browser = test_dashboard.browser  # the module-scoped headless Chromium fixture
 SCREENSHOT = Path(__file__).resolve().parent.parent / "var" / "screenshots" / "alerts.png"
 # the simulated battery starts at 30 %: with "critical" below 50 % the robot raises its own alert at start,
 # and the ladder's second dashboard step (5 s) and its repeats (every 10 s) sound on the open page
@@ -32,16 +33,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         yield daemon.base
     finally:
         daemon.stop()
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[object]:
-    with sync_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 def _open_alerts(server: str) -> list[dict]:

@@ -11,13 +11,15 @@ from typing import Any, ClassVar
 from ...auth import Role
 from ...component import Component
 from ...errors import InvalidRequest
+from ...integrations.webhooks.queries import WebhookQueries
 from . import store
-from .conditions import HealthWatch, Spec, from_event
+from .conditions import HealthWatch
 from .config import AlertsConfig
 from .dispatch import TOPIC, Sender, SenderFactory, build_senders
 from .errors import AlertNotFound
 from .ladder import Ladder, StepDue
 from .model import Kind, Severity, State, next_state
+from .robot_alerts import RobotAlerts
 from .router import router, webhooks_router
 
 log = logging.getLogger(__name__)
@@ -70,7 +72,7 @@ def check_place(place: Any) -> dict[str, Any] | None:
     raise InvalidRequest("place", 'must be {"location": name} or {"x": metres, "y": metres}')
 
 
-class AlertsComponent(Component):
+class AlertsComponent(RobotAlerts, WebhookQueries, Component):
     """Everything staff must know, one model: open → acknowledged → resolved, with an escalation ladder."""
 
     name = "alerts"
@@ -93,6 +95,7 @@ class AlertsComponent(Component):
         self._lock = asyncio.Lock()
         self._wake = asyncio.Event()
         self._inflight: set[asyncio.Task[None]] = set()
+        self._closing = False
         self.steps_sent = 0
 
     # ---- lifecycle -------------------------------------------------------------------------------
@@ -102,12 +105,17 @@ class AlertsComponent(Component):
         for sender in self.senders.values():
             await sender.start()
         for delivery in await self.core.store.call(lambda c: store.deliveries(c, state="pending", limit=10_000)):
-            self._launch(delivery)
+            if delivery["target"] in self.senders:
+                self._launch(delivery)  # cut short by a stop or a crash: resumed (webhooks keep their message id)
+            else:
+                fields = {"state": "skipped", "updated": self.core.epoch_now(), "detail": "target no longer configured"}
+                await self.core.store.call(store.update_delivery, delivery["id"], fields)
         self.core.spawn("alerts.ladder", self._run_ladder)
         self.core.spawn("alerts.events", self._watch_events)
         self.core.spawn("alerts.health", self._watch_health)
 
     async def close(self) -> None:
+        self._closing = True  # nothing new is sent; deliveries cut short stay pending and resume at the next start
         for task in list(self._inflight):
             task.cancel()
         for task in list(self._inflight):
@@ -221,7 +229,7 @@ class AlertsComponent(Component):
         """Record the step and its deliveries in one transaction (so no step is sent twice), then deliver."""
         names = self.cfg.ladder[step.step].targets
         async with self._lock:
-            if alert_id not in self._open:
+            if alert_id not in self._open or self._closing:
                 return
             targets = [(name, self.senders[name].type) for name in names]
             _, ids = await self.core.store.call(
@@ -236,7 +244,7 @@ class AlertsComponent(Component):
 
     def _launch(self, delivery: dict[str, Any]) -> None:
         sender = self.senders.get(delivery["target"])
-        if sender is None:
+        if sender is None or self._closing:
             return
         task = asyncio.ensure_future(self._deliver(sender, delivery))
         self._inflight.add(task)
@@ -268,77 +276,3 @@ class AlertsComponent(Component):
         delivery = await self.core.store.call(store.get_delivery, delivery_id)
         self._launch(delivery)
         return delivery
-
-    # ---- webhooks --------------------------------------------------------------------------------
-    async def webhook_deliveries(self, state: str | None, target: str | None, limit: int) -> list[dict[str, Any]]:
-        return await self.core.store.call(
-            lambda c: store.deliveries(c, kind="webhook", state=state, target=target, limit=limit)
-        )
-
-    async def webhook_delivery(self, delivery_id: int) -> dict[str, Any]:
-        """A webhook delivery with every attempt and the response it got."""
-
-        def read(conn: Any) -> dict[str, Any] | None:
-            d = store.get_delivery(conn, delivery_id)
-            return None if d is None or d["type"] != "webhook" else {**d, "attempts_log": store.attempts_of(conn, delivery_id)}
-
-        delivery = await self.core.store.call(read)
-        if delivery is None:
-            raise AlertNotFound(f"no webhook delivery with id {delivery_id}")
-        return delivery
-
-    def _webhook_names(self) -> list[str]:
-        return [name for name, s in self.senders.items() if s.type == "webhook"]
-
-    async def webhook_endpoints(self) -> list[dict[str, Any]]:
-        disabled = await self.core.store.call(store.disabled_endpoints)
-        return [
-            {"name": n, "url": self.cfg.targets[n].url, "enabled": n not in disabled, **disabled.get(n, {})}
-            for n in self._webhook_names()
-        ]
-
-    async def enable_endpoint(self, name: str) -> dict[str, Any]:
-        """Deliver to an endpoint again after a 410 Gone disabled it."""
-        if name not in self._webhook_names():
-            raise AlertNotFound(f"no webhook target named {name!r}")
-        await self.core.store.call(store.enable_endpoint, name)
-        return next(e for e in await self.webhook_endpoints() if e["name"] == name)
-
-    # ---- the robot's own alerts ------------------------------------------------------------------
-    async def _raise_spec(self, spec: Spec) -> None:
-        await self.raise_alert(
-            spec.kind, spec.severity, spec.message, place=spec.place, source=spec.source, dedupe_key=spec.dedupe_key
-        )
-
-    async def _watch_events(self) -> None:
-        sub = self.core.subscribe("events", maxsize=256)
-        try:
-            while True:
-                spec = from_event(await sub.get())
-                if spec is None:
-                    continue
-                if spec.place is None:
-                    pose = self.core.pose()
-                    spec = Spec(spec.kind, spec.severity, spec.message, spec.dedupe_key, {"x": pose.x, "y": pose.y})
-                await self._raise_spec(spec)
-        finally:
-            sub.close()
-
-    async def _watch_health(self) -> None:
-        while True:
-            raised, cleared = self.health.update(self.core.status(), self.core.devices(), self.core.now())
-            for spec in raised:
-                await self._raise_spec(spec)
-            for key in cleared:
-                await self._resolve_key(key)
-            await self.core.sleep(self.cfg.watch_interval)
-
-    async def _resolve_key(self, dedupe_key: str) -> None:
-        """The condition behind ``dedupe_key`` is gone: resolve its alert, by the robot."""
-        ids = await self.core.store.call(
-            lambda c: [r[0] for r in c.execute(
-                "SELECT id FROM alerts WHERE dedupe_key = ? AND state != 'resolved'", (dedupe_key,)
-            )]
-        )
-        for alert_id in ids:
-            await self.resolve(alert_id, "robot: condition cleared")

@@ -58,20 +58,22 @@ async def get_alert(alert_id: AlertId, alerts: Alerts, _: Reader) -> dict[str, A
         raise _not_found(err) from err
 
 
-@router.post("/{alert_id}/ack", summary="Acknowledge an open alert: its escalation stops")
-async def acknowledge(alert_id: AlertId, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+async def _act(alerts: Any, alert_id: int, action: str, role: Role, body: ActionBody | None) -> dict[str, Any]:
+    who = body.by if body is not None and body.by else role.value
     try:
-        return await alerts.acknowledge(alert_id, (body.by if body and body.by else role.value))
+        return await (alerts.acknowledge if action == "ack" else alerts.resolve)(alert_id, who)
     except AlertNotFound as err:
         raise _not_found(err) from err
+
+
+@router.post("/{alert_id}/ack", summary="Acknowledge an open alert: its escalation stops")
+async def acknowledge(alert_id: AlertId, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
+    return await _act(alerts, alert_id, "ack", role, body)
 
 
 @router.post("/{alert_id}/resolve", summary="Resolve an alert")
 async def resolve(alert_id: AlertId, alerts: Alerts, role: Operator, body: ActionBody | None = None) -> dict[str, Any]:
-    try:
-        return await alerts.resolve(alert_id, (body.by if body and body.by else role.value))
-    except AlertNotFound as err:
-        raise _not_found(err) from err
+    return await _act(alerts, alert_id, "resolve", role, body)
 
 
 @webhooks_router.get("/deliveries", summary="Webhook deliveries, newest first")
