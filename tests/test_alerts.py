@@ -30,6 +30,7 @@ def test_raise_list_acknowledge_resolve_with_who_and_when(tmp_path):
         again = await alerts.raise_alert("fall", "critical", "again", dedupe_key="k")
         same = await alerts.raise_alert("fall", "critical", "same event", dedupe_key="k")
         assert same["id"] == again["id"] and same["message"] == "again"
+        assert (await alerts.get(str(again["id"])))["id"] == again["id"]  # the id's text is taken too
         listed = (await h.get("/api/v1/alerts?state=open", role="tablet")).json()
         assert [x["id"] for x in listed] == [again["id"], a["id"]]
         assert (await h.get("/api/v1/alerts?kind=fall&since=2026-12-16T06:00:00Z")).json()[0]["kind"] == "fall"

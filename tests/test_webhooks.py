@@ -129,3 +129,28 @@ def test_410_gone_disables_the_endpoint_until_an_operator_enables_it(tmp_path):
     assert enabled["enabled"] is True
     assert final == ["delivered", "skipped", "failed"]
     assert [r["status"] for r in receiver.requests] == [410, 200]
+
+
+def test_a_delivery_waiting_for_its_retry_resumes_after_a_restart_with_the_same_message(tmp_path):
+    receiver = WebhookReceiver([500, 200])
+    extra = '[alerts]\nladder = [{after = 0, targets = ["hook"]}]\n' + webhook_target(
+        "hook", receiver.url, backoff_initial=60.0, jitter=0.0
+    )
+    cfg = load_config(light_config(tmp_path, extra))
+
+    async def before(h):
+        await h.robot.components["alerts"].raise_alert("fall", "critical", "before the restart")
+        await h.sleep(10.0)  # the first attempt failed; the retry is due at 60 s
+        return (await h.get("/api/v1/webhooks/deliveries")).json()[0]
+
+    async def after(h):
+        await h.sleep(2.0)
+        return (await h.get("/api/v1/webhooks/deliveries")).json()
+
+    with receiver.running():
+        waiting = run_app(cfg, before, epoch=EPOCH)
+        resumed = run_app(cfg, after, epoch=EPOCH + 100.0)  # down past the retry's due time
+    assert waiting["state"] == "pending" and waiting["attempts"] == 1 and _t(waiting["next_attempt_at"]) == EPOCH + 60.0
+    assert len(resumed) == 1 and resumed[0]["state"] == "delivered" and resumed[0]["attempts"] == 2
+    assert [r["status"] for r in receiver.requests] == [500, 200]
+    assert receiver.requests[0]["id"] == receiver.requests[1]["id"] and all(r["verified"] for r in receiver.requests)

@@ -48,6 +48,14 @@ def _espa(name: str, cfg: Any, core: Any) -> Sender:
 FACTORIES: dict[str, SenderFactory] = {"webhook": _webhook, "apprise": _apprise, "espa444": _espa}
 
 
+def _alert_id(value: int | str) -> int:
+    """An alert id as stored (an int; its decimal text is taken too); AlertNotFound for anything else."""
+    try:
+        return int(value)
+    except (TypeError, ValueError) as err:
+        raise AlertNotFound(f"no alert with id {value!r}") from err
+
+
 def _member(enum: Any, value: Any, field: str) -> Any:
     try:
         return enum(value)
@@ -155,15 +163,16 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             self._wake.set()
         return alert
 
-    async def acknowledge(self, alert_id: int, by: str) -> dict[str, Any]:
+    async def acknowledge(self, alert_id: int | str, by: str) -> dict[str, Any]:
         """Acknowledge an open alert (its ladder stops); TransitionError (409) if it is not open."""
         return await self._transition(alert_id, "ack", by)
 
-    async def resolve(self, alert_id: int, by: str) -> dict[str, Any]:
+    async def resolve(self, alert_id: int | str, by: str) -> dict[str, Any]:
         """Resolve an alert (its ladder stops); TransitionError (409) if it is resolved already."""
         return await self._transition(alert_id, "resolve", by)
 
-    async def _transition(self, alert_id: int, action: str, by: str) -> dict[str, Any]:
+    async def _transition(self, alert_id: int | str, action: str, by: str) -> dict[str, Any]:
+        alert_id = _alert_id(alert_id)
         async with self._lock:
             alert = await self.core.store.call(store.get_alert, alert_id)
             if alert is None:
@@ -176,8 +185,9 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
         return alert
 
     # ---- queries ---------------------------------------------------------------------------------
-    async def get(self, alert_id: int) -> dict[str, Any]:
+    async def get(self, alert_id: int | str) -> dict[str, Any]:
         """An alert with its ladder steps, their deliveries and when the next step falls due."""
+        alert_id = _alert_id(alert_id)
 
         def read(conn: Any) -> dict[str, Any] | None:
             alert = store.get_alert(conn, alert_id)
