@@ -7,6 +7,7 @@ import json
 import logging
 import uuid
 from typing import Any, ClassVar
+from zoneinfo import ZoneInfo
 
 from ...auth import Role
 from ...component import Component, Core
@@ -125,6 +126,18 @@ class Reminders(Component):
         self._install(rid, body, now, now, at)
         await self.step()
         return self.get(rid)
+
+    async def import_ics(self, data: bytes, resident_id: str, kind: str, days: float, lead: float) -> list[dict[str, Any]]:
+        """Every event of an .ics calendar as a reminder; all or nothing (422 naming 'calendar' or the field)."""
+        from .ics import parse_calendar
+
+        resident = self.residents.find(resident_id)
+        if resident is None:
+            raise InvalidRequest("resident", f"no resident {resident_id!r}")
+        bodies = parse_calendar(data, resident_id, kind, ZoneInfo(resident["timezone"]), self.core.utc_now(), days, lead)
+        for body in bodies:
+            self._validate(body)
+        return [await self.create(body) for body in bodies]
 
     async def replace(self, rid: str, body: ReminderBody) -> dict[str, Any]:
         old = self.get(rid)

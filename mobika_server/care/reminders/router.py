@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, HTTPException, Query
+from fastapi import APIRouter, HTTPException, Query, Request
 
 from ...api.deps import Driver, Operator, Viewer, component
 from ...errors import InvalidRequest
@@ -74,6 +74,24 @@ async def answer_occurrence(
         raise InvalidRequest("seconds", "only a snooze takes seconds")
     seconds = None if body is None else body.seconds
     return await _call(reminders.answer(oid, action, role.value, seconds))
+
+
+@router.post("/import", status_code=201)
+async def import_calendar(
+    request: Request,
+    reminders: RemindersDep,
+    _: Operator,
+    resident: Annotated[str, Query(description="the resident the calendar belongs to")],
+    kind: Literal["appointment", "medication", "drink", "custom"] = "appointment",
+    days: Annotated[float, Query(gt=0, le=366, description="[days] how far ahead recurrences are expanded")] = 90.0,
+    lead: Annotated[float, Query(ge=0, le=86400, description="[s] remind this long before the event")] = 900.0,
+) -> dict[str, Any]:
+    """Body: an .ics file (text/calendar), at most 1 MB; every event becomes a reminder for ``resident``."""
+    data = await request.body()
+    if len(data) > 1 << 20:
+        raise InvalidRequest("calendar", f"{len(data)} bytes: 1 MB at most")
+    created = await reminders.import_ics(data, resident, kind, days, lead)
+    return {"created": len(created), "reminders": created}
 
 
 @router.get("/{rid}")
