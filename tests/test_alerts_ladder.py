@@ -56,9 +56,13 @@ def test_steps_at_their_delays_then_the_last_repeats_until_acknowledged(tmp_path
     assert [s["targets"] for s in steps[1:]] == [["dashboard", "hook"]] * 4
     assert final["state"] == "acknowledged" and final["acknowledged_by"] == "night nurse"
     assert final["next_step_at"] is None
-    assert sorted({d["state"] for d in final["deliveries"]}) == ["delivered"] and len(final["deliveries"]) == 9
-    assert len(receiver.requests) == 4 and all(r["verified"] for r in receiver.requests)
-    assert len({r["id"] for r in receiver.requests}) == 4  # each step is its own message
+    assert sorted({d["state"] for d in final["deliveries"]}) == ["delivered"] and len(final["deliveries"]) == 10
+    assert len(receiver.requests) == 5 and all(r["verified"] for r in receiver.requests)
+    assert len({r["id"] for r in receiver.requests}) == 5  # each step (and the acknowledgement) is its own message
+    types = [r["body"]["type"] for r in receiver.requests]
+    assert types == ["alert.escalated"] * 4 + ["alert.acknowledged"]
+    ack = receiver.requests[-1]["body"]["data"]["alert"]
+    assert ack["state"] == "acknowledged" and ack["acknowledged_by"] == "night nurse"
     assert events == ["raised"] + ["escalated"] * 5 + ["acknowledged"]
 
 

@@ -178,10 +178,14 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             if alert is None:
                 raise AlertNotFound(f"no alert with id {alert_id}")
             state = next_state(State(alert["state"]), action)
-            alert = await self.core.store.call(store.set_state, alert_id, state.value, self.core.epoch_now(), by)
+            now = self.core.epoch_now()
+            alert = await self.core.store.call(store.set_state, alert_id, state.value, now, by)
             self._open.pop(alert_id, None)
+            notices = [] if self._closing else await self.core.store.call(store.insert_notices, alert_id, state.value, now)
         self.core.publish(TOPIC, {"event": state.value, "alert": alert})
         self._wake.set()
+        for delivery_id in notices:  # the webhook receivers the ladder reached learn it too
+            self._launch(await self.core.store.call(store.get_delivery, delivery_id))
         return alert
 
     # ---- queries ---------------------------------------------------------------------------------

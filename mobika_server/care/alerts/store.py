@@ -56,13 +56,17 @@ MIGRATIONS = (
         disabled_at REAL, reason TEXT
     );
     """,
+    # what a delivery tells: a ladder step ('escalated'), or that the alert was acknowledged or resolved
+    "ALTER TABLE alert_deliveries ADD COLUMN event TEXT NOT NULL DEFAULT 'escalated';",
 )
 
 ALERT_COLUMNS = (
     "id, kind, severity, message, resident_id, place, source, dedupe_key, state, created, "
     "acknowledged_at, acknowledged_by, resolved_at, resolved_by"
 )
-DELIVERY_COLUMNS = "id, alert_id, step_id, target, type, state, attempts, created, updated, next_attempt, msg_id, payload, detail"
+DELIVERY_COLUMNS = (
+    "id, alert_id, step_id, target, type, state, attempts, created, updated, next_attempt, msg_id, payload, detail, event"
+)
 
 
 def iso(t: float | None) -> str | None:
@@ -165,6 +169,21 @@ def insert_step(
     return step_id, ids
 
 
+def insert_notices(conn: sqlite3.Connection, alert_id: int, event: str, at: float) -> list[int]:
+    """A delivery of ``event`` to every webhook target the alert's ladder reached; their ids."""
+    targets = [r[0] for r in conn.execute(
+        "SELECT DISTINCT target FROM alert_deliveries WHERE alert_id = ? AND type = 'webhook' AND event = 'escalated' "
+        "ORDER BY target", (alert_id,),
+    )]
+    return [
+        conn.execute(
+            "INSERT INTO alert_deliveries(alert_id, target, type, event, created, updated) VALUES (?, ?, 'webhook', ?, ?, ?)",
+            (alert_id, target, event, at, at),
+        ).lastrowid
+        for target in targets
+    ]
+
+
 def steps_of(conn: sqlite3.Connection, alert_id: int) -> list[dict[str, Any]]:
     rows = conn.execute(
         "SELECT id, n, step, repeat, due, sent, targets FROM alert_steps WHERE alert_id = ? ORDER BY n", (alert_id,)
@@ -183,9 +202,9 @@ def delivery_row(conn: sqlite3.Connection, delivery_id: int) -> dict[str, Any] |
 
 
 def delivery_view(row: tuple[Any, ...]) -> dict[str, Any]:
-    (did, aid, sid, target, kind, state, attempts, created, updated, next_attempt, msg_id, payload, detail) = row
+    (did, aid, sid, target, kind, state, attempts, created, updated, next_attempt, msg_id, payload, detail, event) = row
     return {
-        "id": did, "alert_id": aid, "step_id": sid, "target": target, "type": kind, "state": state,
+        "id": did, "alert_id": aid, "step_id": sid, "target": target, "type": kind, "event": event, "state": state,
         "attempts": attempts, "created_at": iso(created), "updated_at": iso(updated),
         "next_attempt_at": iso(next_attempt), "msg_id": msg_id, "payload": payload, "detail": detail,
     }
