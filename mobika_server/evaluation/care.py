@@ -13,7 +13,7 @@ from zoneinfo import ZoneInfo
 
 import numpy as np
 
-from ..care.reminders.model import LATE_WINDOW, ReminderBody
+from ..care.reminders.model import ReminderBody
 from ..care.reminders.schedule import parse_schedule
 from ..care.residents.model import ResidentCreate
 from ..config import PACKAGE_ROOT, load_config

@@ -20,8 +20,18 @@ from .model import ANSWER_STATE, ANSWERABLE, OPEN, NotFound, ReminderBody, State
 from .router import router
 from .schedule import Recurrence, parse_schedule
 from .scheduler import ReminderScheduler
-from .store import MIGRATIONS, Occurrence, get_occurrence, histories, insert_occurrences, iso, load_open, load_reminders
-from .store import query_occurrences, save_state
+from .store import (
+    MIGRATIONS,
+    Occurrence,
+    get_occurrence,
+    histories,
+    insert_occurrences,
+    iso,
+    load_open,
+    load_reminders,
+    query_occurrences,
+    save_state,
+)
 
 log = logging.getLogger(__name__)
 TASK_TYPE = "reminder"
