@@ -113,3 +113,66 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
     assert [e["state"] for e in esc["history"]].count("shown") == 2  # asked, asked again, then escalated
     alert = next(a for a in r["alerts"] if str(a["id"]) == esc["alert_id"])
     assert alert["kind"] == "reminder_unconfirmed" and alert["resident_id"] == "anna"
+
+
+def test_a_resident_not_found_is_searched_for_at_their_places_then_escalated(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        ghost = {**ANNA, "id": "greta", "name": "Greta", "person_id": "resident_greta"}  # not in the building
+        await h.post("/api/v1/residents", ghost)
+        await h.post("/api/v1/reminders", reminder(
+            resident_id="greta", kind="custom", title="Post", schedule={"start": "2026-10-25T07:00"}, late_window=0,
+            escalate_after=900,
+        ))
+        occ = (await h.get("/api/v1/reminders/occurrences")).json()[0]
+        done = await wait_state(h, occ["id"], {"escalated"}, 900)
+        await h.sleep(1.0)
+        task = next(t for t in (await h.get("/api/v1/tasks")).json()["tasks"] if t["type"] == "reminder")
+        alerts = (await h.get("/api/v1/alerts")).json()
+        return {"occ": (await h.get(f"/api/v1/reminders/occurrences/{occ['id']}")).json(), "task": task,
+                "alerts": alerts, "done": done}
+
+    r = run_app(cfg, scenario, epoch=EPOCH)
+    assert r["occ"]["state"] == "escalated", r["occ"]
+    assert r["task"]["state"] == "failed" and r["task"]["reason"] == "resident not found"
+    assert r["task"]["progress"]["searched"] == ["room_1", "lounge"]
+    alert = next(a for a in r["alerts"] if str(a["id"]) == r["occ"]["alert_id"])
+    assert alert["kind"] == "resident_not_found" and alert["place"] == {"location": "room_1"}
+
+
+def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        await h.sleep(100.0)  # 07:00:00 Berlin is now 20 s away
+        far = {"type": "navigate", "goal": {"x": 13.5, "y": 5.3, "theta": 0.0}}  # 12 m down the corridor
+        busy = (await h.post("/api/v1/tasks", far)).json()
+        await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
+        await h.sleep(22.0)
+        tasks = (await h.get("/api/v1/tasks")).json()["tasks"]
+        queued = next(t for t in tasks if t["type"] == "reminder")
+        await h.sleep(60.0)
+        occ = (await h.get("/api/v1/reminders/occurrences")).json()[0]
+        for _ in range(60):
+            t = (await h.get(f"/api/v1/tasks/{queued['id']}")).json()
+            if t["state"] == "running":
+                break
+            await h.sleep(1.0)
+        urgent = (await h.post("/api/v1/tasks", {"type": "navigate", "location": "lounge", "priority": 90})).json()
+        await h.sleep(1.0)
+        preempted = (await h.get(f"/api/v1/tasks/{queued['id']}")).json()
+        shown = await wait_state(h, occ["id"], {"shown"}, 400)
+        return {"busy": busy, "queued": queued, "preempted": preempted, "urgent": urgent, "shown": shown}
+
+    r = run_app(cfg, scenario, epoch=EPOCH)
+    assert r["busy"]["priority"] == 50
+    assert r["queued"]["state"] == "queued" and r["queued"]["priority"] == 40
+    assert r["preempted"]["state"] == "canceled" and r["preempted"]["reason"] == "preempted"
+    hist = r["shown"]["history"]
+    assert r["shown"]["state"] == "shown", r["shown"]
+    assert any("preempted" in e["detail"] for e in hist)
+    assert [e["state"] for e in hist].count("shown") == 1

@@ -72,6 +72,9 @@ class Reminders(Component):
             self._install(rid, ReminderBody.model_validate(body, strict=False), created, updated, cursor)
         now = self.core.epoch_now()
         for occ in await self.core.store.call(load_open):
+            reminder = self._reminders.get(occ.reminder_id)
+            if reminder is None or (occ.state is State.SHOWN and not reminder["needs_confirmation"]):
+                continue  # shown without a confirmation to wait for is where it ended
             self._open[occ.id] = occ
             if occ.state is State.DELIVERING:  # its task ended with the old process: decide again, now
                 occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
