@@ -88,3 +88,18 @@ def test_an_open_alerts_ladder_resumes_after_a_restart_without_sending_a_step_tw
     assert round(_t(resumed["steps"][-1]["sent_at"]) - EPOCH) == 200 and round(_t(resumed["steps"][-1]["due_at"]) - EPOCH) == 150
     assert [round(_t(s["sent_at"]) - EPOCH) for s in later["steps"]] == [0, 30, 200, 210]
     assert len(receiver.requests) == 3  # steps 1, 3 (late) and 4: none twice
+
+
+def test_a_bad_ladder_is_refused_naming_the_key(tmp_path):
+    from mobika_server.errors import ConfigError
+
+    for text, says in (
+        ('ladder = [{after = 60, targets = ["dashboard"]}, {after = 30, targets = ["dashboard"]}]', "strictly increase"),
+        ('ladder = [{after = 90000, targets = ["dashboard"]}]', "alerts.ladder.0.after"),
+        ('ladder = [{after = 0, targets = []}]', "alerts.ladder.0.targets"),
+        ("repeat_interval = 5.0", "alerts.repeat_interval"),
+        ('ladder = [{after = 0, targets = ["dashboard"], delay = 3}]', "alerts.ladder.0.delay: unknown option"),
+    ):
+        with pytest.raises(ConfigError, match="alerts") as err:
+            load_config(light_config(tmp_path, f"[alerts]\n{text}\n"))
+        assert says in str(err.value), str(err.value)
