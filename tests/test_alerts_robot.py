@@ -42,6 +42,18 @@ def test_health_watch_raises_after_its_delay_and_resolves_with_hysteresis():
     assert [s.dedupe_key for s in raised] == ["device_fault:axis"]
 
 
+def test_a_condition_open_from_before_a_restart_resolves_once_it_is_gone():
+    w = HealthWatch(fault_after=5.0, clear_after=10.0, critical=0.10, clear=0.15)
+    assert w.watches("battery_critical") and w.watches("device_fault:lidar") and not w.watches("reminder:7")
+    w.seed("device_fault:lidar")
+    w.seed("battery_critical")
+    ok = {"lidar": {"status": "ok", "error": None}}
+    assert w.update(_status(0.12), ok, 0.0) == ([], [])  # battery still below 15 %: not raised again
+    assert w.update(_status(0.12), ok, 10.0) == ([], ["device_fault:lidar"])
+    assert w.update(_status(0.5), ok, 11.0) == ([], [])
+    assert w.update(_status(0.5), ok, 21.0) == ([], ["battery_critical"])
+
+
 def test_events_that_raise_alerts():
     stuck = from_event({"kind": "robot_stuck", "detail": "recoveries exhausted", "pose": {"x": 1.5, "y": -2.0}, "task": {"id": "t1"}})
     assert (stuck.kind, stuck.place, stuck.dedupe_key) == ("robot_stuck", {"x": 1.5, "y": -2.0}, "robot_stuck")

@@ -110,6 +110,9 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
     async def start(self) -> None:
         for alert, sent in await self.core.store.call(store.open_alerts):
             self._open[alert["id"]] = [alert["created"], sent]
+        for alert in await self.core.store.call(store.list_alerts, ["open", "acknowledged"], [], None, 10_000):
+            if alert["source"] == "robot" and self.health.watches(alert["dedupe_key"]):
+                self.health.seed(alert["dedupe_key"])
         for sender in self.senders.values():
             await sender.start()
         for delivery in await self.core.store.call(lambda c: store.deliveries(c, state="pending", limit=10_000)):

@@ -101,6 +101,17 @@ class HealthWatch:
             self._watch[key] = Debounce(raise_after, self.clear_after)
         return self._watch[key]
 
+    @staticmethod
+    def watches(dedupe_key: str | None) -> bool:
+        """Whether an alert with this key is one of this watch's conditions."""
+        return dedupe_key is not None and (dedupe_key == "battery_critical" or dedupe_key.startswith("device_fault:"))
+
+    def seed(self, dedupe_key: str) -> None:
+        """Take the condition of an alert still open from before a restart as present, so that it resolves once
+        the condition has been gone ``clear_after`` seconds (and is not raised again meanwhile)."""
+        after = self.fault_after if dedupe_key.startswith("device_fault:") else 0.0
+        self._debounce(dedupe_key, after).present = True
+
     def update(
         self, status: dict[str, Any], devices: dict[str, dict[str, Any]], t: float
     ) -> tuple[list[Spec], list[str]]:
