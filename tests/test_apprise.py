@@ -63,11 +63,8 @@ def test_an_unreachable_mail_server_is_retried_then_the_delivery_fails_with_the_
     assert last["state"] == "failed" and last["attempts"] == 2 and last["detail"]
 
 
-def test_a_url_apprise_does_not_accept_is_refused_at_start(tmp_path):
-    cfg = load_config(light_config(tmp_path, _target("nosuchservice://x")))
-
-    async def scenario(h):
-        return None
-
-    with pytest.raises(ConfigError, match=r"alerts.targets.mail.urls\[0\]: apprise does not accept this nosuchservice://"):
-        run_app(cfg, scenario)
+def test_a_url_apprise_does_not_accept_is_refused_when_the_config_loads(tmp_path):
+    with pytest.raises(ConfigError, match=r"alerts.targets.mail.apprise.urls: .*urls\[0\]: apprise does not accept this nosuchservice://"):
+        load_config(light_config(tmp_path, _target("nosuchservice://x")))
+    with pytest.raises(ConfigError, match=r"urls\[0\] is not a URL"):
+        load_config(light_config(tmp_path, _target("staff@example.org")))

@@ -18,8 +18,14 @@ class AppriseTarget(Section):
 
     @field_validator("urls")
     @classmethod
-    def _schemes(cls, urls: list[str]) -> list[str]:
+    def _accepted(cls, urls: list[str]) -> list[str]:
+        """Every URL must be one apprise can send to (checked when the config loads, not at the first alert)."""
+        import apprise  # only configs with an apprise target pay for the import
+
         for i, url in enumerate(urls):
-            if "://" not in url:
-                raise ValueError(f"urls[{i}]: {url[:40]!r} is not a URL (scheme://...)")
+            scheme = url.split("://", 1)[0] if "://" in url else None
+            if scheme is None:
+                raise ValueError(f"urls[{i}] is not a URL (scheme://...)")
+            if not apprise.Apprise().add(url):
+                raise ValueError(f"urls[{i}]: apprise does not accept this {scheme}:// URL")
         return urls
