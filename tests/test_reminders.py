@@ -174,5 +174,30 @@ def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_p
     assert r["preempted"]["state"] == "canceled" and r["preempted"]["reason"] == "preempted"
     hist = r["shown"]["history"]
     assert r["shown"]["state"] == "shown", r["shown"]
-    assert any("preempted" in e["detail"] for e in hist)
-    assert [e["state"] for e in hist].count("shown") == 1
+    preempted_at = next(i for i, e in enumerate(hist) if "preempted" in e["detail"])
+    assert [e["state"] for e in hist[preempted_at:]] == ["delivering", "shown"]  # asked (again) after the urgent task
+
+
+def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def before(h: Harness) -> dict:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
+        occ = (await h.get("/api/v1/reminders/occurrences")).json()[0]
+        return await wait_state(h, occ["id"], {"delivering"}, 200)
+
+    cut = run_app(cfg, before, epoch=EPOCH)
+    assert cut["state"] == "delivering", cut
+
+    async def after(h: Harness) -> dict:
+        await wait_state(h, cut["id"], {"shown"}, 300)
+        await h.post(f"/api/v1/reminders/occurrences/{cut['id']}/confirm", role="tablet")
+        return (await h.get(f"/api/v1/reminders/occurrences/{cut['id']}")).json()
+
+    done = run_app(cfg, after, epoch=EPOCH + 600)  # back ten minutes later, within the 30 min window
+    states = [e["state"] for e in done["history"]]
+    assert states == ["scheduled", "delivering", "scheduled", "delivering", "shown", "confirmed"], done["history"]
+    assert done["history"][2]["detail"] == "delivery interrupted by a restart"
+    assert "min after due" in done["history"][3]["detail"]
