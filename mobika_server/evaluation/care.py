@@ -276,8 +276,9 @@ def _report(sc: Scenario, life: SimResidents, before: dict, occs: list, diag: di
         rows.append({"title": key[0], "due": datetime.fromtimestamp(key[1], ZONE).strftime("%H:%M"), "truth": want,
                      "state": None if o is None else o["state"], "resident": None if o is None else o["resident_id"]})
     in_day = [o for o in occs if _ts(o["due"]) <= t_end - 1800 and _ts(o["due"]) >= epoch(sc.start) - 1]
-    lost = [k for k in expect if k not in seen]
-    lost += [k for k, o in seen.items() if k in expect and o["state"] in ("scheduled", "delivering")]
+    resumed = epoch(sc.restart) + sc.downtime
+    lost = [k for k in expect if k[1] < resumed and k not in seen]  # due before the new robot: stored, and decided
+    lost += [k for k, o in seen.items() if k in expect and k[1] < resumed and o["state"] in ("scheduled", "delivering")]
     before_ids = [i for i, o in before.items() if _ts(o["due"]) < epoch(sc.restart)]
     after = {o["id"]: o for o in occs}
     lost += [i for i in before_ids if i not in after]
@@ -299,6 +300,7 @@ def _report(sc: Scenario, life: SimResidents, before: dict, occs: list, diag: di
         "missed": count("missed", got_states), "missed_truth": count("missed", truth_states),
         "escalated": count("escalated", got_states), "escalated_truth": count("escalated", truth_states),
         "mismatches": sum(1 for r in rows if r["state"] != r["truth"]),
+        "open_at_end": sum(1 for r in rows if r["state"] in ("scheduled", "delivering", "shown", "snoozed")),
         "delay_p50_s": delays[0], "delay_p95_s": delays[1], "delay_max_s": delays[2], "delay_n": delays[3],
         "lost_across_restart": len(lost), "shown_in_both_sessions": shown_twice,
         "wall_seconds": round(wall, 1),
@@ -316,10 +318,13 @@ def _sessions_shown(o: dict, restart: float) -> int:
 
 
 def _free_delays(occs: list[dict]) -> tuple[float | None, float | None, float | None, int]:
-    """Due → first shown [s], for deliveries that started at their due time (the robot was free)."""
+    """Due → first shown [s], for deliveries that started at their due time (the robot was free) and found the
+    resident at the first attempt (a resident out of the building is waited for, not counted here)."""
     out = []
     for o in occs:
         hist = o["history"]
+        if any("not found" in h["detail"] for h in hist):
+            continue
         first = next((h for h in hist if h["state"] == "delivering"), None)
         shown = next((h for h in hist if h["state"] == "shown"), None)
         if first is None or shown is None or _ts(first["at"]) - _ts(o["due"]) > 2.0:
@@ -345,6 +350,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("occurrences not where the truth says", str(s["mismatches"]), "0"),
         ("due -> shown, robot free: p50 / p95 / max", delay, f"n = {s['delay_n']}"),
         ("occurrences lost across the restart", str(s["lost_across_restart"]), "0"),
+        ("still open when the day ends", str(s["open_at_end"]), ""),
         ("shown in both sessions (delivered twice)", str(s["shown_in_both_sessions"]), "0"),
         ("wall-clock time of the evaluation", f"{s['wall_seconds']} s", ""),
     ]
