@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from .care.alerts.component import AlertsComponent
+from .care.reminders.component import Reminders
+from .care.residents.component import Residents
 from .component import Component
 from .slam.service import MappingComponent
 
-COMPONENTS: tuple[type[Component], ...] = (MappingComponent,)
+COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, MappingComponent)

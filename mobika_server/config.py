@@ -24,6 +24,9 @@ from .sim.detector import SimDetectorConfig
 from .planning.controller import ControllerConfig
 from .planning.global_planner import PlannerConfig
 from .messages import MountPose
+from .care.alerts.config import AlertsConfig
+from .care.residents.config import ResidentsConfig
+from .care.reminders.config import RemindersConfig
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = PACKAGE_ROOT / "config" / "sim.toml"
@@ -256,6 +259,9 @@ class Config(Section):
     grbl: GrblConfig = GrblConfig()
     store: StoreConfig = StoreConfig()
     websocket: WebSocketConfig = WebSocketConfig()
+    alerts: AlertsConfig = AlertsConfig()
+    residents: ResidentsConfig = ResidentsConfig()
+    reminders: RemindersConfig = RemindersConfig()
     mapping: MappingConfig | None = MappingConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")
