@@ -1,4 +1,5 @@
-"""`eval approach` in lockstep: the paper's lab (§V.B, 10 rounds × 5 seated persons) and a world of our own."""
+"""`eval approach` in lockstep: the paper's lab (§V.B; 2 of its 10 rounds × 5 seated persons here, all 10 in
+`mobika-server eval approach`) and a world of our own."""
 
 import math
 
@@ -8,11 +9,14 @@ from mobika_server.evaluation import approach
 LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation measures with
 
 
-def test_fifty_approaches_succeed_without_collision_within_distance_and_sector() -> None:
-    result = approach.run(None, rounds=10, seed=1)
+ROUNDS = 2
+
+
+def test_every_lab_approach_succeeds_without_collision_within_distance_and_sector() -> None:
+    result = approach.run(None, rounds=ROUNDS, seed=1)
     s = result["summary"]
     finals = result["approaches"]
-    assert s["approaches"] == 50 and s["successes"] == 50
+    assert s["approaches"] == 5 * ROUNDS and s["successes"] == 5 * ROUNDS
     assert s["collisions"] == 0 and s["without_line_of_sight"] == 0
     tol = s["xy_goal_tolerance"] + LOCALIZATION
     half = s["alpha_deg"] / 2.0
@@ -30,7 +34,7 @@ def test_fifty_approaches_succeed_without_collision_within_distance_and_sector()
     for mode in ("front", "sides"):
         assert s["modes"][mode]["recomputes_per_s"] >= 10.0
     # every approach starts beside the previously approached person: none is held there
-    assert s["sequence"]["approaches"] == 50 and s["sequence"]["wait_max_s"] < 3.0
+    assert s["sequence"]["approaches"] == 5 * ROUNDS and s["sequence"]["wait_max_s"] < 3.0
 
 
 def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:

@@ -52,12 +52,16 @@ class ErrorSampler:
 
 
 class EvalRobot:
-    """A lockstep robot for one scenario, with its own scratch directory."""
+    """A lockstep robot for one scenario, with its own scratch directory.
+
+    Motion evaluations run the core alone, without the care components: their store calls run in worker threads,
+    whose finishing times would interleave with the lockstep and make a seeded run differ from the next.
+    """
 
     def __init__(self, world: Path | None, seed: int, overrides: str = "", server: str = "") -> None:
         self._tmp = tempfile.TemporaryDirectory(prefix="mobika-eval-")
         self.cfg = eval_config(world, seed, Path(self._tmp.name), overrides, server)
-        self.run = LockstepRunner(self.cfg).start()
+        self.run = LockstepRunner(self.cfg, components=()).start()
         self.robot = self.run.robot
         self.sim = self.run.sim
         self.run.advance(1.0)
