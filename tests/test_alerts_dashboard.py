@@ -59,7 +59,7 @@ def test_open_alert_is_shown_beeps_and_is_acknowledged_then_resolved(browser, se
         assert item.locator("strong").text_content() == "Battery critical"
         assert "battery critical: 30 %" in item.locator(".alert-message").text_content()
         assert page.text_content("#alerts-count") == "1"
-        page.wait_for_function("Number(document.getElementById('alerts-card').dataset.beeps) >= 1", timeout=25_000)
+        page.wait_for_function("() => Number(document.getElementById('alerts-card').dataset.beeps) >= 1", timeout=25_000)
         assert page.evaluate("document.querySelector('#alert-list li') && true")
         SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
         page.locator("#alerts-card").screenshot(path=str(SCREENSHOT))

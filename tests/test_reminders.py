@@ -162,7 +162,8 @@ def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_p
             if t["state"] == "running":
                 break
             await h.sleep(1.0)
-        urgent = (await h.post("/api/v1/tasks", {"type": "navigate", "location": "lounge", "priority": 90})).json()
+        urgent_goal = {"x": 4.0, "y": 5.3, "theta": 0.0}  # free corridor (the lounge location lies too near a wall)
+        urgent = (await h.post("/api/v1/tasks", {"type": "navigate", "goal": urgent_goal, "priority": 90})).json()
         await h.sleep(1.0)
         preempted = (await h.get(f"/api/v1/tasks/{queued['id']}")).json()
         shown = await wait_state(h, occ["id"], {"shown"}, 400)

@@ -102,7 +102,7 @@ class RequestGuard:
 
 def _is_json(content_type: bytes | None) -> bool:
     if content_type is None:
-        return True  # FastAPI parses a body without a content type as JSON
+        return False  # FastAPI takes a body without a content type as bytes (strict content type), never as JSON
     main = content_type.split(b";")[0].strip().lower()
     return main == b"application/json" or main.endswith(b"+json")
 
