@@ -583,12 +583,12 @@ def test_approach_cost_field_is_drawn_and_follows_the_term(page, server: str) ->
     assert "with a view of the person" in page.text_content("#approach-info")
     assert set(plan["cells"]["c_vis"]) <= {0, 1} and plan["visible"] == plan["cells"]["c_vis"].count(0)
 
-    # It refreshes about twice a second, one request at a time ...
+    # It refreshes about twice a second, one request at a time: two more requests start and are answered (a
+    # request already in flight when counting starts does not count) ...
     n = len(plans)
-    with page.expect_response(is_plan, timeout=3000):
-        pass
-    with page.expect_response(is_plan, timeout=3000):
-        pass
+    for _ in range(3):
+        with page.expect_response(is_plan, timeout=3000):
+            pass
     assert len(plans) >= n + 2 and inflight[1] == 1, (len(plans), inflight)
     # ... and unticking hides it and stops the requests.
     page.uncheck("#show-approach")
