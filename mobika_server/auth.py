@@ -21,6 +21,7 @@ class Role(StrEnum):
     TABLET = "tablet"
     DETECTOR = "detector"
     APP = "app"
+    SENSOR = "sensor"  # stationary sensors (fall mats, bed-exit, door, wearables): may only report emergencies
 
 
 ENV_PREFIX = "MOBIKA_TOKEN_"

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from .care.alerts.component import AlertsComponent
+from .care.emergencies.component import EmergenciesComponent
 from .care.reminders.component import Reminders
 from .care.residents.component import Residents
 from .component import Component
 from .slam.service import MappingComponent
 
-COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, MappingComponent)
+COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, EmergenciesComponent, MappingComponent)

@@ -25,6 +25,7 @@ from .planning.controller import ControllerConfig
 from .planning.global_planner import PlannerConfig
 from .messages import MountPose
 from .care.alerts.config import AlertsConfig
+from .care.emergencies.config import EmergenciesConfig
 from .care.residents.config import ResidentsConfig
 from .care.reminders.config import RemindersConfig
 
@@ -262,6 +263,7 @@ class Config(Section):
     alerts: AlertsConfig = AlertsConfig()
     residents: ResidentsConfig = ResidentsConfig()
     reminders: RemindersConfig = RemindersConfig()
+    emergencies: EmergenciesConfig = EmergenciesConfig()
     mapping: MappingConfig | None = MappingConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")

@@ -19,6 +19,7 @@ TOKENS = {
     "tablet": "tablet-token-0123456789",
     "detector": "detector-token-0123456789",
     "app": "app-token-0123456789",
+    "sensor": "sensor-token-0123456789",
 }
 TOKEN_ENV = {f"MOBIKA_TOKEN_{role.upper()}": token for role, token in TOKENS.items()}
 

@@ -1,0 +1,1 @@
+"""Emergencies: falls and calls for help reported, the robot sent to the person, the dialogue, staff called."""

@@ -1,0 +1,156 @@
+"""The emergency task: find the person (tracked, else search the place and the rooms nearest it, turning on
+the spot), approach them beside the upper body, stay until staff are there, return."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ...messages import Pose2D, Twist
+from ...tasks.manager import Behaviour, Outcome
+from ...tasks.model import TaskState
+
+NOBODY_FOUND = "nobody found"
+
+
+@dataclass(frozen=True)
+class ResponsePlan:
+    """Whom to help (a detector track id, or None: a lying person near a searched place) and where to look."""
+
+    person_id: str | None
+    origin: tuple[float, float] | None  # [m] where the event was reported
+    places: list[tuple[str, Pose2D]]  # searched in turn: the place first, then the rooms nearest it
+    home: Pose2D | None  # where the robot returns afterwards
+    search_radius: float  # [m]
+    look_around_speed: float  # [rad/s]
+    reapproach: int
+
+
+class ResponseBehaviour(Behaviour):
+    """Phases: search (goto → look, place by place) → approach → stay (until released) → return.
+
+    ``tracks()`` gives the tracked persons (id, x, y, posture); as soon as the person to help is among them the
+    paper's approach starts (for a lying person the planner's lying search area: beside the upper body).
+    ``notify(event, detail)`` reports the progress (searching, arrived, nobody_found, returning).
+    """
+
+    def __init__(
+        self,
+        plan: ResponsePlan,
+        tracks: Callable[[], list[dict[str, Any]]],
+        navigate: Callable[[Pose2D], Behaviour],
+        approach: Callable[[str], Behaviour],
+        notify: Callable[[str, dict[str, Any]], None],
+    ) -> None:
+        self.plan, self.tracks, self.navigate, self.approach, self.notify = plan, tracks, navigate, approach, notify
+        self.phase = "start"
+        self.inner: Behaviour | None = None
+        self.place = -1
+        self.look_t0 = 0.0
+        self.lost = 0
+        self.target: str | None = None
+        self.released = False
+        self.searched: list[str] = []
+
+    def release(self) -> None:
+        """Staff are there (or the emergency is over): return."""
+        self.released = True
+
+    def progress(self) -> dict[str, Any]:
+        return {"phase": self.phase, "person_id": self.target, "searched": list(self.searched)}
+
+    def stop(self) -> None:
+        self._drop_inner()
+
+    def _drop_inner(self) -> None:
+        if self.inner is not None:
+            self.inner.stop()
+            self.inner = None
+
+    def _find(self) -> str | None:
+        tracks = self.tracks()
+        if self.plan.person_id is not None:
+            return self.plan.person_id if any(t["id"] == self.plan.person_id for t in tracks) else None
+        centres = [(p.x, p.y) for _, p in self.plan.places[: max(self.place + 1, 1)]]
+        if self.plan.origin is not None:
+            centres.append(self.plan.origin)
+        near = [
+            (min(math.hypot(t["x"] - cx, t["y"] - cy) for cx, cy in centres), t["id"])
+            for t in tracks if t["posture"] == "lying"
+        ]
+        near = [n for n in near if n[0] <= self.plan.search_radius]
+        return min(near)[1] if near else None
+
+    def step(self, t: float, ctx: Any) -> Twist | Outcome:
+        if self.phase == "stay":
+            if self.released:
+                return self._go_home()
+            return Twist()
+        if self.phase == "return":
+            return self._returning(t, ctx)
+        if self.released:
+            return self._go_home()
+        if self.phase != "approach":
+            found = self._find()
+            if found is not None:
+                self._drop_inner()
+                self.target = found
+                self.phase, self.inner = "approach", self.approach(found)
+        if self.phase == "start":
+            return self._next_place()
+        if self.phase == "look":
+            if (t - self.look_t0) * self.plan.look_around_speed >= 2.0 * math.pi:
+                return self._next_place()
+            return Twist(0.0, self.plan.look_around_speed)
+        out = self.inner.step(t, ctx)
+        if not isinstance(out, Outcome):
+            return out
+        self.inner = None
+        if self.phase == "approach":
+            if out.state is TaskState.SUCCEEDED:
+                self.phase = "stay"
+                self.notify("arrived", {"person_id": self.target, "detail": out.detail})
+                return Twist()
+            if out.reason == "person lost" and self.lost < self.plan.reapproach:
+                self.lost += 1
+                self.place = -1
+                self.searched.clear()
+                return self._next_place()
+            return Outcome(TaskState.FAILED, out.reason, out.detail)
+        self.phase, self.look_t0 = "look", t  # at the place, or it cannot be reached: look around from here
+        return Twist()
+
+    def _next_place(self) -> Twist | Outcome:
+        self.place += 1
+        if self.place >= len(self.plan.places):
+            self.notify("nobody_found", {"searched": list(self.searched)})
+            self.released = True
+            return self._go_home()
+        name, pose = self.plan.places[self.place]
+        self.searched.append(name)
+        self.notify("searching", {"place": name})
+        self.phase, self.inner = "goto", self.navigate(pose)
+        return Twist()
+
+    def _go_home(self) -> Twist | Outcome:
+        self._drop_inner()
+        if self.plan.home is None:
+            return self._done()
+        self.notify("returning", {})
+        self.phase, self.inner = "return", self.navigate(self.plan.home)
+        return Twist()
+
+    def _returning(self, t: float, ctx: Any) -> Twist | Outcome:
+        out = self.inner.step(t, ctx)
+        if not isinstance(out, Outcome):
+            return out
+        self.inner = None
+        self.notify("returned", {"reached": out.state is TaskState.SUCCEEDED})
+        return self._done()
+
+    def _done(self) -> Outcome:
+        if self.target is None:
+            return Outcome(TaskState.SUCCEEDED, None, NOBODY_FOUND + ": searched " + ", ".join(self.searched))
+        return Outcome(TaskState.SUCCEEDED, None, f"helped {self.target}")

@@ -1,0 +1,59 @@
+"""/api/v1/emergencies: reports (sensor, detector, tablet, operator), reads, the dialogue's answers, staff actions."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, HTTPException, Response
+
+from ...api.deps import Driver, Operator, Viewer, component, require
+from ...auth import Role
+from .model import AnswerBody, EmergencyBody
+
+router = APIRouter(prefix="/emergencies", tags=["emergencies"])
+EmergenciesDep = Annotated[Any, component("emergencies")]
+Reporter = Annotated[Role, require(Role.SENSOR, Role.DETECTOR, Role.TABLET, Role.OPERATOR)]
+
+
+async def _call(coro: Any) -> Any:
+    from .component import EmergencyNotFound
+
+    try:
+        return await coro
+    except EmergencyNotFound as err:
+        raise HTTPException(404, str(err)) from err
+
+
+@router.post("", status_code=201, summary="Report an emergency (201 new; 200 when merged into an open one)")
+async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: Reporter, response: Response) -> dict[str, Any]:
+    emergency, created = await emergencies.report(body, role)
+    if not created:
+        response.status_code = 200
+    return emergency
+
+
+@router.get("")
+async def list_emergencies(
+    emergencies: EmergenciesDep, _: Viewer, state: Literal["open", "closed"] | None = None
+) -> list[dict[str, Any]]:
+    return await emergencies.list(state)
+
+
+@router.get("/{eid}")
+async def get_emergency(eid: str, emergencies: EmergenciesDep, _: Viewer) -> dict[str, Any]:
+    return await _call(emergencies.get(eid))
+
+
+@router.post("/{eid}/answer", summary="The resident's answer on the tablet (409 when no question is open)")
+async def answer(eid: str, body: AnswerBody, emergencies: EmergenciesDep, role: Driver) -> dict[str, Any]:
+    return await _call(emergencies.answer(eid, body.answer, role.value))
+
+
+@router.post("/{eid}/on_site", summary="Staff are with the person: the robot returns")
+async def on_site(eid: str, emergencies: EmergenciesDep, role: Operator) -> dict[str, Any]:
+    return await _call(emergencies.on_site(eid, role.value))
+
+
+@router.post("/{eid}/resolve")
+async def resolve(eid: str, emergencies: EmergenciesDep, role: Operator) -> dict[str, Any]:
+    return await _call(emergencies.resolve(eid, role.value))

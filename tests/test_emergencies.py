@@ -1,0 +1,99 @@
+"""Emergencies through the API in lockstep: validation and roles, merging, the response beside a fallen person,
+the dialogue and the alerts, staff on site, the robot's return; a false alarm ends as "nobody found"."""
+
+import math
+
+from apiharness import Harness, run_app
+from conftest import write_sim_config
+
+from mobika_server.config import load_config
+from mobika_server.sim.world import SimPerson
+
+PLACES = {
+    "home": {"x": 1.0, "y": 5.3, "theta": 0.0},
+    "room_1": {"x": 2.5, "y": 7.3, "theta": 1.57},
+    "room_2": {"x": 7.5, "y": 7.3, "theta": 1.57},
+    "room_3": {"x": 12.5, "y": 7.3, "theta": 1.57},
+}
+FAST = "[emergencies]\nanswer_timeout = 5.0\nconfirm_timeout = 5.0\nsearch_adjacent = 1\n"
+OTTO = SimPerson("fallen_otto", 6.75, 8.3, math.pi / 2, "lying")  # beside bed_2, head towards the bedside box
+
+
+async def add_places(h: Harness) -> None:
+    for name, pose in PLACES.items():
+        assert (await h.put(f"/api/v1/locations/{name}", pose)).status_code == 200
+
+
+async def wait_state(h: Harness, eid: str, states: set, seconds: float) -> dict:
+    for _ in range(int(seconds * 2)):
+        e = (await h.get(f"/api/v1/emergencies/{eid}")).json()
+        if e["state"] in states:
+            return e
+        await h.sleep(0.5)
+    return e
+
+
+def test_reports_are_validated_by_field_and_role_and_two_reports_of_one_fall_merge(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        good = {"kind": "sensor", "source": "fall_mat_2", "place": {"location": "room_2"}}
+        bad = {
+            "kind": {**good, "kind": "flood"},
+            "place.location": {**good, "place": {"location": "attic"}},
+            "place": {**good, "place": {"x": 1.0}},
+            "resident_id": {**good, "resident_id": "nobody"},
+            "stamp": {**good, "stamp": 4e9},
+            "colour": {**good, "colour": "red"},
+            "source": {**good, "source": ""},
+        }
+        out = {k: await h.post("/api/v1/emergencies", body, role="sensor") for k, body in bad.items()}
+        out["nothing"] = await h.post("/api/v1/emergencies", {"kind": "fall", "source": "x"}, role="sensor")
+        out["listed_before"] = (await h.get("/api/v1/emergencies")).json()
+        out["first"] = await h.post("/api/v1/emergencies", good, role="sensor")
+        eid = out["first"].json()["id"]
+        near = {"kind": "fall", "source": "detector", "place": {"x": 7.2, "y": 8.0}}
+        out["second"] = await h.post("/api/v1/emergencies", near, role="detector")
+        far = {"kind": "help", "source": "op", "place": {"location": "room_3"}}
+        out["app_post"] = await h.post("/api/v1/emergencies", far, role="app")
+        out["sensor_get"] = await h.get("/api/v1/emergencies", role="sensor")
+        out["sensor_status"] = await h.get("/api/v1/status", role="sensor")
+        out["sensor_answer"] = await h.post(f"/api/v1/emergencies/{eid}/answer", {"answer": "yes"}, role="sensor")
+        out["app_get"] = await h.get(f"/api/v1/emergencies/{eid}", role="app")
+        out["no_question"] = await h.post(f"/api/v1/emergencies/{eid}/answer", {"answer": "yes"}, role="tablet")
+        out["bad_answer"] = await h.post(f"/api/v1/emergencies/{eid}/answer", {"answer": "maybe"}, role="tablet")
+        out["tablet_on_site"] = await h.post(f"/api/v1/emergencies/{eid}/on_site", role="tablet")
+        out["missing"] = await h.get("/api/v1/emergencies/nope")
+        out["open"] = (await h.get("/api/v1/emergencies?state=open")).json()
+        out["closed"] = (await h.get("/api/v1/emergencies?state=closed")).json()
+        out["bad_state"] = await h.get("/api/v1/emergencies?state=maybe")
+        await h.sleep(1.0)
+        out["tasks"] = (await h.get("/api/v1/tasks")).json()["tasks"]
+        return out
+
+    out = run_app(cfg, scenario)
+    for field in ("kind", "place.location", "place", "resident_id", "stamp", "colour", "source"):
+        r = out[field]
+        assert r.status_code == 422, (field, r.text)
+        assert field.split(".")[0] in r.json()["error"]["message"], (field, r.text)
+    assert out["nothing"].status_code == 422 and "place" in out["nothing"].json()["error"]["message"]
+    assert out["listed_before"] == []
+    first = out["first"].json()
+    assert out["first"].status_code == 201 and first["state"] == "dispatched" and first["dialogue"] is None
+    assert first["place"] == {"location": "room_2"} and first["kind"] == "sensor" and first["source"] == "fall_mat_2"
+    assert [e["event"] for e in first["timeline"]] == ["reported", "dispatched"]
+    second = out["second"].json()
+    assert out["second"].status_code == 200 and second["id"] == first["id"]
+    assert second["timeline"][-1]["event"] == "merged" and second["timeline"][-1]["detail"]["source"] == "detector"
+    assert out["app_post"].status_code == 403 and out["sensor_get"].status_code == 403
+    assert out["sensor_status"].status_code == 403 and out["sensor_answer"].status_code == 403
+    assert out["tablet_on_site"].status_code == 403
+    assert out["app_get"].status_code == 200 and out["app_get"].json()["id"] == first["id"]
+    assert out["no_question"].status_code == 409
+    assert out["bad_answer"].status_code == 422 and "answer" in out["bad_answer"].json()["error"]["message"]
+    assert out["missing"].status_code == 404
+    assert [e["id"] for e in out["open"]] == [first["id"]] and out["closed"] == []
+    assert out["bad_state"].status_code == 422
+    task = next(t for t in out["tasks"] if t["type"] == "emergency")
+    assert task["priority"] == 200 and task["state"] == "running" and task["emergency_id"] == first["id"]
