@@ -15,7 +15,10 @@ PLACES = {
     "room_2": {"x": 7.5, "y": 7.3, "theta": 1.57},
     "room_3": {"x": 12.5, "y": 7.3, "theta": 1.57},
 }
-FAST = "[emergencies]\nanswer_timeout = 5.0\nconfirm_timeout = 5.0\nsearch_adjacent = 1\n"
+FAST = "[emergencies]\nanswer_timeout = 5.0\nconfirm_timeout = 5.0\nsearch_adjacent = 1\nlook_around_speed = 1.2\n"
+# the rates a long scenario runs at (as eval care): lidar 2 Hz, depth 1 Hz, control 10 Hz (navigation still sound)
+RATES = ("[lidar]\nrate = 2.0\n[camera]\nrate = 1.0\n[approach_task]\nrate = 10.0\n", "physics_rate = 20.0\n"
+         "[sim.detector]\nrate = 2.0\n", "control_rate = 10.0\n")
 OTTO = SimPerson("fallen_otto", 6.75, 8.3, math.pi / 2, "lying")  # beside bed_2, head towards the bedside box
 
 
@@ -97,3 +100,79 @@ def test_reports_are_validated_by_field_and_role_and_two_reports_of_one_fall_mer
     assert out["bad_state"].status_code == 422
     task = next(t for t in out["tasks"] if t["type"] == "emergency")
     assert task["priority"] == 200 and task["state"] == "running" and task["emergency_id"] == first["id"]
+
+
+def test_the_robot_goes_to_a_fallen_person_asks_calls_staff_stays_until_on_site_and_a_false_alarm_finds_nobody(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST + RATES[0], sim_extra=RATES[1], server_extra=RATES[2]))
+
+    async def scenario(h: Harness) -> dict:
+        topic = h.robot.hub.subscribe("emergencies", 512)
+        await add_places(h)
+        h.robot.backends.simulator.world.add_person(OTTO)
+        await h.sleep(1.0)
+        r = await h.post("/api/v1/emergencies", {"kind": "sensor", "source": "fall_mat_2", "place": {"location": "room_2"}},
+                         role="sensor")
+        eid = r.json()["id"]
+        out = {"asking": await wait_state(h, eid, {"asking"}, 120)}
+        await h.sleep(3.0)  # the tablet travels down
+        out["truth"] = h.robot.sim_truth()
+        out["axis"] = h.robot.axis_state()
+        out["no"] = (await h.post(f"/api/v1/emergencies/{eid}/answer", {"answer": "no"}, role="tablet")).json()
+        out["called"] = await wait_state(h, eid, {"help_called"}, 20)
+        await h.sleep(10.0)
+        out["staying"] = h.robot.sim_truth()["robot"]
+        out["alerts"] = (await h.get("/api/v1/alerts")).json()
+        out["on_site"] = (await h.post(f"/api/v1/emergencies/{eid}/on_site")).json()
+        for _ in range(120):
+            await h.sleep(0.5)
+            task = next(t for t in (await h.get("/api/v1/tasks")).json()["tasks"] if t["type"] == "emergency")
+            if task["state"] != "running":
+                break
+        out["task"], out["home"] = task, h.robot.sim_truth()["robot"]
+        out["resolved"] = (await h.post(f"/api/v1/emergencies/{eid}/resolve")).json()
+        out["alert_after"] = (await h.get(f"/api/v1/alerts/{out['resolved']['alert_id']}")).json()
+        await h.sleep(1.0)
+        out["final"] = (await h.get(f"/api/v1/emergencies/{eid}")).json()
+        h.robot.backends.simulator.world.remove_person(OTTO.id)
+        await h.sleep(3.0)
+        r = await h.post("/api/v1/emergencies", {"kind": "sensor", "source": "door_3", "place": {"location": "room_3"}},
+                         role="sensor")
+        out["false"] = await wait_state(h, r.json()["id"], {"nobody_found"}, 200)
+        out["alerts_end"] = (await h.get("/api/v1/alerts")).json()
+        out["published"] = topic.queue.qsize()
+        return out
+
+    out = run_app(cfg, scenario)
+    asking = out["asking"]
+    assert asking["state"] == "asking", asking
+    assert asking["dialogue"]["state"] == "asking" and asking["dialogue"]["question"] == "need_help"
+    assert 0 < asking["dialogue"]["seconds_left"] <= 5.0
+    events = [e["event"] for e in asking["timeline"]]
+    assert events[:2] == ["reported", "dispatched"] and events[-3:] == ["arrived", "tablet", "asked"], events
+    robot = out["truth"]["robot"]
+    head = (OTTO.x, OTTO.y + 0.75)
+    assert math.hypot(robot["x"] - head[0], robot["y"] - head[1]) < 1.5, robot
+    assert abs(out["axis"].height - cfg.axis.presets.lying) < 0.01
+    assert out["no"]["dialogue"]["state"] == "confirming" and out["no"]["dialogue"]["question"] == "confirm_no"
+    called = out["called"]
+    assert called["state"] == "help_called" and called["dialogue"]["state"] == "timed_out"
+    assert called["alert_id"] is not None
+    alert = next(a for a in out["alerts"] if str(a["id"]) == called["alert_id"])
+    assert alert["kind"] == "fall" and alert["severity"] == "critical" and alert["place"] == {"location": "room_2"}
+    staying = out["staying"]
+    assert math.hypot(staying["x"] - robot["x"], staying["y"] - robot["y"]) < 0.1  # stays beside the person
+    assert out["on_site"]["state"] == "staff_on_site"
+    assert out["task"]["state"] == "succeeded", out["task"]
+    home = out["home"]
+    assert math.hypot(home["x"] - 1.0, home["y"] - 5.3) < 0.3, home
+    assert out["resolved"]["state"] == "resolved" and out["alert_after"]["state"] == "resolved"
+    final = [e["event"] for e in out["final"]["timeline"]]
+    for event in ("answered", "timed_out", "alert", "staff_on_site", "returning", "returned", "resolved"):
+        assert event in final, (event, final)
+    false = out["false"]
+    assert false["state"] == "nobody_found", false
+    searched = [e["detail"]["place"] for e in false["timeline"] if e["event"] == "searching"]
+    assert searched == ["room_3", "room_2"]
+    nobody = next(a for a in out["alerts_end"] if str(a["id"]) == false["alert_id"])
+    assert nobody["message"].startswith("emergency: nobody found at room_3") and nobody["kind"] == "emergency"
+    assert out["published"] > 10
