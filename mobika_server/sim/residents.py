@@ -84,6 +84,8 @@ class SimResidents:
         self.routines = {r.person_id: r for r in routines}
         self.places, self.seed = places, seed
         self._walkers: dict[str, _Walker] = {}
+        self._falls: dict[str, tuple[float, float | None]] = {}  # person -> (when [s of day], heading [rad] or None)
+        self.fallen: dict[str, float] = {}  # person -> when they fell [s of day]
 
     def attach(self, world: World, t_day: float) -> None:
         """Put every person where their routine has them at ``t_day`` (a fresh world after a restart, too)."""
@@ -96,10 +98,43 @@ class SimResidents:
                 self._walkers[pid] = w
             self._sync(world, pid, w)
 
+    def fall_at(self, pid: str, t_day: float, theta: float | None = None) -> None:
+        """``pid`` falls where they are at ``t_day`` [s of day] (mid-walk too) and lies there until helped up;
+        lying with their head towards ``theta`` [rad], or a heading drawn from (seed, person, time)."""
+        if pid not in self.routines:
+            raise KeyError(f"no routine for {pid!r}")
+        self._falls[pid] = (t_day, theta)
+
+    def help_up(self, pid: str, t_day: float) -> None:
+        """Staff helped ``pid`` up and to the place of their activity at ``t_day``; their routine goes on."""
+        if self.fallen.pop(pid, None) is not None:
+            a = self.routines[pid].activity(t_day)
+            p = self.places[a.place]
+            w = self._walkers[pid]
+            w.x, w.y, w.theta, w.posture, w.place, w.path = p.x, p.y, p.theta, a.posture, a.place, []
+
+    def _fall(self, pid: str, w: _Walker, t_day: float) -> bool:
+        """Whether ``pid`` lies fallen at ``t_day`` (falling now if their time has come)."""
+        if pid in self.fallen:
+            return True
+        at, theta = self._falls.get(pid, (math.inf, None))
+        if t_day < at:
+            return False
+        del self._falls[pid]
+        if theta is None:
+            h = hashlib.sha256(f"{self.seed}:{pid}:fall:{at}".encode()).digest()
+            theta = wrap_angle(int.from_bytes(h[:8], "big") / 2**64 * 2.0 * math.pi)
+        w.path, w.posture, w.theta = [], "lying", theta
+        self.fallen[pid] = t_day
+        return True
+
     def step(self, world: World, t_day: float, dt: float) -> None:
         """Advance every person by ``dt`` [s] at local time of day ``t_day`` [s]."""
         for pid, routine in self.routines.items():
             w = self._walkers[pid]
+            if self._fall(pid, w, t_day):
+                self._sync(world, pid, w)
+                continue
             a = routine.activity(t_day)
             if a.place != w.place and not w.path:
                 w.path = _route(self.places, w.place, a.place)
