@@ -69,6 +69,12 @@ def _parser() -> argparse.ArgumentParser:
     ec.add_argument("--short", action="store_true", help="the tests' 75-minute day around the restart")
     ec.add_argument("--seed", type=int, default=1)
     ec.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
+    ee = esub.add_parser("emergency", help="seeded falls of simulated residents in every room (robot idle, "
+                         "delivering a reminder, at the far end) and sensor false alarms")
+    ee.add_argument("--falls", type=int, default=20, help="falls (rooms and conditions cycle)")
+    ee.add_argument("--false-alarms", type=int, default=3, help="sensor reports with nobody there")
+    ee.add_argument("--seed", type=int, default=1)
+    ee.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p
 
 
@@ -84,6 +90,12 @@ def _eval(args: argparse.Namespace) -> int:
         scenario = replace(care.SHORT if args.short else care.Scenario(), seed=args.seed)
         result = care.run(scenario)
         print_report(f"care evaluation (seed {args.seed})", care.rows(result), result, args.json)
+        return 0
+    if args.eval_cmd == "emergency":
+        from .evaluation import emergency
+
+        result = emergency.run(emergency.Scenario(args.falls, args.false_alarms, args.seed))
+        print_report(f"emergency evaluation (seed {args.seed})", emergency.rows(result), result, args.json)
         return 0
     if args.eval_cmd == "approach":
         from .evaluation import approach

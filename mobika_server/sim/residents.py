@@ -86,6 +86,7 @@ class SimResidents:
         self._walkers: dict[str, _Walker] = {}
         self._falls: dict[str, tuple[float, float | None]] = {}  # person -> (when [s of day], heading [rad] or None)
         self.fallen: dict[str, float] = {}  # person -> when they fell [s of day]
+        self._sent: dict[str, Activity] = {}  # person -> where they were sent, overriding their routine
 
     def attach(self, world: World, t_day: float) -> None:
         """Put every person where their routine has them at ``t_day`` (a fresh world after a restart, too)."""
@@ -105,8 +106,15 @@ class SimResidents:
             raise KeyError(f"no routine for {pid!r}")
         self._falls[pid] = (t_day, theta)
 
+    def send(self, pid: str, place: str, posture: str, t_day: float) -> None:
+        """``pid`` leaves their routine now and walks to ``place`` to take ``posture`` there (until helped up)."""
+        if place not in self.places:
+            raise KeyError(f"no place {place!r}")
+        self._sent[pid] = Activity(t_day, place, posture)
+
     def help_up(self, pid: str, t_day: float) -> None:
         """Staff helped ``pid`` up and to the place of their activity at ``t_day``; their routine goes on."""
+        self._sent.pop(pid, None)
         if self.fallen.pop(pid, None) is not None:
             a = self.routines[pid].activity(t_day)
             p = self.places[a.place]
@@ -135,7 +143,7 @@ class SimResidents:
             if self._fall(pid, w, t_day):
                 self._sync(world, pid, w)
                 continue
-            a = routine.activity(t_day)
+            a = self._sent.get(pid) or routine.activity(t_day)
             if a.place != w.place and not w.path:
                 w.path = _route(self.places, w.place, a.place)
                 w.place = a.place
