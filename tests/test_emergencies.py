@@ -73,6 +73,14 @@ def test_reports_are_validated_by_field_and_role_and_two_reports_of_one_fall_mer
         out["bad_state"] = await h.get("/api/v1/emergencies?state=maybe")
         await h.sleep(1.0)
         out["tasks"] = (await h.get("/api/v1/tasks")).json()["tasks"]
+        await h.drive(0.0, 0.3, 0.4)  # staff take over with teleop: it wins, and staff are alerted at once
+        await h.sleep(1.0)
+        out["teleop"] = (await h.get(f"/api/v1/emergencies/{eid}")).json()
+        out["estop"] = await h.post("/api/v1/stop")
+        out["help"] = await h.post("/api/v1/emergencies", {"kind": "help", "source": "tablet"}, role="tablet")
+        await h.sleep(1.0)
+        out["help_after"] = (await h.get(f"/api/v1/emergencies/{out['help'].json()['id']}")).json()
+        out["alerts"] = (await h.get("/api/v1/alerts")).json()
         return out
 
     out = run_app(cfg, scenario)
@@ -100,6 +108,19 @@ def test_reports_are_validated_by_field_and_role_and_two_reports_of_one_fall_mer
     assert out["bad_state"].status_code == 422
     task = next(t for t in out["tasks"] if t["type"] == "emergency")
     assert task["priority"] == 200 and task["state"] == "running" and task["emergency_id"] == first["id"]
+    teleop = out["teleop"]
+    ended = next(e for e in teleop["timeline"] if e["event"] == "task_ended")
+    assert ended["detail"]["reason"] == "teleop override" and teleop["state"] == "help_called"
+    alerts = {str(a["id"]): a for a in out["alerts"]}
+    assert alerts[teleop["alert_id"]]["severity"] == "critical"
+    assert "the robot did not get there (teleop override)" in alerts[teleop["alert_id"]]["message"]
+    assert out["estop"].status_code == 200
+    help_ = out["help"].json()
+    assert out["help"].status_code == 201 and set(help_["place"]) == {"x", "y"}  # the tablet: where the robot is
+    after = out["help_after"]
+    assert [e["event"] for e in after["timeline"]][:2] == ["reported", "not_dispatched"]
+    assert "robot_cannot_respond" in [e["event"] for e in after["timeline"]]
+    assert alerts[after["alert_id"]]["kind"] == "help" and "e-stop" in alerts[after["alert_id"]]["message"]
 
 
 def test_the_robot_goes_to_a_fallen_person_asks_calls_staff_stays_until_on_site_and_a_false_alarm_finds_nobody(tmp_path):

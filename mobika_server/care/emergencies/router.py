@@ -24,7 +24,10 @@ async def _call(coro: Any) -> Any:
         raise HTTPException(404, str(err)) from err
 
 
-@router.post("", status_code=201, summary="Report an emergency (201 new; 200 when merged into an open one)")
+@router.post(
+    "", status_code=201, summary="Report an emergency (201 new; 200 when merged into an open one)",
+    responses={200: {"description": "a report of an open emergency's event: merged into it, which is returned"}},
+)
 async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: Reporter, response: Response) -> dict[str, Any]:
     emergency, created = await emergencies.report(body, role)
     if not created:
