@@ -229,6 +229,7 @@ class WebSocketQuotas(Section):
     tablet: int = Field(8, ge=1, le=500)
     detector: int = Field(4, ge=1, le=500)
     app: int = Field(8, ge=0, le=500)
+    sensor: int = Field(0, ge=0, le=500, description="stationary sensors only report emergencies: no WebSocket")
 
 
 class WebSocketConfig(Section):
