@@ -272,12 +272,15 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     out.update(_beside(home, pid))
     out["dialogue_shown"] = any((v.get("dialogue") or {}).get("state") == "asking" for v in home.views[eid])
     out["success"] = bool(arrived) and out["beside"] and out["tablet_lying"] and out["dialogue_shown"]
-    home.run.run(home.comp.on_site(eid, "staff"))
+    out["final_state"] = home.latest(eid)["state"]
+    if not out["success"]:
+        out["failure"] = f"ended {out['final_state']}"
+    _staff(home, eid, "on_site")
     home.advance(20.0)
     out.update(_ladder(home, alert_id, alert_t, e))
     home.wait(home.idle, 180.0)
     home.life.help_up(pid, home.t_day)
-    home.run.run(home.comp.resolve(eid, "staff"))
+    _staff(home, eid, "resolve")
     done = home.latest(eid)["timeline"]
     out["returned_home"] = any(x["event"] == "returned" and x["detail"].get("reached") for x in done)
     if out.get("reminder_task"):
@@ -285,17 +288,26 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     return out
 
 
+def _staff(home: _Home, eid: str, action: str) -> None:
+    """Staff mark on site / resolve (an emergency that ended otherwise, e.g. nobody found, refuses: 409)."""
+    try:
+        home.run.run(getattr(home.comp, action)(eid, "staff"))
+    except MobikaError:
+        pass
+
+
 def _answer(home: _Home, eid: str, trial: dict[str, Any]) -> None:
     """The resident on the tablet: yes; no, then yes (fine); nothing; or no, then no (help after all)."""
     plan_ = trial["answer"]
     if plan_ == "none" or home.latest(eid)["state"] != "asking":
         return
-    home.advance(trial["delay"])
-    first = "yes" if plan_ == "yes" else "no"
-    home.run.run(home.comp.answer(eid, first, "tablet"))
-    if plan_ in ("no_then_fine", "no_then_help"):
+    answers = ["yes"] if plan_ == "yes" else ["no", "yes" if plan_ == "no_then_fine" else "no"]
+    for answer in answers:
         home.advance(trial["delay"])
-        home.run.run(home.comp.answer(eid, "yes" if plan_ == "no_then_fine" else "no", "tablet"))
+        try:
+            home.run.run(home.comp.answer(eid, answer, "tablet"))
+        except MobikaError:  # the question closed meanwhile (timed out)
+            return
 
 
 def _beside(home: _Home, pid: str) -> dict[str, Any]:

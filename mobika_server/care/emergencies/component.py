@@ -356,7 +356,6 @@ class EmergenciesComponent(Component):
         if e is None or e.closed:
             raise ValueError(f"emergency {eid} is not open")
         resident = self._resident(e.resident_id) or {}
-        person_id = resident.get("person_id") or self._persons.get(e.id)
         known = {n: p for n, p in self.core.locations().items() if n not in self.cfg.not_searched}
         first = None
         if e.place and "location" in e.place and e.place["location"] in known:
@@ -371,16 +370,24 @@ class EmergenciesComponent(Component):
             rest = sorted((n for n in known if n != first), key=lambda n: math.hypot(known[n].x - f.x, known[n].y - f.y))
             places = [(n, known[n]) for n in [first, *rest[: self.cfg.search_adjacent]]]
         plan = ResponsePlan(
-            person_id, e.xy, places, self.core.locations().get(self.cfg.home), self.cfg.search_radius,
+            e.xy, places, self.core.locations().get(self.cfg.home), self.cfg.search_radius,
             self.cfg.look_around_speed, self.cfg.reapproach,
         )
         behaviour = ResponseBehaviour(
-            plan, self.core.persons, self.core.navigate_behaviour,
-            lambda pid: self.core.approach_behaviour(pid, "auto", resident.get("preferred_distance")),
+            plan, self.core.persons, lambda: self._person_of(e), self.falls.in_bed, self.core.navigate_behaviour,
+            lambda pid: self.core.approach_behaviour(pid, "auto", self._preferred(e)),
             lambda event, detail: self._spawn(self._progress(e, event, detail)),
         )
         self._behaviours[e.id] = behaviour
         return behaviour
+
+    def _person_of(self, e: Emergency) -> str | None:
+        """The detector track of the person to help: the resident's, or the track a suspected fall was raised for."""
+        resident = self._resident(e.resident_id) or {}
+        return resident.get("person_id") or self._persons.get(e.id)
+
+    def _preferred(self, e: Emergency) -> float | None:
+        return (self._resident(e.resident_id) or {}).get("preferred_distance")
 
     def _spawn(self, coro: Any) -> None:
         job = asyncio.ensure_future(coro)

@@ -47,7 +47,8 @@ class EmergenciesConfig(Section):
         2, ge=0, le=10, description="named locations nearest the place searched after it when nobody is found there"
     )
     search_radius: float = Field(
-        2.5, ge=0.5, le=10, description="[m] a lying person this close to a searched place is the one to help"
+        4.0, ge=0.5, le=10, description="[m] a lying person (not in a bed) this close to the place or a searched place "
+        "is the one to help, when no resident is named"
     )
     look_around_speed: float = Field(0.6, ge=0.1, le=1.5, description="[rad/s] turning on the spot at each place searched")
     reapproach: int = Field(2, ge=0, le=10, description="times the person is searched again when lost while approaching")

@@ -17,9 +17,8 @@ NOBODY_FOUND = "nobody found"
 
 @dataclass(frozen=True)
 class ResponsePlan:
-    """Whom to help (a detector track id, or None: a lying person near a searched place) and where to look."""
+    """Where to look; whom to help is asked each step (a later report may name the resident)."""
 
-    person_id: str | None
     origin: tuple[float, float] | None  # [m] where the event was reported
     places: list[tuple[str, Pose2D]]  # searched in turn: the place first, then the rooms nearest it
     home: Pose2D | None  # where the robot returns afterwards
@@ -31,8 +30,9 @@ class ResponsePlan:
 class ResponseBehaviour(Behaviour):
     """Phases: search (goto → look, place by place) → approach → stay (until released) → return.
 
-    ``tracks()`` gives the tracked persons (id, x, y, posture); as soon as the person to help is among them the
-    paper's approach starts (for a lying person the planner's lying search area: beside the upper body).
+    ``tracks()`` gives the tracked persons (id, x, y, posture); ``person_id()`` the track of the person to help, if
+    known (else: anyone lying, not in a bed (``in_bed(x, y)``), near the place or a searched place). As soon as
+    they are tracked the paper's approach starts (for a lying person its lying search area: beside the upper body).
     ``notify(event, detail)`` reports the progress (searching, arrived, nobody_found, returning).
     """
 
@@ -40,11 +40,14 @@ class ResponseBehaviour(Behaviour):
         self,
         plan: ResponsePlan,
         tracks: Callable[[], list[dict[str, Any]]],
+        person_id: Callable[[], str | None],
+        in_bed: Callable[[float, float], bool],
         navigate: Callable[[Pose2D], Behaviour],
         approach: Callable[[str], Behaviour],
         notify: Callable[[str, dict[str, Any]], None],
     ) -> None:
-        self.plan, self.tracks, self.navigate, self.approach, self.notify = plan, tracks, navigate, approach, notify
+        self.plan, self.tracks, self.person_id, self.in_bed = plan, tracks, person_id, in_bed
+        self.navigate, self.approach, self.notify = navigate, approach, notify
         self.phase = "start"
         self.inner: Behaviour | None = None
         self.place = -1
@@ -71,14 +74,15 @@ class ResponseBehaviour(Behaviour):
 
     def _find(self) -> str | None:
         tracks = self.tracks()
-        if self.plan.person_id is not None:
-            return self.plan.person_id if any(t["id"] == self.plan.person_id for t in tracks) else None
+        pid = self.person_id()
+        if pid is not None:
+            return pid if any(t["id"] == pid for t in tracks) else None
         centres = [(p.x, p.y) for _, p in self.plan.places[: max(self.place + 1, 1)]]
         if self.plan.origin is not None:
             centres.append(self.plan.origin)
         near = [
             (min(math.hypot(t["x"] - cx, t["y"] - cy) for cx, cy in centres), t["id"])
-            for t in tracks if t["posture"] == "lying"
+            for t in tracks if t["posture"] == "lying" and not self.in_bed(t["x"], t["y"])
         ]
         near = [n for n in near if n[0] <= self.plan.search_radius]
         return min(near)[1] if near else None
