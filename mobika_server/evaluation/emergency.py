@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import random
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -391,7 +392,12 @@ def run(sc: Scenario = Scenario()) -> dict[str, Any]:
         try:
             home.setup()
             home.advance(3.0)
-            falls = [_fall(home, trial, i) for i, trial in enumerate(_plan_trials(sc))]
+            falls = []
+            for i, trial in enumerate(_plan_trials(sc)):
+                falls.append(_fall(home, trial, i))
+                f = falls[-1]
+                print(f"fall {i} {f['room']} {f['condition']} {f['reporter']}: success {f.get('success')} "
+                      f"{f.get('failure', '')} ({home.t:.0f} s simulated)", file=sys.stderr, flush=True)
             rng = random.Random(sc.seed + 1)
             false = [_false_alarm(home, i, rng) for i in range(sc.false_alarms)]
             collisions = home.run.sim.collisions
