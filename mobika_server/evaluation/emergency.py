@@ -252,7 +252,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
         out["success"] = False
         out["failure"] = "no emergency"
         return out
-    eid = new[0]
+    eid = min(new, key=lambda i: home.latest(i)["created"])
     e = home.latest(eid)
     out["emergency_id"] = eid
     out["detection_latency_s"] = None if trial["sensor"] else round(e["created"] - fall_t, 2)
@@ -282,6 +282,9 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     home.wait(home.idle, 180.0)
     home.life.help_up(pid, home.t_day)
     _staff(home, eid, "resolve")
+    out["emergencies"] = len(set(home.views) - known)  # one per fall: reports of it merged
+    for other in set(home.views) - known - {eid}:  # staff end any duplicate, so it cannot hold the robot
+        _staff(home, other, "resolve")
     done = home.latest(eid)["timeline"]
     out["returned_home"] = any(x["event"] == "returned" and x["detail"].get("reached") for x in done)
     if out.get("reminder_task"):
@@ -431,6 +434,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
         "reminder_trials": len(preempted),
         "alerts_per_ladder": sum(1 for f in falls if f.get("ladder_ok")),
         "returned_home": sum(1 for f in falls if f.get("returned_home")),
+        "one_emergency_per_fall": sum(1 for f in falls if f.get("emergencies") == 1),
         "false_alarms": len(false), "false_alarms_nobody_found": sum(1 for f in false if f["reported_nobody"]),
         "merged_reports": diag.get("merged", 0),
         "wall_seconds": round(wall, 1),
@@ -459,5 +463,6 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("false alarms reported 'nobody found'", f"{s['false_alarms_nobody_found']}/{s['false_alarms']}",
          f"{s['false_alarms']}/{s['false_alarms']}"),
         ("reports merged (sensor + detector)", str(s["merged_reports"]), ""),
+        ("falls that made exactly one emergency", f"{s['one_emergency_per_fall']}/{s['falls']}", f"{s['falls']}/{s['falls']}"),
         ("wall-clock time of the evaluation", f"{s['wall_seconds']} s", ""),
     ]

@@ -30,7 +30,10 @@ class EmergenciesConfig(Section):
     merge_window: float = Field(
         120.0, ge=0, le=3600, description="[s] reports this close in time (and place) are one event, merged into one emergency"
     )
-    merge_distance: float = Field(3.0, ge=0, le=50, description="[m] reports this close in place (and time) are merged")
+    merge_distance: float = Field(
+        5.0, ge=0, le=50, description="[m] reports this close in place (and time) are merged: a room's size, since a "
+        "sensor names the room (its viewpoint) and the detector the spot"
+    )
     priority: int = Field(
         200, ge=101, le=1000, description="task priority of the response: above every API task (0-100) and reminders"
     )
