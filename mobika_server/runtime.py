@@ -21,7 +21,7 @@ from .components import COMPONENTS
 from .config import Config
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
 from .control.watchdog import LoopWatchdog
-from .errors import DeviceError, InvalidRequest, MobikaError
+from .errors import DeviceError, InvalidRequest, MapError, MobikaError
 from .geometry import wrap_angle
 from .hardware.factory import build_backends
 from .hardware.interfaces import (
@@ -113,6 +113,8 @@ class Robot(TaskCommands):
         self.components: dict[str, Component] = {}
         self._task_types: dict[str, TaskFactory] = {}
         self.grid: OccupancyGrid | None = None
+        self.map_path = cfg.resolve(cfg.map.file)
+        self.map_state: dict[str, Any] = {"configured": str(self.map_path), "activated": None, "fallback": None}
         self.command = Twist()
         self.started_at: float | None = None
         self.start_duration: float | None = None
@@ -145,13 +147,14 @@ class Robot(TaskCommands):
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl
         )
         self.generated_tokens = {r.value: t for r, t in generated.items()}
-        self.map_path = cfg.resolve(cfg.map.file)
-        self.grid = await asyncio.to_thread(load_map, self.map_path)
+        self.grid = await self._start_map()
         await self.store.open()
         self.locations = await self.store.locations()
         restored = await self.store.load_pose()
         initial = None
-        if restored is not None:
+        if restored is not None and self.map_state["fallback"] is not None:
+            log.warning("the saved pose belongs to the activated map, not to %s: not restored", self.map_path)
+        elif restored is not None:
             pose, saved_at = restored
             initial = pose.as_tuple()
             self.restored_pose = {"x": pose.x, "y": pose.y, "theta": pose.theta, "saved_at": saved_at}
@@ -194,6 +197,37 @@ class Robot(TaskCommands):
         self.started_at = time.time()
         self.start_duration = time.perf_counter() - t0
 
+    async def _start_map(self) -> OccupancyGrid:
+        """The map of this start: the one last activated (active_map.json in data_dir) if it loads and ``[map]
+        file`` is still the one configured then, else the configured map; a recorded map that does not load is
+        logged and reported in the diagnostics ("map"), never fatal."""
+        from .mapping.active import clear_active, load_active
+
+        configured, data = self.cfg.resolve(self.cfg.map.file), self.cfg.data_dir()
+        try:
+            rec = await asyncio.to_thread(load_active, data)
+        except MapError as err:
+            rec, problem, activated = None, str(err), None
+        else:
+            problem, activated = None, None if rec is None else str(rec.map)
+        if rec is not None and rec.configured != configured.resolve():
+            log.info("[map] file is %s, not %s as when %s was activated: using the configured map",
+                     configured, rec.configured, rec.map)
+            await asyncio.to_thread(clear_active, data)
+        elif rec is not None:
+            try:
+                grid = await asyncio.to_thread(load_map, rec.map)
+            except MapError as err:
+                problem = str(err)
+            else:
+                self.map_path, self.map_state["activated"] = rec.map, {"map": str(rec.map), "at": rec.activated_at}
+                log.info("the activated map %s (since %s) is the active one", rec.map, rec.activated_at)
+                return grid
+        if problem is not None:
+            log.error("the activated map cannot be used (%s): falling back to the configured map %s", problem, configured)
+            self.map_state["fallback"] = {"activated": activated, "error": problem}
+        return await asyncio.to_thread(load_map, configured)
+
     async def _start_components(self) -> None:
         """Build each configured component from its section, bring its tables up to date, start it, in order."""
         core = Core(self)
@@ -207,7 +241,7 @@ class Robot(TaskCommands):
         for name, comp in reversed(list(self.components.items())):
             try:
                 await asyncio.wait_for(comp.close(), SHUTDOWN_TIMEOUT)
-            except (Exception, asyncio.TimeoutError) as err:  # noqa: BLE001 - shutdown must go on
+            except (TimeoutError, Exception) as err:  # noqa: BLE001 - shutdown must go on
                 log.error("closing component %s failed: %s", name, err)
 
     def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
@@ -258,7 +292,7 @@ class Robot(TaskCommands):
         try:
             await asyncio.wait_for(self.backends.drive.set_velocity(0.0, 0.0), SHUTDOWN_TIMEOUT)
             log.info("shutdown: drive commanded to zero")
-        except (Exception, asyncio.TimeoutError) as err:  # noqa: BLE001 - shutdown must go on
+        except (TimeoutError, Exception) as err:  # noqa: BLE001 - shutdown must go on
             log.error("shutdown: could not command the drive to zero: %s", err)
 
     async def stop(self) -> None:
@@ -280,7 +314,7 @@ class Robot(TaskCommands):
             for dev in reversed(self.backends.devices()):
                 try:
                     await asyncio.wait_for(dev.close(), SHUTDOWN_TIMEOUT)
-                except (Exception, asyncio.TimeoutError) as err:  # noqa: BLE001
+                except (TimeoutError, Exception) as err:  # noqa: BLE001
                     log.error("closing %s failed: %s", dev.name, err)
         if self.backends is not None and self.backends.emulators is not None:
             await self.backends.emulators.close()
@@ -480,6 +514,7 @@ class Robot(TaskCommands):
             "devices": devices,
             "topics": dict(self.hub.counts),
             "restored_pose": self.restored_pose,
+            "map": {**self.map_state, "path": str(self.map_path)},
             "localization": {**self.localization.diagnostics(), "relocalization": self.relocalization.status()},
             "simulator": None if not self.simulated else {
                 "time": round(self.backends.simulator.time, 4),
@@ -537,11 +572,17 @@ class Robot(TaskCommands):
     async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
         (restarted at ``pose`` [new map]), the costmap (with the map's stored keep-out mask) and the
-        planner are replaced. Not persisted: ``[map] file`` names the map of the next start."""
+        planner are replaced. Recorded in data_dir (active_map.json): the next start comes up on it."""
+        from .mapping.active import save_active
+
         grid = await asyncio.to_thread(load_map, path)
         localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
         relocalization = await asyncio.to_thread(RelocalizationService, localization, grid)
         costmap = await self._costmap_for(path, grid)
+        configured = self.cfg.resolve(self.cfg.map.file)
+        await asyncio.to_thread(save_active, self.cfg.data_dir(), Path(path), configured)
+        self.map_state = {"configured": str(configured), "activated": {"map": str(Path(path).resolve()),
+                          "at": utc_now()}, "fallback": None}
         self.tasks.cancel_all(Reason.CANCELED)
         old_nav, c = self.nav, self.cfg
         self.grid, self.localization, self.costmap, self.map_path = grid, localization, costmap, Path(path)
