@@ -69,13 +69,40 @@ def _parser() -> argparse.ArgumentParser:
     ec.add_argument("--short", action="store_true", help="the tests' 75-minute day around the restart")
     ec.add_argument("--seed", type=int, default=1)
     ec.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
+    em = esub.add_parser(
+        "mapping", help="map the care home from a scripted drive on 1 %% biased odometry and patrol on the built map; "
+        "map the Intel lab log with and without loop closure"
+    )
+    em.add_argument("--out", type=Path, default=Path("mapping-eval"), help="folder for the recording and the maps "
+                    "(YAML, PGM, PNG); default ./mapping-eval")
+    em.add_argument("--intel-log", type=Path, help="the CARMEN log (default: tests/data/datasets/intel-corrected.log.gz)")
+    em.add_argument("--intel-scans", type=int, help="only the first N scans of the log (default: all)")
+    em.add_argument("--seed", type=int, default=1)
+    em.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p
+
+
+def _eval_mapping(args: argparse.Namespace) -> int:
+    from .evaluation import mapping
+    from .evaluation.report import print_report
+
+    if args.intel_scans is not None and args.intel_scans < 10:
+        raise InvalidArgument("--intel-scans must be at least 10")
+    if args.intel_log is not None and not args.intel_log.is_file():
+        raise InvalidArgument(f"--intel-log {args.intel_log}: no such file")
+    log = {} if args.intel_log is None else {"intel_log": args.intel_log}
+    sc = mapping.Scenario(seed=args.seed, intel_scans=args.intel_scans, **log)
+    result = mapping.run(sc, args.out)
+    print_report(f"mapping evaluation (seed {args.seed})", mapping.rows(result), result, args.json)
+    return 0
 
 
 def _eval(args: argparse.Namespace) -> int:
     from .evaluation.report import navigation_rows, print_report
 
     logging.getLogger("mobika_server").setLevel(logging.WARNING)
+    if args.eval_cmd == "mapping":
+        return _eval_mapping(args)
     if args.eval_cmd == "care":
         from dataclasses import replace
 

@@ -17,12 +17,14 @@ from ..messages import Pose2D
 from ..tasks.model import Task
 
 
-def eval_config(world: Path | None, seed: int, data_dir: Path, overrides: str = "", server: str = "") -> Config:
-    """The simulation config with the given world (its map beside it: WORLD.yaml), seed and a scratch data dir;
-    ``server`` holds extra lines of the [server] section, ``overrides`` further sections."""
+def eval_config(
+    world: Path | None, seed: int, data_dir: Path, overrides: str = "", server: str = "", map_file: Path | None = None
+) -> Config:
+    """The simulation config with the given world (its map beside it: WORLD.yaml, unless ``map_file``), seed and a
+    scratch data dir; ``server`` holds extra lines of the [server] section, ``overrides`` further sections."""
     base = load_config()
     world_path = world.resolve() if world is not None else base.resolve(base.sim.world)
-    map_path = world_path.with_suffix(".yaml")
+    map_path = map_file.resolve() if map_file is not None else world_path.with_suffix(".yaml")
     text = (
         f'[server]\ndata_dir = "{data_dir}"\n{server}\n[auth]\ngenerate = false\n'
         f'[sim]\nworld = "{world_path}"\nseed = {seed}\n[map]\nfile = "{map_path}"\n{overrides}'
@@ -58,9 +60,11 @@ class EvalRobot:
     whose finishing times would interleave with the lockstep and make a seeded run differ from the next.
     """
 
-    def __init__(self, world: Path | None, seed: int, overrides: str = "", server: str = "") -> None:
+    def __init__(
+        self, world: Path | None, seed: int, overrides: str = "", server: str = "", map_file: Path | None = None
+    ) -> None:
         self._tmp = tempfile.TemporaryDirectory(prefix="mobika-eval-")
-        self.cfg = eval_config(world, seed, Path(self._tmp.name), overrides, server)
+        self.cfg = eval_config(world, seed, Path(self._tmp.name), overrides, server, map_file)
         self.run = LockstepRunner(self.cfg, components=()).start()
         self.robot = self.run.robot
         self.sim = self.run.sim

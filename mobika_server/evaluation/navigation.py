@@ -28,9 +28,13 @@ CORRIDOR_START, CORRIDOR_GOAL = _pose(1.5, 5.3, 0), _pose(13.5, 5.3, 0)
 KIDNAP_TO = _pose(7.0, 5.3, 0)
 
 
-def patrol(world: Path | None, seed: int, dwell: float = 45.0, leg_timeout: float = 120.0) -> dict[str, Any]:
-    """Ten waypoints around the home with a dwell at each (≥ 10 simulated minutes) on biased odometry."""
-    ev = EvalRobot(world, seed)
+def patrol(
+    world: Path | None, seed: int, dwell: float = 45.0, leg_timeout: float = 120.0, map_file: Path | None = None,
+    goals: list[Pose2D] = PATROL,
+) -> dict[str, Any]:
+    """Ten waypoints around the home with a dwell at each (≥ 10 simulated minutes) on biased odometry; on the
+    world's own map or on ``map_file`` (e.g. one built by mapping the world)."""
+    ev = EvalRobot(world, seed, map_file=map_file)
     try:
         ev.place(START)
         dr = DeadReckoning(START)
@@ -45,7 +49,7 @@ def patrol(world: Path | None, seed: int, dwell: float = 45.0, leg_timeout: floa
         dr.set_pose(START, ev.robot.hub.latest("odom"))
         t0 = ev.robot.now()
         arrivals, legs = 0, []
-        for goal in PATROL:
+        for goal in goals:
             ts = ev.robot.now()
             task = ev.navigate(goal, leg_timeout, on_tick=sample)
             legs.append(ev.robot.now() - ts)
@@ -56,7 +60,7 @@ def patrol(world: Path | None, seed: int, dwell: float = 45.0, leg_timeout: floa
         ekf_pos, ekf_deg = ekf_err.rms()
         dr_pos, dr_deg = dr_err.rms()
         return {
-            "waypoints": len(PATROL),
+            "waypoints": len(goals),
             "arrivals": arrivals,
             "collisions": ev.sim.collisions,
             "sim_minutes": round((ev.robot.now() - t0) / 60.0, 2),

@@ -34,7 +34,7 @@ def rasterise(
     poses: np.ndarray, scans: Sequence[LaserScan], cfg: SlamConfig, progress: Progress = _no_progress
 ) -> OccupancyGrid:
     """The log-odds occupancy grid of ``scans`` ray-cast from ``poses`` (N, 3) [map]."""
-    grid = LogOddsGrid(cfg.resolution, cfg.p_hit, cfg.p_miss, max_range=cfg.max_range)
+    grid = LogOddsGrid(cfg.resolution, cfg.p_hit, cfg.p_miss, max_range=min(cfg.map_range, cfg.max_range))
     for k, (pose, scan) in enumerate(zip(poses, scans, strict=True)):
         grid.integrate(pose, scan)
         progress("grid", k + 1, len(scans))
@@ -43,12 +43,13 @@ def rasterise(
 
 def build_map(
     odometry: np.ndarray, scans: Sequence[LaserScan], cfg: SlamConfig | None = None,
-    progress: Progress = _no_progress,
+    progress: Progress = _no_progress, start: np.ndarray | None = None,
 ) -> BuildResult:
-    """Map ``scans`` taken at wheel-odometry poses ``odometry`` (N, 3) [odom]: SLAM, final optimisation, grid."""
+    """Map ``scans`` taken at wheel-odometry poses ``odometry`` (N, 3) [odom]: SLAM, final optimisation, grid.
+    ``start`` is the first scan's pose in the map to build (default the origin)."""
     cfg = cfg or SlamConfig()
     t0 = time.perf_counter()
-    slam = GraphSlam(cfg)
+    slam = GraphSlam(cfg, start)
     for k, (odom, scan) in enumerate(zip(odometry, scans, strict=True)):
         slam.update(odom, scan)
         progress("scan matching", k + 1, len(scans))

@@ -35,6 +35,10 @@ class SlamConfig(Section):
     submap_every: int = Field(1, ge=1, le=50, description="keyframes between rebuilds of the submap")
     min_match_score: float = Field(0.3, ge=0.0, le=1.0, description="front-end match score below which odometry is kept")
     max_range: float = Field(15.0, gt=0.5, le=80.0, description="[m] returns farther are neither matched nor mapped")
+    map_range: float = Field(
+        8.0, gt=0.5, le=80.0, description="[m] returns farther only clear the cells up to it in the map (GMapping's "
+        "maxUrange): a lidar's far returns scatter (1 % of range) and graze far walls"
+    )
     odom_sigma_xy: float = Field(0.05, gt=0.0, le=5.0, description="[m] std dev of a keyframe edge, translation")
     odom_sigma_theta: float = Field(0.02, gt=0.0, le=3.2, description="[rad] std dev of a keyframe edge, heading")
     loop_closure: bool = Field(True, description="search for loop closures and optimise the pose graph")

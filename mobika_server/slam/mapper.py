@@ -36,10 +36,12 @@ class GraphSlam:
     prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k). A scan that moved keyframe_distance/angle from the last
     keyframe becomes one, with an edge from it. Every loop_every-th keyframe searches closures; a closure that
     another one nearby in time agrees with is added to the graph with its partner and the graph is optimised.
+    The first scan's pose is ``start`` [map] (default the origin): the map frame is where the drive began.
     """
 
-    def __init__(self, cfg: SlamConfig | None = None) -> None:
+    def __init__(self, cfg: SlamConfig | None = None, start: np.ndarray | None = None) -> None:
         self.cfg = cfg or SlamConfig()
+        self.start = np.zeros(3) if start is None else np.asarray(start, dtype=float).copy()  # first pose [map]
         self.matcher_cfg = FRONT_END_MATCHER.model_copy(update={"max_range": self.cfg.max_range})
         self.graph = PoseGraph()
         self.clouds: list[np.ndarray] = []  # base_link points per keyframe
@@ -65,7 +67,7 @@ class GraphSlam:
         cloud = scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range)
         self.stats.scans += 1
         if self._pose is None:
-            self._pose, self._last_odom = np.zeros(3), odom
+            self._pose, self._last_odom = self.start.copy(), odom
             self._add_keyframe(cloud, None)
             return self.pose
         step = between(self._last_odom, odom)

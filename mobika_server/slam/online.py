@@ -40,7 +40,7 @@ class OnlineMapper:
 
     def _new_grid(self) -> LogOddsGrid:
         c = self.cfg
-        return LogOddsGrid(c.resolution, c.p_hit, c.p_miss, max_range=c.max_range)
+        return LogOddsGrid(c.resolution, c.p_hit, c.p_miss, max_range=min(c.map_range, c.max_range))
 
     def update(self, odom: np.ndarray, scan: LaserScan) -> OnlineStatus:
         """Match and integrate one scan taken at wheel-odometry pose ``odom`` (x, y, θ) [odom]."""

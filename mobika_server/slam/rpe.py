@@ -41,3 +41,12 @@ def consecutive_pairs(n: int, step: int = 1) -> np.ndarray:
     """Pose pairs (k, k + step) for k = 0 .. n - step - 1."""
     k = np.arange(n - step)
     return np.column_stack((k, k + step))
+
+
+def far_pairs(n: int, rng: np.random.Generator, count: int = 2000, gap: int = 100) -> np.ndarray:
+    """Up to ``count`` random pose pairs (i, j) at least ``gap`` poses apart (where drift and missed loops show)."""
+    if n <= gap:
+        return np.zeros((0, 2), dtype=np.int64)
+    i = rng.integers(0, n - gap, count)
+    j = np.minimum(n - 1, i + gap + rng.integers(0, max(1, n - gap), count))
+    return np.column_stack((i, j))[j > i]
