@@ -3,6 +3,7 @@ lab log with and without loop closure (the CLI runs the whole route, the ten-goa
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from mobika_server.cli import main
@@ -34,6 +35,7 @@ def test_a_short_drive_maps_the_corridor_and_the_robot_navigates_on_the_map(tmp_
         assert Path(m["png"]).read_bytes().startswith(b"\x89PNG")
     assert c["patrol"]["arrivals"] == 1 and c["patrol"]["collisions"] == 0
     assert (tmp_path / "care_home.mcap").stat().st_size > 0
+    assert json.loads((tmp_path / "care_home.json").read_text())["patrol"]["arrivals"] == 1
     assert i["scans"] == 20
     for name in ("graph_slam", "front_end"):
         assert i[name]["rpe"]["trans_mean_m"] < i["odometry"]["rpe"]["trans_mean_m"]

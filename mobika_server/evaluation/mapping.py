@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,7 +138,10 @@ def intel_lab(sc: Scenario, out: Path) -> dict[str, Any]:
 def run(sc: Scenario, out: Path) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    res = {"care_home": care_home(sc, out), "intel_lab": intel_lab(sc, out), "out": str(out)}
+    res: dict[str, Any] = {"out": str(out)}
+    for part, fn in (("care_home", care_home), ("intel_lab", intel_lab)):  # each part's figures saved when done
+        res[part] = fn(sc, out)
+        (out / f"{part}.json").write_text(json.dumps(res[part], indent=1) + "\n", encoding="utf-8")
     res["wall_seconds"] = round(time.perf_counter() - t0, 1)
     return res
 
