@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import selectors
-from collections.abc import Coroutine
+from collections.abc import Callable, Coroutine
 from typing import Any, TypeVar
 
 T = TypeVar("T")
@@ -82,6 +82,22 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
 
     def advance(self, seconds: float) -> None:
         self._virtual_time += seconds
+
+
+def in_lockstep() -> bool:
+    """True on a :class:`VirtualTimeLoop`, where work must run inline to stay deterministic."""
+    return isinstance(asyncio.get_running_loop(), VirtualTimeLoop)
+
+
+async def off_loop(fn: Callable[[], T]) -> T:
+    """``fn()`` in a worker thread, so that the event loop keeps time; inline in lockstep runs.
+
+    On a virtual-time loop a worker thread would finish at a wall-clock moment, between tasks of the same virtual
+    instant in an order that differs from run to run; inline the run stays reproducible (and costs no virtual time).
+    """
+    if in_lockstep():
+        return fn()
+    return await asyncio.to_thread(fn)
 
 
 def run_virtual(coro: Coroutine[Any, Any, T]) -> T:

@@ -37,7 +37,7 @@ from .hardware.interfaces import (
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
-from .localization.service import RelocalizationService
+from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
@@ -102,6 +102,7 @@ class Robot(TaskCommands):
         )
         self.localization: EkfLocalizer | None = None
         self.relocalization: RelocalizationService | None = None
+        self.correction: CorrectionService | None = None
         self.costmap: CostmapUpdater | None = None
         self.nav: NavigationService | None = None
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
@@ -161,6 +162,7 @@ class Robot(TaskCommands):
             initial = sim.truth().as_tuple() if sim is not None else (0.0, 0.0, 0.0)
         self.localization = await asyncio.to_thread(EkfLocalizer, self.grid, cfg.localization, Pose2D(*initial))
         self.relocalization = await asyncio.to_thread(RelocalizationService, self.localization, self.grid)
+        self.correction = CorrectionService(self.localization)
         self.costmap = await self._costmap_for(self.map_path, self.grid)
         self.persons = PersonService(cfg.persons, self.grid, self.pose_history, self.epoch_now)
         self.nav = NavigationService(
@@ -313,7 +315,7 @@ class Robot(TaskCommands):
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if odom is not None:
-                self.localization.correct(scan, scan.stamp)
+                self.correction.offer(scan)
         self.relocalization.update(self.now(), odom, new_scan)
 
     async def _control_step(self) -> None:
@@ -546,6 +548,7 @@ class Robot(TaskCommands):
         old_nav, c = self.nav, self.cfg
         self.grid, self.localization, self.costmap, self.map_path = grid, localization, costmap, Path(path)
         self.relocalization = relocalization
+        self.correction = CorrectionService(localization)
         self.nav = NavigationService(grid, c.robot.radius, costmap, c.navigation, c.planner, c.controller)
         self.persons.grid = grid
         self._map_png = None

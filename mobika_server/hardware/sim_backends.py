@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..clock import Clock
+from ..clock import Clock, off_loop
 from .interfaces import (
     TOPIC_AXIS,
     TOPIC_BATTERY,
@@ -55,10 +55,14 @@ class _Periodic:
     def sample(self) -> object:
         raise NotImplementedError
 
+    async def acquire(self) -> object:
+        """The next message; sensors that ray-cast override it to cast off the event loop."""
+        return self.sample()
+
     async def run(self) -> None:
         self.status = "ok"
         while True:
-            self.publish(self.topic, self.sample())
+            self.publish(self.topic, await self.acquire())
             await self.clock.sleep(self.period)
 
 
@@ -93,6 +97,9 @@ class SimLidar(_Periodic, LidarDevice):
     def sample(self) -> object:
         return self.sim.scan()
 
+    async def acquire(self) -> object:
+        return await off_loop(self.sim.scan_job())  # ~5 ms of ray casting
+
 
 class SimDepthCamera(_Periodic, DepthCameraDevice):
     topic = TOPIC_DEPTH
@@ -103,6 +110,9 @@ class SimDepthCamera(_Periodic, DepthCameraDevice):
 
     def sample(self) -> object:
         return self.sim.depth_frame()
+
+    async def acquire(self) -> object:
+        return await off_loop(self.sim.depth_job())  # ~10 ms of ray casting, 4,800 rays at 80 x 60
 
 
 class SimAxis(_Periodic, AxisDevice):

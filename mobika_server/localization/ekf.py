@@ -91,7 +91,8 @@ class LocalizationConfig(Section):
 
 @dataclass(frozen=True, slots=True)
 class Correction:
-    """Outcome of one correction: status accepted | rejected_match | rejected_gate | skipped, gate d^2, the match.
+    """Outcome of one correction: status accepted | rejected_match | rejected_gate | skipped | stale (prepared
+    before the pose was declared: dropped), gate d^2, the match.
 
     ``evidence`` is what the correction says about the pose: consistent, inconsistent (contradicts the map), or
     none (too little mapped structure in view, or skipped); ``consistency`` the beam counts it was judged by.
@@ -106,6 +107,40 @@ class Correction:
     @property
     def accepted(self) -> bool:
         return self.status == "accepted"
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What a scan says about the pose: the match and the map consistency at the match and at the guess."""
+
+    match: MatchResult
+    at_match: Consistency
+    at_guess: Consistency
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class MatchJob:
+    """A correction prepared on the filter's thread: its ``measure`` reads only this snapshot and the map."""
+
+    ekf: EkfLocalizer
+    generation: int  # the filter's pose generation when prepared
+    t: float  # [s] the correction's time
+    odom: Odometry | None  # the odometry the state was predicted to when prepared
+    u: tuple[float, float, float]  # odometry increment (robot frame) from the scan's stamp to ``odom``
+    guess: Pose2D  # [map] the predicted pose at the scan's stamp
+    points: np.ndarray  # (N, 2) [m] base_link scan points
+    laser: tuple[float, float]  # [m] the laser's position in base_link
+
+    def measure(self) -> Measurement:
+        """Scan match around the guess and map consistency: pure, thread-safe (the map is never changed)."""
+        ekf, pts, guess = self.ekf, self.points, self.guess
+        match = ekf.matcher.match(pts, guess)
+        at_match = ekf.consistency.check(pts, self.laser, match.pose)
+        cfg = ekf.cfg
+        if at_match.structure_beams >= cfg.min_structure_beams and at_match.fraction >= cfg.min_consistency:
+            return Measurement(match, at_match, at_match)  # fused: the guess's own counts are not needed
+        at_guess = at_match if match.pose == guess else ekf.consistency.check(pts, self.laser, guess)
+        return Measurement(match, at_match, at_guess)
 
 
 def motion_noise(u: tuple[float, float, float], cfg: LocalizationConfig) -> np.ndarray:
@@ -157,6 +192,8 @@ class EkfLocalizer:
         self._p = cfg.initial_covariance()  # covariance [m^2, m^2, rad^2]
         self._odom: Odometry | None = None  # odometry the state was last predicted to
         self._history: deque[Odometry] = deque()  # recent odometry, oldest first
+        self._generation = 0  # bumped when the pose is declared or odometry restarts: prepared jobs go stale
+        self._stale = 0  # prepared corrections dropped as stale
         self._reset_monitor(None)
 
     def _reset_monitor(self, t: float | None, lost: bool = False) -> None:
@@ -188,6 +225,7 @@ class EkfLocalizer:
         self._reset_monitor(max(self._now or odom.stamp, odom.stamp), lost=True)
 
     def _place(self, pose: Pose2D, odom: Odometry | None, cov: np.ndarray | None, carry: bool = False) -> None:
+        self._generation += 1
         self._x = np.array([pose.x, pose.y, wrap_angle(pose.theta)], dtype=float)
         self._p = self.cfg.initial_covariance() if cov is None else _symmetric(np.asarray(cov, dtype=float))
         if carry and odom is not None and self._odom is not None and odom.stamp < self._odom.stamp:
@@ -241,6 +279,7 @@ class EkfLocalizer:
         prev, self._odom = self._odom, odom
         self._remember(odom)
         if prev is None or odom.stamp < prev.stamp:  # first odometry or an odometry restart: rebase only
+            self._generation += prev is not None
             return
         u = compose(inverse(prev.pose.as_tuple()), odom.pose.as_tuple())  # increment in the previous base frame
         dx, dy, _ = u
@@ -269,25 +308,56 @@ class EkfLocalizer:
         """Match ``scan`` around the pose predicted for its stamp and fuse it; at most match_rate times per s of t.
 
         A scan older than the newest odometry (a late correction) is matched at the pose of its own stamp; the
-        matched pose is carried to the state's time with the odometry increment in between.
+        matched pose is carried to the state's time with the odometry increment in between. The same as
+        ``apply(job, job.measure())`` for ``job = prepare(scan, t)``, all at once.
+        """
+        job = self.prepare(scan, t)
+        if job is None:
+            return Correction("skipped")
+        return self.apply(job, job.measure())
+
+    def prepare(self, scan: LaserScan, t: float) -> MatchJob | None:
+        """Snapshot what a correction with ``scan`` needs (None when the match rate skips it), for ``apply``.
+
+        The job's ``measure`` (scan match and map consistency, the costly part) reads only the map and the
+        snapshot, so the runtime can run it in a worker thread while the filter goes on predicting.
         """
         self._see(t)
         if t - self._last_match_t < 0.95 / self.cfg.match_rate:
-            return Correction("skipped")
+            return None
         self._last_match_t = t
         u = self._since(scan.stamp)  # odometry increment from the scan's stamp to the state's
         guess = Pose2D(*compose(self._state(), inverse(u)))
         pts = scan_points(scan, self.cfg.matcher.beams, self.cfg.matcher.max_range)
-        match = self.matcher.match(pts, guess)
-        laser = (scan.mount.x, scan.mount.y)
-        at_match = self.consistency.check(pts, laser, match.pose)
+        return MatchJob(self, self._generation, t, self._odom, u, guess, pts, (scan.mount.x, scan.mount.y))
+
+    def apply(self, job: MatchJob, m: Measurement) -> Correction:
+        """Fuse the measurement of a prepared job; "stale" (nothing changes) if the pose was declared since.
+
+        Between ``prepare`` and ``apply`` the filter may have predicted further. The match is a measurement of
+        the pose at the scan's stamp; like a late scan it is carried to the state's time by the odometry increment
+        since that stamp, now the one up to the newest odometry (stamp -> prepare -> now), and fused as a direct
+        measurement of the current state. Chosen over re-fusing at the scan's stamp and re-propagating the
+        predictions since, which would need the state and covariance history: the delay is a few control ticks
+        (centimetres of motion), over which the odometry increment is exact for the mean and the covariance a
+        measurement gains from it is far below the matcher's own. A set_pose, relocalize or odometry restart in
+        between (a new generation) makes the snapshot meaningless: the result is dropped.
+        """
+        if job.generation != self._generation or job.ekf is not self:
+            self._stale += 1
+            return Correction("stale")
+        t, u = job.t, job.u
+        if self._odom is not None and self._odom is not job.odom:
+            if job.odom is None:
+                self._stale += 1  # no odometry when prepared: the increment since is unknown
+                return Correction("stale")
+            u = compose(u, compose(inverse(job.odom.pose.as_tuple()), self._odom.pose.as_tuple()))
+        match, at_match = m.match, m.at_match
         informative = at_match.structure_beams >= self.cfg.min_structure_beams
         if not informative or at_match.fraction < self.cfg.min_consistency:
-            at_guess = at_match if match.pose == guess else self.consistency.check(pts, laser, guess)
-            return self._record(Correction("rejected_match", math.nan, match, self._judge(at_guess), at_match), t)
+            return self._record(Correction("rejected_match", math.nan, match, self._judge(m.at_guess), at_match), t)
         z = Pose2D(*compose(match.pose.as_tuple(), u))
-        c = self.fuse(z, match.covariance, t, match, at_match)
-        return c
+        return self.fuse(z, match.covariance, t, match, at_match)
 
     def _since(self, stamp: float) -> tuple[float, float, float]:
         """Odometry increment (robot frame) from ``stamp`` [s] to the last prediction; identity if unknown."""
@@ -424,6 +494,7 @@ class EkfLocalizer:
             "sigma_y": sy,
             "sigma_theta": st,
             "counts": dict(self._counts),
+            "stale_corrections": self._stale,
         }
 
 

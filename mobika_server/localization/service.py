@@ -1,4 +1,4 @@
-"""Localization for the runtime: the EKF's relocalizer with its global searches in a worker thread."""
+"""Localization for the runtime: scan corrections and the relocalizer's global searches in worker threads."""
 
 from __future__ import annotations
 
@@ -6,13 +6,57 @@ import asyncio
 import logging
 from typing import Any
 
+from ..clock import in_lockstep
 from ..mapping.grid import OccupancyGrid
 from ..messages import LaserScan, Odometry, Twist
-from .ekf import EkfLocalizer
+from .ekf import EkfLocalizer, MatchJob, Measurement
 from .global_search import GlobalSearch
 from .relocalization import Relocalizer, SearchResult
 
 log = logging.getLogger(__name__)
+
+
+class CorrectionService:
+    """Runs the EKF's scan corrections with their measurement (scan match, map consistency) off the event loop.
+
+    ``prepare`` and ``apply`` (a few matrix products) run on the loop, ``measure`` (up to tens of ms) in a worker
+    thread; its result is applied on the loop as soon as it is done. One measurement is in flight at a time; a scan
+    arriving meanwhile waits as the next one (a newer scan replaces it). In lockstep runs the whole correction runs
+    inline in the control step, exactly as ``EkfLocalizer.correct``, so virtual-time runs stay deterministic.
+    """
+
+    def __init__(self, ekf: EkfLocalizer) -> None:
+        self.ekf = ekf
+        self._busy = False
+        self._next: LaserScan | None = None
+
+    def offer(self, scan: LaserScan) -> None:
+        """Correct with a new scan (matched at its stamp): now in lockstep, else when no measurement is running."""
+        if in_lockstep():
+            self.ekf.correct(scan, scan.stamp)
+            return
+        self._next = scan
+        if not self._busy:
+            self._start()
+
+    def _start(self) -> None:
+        scan, self._next = self._next, None
+        job = self.ekf.prepare(scan, scan.stamp) if scan is not None else None
+        if job is None:
+            return
+        self._busy = True
+        fut = asyncio.ensure_future(asyncio.to_thread(job.measure))
+        fut.add_done_callback(lambda f: self._finish(job, f))
+
+    def _finish(self, job: MatchJob, fut: asyncio.Future[Measurement]) -> None:
+        self._busy = False
+        if fut.cancelled():
+            return
+        try:
+            self.ekf.apply(job, fut.result())
+        except Exception as err:  # noqa: BLE001 - a failed correction is logged, the loop goes on
+            log.error("scan correction failed: %s: %s", type(err).__name__, err)
+        self._start()
 
 
 class RelocalizationService:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -51,8 +53,13 @@ class SimDepthCamera:
             self._persons_version = self.world.persons_version
         return self._person_geometry
 
-    def true_depth(self, pose: Pose2D) -> np.ndarray:
+    def geometry(self) -> tuple[PrismSet, PrismSet, np.ndarray]:
+        """The world's object prisms, person prisms and person cylinders, packed (immutable)."""
+        return (self._objects(), *self._persons())
+
+    def true_depth(self, pose: Pose2D, geometry: tuple[PrismSet, PrismSet, np.ndarray] | None = None) -> np.ndarray:
         """Noise-free depth image (height, width) [m] at robot pose ``pose``; 0 where nothing is within range."""
+        objects, prisms, cyl = self.geometry() if geometry is None else geometry
         m = self.mount
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         ox, oy, oz = pose.x + c * m.x - s * m.y, pose.y + s * m.x + c * m.y, m.z
@@ -65,8 +72,7 @@ class SimDepthCamera:
         t = np.minimum(t, self._walls.first_hit(ox, oy, dx, dy, limit))
         limit = np.minimum(t, rmax)
         origin = (ox, oy, oz)
-        prisms, cyl = self._persons()
-        for ps in (self._objects(), prisms):
+        for ps in (objects, prisms):
             hits = prism_hits(ps, origin, dx, dy, dz, limit, self._fan.pairs(ps, ox, oy, pose.theta, limit))
             t = limit = np.minimum(t, hits)
         t = np.minimum(t, cylinder_hits(cyl, origin, dx, dy, dz, limit))
@@ -75,7 +81,15 @@ class SimDepthCamera:
 
     def render(self, pose: Pose2D, stamp: float) -> DepthFrame:
         """One depth frame at robot pose ``pose`` [map frame]; stamp [s]."""
-        z = self.true_depth(pose)
+        return self.render_job(pose, stamp)()
+
+    def render_job(self, pose: Pose2D, stamp: float) -> Callable[[], DepthFrame]:
+        """``render`` as a call that reads no world state: the geometry is packed now, the rays cast when called
+        (in a worker thread while the world moves on). Calls must not overlap: they draw from the camera's noise."""
+        return partial(self._render, pose, stamp, self.geometry())
+
+    def _render(self, pose: Pose2D, stamp: float, geometry: tuple[PrismSet, PrismSet, np.ndarray]) -> DepthFrame:
+        z = self.true_depth(pose, geometry)
         noise = self.rng.standard_normal(z.shape)
         noisy = z + self.noise * z * z * noise
         depth = np.where((z > 0.0) & (noisy > 0.0), noisy, 0.0).astype(np.float32)

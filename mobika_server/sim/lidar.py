@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -46,8 +48,13 @@ class SimLidar:
             self._persons_version = self.world.persons_version
         return self._person_geometry
 
-    def true_ranges(self, pose: Pose2D) -> np.ndarray:
+    def geometry(self) -> tuple[PrismSet, PrismSet, np.ndarray]:
+        """The world's objects, person prisms and person cylinders at the laser's height, packed (immutable)."""
+        return (self._objects(), *self._persons())
+
+    def true_ranges(self, pose: Pose2D, geometry: tuple[PrismSet, PrismSet, np.ndarray] | None = None) -> np.ndarray:
         """Noise-free distances [m] per beam from the laser at robot pose ``pose``; inf beyond range_max."""
+        objects, prisms, cyl = self.geometry() if geometry is None else geometry
         m = self.mount
         c, s = math.cos(pose.theta), math.sin(pose.theta)
         ox, oy = pose.x + c * m.x - s * m.y, pose.y + s * m.x + c * m.y
@@ -56,15 +63,22 @@ class SimLidar:
         rmax = self.cfg.range_max
         r = np.minimum(self._walls.first_hit(ox, oy, dx, dy, rmax), rmax)
         origin, heading = (ox, oy, m.z), pose.theta + m.yaw
-        prisms, cyl = self._persons()
-        for ps in (self._objects(), prisms):
+        for ps in (objects, prisms):
             r = np.minimum(r, prism_hits(ps, origin, dx, dy, None, r, self._fan.pairs(ps, ox, oy, heading, r)))
         r = np.minimum(r, cylinder_hits(cyl, origin, dx, dy, None, r))
         return np.where(r <= rmax, r, np.inf)
 
     def scan(self, pose: Pose2D, stamp: float) -> LaserScan:
         """One scan at robot pose ``pose`` [map frame]; stamp [s]. Too-close returns are nan, none is +inf."""
-        r = self.true_ranges(pose)
+        return self.scan_job(pose, stamp)()
+
+    def scan_job(self, pose: Pose2D, stamp: float) -> Callable[[], LaserScan]:
+        """``scan`` as a call that reads no world state: the geometry is packed now, the rays cast when called
+        (in a worker thread while the world moves on). Calls must not overlap: they draw from the sensor's noise."""
+        return partial(self._render, pose, stamp, self.geometry())
+
+    def _render(self, pose: Pose2D, stamp: float, geometry: tuple[PrismSet, PrismSet, np.ndarray]) -> LaserScan:
+        r = self.true_ranges(pose, geometry)
         noise = self.rng.standard_normal(r.shape[0])
         lost = self.rng.random(r.shape[0]) < self.dropout
         with np.errstate(invalid="ignore"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -124,8 +125,16 @@ class Simulator:
     def scan(self) -> LaserScan:
         return self._lidar.scan(self.truth(), self._time)
 
+    def scan_job(self) -> Callable[[], LaserScan]:
+        """The scan of now as a call that may run in another thread (see :meth:`SimLidar.scan_job`)."""
+        return self._lidar.scan_job(self.truth(), self._time)
+
     def depth_frame(self) -> DepthFrame:
         return self._camera.render(self.truth(), self._time)
+
+    def depth_job(self) -> Callable[[], DepthFrame]:
+        """The depth frame of now as a call that may run in another thread (see :meth:`SimDepthCamera.render_job`)."""
+        return self._camera.render_job(self.truth(), self._time)
 
     def bumper(self) -> BumperState:
         return BumperState(self._time, self._time - self._bumped_at <= BUMPER_LATCH + 1e-9)
