@@ -249,3 +249,20 @@ def test_bearing_culling_keeps_every_prism_hit():
     dense = prism_hits(ps, (0.3, -0.2, 0.5), dx, dy, None, 6.0, everything)
     assert np.isfinite(dense).sum() > 100
     assert np.array_equal(prism_hits(ps, (0.3, -0.2, 0.5), dx, dy, None, 6.0, culled), dense)
+
+
+def test_sensor_jobs_render_the_world_as_it_was_when_taken(tmp_path):
+    # the runtime casts the rays in a worker thread while the world moves on: a job reads only its snapshot
+    sim, twin = sim_for(tmp_path, BOX), sim_for(tmp_path, BOX)
+    for s in (sim, twin):
+        s.set_truth(Pose2D(1.0, 1.5, 0.0))
+        s.world.add_person(SimPerson("p", 2.5, 1.5, 0.0, "standing"))
+    scan_job, depth_job = sim.scan_job(), sim.depth_job()
+    sim.world.move_person("p", 2.5, 1.5, theta=math.pi / 2, posture="lying")
+    sim.set_velocity_command(0.3, 0.5)
+    sim.step(0.2)
+    scan, frame = scan_job(), depth_job()
+    expected_scan, expected_frame = twin.scan(), twin.depth_frame()  # the same noise draws, the unmoved world
+    assert scan.stamp == expected_scan.stamp and np.array_equal(scan.ranges, expected_scan.ranges, equal_nan=True)
+    assert np.array_equal(frame.depth, expected_frame.depth)
+    assert not np.array_equal(sim.scan().ranges, scan.ranges, equal_nan=True)  # the world did move

@@ -6,6 +6,7 @@ import asyncio
 import contextlib
 import logging
 import resource
+import sys
 from collections.abc import Iterator, Mapping
 
 import uvicorn
@@ -19,6 +20,10 @@ log = logging.getLogger(__name__)
 FD_RESERVE = 64  # [files] kept free beyond the connection cap: serial ports, the store, logs, the map
 WS_MAX_BYTES = 131072  # [bytes] largest WebSocket message accepted (a person batch is far smaller)
 TRUSTED = frozenset({Role.OPERATOR, Role.TABLET, Role.DETECTOR})
+# [s] longest a thread holding the GIL keeps the event loop waiting for it (CPython's default: 5 ms). Scan matching
+# and the simulator's ray casting run in worker threads; with the default, every socket call of the loop can wait
+# 5 ms behind them (the convoy effect), which an attacker's connection churn multiplies.
+GIL_SWITCH_INTERVAL = 0.0005
 
 
 def raise_file_limit(wanted: int) -> int:
@@ -54,6 +59,7 @@ def login_hint(cfg: Config, host: str, port: int, generated: Mapping[str, str], 
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
     """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
     app = create_app(cfg)
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     s = cfg.server
     limit = raise_file_limit(s.max_connections + FD_RESERVE)
     max_total = s.max_connections
