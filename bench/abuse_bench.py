@@ -9,9 +9,10 @@ Prints for both runs: /stop latency p50/p99/max, failed /stop requests, event-lo
 monitor over the measured seconds), peak RSS, log bytes written, and the attacked/alone ratio. Targets: /stop p99
 under 100 ms and loop lag p99 under 20 ms while attacked. Connections go only to 127.0.0.1; counts and time are
 bounded. The attacker runs at nice 19: on a real network it is another machine, here it would otherwise take the
-daemon's CPU, which measures the machine and not the daemon.
+daemon's CPU, which measures the machine and not the daemon. For the same reason ``--daemon-nice -10`` (root) runs
+the daemon ahead of other work on a shared machine: the loop lag is then the daemon's, not the scheduler's queue.
 
-Usage: .venv/bin/python bench/abuse_bench.py [--seconds 10] [--connections 1100]
+Usage: .venv/bin/python bench/abuse_bench.py [--seconds 10] [--connections 1100] [--daemon-nice 0]
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import httpx
@@ -53,16 +55,21 @@ def peak_rss_mib(pid: int) -> float:
     return float("nan")
 
 
-def limit_files() -> None:
-    resource.setrlimit(resource.RLIMIT_NOFILE, (1024, 1024))
+def daemon_preexec(nice: int) -> Callable[[], None]:
+    def preexec() -> None:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (1024, 1024))
+        if nice:
+            os.nice(nice)
+
+    return preexec
 
 
-def start_daemon(workdir: Path, port: int) -> tuple[subprocess.Popen, Path]:
+def start_daemon(workdir: Path, port: int, nice: int = 0) -> tuple[subprocess.Popen, Path]:
     log = workdir / "daemon.log"
     proc = subprocess.Popen(
         [sys.executable, "-m", "mobika_server", "--config", str(write_sim_config(workdir)), "--host", "127.0.0.1",
          "--port", str(port), "--log-level", "info"],
-        env={**os.environ, **TOKEN_ENV}, stdout=log.open("wb"), stderr=subprocess.STDOUT, preexec_fn=limit_files,
+        env={**os.environ, **TOKEN_ENV}, stdout=log.open("wb"), stderr=subprocess.STDOUT, preexec_fn=daemon_preexec(nice),
     )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -165,10 +172,10 @@ def measure(port: int, seconds: float) -> dict[str, float]:
     }
 
 
-def run(attacked: bool, seconds: float, connections: int) -> dict[str, float]:
+def run(attacked: bool, seconds: float, connections: int, nice: int = 0) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         port = free_port()
-        proc, log = start_daemon(Path(tmp), port)
+        proc, log = start_daemon(Path(tmp), port, nice)
         try:
             time.sleep(2.0)
             attacker = None
@@ -196,11 +203,14 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--connections", type=int, default=1100)
+    p.add_argument("--daemon-nice", type=int, default=0, help="niceness increment of the daemon (negative: root)")
     args = p.parse_args()
-    alone = run(False, args.seconds, args.connections)
-    attacked = run(True, args.seconds, args.connections)
-    print(f"daemon with ulimit -n 1024; attack: {args.connections} idle/half-sent connections from {len(SOURCES)} "
-          f"addresses + 3 x 24 MB unauthenticated bodies; {args.seconds:g} s measured\n")
+    load = os.getloadavg()[0]
+    alone = run(False, args.seconds, args.connections, args.daemon_nice)
+    attacked = run(True, args.seconds, args.connections, args.daemon_nice)
+    print(f"daemon with ulimit -n 1024, nice {args.daemon_nice:+d}; attack: {args.connections} idle/half-sent "
+          f"connections from {len(SOURCES)} addresses + 3 x 24 MB unauthenticated bodies; {args.seconds:g} s measured; "
+          f"machine load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs\n")
     print(f"{'figure':<22}{'alone':>12}{'attacked':>12}{'ratio':>9}  target")
     targets = {"stop_p99_ms": 100.0, "lag_p99_ms": 20.0}
     for key in ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_failed", "stops", "lag_p99_ms", "lag_max_ms",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import resource
 import sys
@@ -90,6 +91,10 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
 
         async def startup(self, sockets: list | None = None) -> None:
             await super().startup(sockets)
+            # The start-up heap (modules, the app, the map, the planners) lives as long as the process: out of
+            # every later collection with it, so that a full collection under connection churn scans only what
+            # is new (one took 87 ms of loop time in the abuse bench, against a few ms frozen).
+            gc.freeze()
             robot = app.state.robot
             if robot is not None and not self.should_exit:
                 print(login_hint(cfg, host, port, robot.generated_tokens, environ), flush=True)
