@@ -62,8 +62,9 @@ class _Periodic:
     async def run(self) -> None:
         self.status = "ok"
         while True:
+            t0 = self.clock.now()
             self.publish(self.topic, await self.acquire())
-            await self.clock.sleep(self.period)
+            await self.clock.sleep(self.period - (self.clock.now() - t0))  # the rate holds while a worker casts
 
 
 class SimDrive(_Periodic, DriveDevice):
