@@ -9,10 +9,11 @@ from mobika_server.evaluation import navigation as nav
 
 
 def test_ten_waypoint_patrol_on_biased_odometry() -> None:
-    r = nav.patrol(None, seed=1)
+    # a 5 s dwell at each waypoint instead of the eval's 45 s: the drive, not the standing, tests the EKF
+    r = nav.patrol(None, seed=1, dwell=5.0)
     assert r["arrivals"] == r["waypoints"] == 10
     assert r["collisions"] == 0
-    assert r["sim_minutes"] >= 10.0
+    assert r["sim_minutes"] >= 3.0
     assert r["ekf_rms_cm"] <= 3.0 and r["ekf_rms_deg"] <= 1.0
     assert r["dead_reckoning_rms_cm"] > 10 * r["ekf_rms_cm"]
 

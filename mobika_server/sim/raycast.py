@@ -73,8 +73,8 @@ class WallGrid:
             if live.size == 0:
                 break
             tl = t[live]
-            r = np.clip(((y0 + tl * dy[live] - oy) / res).astype(np.intp), 0, rows - 1)
-            c = np.clip(((x0 + tl * dx[live] - ox) / res).astype(np.intp), 0, cols - 1)
+            r = np.minimum(np.maximum(((y0 + tl * dy[live] - oy) / res).astype(np.intp), 0), rows - 1)
+            c = np.minimum(np.maximum(((x0 + tl * dx[live] - ox) / res).astype(np.intp), 0), cols - 1)
             step = self.clearance[r, c] / speed[live]
             t[live] = tl + step
             live = live[(step > 0.0) & (t[live] < limit[live])]
@@ -105,22 +105,22 @@ def _first_crossing_hits(
     lim = np.minimum(limit[idx], out[idx])
     keep = t0 + dt * k <= lim
     idx, s, t0, dt, k, cell0, ua, lim = (a[keep] for a in (idx, s, t0, dt, k, cell0, ua, lim))
-    chunk = 16
+    chunk = 4  # most rays end within a few cells of the marched point; the grazing ones take 32, then 256 more
     while idx.size:
         ks = k[:, None] + np.arange(chunk)
         t = t0[:, None] + dt[:, None] * ks
         along = cell0[:, None] + s[:, None] * ks
         across = np.floor(g_across + t * ua[:, None]).astype(np.intp)
         valid = (t <= lim[:, None]) & (along >= 0) & (along < size) & (across >= 0) & (across < size_across)
-        np.clip(along, 0, size - 1, out=along)
-        np.clip(across, 0, size_across - 1, out=across)
+        np.minimum(np.maximum(along, 0, out=along), size - 1, out=along)  # np.clip's Python wrapper costs more
+        np.minimum(np.maximum(across, 0, out=across), size_across - 1, out=across)
         cells = (occ[across, along] if along_cols else occ[along, across]) & valid
         hit = cells.any(axis=1)
         j = cells.argmax(axis=1)
         hit_rows = np.nonzero(hit)[0]
         out[idx[hit_rows]] = np.minimum(out[idx[hit_rows]], t[hit_rows, j[hit_rows]])
         k = k + chunk
-        chunk *= 2
+        chunk *= 8
         more = ~hit & (t0 + dt * k <= lim)
         idx, s, t0, dt, k, cell0, ua, lim = (a[more] for a in (idx, s, t0, dt, k, cell0, ua, lim))
 
