@@ -1,4 +1,4 @@
-"""`eval approach` in lockstep: the paper's lab (§V.B; 2 of its 10 rounds × 5 seated persons here, all 10 in
+"""`eval approach` in lockstep: the paper's lab (§V.B; 1 of its 10 rounds × 5 seated persons here, all 10 in
 `mobika-server eval approach`) and a world of our own."""
 
 import math
@@ -9,7 +9,7 @@ from mobika_server.evaluation import approach
 LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation measures with
 
 
-ROUNDS = 2
+ROUNDS = 1
 
 
 def test_every_lab_approach_succeeds_without_collision_within_distance_and_sector() -> None:

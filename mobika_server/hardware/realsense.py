@@ -51,6 +51,12 @@ class RealsenseCamera(DepthCameraDevice):
         rs = require_pyrealsense2()
         self.status = "connecting"
         try:
+            try:
+                cameras = len(await asyncio.to_thread(lambda: rs.context().query_devices()))
+            except RuntimeError as err:
+                raise DeviceError(f"realsense: cannot start the depth stream: {err}") from err
+            if cameras == 0:  # pipeline.start would wait ~15 s for a camera to appear, then fail the same way
+                raise DeviceError("realsense: cannot start the depth stream: no RealSense camera is connected")
             pipeline = rs.pipeline()
             config = rs.config()
             config.enable_stream(rs.stream.depth, self.cfg.width, self.cfg.height, rs.format.z16, int(self.cfg.rate))
