@@ -55,9 +55,12 @@ def test_really_blocking_the_daemons_event_loop_gets_the_drive_zeroed_from_the_w
         await robot.start()
         try:
             sim = robot.backends.simulator
-            for _ in range(10):
+            # drive until the command is through (at most 5 s: a loaded machine may hold the sensors' first scans)
+            for _ in range(50):
                 robot.teleop(0.3, 0.0)
                 await asyncio.sleep(0.1)
+                if sim.commanded() == (0.3, 0.0):
+                    break
             assert sim.commanded() == (0.3, 0.0)
             robot.teleop(0.3, 0.0)
             time.sleep(1.0)  # the loop is blocked: nothing on it runs, not even the control loop
