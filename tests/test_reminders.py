@@ -202,3 +202,30 @@ def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path
     assert states == ["scheduled", "delivering", "scheduled", "delivering", "shown", "confirmed"], done["history"]
     assert done["history"][2]["detail"] == "delivery interrupted by a restart"
     assert "min after due" in done["history"][3]["detail"]
+
+
+def test_a_declined_medication_raises_a_reminder_declined_alert_and_a_declined_drink_does_not(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
+        await h.post("/api/v1/reminders", reminder(kind="drink", title="Water", schedule={"start": "2026-10-25T07:00"}))
+        med, drink = (await h.get("/api/v1/reminders/occurrences")).json()
+        out = {}
+        for occ in (med, drink):
+            await wait_state(h, occ["id"], {"shown"}, 300)
+            out[occ["kind"]] = await h.post(f"/api/v1/reminders/occurrences/{occ['id']}/decline", role="tablet")
+        out["alerts"] = (await h.get("/api/v1/alerts")).json()
+        out["med"] = (await h.get(f"/api/v1/reminders/occurrences/{med['id']}")).json()
+        return out
+
+    r = run_app(cfg, scenario, epoch=EPOCH + 110)  # 06:59:50 in Berlin: both fall due 10 s after the start
+    assert r["medication"].json()["state"] == r["drink"].json()["state"] == "declined"
+    alerts = [a for a in r["alerts"] if a["source"] == "reminders"]
+    assert len(alerts) == 1, alerts  # [reminders.declined] drink = "none" by default
+    alert = alerts[0]
+    assert (alert["kind"], alert["severity"], alert["resident_id"]) == ("reminder_declined", "warning", "anna")
+    assert "Blood pressure" in alert["message"] and "declined on the tablet" in alert["message"]
+    assert r["med"]["alert_id"] == str(alert["id"]) and alert["place"] == {"location": "room_1"}

@@ -2,6 +2,7 @@
 
 from datetime import UTC, datetime
 
+import pytest
 from apiharness import Harness, run_app
 from conftest import auth, write_sim_config
 from test_residents import ANNA, add_places
@@ -32,8 +33,18 @@ END:VCALENDAR
 """.replace("\n", "\r\n")
 
 
-def test_an_ics_calendar_becomes_reminders_in_the_residents_zone(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+CHANGED = ICS.replace("SUMMARY:Video call with Eva", "SUMMARY:Video call with Eva and Tom").replace(
+    "END:VCALENDAR",
+    "BEGIN:VEVENT\r\nUID:physio@example.org\r\nDTSTAMP:20261121T120000Z\r\n"
+    "RECURRENCE-ID;TZID=Europe/Berlin:20261209T103000\r\nDTSTART;TZID=Europe/Berlin:20261209T140000\r\n"
+    "DURATION:PT45M\r\nSUMMARY:Physiotherapy\r\nLOCATION:Room 0.14\r\nEND:VEVENT\r\nEND:VCALENDAR",
+)
+
+
+@pytest.fixture(scope="module")
+def imported(tmp_path_factory) -> dict:
+    """One robot, the calendar imported, imported again unchanged, then again with two events changed."""
+    cfg = load_config(write_sim_config(tmp_path_factory.mktemp("ics")))
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
@@ -45,13 +56,20 @@ def test_an_ics_calendar_becomes_reminders_in_the_residents_zone(tmp_path):
 
         return {
             "ok": await post(ICS.encode(), "resident=anna&lead=600"),
+            "again": await post(ICS.encode(), "resident=anna&lead=600"),
+            "changed": await post(CHANGED.encode(), "resident=anna&lead=600"),
+            "after_change": (await h.get("/api/v1/reminders?resident=anna")).json(),
             "garbage": await post(b"BEGIN:VCALENDAR\r\nnot a calendar", "resident=anna"),
             "nobody": await post(ICS.encode(), "resident=nobody"),
             "tablet": await h.client.post("/api/v1/reminders/import?resident=anna", content=ICS, headers=auth("tablet")),
             "listed": (await h.get("/api/v1/reminders?resident=anna")).json(),
         }
 
-    r = run_app(cfg, scenario, epoch=EPOCH)
+    return run_app(cfg, scenario, epoch=EPOCH)
+
+
+def test_an_ics_calendar_becomes_reminders_in_the_residents_zone(imported):
+    r = imported
     assert r["ok"].status_code == 201, r["ok"].text
     created = r["ok"].json()
     assert created["created"] == 4  # three physiotherapy sessions (one excluded by EXDATE) and the call
@@ -65,4 +83,22 @@ def test_an_ics_calendar_becomes_reminders_in_the_residents_zone(tmp_path):
     assert r["garbage"].status_code == 422 and "calendar" in r["garbage"].json()["error"]["message"]
     assert r["nobody"].status_code == 422 and "resident" in r["nobody"].json()["error"]["message"]
     assert r["tablet"].status_code == 403
-    assert sorted(x["next_due"] for x in r["listed"])[:2] == ["2026-12-02T09:20:00Z", "2026-12-05T13:50:00Z"]
+
+
+def test_importing_the_same_calendar_again_updates_by_uid_and_recurrence_id_without_duplicates(imported):
+    r = imported
+    first = {x["id"]: x for x in r["ok"].json()["reminders"]}
+    again = r["again"].json()
+    assert (again["created"], again["updated"], again["unchanged"]) == (0, 0, 4), again
+    assert {x["id"] for x in again["reminders"]} == set(first)
+    changed = r["changed"].json()
+    assert (changed["created"], changed["updated"], changed["unchanged"]) == (0, 2, 2), changed
+    how = {(x["title"], x["schedule"]["start"]): (x["imported"], x["id"]) for x in changed["reminders"]}
+    moved = how[("Physiotherapy", "2026-12-09T13:50")]  # the instance of 9 December, moved to 14:00 (RECURRENCE-ID)
+    renamed = how[("Video call with Eva and Tom", "2026-12-05T14:50")]  # the one-off event, new SUMMARY, same UID
+    assert moved[0] == renamed[0] == "updated"
+    assert first[moved[1]]["schedule"]["start"] == "2026-12-09T10:20"
+    assert first[renamed[1]]["title"] == "Video call with Eva"
+    assert len(r["after_change"]) == 4 and {x["id"] for x in r["after_change"]} == set(first)
+    assert all(x["source"].startswith("ics:anna:uid:") for x in r["after_change"])
+    assert sorted(x["next_due"] for x in r["after_change"])[:2] == ["2026-12-02T09:20:00Z", "2026-12-05T13:50:00Z"]

@@ -12,6 +12,7 @@ const SOUND_KEY = 'mobika.alerts.sound';
 const BEEPS = { critical: [880, 3], warning: [660, 2], info: [440, 1] }; // [Hz], count
 const KIND = {
   fall: 'Fall', help: 'Help request', emergency: 'Emergency', reminder_unconfirmed: 'Reminder not confirmed',
+  reminder_declined: 'Reminder declined',
   resident_not_found: 'Resident not found', robot_stuck: 'Robot stuck', localization_lost: 'Localization lost',
   battery_critical: 'Battery critical', device_fault: 'Device fault',
 };

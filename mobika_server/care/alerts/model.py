@@ -14,6 +14,7 @@ class Kind(StrEnum):
     HELP = "help"
     EMERGENCY = "emergency"
     REMINDER_UNCONFIRMED = "reminder_unconfirmed"
+    REMINDER_DECLINED = "reminder_declined"
     RESIDENT_NOT_FOUND = "resident_not_found"
     ROBOT_STUCK = "robot_stuck"
     LOCALIZATION_LOST = "localization_lost"

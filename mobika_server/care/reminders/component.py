@@ -26,6 +26,7 @@ from .store import (
     get_occurrence,
     histories,
     insert_occurrences,
+    insert_reminder,
     iso,
     load_open,
     load_reminders,
@@ -52,9 +53,11 @@ class Reminders(Component):
         self._reminders: dict[str, dict[str, Any]] = {}
         self._rules: dict[str, Recurrence] = {}
         self._open: dict[int, Occurrence] = {}
+        self._sources: dict[str, str] = {}  # an imported event's key -> its reminder
         self._behaviours: dict[int, DeliveryBehaviour] = {}
         self._jobs: set[asyncio.Task[Any]] = set()
         self._lock = asyncio.Lock()
+        self._importing = asyncio.Lock()  # one calendar import at a time: an event's key is looked up, then stored
         self.residents: Any = None
         self.stats = {"delivered": 0, "late": 0, "missed": 0, "escalated": 0, "recovered": 0}
 
@@ -68,8 +71,8 @@ class Reminders(Component):
     async def start(self) -> None:
         self.residents = self.core.component("residents")
         self.residents.on_delete(self._resident_deleted)
-        for rid, body, cursor, created, updated in await self.core.store.call(load_reminders):
-            self._install(rid, ReminderBody.model_validate(body, strict=False), created, updated, cursor)
+        for rid, body, cursor, created, updated, source in await self.core.store.call(load_reminders):
+            self._install(rid, ReminderBody.model_validate(body, strict=False), created, updated, cursor, source)
         now = self.core.epoch_now()
         for occ in await self.core.store.call(load_open):
             reminder = self._reminders.get(occ.reminder_id)
@@ -96,13 +99,17 @@ class Reminders(Component):
         return {"reminders": len(self._reminders), "open_occurrences": len(self._open), **self.stats}
 
     # ---- reminders -------------------------------------------------------------------------------
-    def _install(self, rid: str, body: ReminderBody, created: str, updated: str, cursor: float) -> None:
+    def _install(
+        self, rid: str, body: ReminderBody, created: str, updated: str, cursor: float, source: str | None
+    ) -> None:
         resident = self.residents.find(body.resident_id)
         tz = body.schedule.timezone or (resident["timezone"] if resident else "UTC")
         rule = parse_schedule(body.schedule.start, tz, body.schedule.rrule)
         data = body.model_dump()
         data["schedule"]["timezone"] = tz
-        self._reminders[rid] = {"id": rid, **data, "created_at": created, "updated_at": updated}
+        self._reminders[rid] = {"id": rid, **data, "source": source, "created_at": created, "updated_at": updated}
+        if source is not None:
+            self._sources[source] = rid
         self._rules[rid] = rule
         self.scheduler.set(rid, rule, cursor)
 
@@ -125,32 +132,49 @@ class Reminders(Component):
         nxt = next(self._rules[r["id"]].iter_after(self.core.epoch_now()), None)
         return {**r, "next_due": iso(nxt)}
 
-    async def create(self, body: ReminderBody) -> dict[str, Any]:
+    async def create(self, body: ReminderBody, source: str | None = None) -> dict[str, Any]:
         self._validate(body)
         if len(self._reminders) >= self.cfg.max_reminders:
             raise Conflict(f"{self.cfg.max_reminders} reminders at most ([reminders] max_reminders)")
         rid, now, at = uuid.uuid4().hex[:12], utc_now(), self.core.epoch_now()
-        data = json.dumps(body.model_dump())
-        await self.core.store.call(
-            lambda c: c.execute(
-                "INSERT INTO reminders VALUES (?, ?, ?, ?, ?, ?, NULL)", (rid, body.resident_id, data, at, now, now)
-            ) and c.commit()
-        )
-        self._install(rid, body, now, now, at)
+        await self.core.store.call(insert_reminder, rid, body.resident_id, json.dumps(body.model_dump()), at, now, source)
+        self._install(rid, body, now, now, at, source)
         await self.step()
         return self.get(rid)
 
-    async def import_ics(self, data: bytes, resident_id: str, kind: str, days: float, lead: float) -> list[dict[str, Any]]:
-        """Every event of an .ics calendar as a reminder; all or nothing (422 naming 'calendar' or the field)."""
+    async def import_ics(
+        self, data: bytes, resident_id: str, kind: str, days: float, lead: float
+    ) -> list[tuple[str, dict[str, Any]]]:
+        """Every event of an .ics calendar as a reminder, (how, reminder) with how in created | updated | unchanged.
+
+        Idempotent: an event already imported for this resident (same UID and RECURRENCE-ID) updates its reminder
+        if it changed and is left alone if not. All or nothing on bad input (422 naming 'calendar' or the field).
+        """
         from .ics import parse_calendar
 
         resident = self.residents.find(resident_id)
         if resident is None:
             raise InvalidRequest("resident", f"no resident {resident_id!r}")
-        bodies = parse_calendar(data, resident_id, kind, ZoneInfo(resident["timezone"]), self.core.utc_now(), days, lead)
-        for body in bodies:
+        now = self.core.utc_now()
+        keyed = parse_calendar(data, resident_id, kind, ZoneInfo(resident["timezone"]), now, days, lead)
+        for _, body in keyed:
             self._validate(body)
-        return [await self.create(body) for body in bodies]
+        out = []
+        async with self._importing:
+            for key, body in keyed:
+                source = f"ics:{resident_id}:{key}"
+                rid = self._sources.get(source)
+                if rid is None:
+                    out.append(("created", await self.create(body, source)))
+                elif self._body_of(rid) == body.model_dump():
+                    out.append(("unchanged", self.get(rid)))
+                else:
+                    out.append(("updated", await self.replace(rid, body)))
+        return out
+
+    def _body_of(self, rid: str) -> dict[str, Any]:
+        """The reminder as its ReminderBody dump (without id, next due, source and times)."""
+        return {k: v for k, v in self._reminders[rid].items() if k in ReminderBody.model_fields}
 
     async def replace(self, rid: str, body: ReminderBody) -> dict[str, Any]:
         old = self.get(rid)
@@ -164,7 +188,7 @@ class Reminders(Component):
             ) and c.commit()
         )
         await self._cancel_open(rid, lambda o: o.state is State.SCHEDULED and o.due > at, "the reminder was changed")
-        self._install(rid, body, old["created_at"], now, at)
+        self._install(rid, body, old["created_at"], now, at, old["source"])
         await self.step()
         return self.get(rid)
 
@@ -176,7 +200,8 @@ class Reminders(Component):
         )
         self.scheduler.remove(rid)
         await self._cancel_open(rid, lambda o: True, why)
-        del self._reminders[rid]
+        source = self._reminders.pop(rid)["source"]
+        self._sources.pop(source, None)
         del self._rules[rid]
 
     async def _resident_deleted(self, resident_id: str) -> None:
@@ -224,12 +249,25 @@ class Reminders(Component):
             if behaviour is not None:
                 behaviour.answer(action)
             self.core.publish("reminders", {"event": "hide", "occurrence_id": oid, "state": occ.state.value})
-            if occ.state is State.CONFIRMED and occ.alert_id and self.core.has_component("alerts"):
-                try:
-                    await self.core.component("alerts").resolve(occ.alert_id, by)
-                except MobikaError as err:
-                    log.warning("resolving alert %s failed: %s", occ.alert_id, err)
+            if occ.state in (State.CONFIRMED, State.DECLINED) and occ.alert_id:
+                await self._resolve_alert(occ.alert_id, by)  # answered: no longer unconfirmed
+            if occ.state is State.DECLINED:
+                await self._declined(occ, t, by)
             return occ.view()
+
+    async def _resolve_alert(self, alert_id: str, by: str) -> None:
+        if not self.core.has_component("alerts"):
+            return
+        try:
+            await self.core.component("alerts").resolve(alert_id, by)
+        except MobikaError as err:
+            log.warning("resolving alert %s failed: %s", alert_id, err)
+
+    async def _declined(self, occ: Occurrence, t: float, by: str) -> None:
+        """A declined reminder is an alert of kind reminder_declined at the severity [reminders.declined] gives its kind."""
+        severity = getattr(self.cfg.declined, occ.kind)
+        if severity != "none":
+            await self._alert(occ, t, "reminder_declined", f"declined on the {by}", severity)
 
     async def _save(self, occ: Occurrence, t: float, by: str, detail: str, next_at: float | None = None) -> None:
         """Write the occurrence's new state and its history line; only then is it acted on."""
@@ -367,15 +405,17 @@ class Reminders(Component):
         self.stats["escalated"] += 1
         await self._alert(occ, t, kind, why)
 
-    async def _alert(self, occ: Occurrence, t: float, kind: str, why: str) -> None:
+    async def _alert(self, occ: Occurrence, t: float, kind: str, why: str, severity: str | None = None) -> None:
         resident = self.residents.find(occ.resident_id) or {"name": occ.resident_id, "room": None}
         message = f"{resident['name']}: {occ.kind} '{occ.title}' due {iso(occ.due)}: {why}"
         if not self.core.has_component("alerts"):
             log.warning("no alerts service for: %s", message)
             return
-        dedupe = f"resident_not_found:{occ.resident_id}" if kind == "resident_not_found" else f"reminder:{occ.id}"
+        dedupe = {"resident_not_found": f"resident_not_found:{occ.resident_id}",
+                  "reminder_declined": f"reminder_declined:{occ.id}"}.get(kind, f"reminder:{occ.id}")
         place = {"location": resident["room"]} if resident.get("room") else None
-        severity = "warning" if kind == "resident_not_found" else SEVERITY[occ.kind]
+        if severity is None:
+            severity = "warning" if kind == "resident_not_found" else SEVERITY[occ.kind]
         try:
             alert = await self.core.component("alerts").raise_alert(
                 kind, severity, message, resident_id=occ.resident_id, place=place, source="reminders", dedupe_key=dedupe

@@ -2,9 +2,22 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from ...config_base import Section
+
+Level = Literal["none", "info", "warning", "critical"]
+
+
+class DeclinedAlerts(Section):
+    """The alert a declined reminder raises, by reminder kind ('none': the decline is only stored)."""
+
+    medication: Level = Field("warning", description="severity of a declined medication (a dose not taken)")
+    appointment: Level = Field("info", description="severity of a declined appointment (staff may rearrange it)")
+    drink: Level = Field("none", description="severity of a declined drink")
+    custom: Level = Field("none", description="severity of a declined custom reminder")
 
 
 class RemindersConfig(Section):
@@ -24,3 +37,6 @@ class RemindersConfig(Section):
     snooze: float = Field(600.0, ge=60, le=7200, description="[s] 'later' asks again after this")
     max_reminders: int = Field(20000, ge=1, le=1_000_000, description="reminders at most")
     list_limit: int = Field(2000, ge=1, le=100000, description="occurrences GET /reminders/occurrences returns at most")
+    declined: DeclinedAlerts = Field(
+        default_factory=DeclinedAlerts, description="alert kind 'reminder_declined' per reminder kind ([reminders.declined])"
+    )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from datetime import date, datetime, timedelta
+from datetime import UTC, date, datetime, timedelta
 from typing import Any
 from zoneinfo import ZoneInfo
 
@@ -24,12 +24,14 @@ def _local(value: Any, tz: ZoneInfo) -> datetime:
 
 
 def parse_calendar(data: bytes, resident_id: str, kind: str, tz: ZoneInfo, now: datetime, days: float,
-                   lead: float) -> list[ReminderBody]:
-    """Reminders for the calendar's events from ``now`` over ``days``, each ``lead`` [s] before the event.
+                   lead: float) -> list[tuple[str, ReminderBody]]:
+    """(key, reminder) for the calendar's events from ``now`` over ``days``, each ``lead`` [s] before the event.
 
     With the optional ``ics`` extra (recurring-ical-events, LGPL) every instance of a recurring event is
     expanded with its exceptions (EXDATE, RDATE, moved instances) into a one-off reminder; without it, an
     event's RRULE is carried over as is and a series with exceptions is refused (422) rather than imported wrong.
+    The key names the event across exports of the same calendar (RFC 5545 3.8.4.7 UID, and 3.8.4.4
+    RECURRENCE-ID for an instance of a recurring one), so importing it again updates instead of duplicating.
     """
     import icalendar
 
@@ -42,28 +44,50 @@ def parse_calendar(data: bytes, resident_id: str, kind: str, tz: ZoneInfo, now: 
     except ImportError:
         return _plain(cal, resident_id, kind, tz, lead)
     end = now + timedelta(days=days)
+    series = {str(ev.get("UID")) for ev in cal.walk("VEVENT") if any(k in ev for k in ("RRULE", "RDATE", "RECURRENCE-ID"))}
     try:
         events = recurring_ical_events.of(cal).between(now.astimezone(tz), end.astimezone(tz))
     except (ValueError, TypeError) as err:
         raise InvalidRequest("calendar", f"cannot expand the calendar's recurrences: {err}") from err
-    out = [_body(ev, resident_id, kind, tz, lead, None) for ev in events[:MAX_EVENTS + 1]]
+    out = [(_key(ev, series), _body(ev, resident_id, kind, tz, lead, None)) for ev in events[:MAX_EVENTS + 1]]
     return _checked(out)
 
 
-def _plain(cal: Any, resident_id: str, kind: str, tz: ZoneInfo, lead: float) -> list[ReminderBody]:
+def _plain(cal: Any, resident_id: str, kind: str, tz: ZoneInfo, lead: float) -> list[tuple[str, ReminderBody]]:
     out = []
     for ev in cal.walk("VEVENT"):
         if any(k in ev for k in ("EXDATE", "RDATE", "RECURRENCE-ID")):
             raise InvalidRequest("calendar", f"event {ev.get('SUMMARY', '')!r} has exceptions: install the 'ics' extra")
         rule = ev.get("RRULE")
-        out.append(_body(ev, resident_id, kind, tz, lead, rule.to_ical().decode() if rule is not None else None))
+        body = _body(ev, resident_id, kind, tz, lead, rule.to_ical().decode() if rule is not None else None)
+        out.append((_key(ev, set()), body))
     return _checked(out)
 
 
-def _checked(out: list[ReminderBody]) -> list[ReminderBody]:
+def _key(ev: Any, series: set[str]) -> str:
+    """UID, with the instance's RECURRENCE-ID (as UTC, or as written if floating) when its event recurs.
+
+    An event without a UID (RFC 5545 requires one) is keyed by its SUMMARY and DTSTART instead.
+    """
+    uid = ev.get("UID")
+    if uid is None:
+        start = ev["DTSTART"].dt if "DTSTART" in ev else ""
+        return f"summary:{ev.get('SUMMARY', '')}|{_instant(start)}"
+    if str(uid) not in series or "RECURRENCE-ID" not in ev:
+        return f"uid:{uid}"
+    return f"uid:{uid}|{_instant(ev['RECURRENCE-ID'].dt)}"
+
+
+def _instant(value: Any) -> str:
+    if isinstance(value, datetime) and value.tzinfo is not None:
+        return value.astimezone(UTC).strftime("%Y%m%dT%H%M%SZ")
+    return value.isoformat() if isinstance(value, date) else str(value)
+
+
+def _checked(out: list[tuple[str, ReminderBody]]) -> list[tuple[str, ReminderBody]]:
     if len(out) > MAX_EVENTS:
         raise InvalidRequest("calendar", f"more than {MAX_EVENTS} events in the period")
-    return out
+    return list(dict(out).items())  # one reminder per key: a UID given twice is its last version
 
 
 def _body(ev: Any, resident_id: str, kind: str, tz: ZoneInfo, lead: float, rule: str | None) -> ReminderBody:

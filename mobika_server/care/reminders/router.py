@@ -90,8 +90,9 @@ async def import_calendar(
     data = await request.body()
     if len(data) > 1 << 20:
         raise InvalidRequest("calendar", f"{len(data)} bytes: 1 MB at most")
-    created = await reminders.import_ics(data, resident, kind, days, lead)
-    return {"created": len(created), "reminders": created}
+    done = await reminders.import_ics(data, resident, kind, days, lead)
+    counts = {how: sum(1 for h, _ in done if h == how) for how in ("created", "updated", "unchanged")}
+    return {**counts, "reminders": [{**r, "imported": how} for how, r in done]}
 
 
 @router.get("/{rid}")

@@ -49,6 +49,10 @@ MIGRATIONS = (
     );
     CREATE INDEX occurrence_history_id ON occurrence_history (occurrence_id);
     """,
+    """
+    ALTER TABLE reminders ADD COLUMN source TEXT;
+    CREATE UNIQUE INDEX reminders_source ON reminders (source) WHERE source IS NOT NULL AND deleted_at IS NULL;
+    """,
 )
 
 OCC_COLUMNS = (
@@ -102,11 +106,22 @@ class Occurrence:
         return out
 
 
-def load_reminders(c: sqlite3.Connection) -> list[tuple[str, dict[str, Any], float, str, str]]:
+def load_reminders(c: sqlite3.Connection) -> list[tuple[str, dict[str, Any], float, str, str, str | None]]:
     rows = c.execute(
-        "SELECT id, body, cursor, created_at, updated_at FROM reminders WHERE deleted_at IS NULL ORDER BY id"
+        "SELECT id, body, cursor, created_at, updated_at, source FROM reminders WHERE deleted_at IS NULL ORDER BY id"
     ).fetchall()
-    return [(r[0], json.loads(r[1]), r[2], r[3], r[4]) for r in rows]
+    return [(r[0], json.loads(r[1]), r[2], r[3], r[4], r[5]) for r in rows]
+
+
+def insert_reminder(
+    c: sqlite3.Connection, rid: str, resident: str, body: str, cursor: float, now: str, source: str | None
+) -> None:
+    with c:
+        c.execute(
+            "INSERT INTO reminders (id, resident_id, body, cursor, created_at, updated_at, source)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?)",
+            (rid, resident, body, cursor, now, now, source),
+        )
 
 
 def load_open(c: sqlite3.Connection) -> list[Occurrence]:
