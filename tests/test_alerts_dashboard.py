@@ -51,6 +51,8 @@ def test_the_tablet_sees_alerts_without_buttons(browser, server: str) -> None:
 
 def test_open_alert_is_shown_beeps_and_is_acknowledged_then_resolved(browser, server: str) -> None:
     with open_page(browser) as page:
+        sockets: list[str] = []
+        page.on("websocket", lambda ws: sockets.append(ws.url))
         page.goto(f"{server}/dashboard/#token={TOKENS['operator']}")
         wait_for(page, server, "document.getElementById('role').textContent === 'operator'")
         page.click("#alerts-title")  # a user gesture: browsers start WebAudio only after one
@@ -72,3 +74,4 @@ def test_open_alert_is_shown_beeps_and_is_acknowledged_then_resolved(browser, se
         page.locator(f"#alert-list li[data-id='{alert_id}'] button[data-action=resolve]").click()
         wait_for(page, server, f"document.querySelector('#alert-list li[data-id=\"{alert_id}\"]') === null")
         assert page.is_visible("#alerts-empty")
+        assert len(sockets) == 1, sockets  # the alerts card follows its topic over the page's one WebSocket

@@ -78,7 +78,10 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
         first = today[0]
         assert first["state"] == "scheduled" and first["due"] == "2026-10-25T06:00:00Z"
         occ = await wait_state(h, first["id"], {"shown"}, 300)
-        event = shown.queue.get_nowait()
+        events = []
+        while not shown.queue.empty():
+            events.append(shown.queue.get_nowait())
+        event = next(e for e in events if e["event"] == "show")
         truth = h.robot.sim_truth()
         confirm = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/confirm", role="tablet")
         again = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/snooze", role="tablet")
@@ -95,6 +98,8 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
     r = run_app(cfg, scenario, epoch=EPOCH)
     assert r["created"]["next_due"] == "2026-10-25T06:00:00Z"  # 07:00 in Berlin on the day the clocks went back
     assert r["occ"]["state"] == "shown", r["occ"]
+    pushed = [e["occurrence"]["state"] for e in r["events"] if e["event"] == "state" and e["occurrence"]["id"] == r["first"]["id"]]
+    assert pushed == ["delivering", "shown"], r["events"]  # every stored state is pushed on the topic
     ev = r["event"]
     assert ev["event"] == "show" and ev["kind"] == "medication" and ev["text"] == "One tablet, please"
     assert ev["resident"] == {"id": "anna", "name": "Anna Schmidt", "language": "de"}

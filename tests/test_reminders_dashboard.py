@@ -73,3 +73,31 @@ def test_the_tablet_sees_the_reminders_without_buttons(browser, server: str) -> 
         page.goto(f"{server}/dashboard/#token={TOKENS['tablet']}")
         wait_for(page, server, "document.querySelectorAll('#care-list li.care-occ').length === 3")
         assert page.locator("#care-list button").count() == 0
+
+
+def test_state_changes_are_pushed_to_the_open_page_over_its_one_websocket_without_polling(browser, server: str) -> None:
+    with open_page(browser, timezone_id="UTC") as page:
+        sockets: list[str] = []
+        requests: list[str] = []
+        page.on("websocket", lambda ws: sockets.append(ws.url))
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(f"{server}/dashboard/#token={TOKENS['operator']}")
+        wait_for(page, server, "document.querySelectorAll('#care-list li.care-occ').length === 3")
+        wait_for(page, server, "document.getElementById('conn').textContent === 'Live'")
+        page.wait_for_timeout(500)  # the loads the sign-in and the socket's hello started have been answered
+        loaded = len(requests)
+        occs = httpx.get(f"{server}/api/v1/reminders/occurrences?state=scheduled", headers=OPERATOR).json()
+        oid = occs[0]["id"]
+        r = httpx.post(f"{server}/api/v1/reminders/occurrences/{oid}/confirm", headers=OPERATOR)  # another client
+        assert r.status_code == 200, r.text
+        wait_for(page, server, f"document.querySelector('#care-list li[data-id=\"{oid}\"] .care-pill-confirmed') !== null")
+        r = httpx.post(f"{server}/api/v1/residents", headers=OPERATOR, json={
+            "id": "carla", "name": "Carla Roth", "room": "room_2", "usual_places": [], "timezone": "UTC",
+        })
+        assert r.status_code == 201, r.text
+        wait_for(page, server, "document.querySelectorAll('#resident-list tr').length === 3")
+        assert "Carla Roth" in page.locator("#care-list").text_content()
+        page.wait_for_timeout(11_000)  # longer than the 10 s the card used to poll at
+        later = [u for u in requests[loaded:] if any(f"/api/v1/{p}" in u for p in ("reminders", "residents", "auth"))]
+        assert not later, later  # nothing fetched (nor a new socket's ticket): both changes came over the socket
+        assert [u.split("?")[0].split("/api")[1] for u in sockets] == ["/v1/ws"]  # one WebSocket for every card

@@ -103,9 +103,23 @@ class Scenario:
     restart: float = hm(11, 50)
     downtime: float = 1200.0  # [s] between the old robot's stop and the new one's start
     seed: int = 1
+    residents: tuple[str, ...] = ("anna", "bernd", "dora")
+    reminders: tuple[tuple[Any, ...], ...] = tuple(REMINDERS)
+    settle: float = 1800.0  # [s] occurrences due later than end - settle are not scored (still being decided)
 
 
-SHORT = Scenario(start=hm(11, 25), end=hm(12, 40), restart=hm(11, 50))  # the tests' 75-minute day
+# The tests' day: 8 minutes around a restart in the lounge, where Anna and Bernd sit side by side. 11:29 Bernd's
+# dose (asked twice, never answered: escalated), 11:30 Anna's (confirmed), both before the restart at 11:32; down
+# for 3 minutes; 11:33 Bernd's call (a 1-minute window: missed) and Anna's second dose (delivered late, confirmed).
+SHORT = Scenario(
+    start=hm(11, 28) + 50.0, end=hm(11, 37), restart=hm(11, 32), downtime=180.0, residents=("anna", "bernd"),
+    settle=120.0, reminders=(
+        ("bernd", "medication", "Levothyroxine", (11, 29), None, {"reask_interval": 20, "reask_count": 1}),
+        ("anna", "medication", "Ramipril 5 mg", (11, 30), None, {}),
+        ("bernd", "custom", "Call your son", (11, 33), None, {"late_window": 60, "escalate_after": 600}),
+        ("anna", "medication", "Metformin 500 mg", (11, 33), None, {}),
+    ),
+)
 
 
 def epoch(t_day: float) -> float:
@@ -145,7 +159,7 @@ file = "{WORLDS / 'care_home.yaml'}"
 
 def _reminder_bodies(sc: Scenario) -> list[ReminderBody]:
     out = []
-    for resident, kind, title, (hh, mm), rule, extra in REMINDERS:
+    for resident, kind, title, (hh, mm), rule, extra in sc.reminders:
         start = (DAY + timedelta(hours=hh, minutes=mm)).strftime("%Y-%m-%dT%H:%M")
         out.append(ReminderBody(resident_id=resident, kind=kind, title=title, text=f"{title}, please",
                                 schedule={"start": start, "rrule": rule}, **extra))
@@ -159,7 +173,7 @@ def truth(sc: Scenario, life: SimResidents) -> dict[tuple[str, float], str]:
     d0, d1 = epoch(sc.restart), epoch(sc.restart) + sc.downtime
     for body in _reminder_bodies(sc):
         rec = parse_schedule(body.schedule.start, "Europe/Berlin", body.schedule.rrule)
-        for due in rec.between(epoch(sc.start) - 1, epoch(sc.end) - 1800):
+        for due in rec.between(epoch(sc.start) - 1, epoch(sc.end) - sc.settle):
             out[(body.title, due)] = _expected(routines[body.resident_id], body, due, d0, d1)
     return out
 
@@ -206,9 +220,9 @@ class _Day:
     def _tablet(self) -> None:
         while not self.shown.queue.empty():
             ev = self.shown.queue.get_nowait()
-            oid = ev["occurrence_id"]
-            if ev["event"] != "show" or oid in self.answered:
+            if ev["event"] != "show" or ev["occurrence_id"] in self.answered:
                 continue
+            oid = ev["occurrence_id"]
             pid = next(r[3] for r in RESIDENTS if r[0] == ev["resident"]["id"])
             ans = self.life.answer(pid, f"{ev['reminder_id']}:{ev['due']}")
             if ans is not None:
@@ -228,16 +242,16 @@ class _Day:
         self.run.close()
 
 
-def _setup(day: _Day) -> None:
+def _setup(day: _Day, sc: Scenario) -> None:
     robot = day.robot
     for name, (x, y, th) in ROBOT_PLACES.items():
         day.run.run(robot.put_location(name, x, y, th))
     residents = robot.components["residents"]
-    for rid, name, room, pid, lang in RESIDENTS:
+    for rid, name, room, pid, lang in [r for r in RESIDENTS if r[0] in sc.residents]:
         usual = ["lounge", "dining"]
         body = ResidentCreate(id=rid, name=name, room=room, usual_places=usual, person_id=pid, language=lang)
         day.run.run(residents.create(body, rid))
-    for body in _reminder_bodies(Scenario()):
+    for body in _reminder_bodies(sc):
         day.run.run(day.comp.create(body))
 
 
@@ -248,7 +262,7 @@ def run(sc: Scenario = Scenario()) -> dict[str, Any]:
         cfg = _config(Path(tmp), sc.seed)
         life = SimResidents(ROUTINES, PLACES, sc.seed)
         day = _Day(cfg, life, sc.start)
-        _setup(day)
+        _setup(day, sc)
         day.advance(sc.restart - sc.start)
         before = {o["id"]: o for o in day.occurrences()}
         pending = day.pending
@@ -275,7 +289,7 @@ def _report(sc: Scenario, life: SimResidents, before: dict, occs: list, diag: di
         o = seen.get(key)
         rows.append({"title": key[0], "due": datetime.fromtimestamp(key[1], ZONE).strftime("%H:%M"), "truth": want,
                      "state": None if o is None else o["state"], "resident": None if o is None else o["resident_id"]})
-    in_day = [o for o in occs if _ts(o["due"]) <= t_end - 1800 and _ts(o["due"]) >= epoch(sc.start) - 1]
+    in_day = [o for o in occs if _ts(o["due"]) <= t_end - sc.settle and _ts(o["due"]) >= epoch(sc.start) - 1]
     resumed = epoch(sc.restart) + sc.downtime
     lost = [k for k in expect if k[1] < resumed and k not in seen]  # due before the new robot: stored, and decided
     lost += [k for k, o in seen.items() if k in expect and k[1] < resumed and o["state"] in ("scheduled", "delivering")]
@@ -292,7 +306,7 @@ def _report(sc: Scenario, life: SimResidents, before: dict, occs: list, diag: di
     got_states = [r["state"] for r in rows]
     summary = {
         "simulated_hours": round((sc.end - sc.start) / H, 2),
-        "residents": len(RESIDENTS), "reminders": len(REMINDERS),
+        "residents": len(sc.residents), "reminders": len(sc.reminders),
         "due": len(rows),
         "shown": sum(1 for o in in_day if any(h["state"] == "shown" for h in o["history"])),
         "late_deliveries": diag.get("late", 0),

@@ -1,12 +1,12 @@
-// Alerts on the dashboard: the open and acknowledged alerts, live from the WebSocket topic "alerts", a WebAudio
-// beep when one is raised or escalated (and again every minute while any is open), acknowledge / resolve buttons.
-// Self-contained: it starts when the dashboard signs in (body loses "logged-out") and stops when it signs out.
+// Alerts on the dashboard: the open and acknowledged alerts, live from the WebSocket topic "alerts" (followed over
+// the page's one socket, stream.js), a WebAudio beep when one is raised or escalated (and again every minute while
+// any is open), acknowledge / resolve buttons. It starts when the dashboard signs in (body loses "logged-out") and
+// stops when it signs out.
 
 import { api } from './api.js';
+import { follow as followTopic } from './stream.js';
 
 const $ = (id) => document.getElementById(id);
-const BACKOFF_MIN = 500; // [ms]
-const BACKOFF_MAX = 10000; // [ms]
 const REMIND_EVERY = 60000; // [ms] beep again while an alert is open
 const SOUND_KEY = 'mobika.alerts.sound';
 const BEEPS = { critical: [880, 3], warning: [660, 2], info: [440, 1] }; // [Hz], count
@@ -74,10 +74,8 @@ class AlertsPanel {
   constructor() {
     this.alerts = new Map(); // id -> alert (open or acknowledged)
     this.beeper = new Beeper();
-    this.ws = null;
+    this.unfollow = null;
     this.running = false;
-    this.backoff = BACKOFF_MIN;
-    this.timer = null;
     this.remind = null;
     this.canAct = false;
     const sound = $('alerts-sound');
@@ -97,19 +95,17 @@ class AlertsPanel {
       $('alerts-empty').textContent = err.status === 403 ? 'Alerts are not shown to this role.' : `Alerts: ${err.message}`;
       return;
     }
-    this.connect();
+    if (!this.running) return; // signed out while loading
+    // after every (re)connect: alerts may have changed while disconnected
+    this.unfollow = followTopic('alerts', (data) => this.receive(data), () => this.load().catch(() => {}));
     this.remind = setInterval(() => this.remindOpen(), REMIND_EVERY);
   }
 
   stop() {
     this.running = false;
-    clearTimeout(this.timer);
     clearInterval(this.remind);
-    if (this.ws) {
-      this.ws.onclose = null;
-      this.ws.close(1000, 'logout');
-      this.ws = null;
-    }
+    if (this.unfollow) this.unfollow();
+    this.unfollow = null;
     this.alerts.clear();
     this.render();
   }
@@ -120,49 +116,12 @@ class AlertsPanel {
     this.render();
   }
 
-  async connect() {
-    if (!this.running) return;
-    let ticket;
-    try {
-      ({ ticket } = await api.wsTicket());
-    } catch {
-      this.retry();
-      return;
-    }
-    const scheme = location.protocol === 'https:' ? 'wss' : 'ws';
-    const ws = new WebSocket(`${scheme}://${location.host}/api/v1/ws?ticket=${encodeURIComponent(ticket)}`);
-    this.ws = ws;
-    ws.onmessage = (ev) => this.receive(JSON.parse(ev.data));
-    ws.onclose = () => {
-      this.ws = null;
-      if (this.running) this.retry();
-    };
-  }
-
-  retry() {
-    clearTimeout(this.timer);
-    this.timer = setTimeout(() => this.connect(), this.backoff);
-    this.backoff = Math.min(this.backoff * 2, BACKOFF_MAX);
-  }
-
-  send(msg) {
-    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(msg));
-  }
-
-  receive(msg) {
-    if (msg.type === 'hello') {
-      this.backoff = BACKOFF_MIN;
-      this.send({ op: 'unsubscribe', topic: 'state' }); // this socket carries alerts only
-      this.send({ op: 'subscribe', topic: 'alerts' });
-      this.load().catch(() => {}); // alerts may have changed while disconnected
-      return;
-    }
-    if (msg.type !== 'alerts') return;
-    const { event, alert } = msg.data;
+  receive(data) {
+    const { event, alert } = data;
     if (alert.state === 'resolved') this.alerts.delete(alert.id);
     else this.alerts.set(alert.id, alert);
     this.render();
-    const sounds = event === 'raised' || (event === 'escalated' && msg.data.step && msg.data.step.n > 0);
+    const sounds = event === 'raised' || (event === 'escalated' && data.step && data.step.n > 0);
     if (sounds && alert.state === 'open') this.beeper.beep(alert.severity);
   }
 

@@ -1,5 +1,7 @@
 // Live data over the WebSocket /api/v1/ws. Every connect uses a fresh one-shot ticket; lost connections are
 // retried with exponential backoff; state deltas (changed top-level keys) are merged into one copy.
+// The page opens ONE socket (main.js's Stream): other cards follow their event-driven topics over it with
+// follow(topic, onMessage, onLive) — subscribed after every (re)connect when the role may, onLive to reload.
 
 import { api } from './api.js';
 
@@ -7,6 +9,34 @@ const BACKOFF_MIN = 500; // [ms]
 const BACKOFF_MAX = 10000; // [ms]
 const CLOSE_UNAUTHORIZED = 4401;
 const CLOSE_FORBIDDEN = 4403;
+const followers = new Map(); // topic -> Set of {onMessage, onLive}
+let live = null; // the running Stream, if any
+
+/**
+ * Follow an event-driven topic (e.g. "alerts", "reminders") over the page's one WebSocket.
+ * @param {string} topic
+ * @param {function(object)} onMessage each message's data
+ * @param {function(boolean)} [onLive] after every (re)connect: true if the role may subscribe to the topic
+ * @returns {function()} unfollow
+ */
+export function follow(topic, onMessage, onLive) {
+  const entry = { onMessage, onLive };
+  if (!followers.has(topic)) followers.set(topic, new Set());
+  followers.get(topic).add(entry);
+  if (live && live.offered) {
+    const ok = live.offered.has(topic);
+    if (ok) live.send(subscription(topic, null));
+    if (onLive) onLive(ok);
+  }
+  return () => {
+    const set = followers.get(topic);
+    if (!set) return;
+    set.delete(entry);
+    if (set.size) return;
+    followers.delete(topic);
+    if (live && !live.wanted.has(topic)) live.send({ op: 'unsubscribe', topic });
+  };
+}
 
 export class Stream {
   /**
@@ -23,16 +53,19 @@ export class Stream {
     this.backoff = BACKOFF_MIN;
     this.timer = null;
     this.generation = 0; // bumped by stop(): late answers of an old connection are ignored
+    this.offered = null; // the topics the server's hello offered this role (null while not connected)
   }
 
   start() {
     if (this.running) return;
     this.running = true;
+    live = this;
     this.connect();
   }
 
   stop() {
     this.running = false;
+    this.offered = null;
     this.generation += 1;
     clearTimeout(this.timer);
     if (this.ws) {
@@ -88,8 +121,14 @@ export class Stream {
     switch (msg.type) {
       case 'hello':
         this.backoff = BACKOFF_MIN;
+        this.offered = new Set(Object.keys(msg.topics || {}));
         this.h.onConnection('Live', 'ok');
         for (const [topic, rate] of this.wanted) this.send(subscription(topic, rate));
+        for (const [topic, set] of followers) {
+          const ok = this.offered.has(topic);
+          if (ok && !this.wanted.has(topic)) this.send(subscription(topic, null));
+          for (const f of set) if (f.onLive) f.onLive(ok);
+        }
         if (this.h.onLive) this.h.onLive();
         break;
       case 'state':
@@ -108,13 +147,15 @@ export class Stream {
       case 'error':
         this.h.onError(`Live data: ${msg.message}`);
         break;
-      default:
-        break; // subscribed / unsubscribed
+      default: // a followed topic, or subscribed / unsubscribed
+        for (const f of followers.get(msg.type) || []) f.onMessage(msg.data);
+        break;
     }
   }
 
   closed(ev) {
     this.ws = null;
+    this.offered = null;
     if (!this.running) return;
     if (ev.code === CLOSE_FORBIDDEN) {
       this.running = false;

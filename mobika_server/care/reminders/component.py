@@ -275,6 +275,7 @@ class Reminders(Component):
         if next_at is not None:
             occ.next_at = next_at
         await self.core.store.call(save_state, occ, by, detail)
+        self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
         if occ.state in OPEN:
             self._open[occ.id] = occ
         else:
@@ -302,6 +303,7 @@ class Reminders(Component):
             cursors[rid] = at
         for occ in await self.core.store.call(insert_occurrences, items, cursors, t):
             self._open[occ.id] = occ
+            self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
 
     def _late_end(self, occ: Occurrence) -> float:
         return occ.due + self._reminders[occ.reminder_id]["late_window"]

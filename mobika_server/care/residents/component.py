@@ -6,8 +6,9 @@ import json
 import sqlite3
 import uuid
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
+from ...auth import Role
 from ...component import Component
 from ...config_base import Section
 from ...errors import Conflict, InvalidRequest
@@ -37,6 +38,7 @@ class Residents(Component):
 
     name = "residents"
     routers = (router,)
+    topics: ClassVar = {"residents": frozenset({Role.OPERATOR, Role.TABLET})}  # {"event": "saved"|"deleted", ...}
     migrations = MIGRATIONS
 
     def __init__(self, core: Any, cfg: Section) -> None:
@@ -112,6 +114,7 @@ class Residents(Component):
         if not await self.core.store.call(insert):
             raise Conflict(f"resident id {rid!r} is taken (ids of deleted residents stay taken: their history)")
         self._live[rid] = _view(rid, data, now, now)
+        self.core.publish("residents", {"event": "saved", "resident": self._live[rid]})
         return self._live[rid]
 
     async def replace(self, resident_id: str, body: ResidentBody) -> dict[str, Any]:
@@ -123,6 +126,7 @@ class Residents(Component):
             lambda c: c.execute("UPDATE residents SET body = ?, updated_at = ? WHERE id = ?", (json.dumps(data), now, resident_id))
         )
         self._live[resident_id] = _view(resident_id, data, old["created_at"], now)
+        self.core.publish("residents", {"event": "saved", "resident": self._live[resident_id]})
         return self._live[resident_id]
 
     async def delete(self, resident_id: str) -> None:
@@ -132,6 +136,7 @@ class Residents(Component):
         now = utc_now()
         await self.core.store.call(lambda c: c.execute("UPDATE residents SET deleted_at = ? WHERE id = ?", (now, resident_id)))
         del self._live[resident_id]
+        self.core.publish("residents", {"event": "deleted", "id": resident_id})
 
     def diagnostics(self) -> dict[str, Any]:
         return {"residents": len(self._live)}
