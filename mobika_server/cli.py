@@ -66,7 +66,7 @@ def _parser() -> argparse.ArgumentParser:
     ea.add_argument("--seed", type=int, default=1)
     ea.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     ec = esub.add_parser("care", help="a compressed day in the care home: 3 residents, 21 reminders, a restart")
-    ec.add_argument("--short", action="store_true", help="the tests' 75-minute day around the restart")
+    ec.add_argument("--short", action="store_true", help="the tests' 7-minute day around the restart")
     ec.add_argument("--seed", type=int, default=1)
     ec.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     return p

@@ -9,9 +9,21 @@ from test_residents import ANNA, add_places
 
 from mobika_server.config import load_config
 
-# 2026-10-25 05:58 UTC = 06:58 in Berlin, five hours after daylight-saving time ended there
-EPOCH = datetime(2026, 10, 25, 5, 58, tzinfo=UTC).timestamp()
+# 2026-10-25 05:59:50 UTC = 06:59:50 in Berlin, five hours after daylight-saving time ended there: a reminder at
+# 07:00 falls due 10 s after the robot starts
+EPOCH = datetime(2026, 10, 25, 5, 59, 50, tzinfo=UTC).timestamp()
 DAILY_7 = {"start": "2026-10-20T07:00", "rrule": "FREQ=DAILY"}
+# the rates the care evaluation runs a day at (navigation and approach still sound): a delivery costs a third
+RATES = {
+    "server_extra": "control_rate = 10.0",
+    "sim_extra": "physics_rate = 20.0\n[sim.detector]\nrate = 2.0",
+    "extra": "[lidar]\nrate = 5.0\n[camera]\nrate = 1.0\n[approach_task]\nrate = 10.0\n"
+             "[reminders]\nlook_around_speed = 1.5",
+}
+
+
+def care_config(tmp_path):
+    return load_config(write_sim_config(tmp_path, **RATES))
 
 
 def reminder(**kw):
@@ -64,7 +76,7 @@ def test_bad_schedules_are_refused_naming_the_field(tmp_path):
 
 
 def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unanswered_one_escalates(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         shown = h.robot.hub.subscribe("reminders", 64)
@@ -72,7 +84,7 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
         await h.post("/api/v1/residents", ANNA)
         created = (await h.post("/api/v1/reminders", reminder())).json()
         later = (await h.post("/api/v1/reminders", reminder(
-            title="Water", kind="drink", schedule={"start": "2026-10-25T07:06"}, reask_interval=10, reask_count=1,
+            title="Water", kind="drink", schedule={"start": "2026-10-25T07:01"}, reask_interval=10, reask_count=1,
         ))).json()
         today = (await h.get("/api/v1/reminders/occurrences?from=2026-10-25T00:00:00Z&to=2026-10-26T00:00:00Z")).json()
         first = today[0]
@@ -121,7 +133,7 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
 
 
 def test_a_resident_not_found_is_searched_for_at_their_places_then_escalated(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
@@ -148,16 +160,15 @@ def test_a_resident_not_found_is_searched_for_at_their_places_then_escalated(tmp
 
 
 def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
         await h.post("/api/v1/residents", ANNA)
-        await h.sleep(100.0)  # 07:00:00 Berlin is now 20 s away
         far = {"type": "navigate", "goal": {"x": 13.5, "y": 5.3, "theta": 0.0}}  # 12 m down the corridor
         busy = (await h.post("/api/v1/tasks", far)).json()
         await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
-        await h.sleep(22.0)
+        await h.sleep(12.0)
         tasks = (await h.get("/api/v1/tasks")).json()["tasks"]
         queued = next(t for t in tasks if t["type"] == "reminder")
         await h.sleep(60.0)
@@ -185,7 +196,7 @@ def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_p
 
 
 def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def before(h: Harness) -> dict:
         await add_places(h)
@@ -210,7 +221,7 @@ def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path
 
 
 def test_a_declined_medication_raises_a_reminder_declined_alert_and_a_declined_drink_does_not(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
@@ -226,7 +237,7 @@ def test_a_declined_medication_raises_a_reminder_declined_alert_and_a_declined_d
         out["med"] = (await h.get(f"/api/v1/reminders/occurrences/{med['id']}")).json()
         return out
 
-    r = run_app(cfg, scenario, epoch=EPOCH + 110)  # 06:59:50 in Berlin: both fall due 10 s after the start
+    r = run_app(cfg, scenario, epoch=EPOCH)
     assert r["medication"].json()["state"] == r["drink"].json()["state"] == "declined"
     alerts = [a for a in r["alerts"] if a["source"] == "reminders"]
     assert len(alerts) == 1, alerts  # [reminders.declined] drink = "none" by default

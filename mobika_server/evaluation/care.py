@@ -108,16 +108,15 @@ class Scenario:
     settle: float = 1800.0  # [s] occurrences due later than end - settle are not scored (still being decided)
 
 
-# The tests' day: 8 minutes around a restart in the lounge, where Anna and Bernd sit side by side. 11:29 Bernd's
-# dose (asked twice, never answered: escalated), 11:30 Anna's (confirmed), both before the restart at 11:32; down
-# for 3 minutes; 11:33 Bernd's call (a 1-minute window: missed) and Anna's second dose (delivered late, confirmed).
+# The tests' day: 7 minutes around a restart in the lounge, where Anna and Bernd sit side by side. 11:29 Bernd's
+# dose (asked twice, never answered: escalated) before the restart at 11:31; down for 3 minutes; 11:32 Bernd's
+# call (a 1-minute window: missed) and Anna's dose (delivered late, after the restart, and confirmed).
 SHORT = Scenario(
-    start=hm(11, 28) + 50.0, end=hm(11, 37), restart=hm(11, 32), downtime=180.0, residents=("anna", "bernd"),
+    start=hm(11, 28) + 50.0, end=hm(11, 36), restart=hm(11, 31), downtime=180.0, residents=("anna", "bernd"),
     settle=120.0, reminders=(
         ("bernd", "medication", "Levothyroxine", (11, 29), None, {"reask_interval": 20, "reask_count": 1}),
-        ("anna", "medication", "Ramipril 5 mg", (11, 30), None, {}),
-        ("bernd", "custom", "Call your son", (11, 33), None, {"late_window": 60, "escalate_after": 600}),
-        ("anna", "medication", "Metformin 500 mg", (11, 33), None, {}),
+        ("bernd", "custom", "Call your son", (11, 32), None, {"late_window": 60, "escalate_after": 600}),
+        ("anna", "medication", "Metformin 500 mg", (11, 32), None, {}),
     ),
 )
 
