@@ -13,17 +13,12 @@ from mobika_server.config import load_config
 # 07:00 falls due 10 s after the robot starts
 EPOCH = datetime(2026, 10, 25, 5, 59, 50, tzinfo=UTC).timestamp()
 DAILY_7 = {"start": "2026-10-20T07:00", "rrule": "FREQ=DAILY"}
-# the rates the care evaluation runs a day at (navigation and approach still sound): a delivery costs a third
-RATES = {
-    "server_extra": "control_rate = 10.0",
-    "sim_extra": "physics_rate = 20.0\n[sim.detector]\nrate = 2.0",
-    "extra": "[lidar]\nrate = 5.0\n[camera]\nrate = 1.0\n[approach_task]\nrate = 10.0\n"
-             "[reminders]\nlook_around_speed = 1.5",
-}
+# a resident searched for is looked for at each place turning at the fastest speed allowed
+FAST_LOOK = "[reminders]\nlook_around_speed = 1.5"
 
 
 def care_config(tmp_path):
-    return load_config(write_sim_config(tmp_path, **RATES))
+    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK))
 
 
 def reminder(**kw):
@@ -91,8 +86,12 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
         assert first["state"] == "scheduled" and first["due"] == "2026-10-25T06:00:00Z"
         occ = await wait_state(h, first["id"], {"shown"}, 300)
         events = []
-        while not shown.queue.empty():
-            events.append(shown.queue.get_nowait())
+        for _ in range(20):  # the state is stored before the tablet is told: the event follows within the tick
+            while not shown.queue.empty():
+                events.append(shown.queue.get_nowait())
+            if any(e["event"] == "show" for e in events):
+                break
+            await h.sleep(0.1)
         event = next(e for e in events if e["event"] == "show")
         truth = h.robot.sim_truth()
         confirm = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/confirm", role="tablet")
@@ -111,7 +110,7 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
     assert r["created"]["next_due"] == "2026-10-25T06:00:00Z"  # 07:00 in Berlin on the day the clocks went back
     assert r["occ"]["state"] == "shown", r["occ"]
     pushed = [e["occurrence"]["state"] for e in r["events"] if e["event"] == "state" and e["occurrence"]["id"] == r["first"]["id"]]
-    assert pushed == ["delivering", "shown"], r["events"]  # every stored state is pushed on the topic
+    assert pushed == ["scheduled", "delivering", "shown"], r["events"]  # every stored state is pushed on the topic
     ev = r["event"]
     assert ev["event"] == "show" and ev["kind"] == "medication" and ev["text"] == "One tablet, please"
     assert ev["resident"] == {"id": "anna", "name": "Anna Schmidt", "language": "de"}
