@@ -170,9 +170,8 @@ def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_p
         await h.sleep(12.0)
         tasks = (await h.get("/api/v1/tasks")).json()["tasks"]
         queued = next(t for t in tasks if t["type"] == "reminder")
-        await h.sleep(60.0)
         occ = (await h.get("/api/v1/reminders/occurrences")).json()[0]
-        for _ in range(60):
+        for _ in range(120):  # the reminder starts as soon as the navigate ends
             t = (await h.get(f"/api/v1/tasks/{queued['id']}")).json()
             if t["state"] == "running":
                 break
