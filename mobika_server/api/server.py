@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import resource
+import sys
 from collections.abc import Iterator, Mapping
 
 import uvicorn
@@ -19,6 +21,10 @@ log = logging.getLogger(__name__)
 FD_RESERVE = 64  # [files] kept free beyond the connection cap: serial ports, the store, logs, the map
 WS_MAX_BYTES = 131072  # [bytes] largest WebSocket message accepted (a person batch is far smaller)
 TRUSTED = frozenset({Role.OPERATOR, Role.TABLET, Role.DETECTOR})
+# [s] longest a thread holding the GIL keeps the event loop waiting for it (CPython's default: 5 ms). Scan matching
+# and the simulator's ray casting run in worker threads; with the default, every socket call of the loop can wait
+# 5 ms behind them (the convoy effect), which an attacker's connection churn multiplies.
+GIL_SWITCH_INTERVAL = 0.0005
 
 
 def raise_file_limit(wanted: int) -> int:
@@ -54,6 +60,7 @@ def login_hint(cfg: Config, host: str, port: int, generated: Mapping[str, str], 
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
     """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
     app = create_app(cfg)
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     s = cfg.server
     limit = raise_file_limit(s.max_connections + FD_RESERVE)
     max_total = s.max_connections
@@ -84,6 +91,10 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
 
         async def startup(self, sockets: list | None = None) -> None:
             await super().startup(sockets)
+            # The start-up heap (modules, the app, the map, the planners) lives as long as the process: out of
+            # every later collection with it, so that a full collection under connection churn scans only what
+            # is new (one took 87 ms of loop time in the abuse bench, against a few ms frozen).
+            gc.freeze()
             robot = app.state.robot
             if robot is not None and not self.should_exit:
                 print(login_hint(cfg, host, port, robot.generated_tokens, environ), flush=True)
