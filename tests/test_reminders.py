@@ -9,9 +9,16 @@ from test_residents import ANNA, add_places
 
 from mobika_server.config import load_config
 
-# 2026-10-25 05:58 UTC = 06:58 in Berlin, five hours after daylight-saving time ended there
-EPOCH = datetime(2026, 10, 25, 5, 58, tzinfo=UTC).timestamp()
+# 2026-10-25 05:59:50 UTC = 06:59:50 in Berlin, five hours after daylight-saving time ended there: a reminder at
+# 07:00 falls due 10 s after the robot starts
+EPOCH = datetime(2026, 10, 25, 5, 59, 50, tzinfo=UTC).timestamp()
 DAILY_7 = {"start": "2026-10-20T07:00", "rrule": "FREQ=DAILY"}
+# a resident searched for is looked for at each place turning at the fastest speed allowed
+FAST_LOOK = "[reminders]\nlook_around_speed = 1.5"
+
+
+def care_config(tmp_path):
+    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK))
 
 
 def reminder(**kw):
@@ -64,7 +71,7 @@ def test_bad_schedules_are_refused_naming_the_field(tmp_path):
 
 
 def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unanswered_one_escalates(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         shown = h.robot.hub.subscribe("reminders", 64)
@@ -72,13 +79,20 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
         await h.post("/api/v1/residents", ANNA)
         created = (await h.post("/api/v1/reminders", reminder())).json()
         later = (await h.post("/api/v1/reminders", reminder(
-            title="Water", kind="drink", schedule={"start": "2026-10-25T07:06"}, reask_interval=10, reask_count=1,
+            title="Water", kind="drink", schedule={"start": "2026-10-25T07:01"}, reask_interval=10, reask_count=1,
         ))).json()
         today = (await h.get("/api/v1/reminders/occurrences?from=2026-10-25T00:00:00Z&to=2026-10-26T00:00:00Z")).json()
         first = today[0]
         assert first["state"] == "scheduled" and first["due"] == "2026-10-25T06:00:00Z"
         occ = await wait_state(h, first["id"], {"shown"}, 300)
-        event = shown.queue.get_nowait()
+        events = []
+        for _ in range(20):  # the state is stored before the tablet is told: the event follows within the tick
+            while not shown.queue.empty():
+                events.append(shown.queue.get_nowait())
+            if any(e["event"] == "show" for e in events):
+                break
+            await h.sleep(0.1)
+        event = next(e for e in events if e["event"] == "show")
         truth = h.robot.sim_truth()
         confirm = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/confirm", role="tablet")
         again = await h.post(f"/api/v1/reminders/occurrences/{first['id']}/snooze", role="tablet")
@@ -95,6 +109,8 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
     r = run_app(cfg, scenario, epoch=EPOCH)
     assert r["created"]["next_due"] == "2026-10-25T06:00:00Z"  # 07:00 in Berlin on the day the clocks went back
     assert r["occ"]["state"] == "shown", r["occ"]
+    pushed = [e["occurrence"]["state"] for e in r["events"] if e["event"] == "state" and e["occurrence"]["id"] == r["first"]["id"]]
+    assert pushed == ["scheduled", "delivering", "shown"], r["events"]  # every stored state is pushed on the topic
     ev = r["event"]
     assert ev["event"] == "show" and ev["kind"] == "medication" and ev["text"] == "One tablet, please"
     assert ev["resident"] == {"id": "anna", "name": "Anna Schmidt", "language": "de"}
@@ -116,7 +132,7 @@ def test_a_reminder_goes_to_the_resident_is_confirmed_on_the_tablet_and_an_unans
 
 
 def test_a_resident_not_found_is_searched_for_at_their_places_then_escalated(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
@@ -143,21 +159,19 @@ def test_a_resident_not_found_is_searched_for_at_their_places_then_escalated(tmp
 
 
 def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
         await h.post("/api/v1/residents", ANNA)
-        await h.sleep(100.0)  # 07:00:00 Berlin is now 20 s away
         far = {"type": "navigate", "goal": {"x": 13.5, "y": 5.3, "theta": 0.0}}  # 12 m down the corridor
         busy = (await h.post("/api/v1/tasks", far)).json()
         await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
-        await h.sleep(22.0)
+        await h.sleep(12.0)
         tasks = (await h.get("/api/v1/tasks")).json()["tasks"]
         queued = next(t for t in tasks if t["type"] == "reminder")
-        await h.sleep(60.0)
         occ = (await h.get("/api/v1/reminders/occurrences")).json()[0]
-        for _ in range(60):
+        for _ in range(120):  # the reminder starts as soon as the navigate ends
             t = (await h.get(f"/api/v1/tasks/{queued['id']}")).json()
             if t["state"] == "running":
                 break
@@ -180,7 +194,7 @@ def test_a_reminder_waits_for_a_running_task_and_an_urgent_one_preempts_it(tmp_p
 
 
 def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = care_config(tmp_path)
 
     async def before(h: Harness) -> dict:
         await add_places(h)
@@ -202,3 +216,30 @@ def test_a_delivery_cut_by_a_restart_is_made_late_by_the_new_robot_once(tmp_path
     assert states == ["scheduled", "delivering", "scheduled", "delivering", "shown", "confirmed"], done["history"]
     assert done["history"][2]["detail"] == "delivery interrupted by a restart"
     assert "min after due" in done["history"][3]["detail"]
+
+
+def test_a_declined_medication_raises_a_reminder_declined_alert_and_a_declined_drink_does_not(tmp_path):
+    cfg = care_config(tmp_path)
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        await h.post("/api/v1/reminders", reminder(schedule={"start": "2026-10-25T07:00"}))
+        await h.post("/api/v1/reminders", reminder(kind="drink", title="Water", schedule={"start": "2026-10-25T07:00"}))
+        med, drink = (await h.get("/api/v1/reminders/occurrences")).json()
+        out = {}
+        for occ in (med, drink):
+            await wait_state(h, occ["id"], {"shown"}, 300)
+            out[occ["kind"]] = await h.post(f"/api/v1/reminders/occurrences/{occ['id']}/decline", role="tablet")
+        out["alerts"] = (await h.get("/api/v1/alerts")).json()
+        out["med"] = (await h.get(f"/api/v1/reminders/occurrences/{med['id']}")).json()
+        return out
+
+    r = run_app(cfg, scenario, epoch=EPOCH)
+    assert r["medication"].json()["state"] == r["drink"].json()["state"] == "declined"
+    alerts = [a for a in r["alerts"] if a["source"] == "reminders"]
+    assert len(alerts) == 1, alerts  # [reminders.declined] drink = "none" by default
+    alert = alerts[0]
+    assert (alert["kind"], alert["severity"], alert["resident_id"]) == ("reminder_declined", "warning", "anna")
+    assert "Blood pressure" in alert["message"] and "declined on the tablet" in alert["message"]
+    assert r["med"]["alert_id"] == str(alert["id"]) and alert["place"] == {"location": "room_1"}
