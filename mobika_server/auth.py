@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
-from .errors import ConfigError
+from .errors import ConfigError, StoreError
 from .store.files import private_dir, write_private
 
 
@@ -37,13 +37,76 @@ class Ticket:
     expires: float
 
 
-class TokenStore:
-    """Maps token hashes to roles; issues and redeems short-lived one-shot tickets."""
+@dataclass(frozen=True)
+class Device:
+    """A token added at runtime (a paired tablet): kept in the token file with an id to revoke it by."""
 
-    def __init__(self, hashes: Mapping[str, Role], ticket_ttl: float = 30.0) -> None:
+    id: str
+    role: Role
+    hash: str
+    label: str
+    created: str
+
+    def entry(self) -> dict[str, str]:
+        return {"role": self.role.value, "hash": self.hash, "id": self.id, "label": self.label, "created": self.created}
+
+    def view(self) -> dict[str, str]:
+        return {"id": self.id, "role": self.role.value, "label": self.label, "created": self.created}
+
+
+class TokenStore:
+    """Maps token hashes to roles; issues and redeems short-lived one-shot tickets; adds and revokes devices."""
+
+    def __init__(
+        self,
+        hashes: Mapping[str, Role],
+        ticket_ttl: float = 30.0,
+        path: Path | None = None,
+        devices: Mapping[str, Device] | None = None,
+        base: Mapping[str, Role] | None = None,
+    ) -> None:
         self._roles = dict(hashes)
         self.ticket_ttl = ticket_ttl
         self._tickets: dict[str, Ticket] = {}
+        self.path = path  # the token file devices are written to (None: devices live until the process ends)
+        self._devices = dict(devices or {})
+        self._base = dict(base or {})  # the file's own role tokens, written back unchanged beside the devices
+        for device in self._devices.values():
+            self._roles[device.hash] = device.role
+
+    def add_device(self, role: Role, label: str, created: str) -> tuple[Device, str]:
+        """A new random token for ``role``, stored hashed (and in the token file); returns it in plain once."""
+        token = secrets.token_urlsafe(32)
+        device = Device(secrets.token_hex(6), role, hash_token(token), label, created)
+        devices = {**self._devices, device.id: device}
+        self._persist(devices)
+        self._devices = devices
+        self._roles[device.hash] = role
+        return device, token
+
+    def revoke_device(self, device_id: str) -> Device | None:
+        """Forget a device's token (its requests get 401 from now on); None if there is no such device."""
+        device = self._devices.get(device_id)
+        if device is None:
+            return None
+        devices = {k: v for k, v in self._devices.items() if k != device_id}
+        self._persist(devices)
+        self._devices = devices
+        self._roles.pop(device.hash, None)
+        return device
+
+    def devices(self) -> list[Device]:
+        return sorted(self._devices.values(), key=lambda d: d.created)
+
+    def _persist(self, devices: Mapping[str, Device]) -> None:
+        if self.path is None:
+            return
+        entries = [{"role": r.value, "hash": h} for h, r in self._base.items()] + [d.entry() for d in devices.values()]
+        try:
+            private_dir(self.path.parent)
+            write_private(self.path, json.dumps({"version": 1, "tokens": entries}, indent=2) + "\n")
+        except OSError as err:
+            raise StoreError(f"{self.path}: cannot write the token file ({err.strerror or err})") from err
 
     def role_of(self, token: str) -> Role | None:
         digest = hash_token(token)
@@ -71,13 +134,19 @@ class TokenStore:
         return entry.role
 
 
-def _read_token_file(path: Path) -> dict[str, Role]:
+def _read_token_file(path: Path) -> tuple[dict[str, Role], dict[str, Device]]:
+    """The file's role tokens (hash -> role) and its devices (entries with an id) by id."""
     try:
         raw = json.loads(path.read_text(encoding="utf-8"))
         entries = raw["tokens"]
-        return {str(e["hash"]): Role(e["role"]) for e in entries}
+        base = {str(e["hash"]): Role(e["role"]) for e in entries if "id" not in e}
+        devices = {
+            str(e["id"]): Device(str(e["id"]), Role(e["role"]), str(e["hash"]), str(e["label"]), str(e["created"]))
+            for e in entries if "id" in e
+        }
+        return base, devices
     except FileNotFoundError:
-        return {}
+        return {}, {}
     except OSError as err:
         raise ConfigError(f"{path}: cannot read the token file ({err.strerror or err})") from err
     except (ValueError, KeyError, TypeError) as err:
@@ -104,15 +173,18 @@ def load_tokens(
 ) -> tuple[TokenStore, dict[Role, str]]:
     """Build the token store: the token file (created when ``generate`` and absent), then environment overrides.
 
-    Returns the store and any plain tokens generated just now (to be shown to the user once).
+    Returns the store and any plain tokens generated just now (to be shown to the user once). Devices (tokens
+    added at runtime, e.g. paired tablets) stay valid beside an environment override of their role.
     """
-    hashes = _read_token_file(token_path)
+    hashes, devices = _read_token_file(token_path)
+    file_base = dict(hashes)
     generated: dict[Role, str] = {}
     from_env = {role for role in Role if ENV_PREFIX + role.value.upper() in environ}
     if not hashes and generate and from_env != set(Role):
         generated = {role: secrets.token_urlsafe(32) for role in Role if role not in from_env}
         _write_token_files(token_path, generated)
         hashes = {hash_token(t): r for r, t in generated.items()}
+        file_base = dict(hashes)
     for role in Role:
         token = environ.get(ENV_PREFIX + role.value.upper())
         if token is None:
@@ -125,7 +197,7 @@ def load_tokens(
         raise ConfigError(
             f"{token_path}: no tokens: set {ENV_PREFIX}OPERATOR (and TABLET, DETECTOR, APP) or enable auth.generate"
         )
-    return TokenStore(hashes, ticket_ttl), generated
+    return TokenStore(hashes, ticket_ttl, token_path, devices, file_base), generated
 
 
 def read_credentials(data_dir: Path) -> dict[str, str]:

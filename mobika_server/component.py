@@ -99,6 +99,11 @@ class Core:
         """Receive a hub topic: ``events`` carries task changes and robot notices."""
         return self._robot.hub.subscribe(topic, maxsize)
 
+    @property
+    def tokens(self) -> Any:
+        """The token store (``auth.TokenStore``): pairing adds and revokes device tokens through it."""
+        return self._robot.tokens
+
     def component(self, name: str) -> Any:
         """Another component by name (KeyError if it is not configured)."""
         return self._robot.components[name]

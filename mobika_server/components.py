@@ -5,7 +5,8 @@ from __future__ import annotations
 from .care.alerts.component import AlertsComponent
 from .care.reminders.component import Reminders
 from .care.residents.component import Residents
+from .care.tablet.component import TabletComponent
 from .component import Component
 from .slam.service import MappingComponent
 
-COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, MappingComponent)
+COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, TabletComponent, MappingComponent)

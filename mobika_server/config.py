@@ -27,6 +27,7 @@ from .messages import MountPose
 from .care.alerts.config import AlertsConfig
 from .care.residents.config import ResidentsConfig
 from .care.reminders.config import RemindersConfig
+from .care.tablet.config import TabletConfig
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = PACKAGE_ROOT / "config" / "sim.toml"
@@ -262,6 +263,7 @@ class Config(Section):
     alerts: AlertsConfig = AlertsConfig()
     residents: ResidentsConfig = ResidentsConfig()
     reminders: RemindersConfig = RemindersConfig()
+    tablet: TabletConfig = TabletConfig()
     mapping: MappingConfig | None = MappingConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")

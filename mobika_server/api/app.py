@@ -113,6 +113,8 @@ def create_app(
     app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
 
     install_openapi(app)
+    if (STATIC_DIR / "tablet").is_dir():  # the resident's kiosk (before the dashboard: its files are in static/)
+        app.mount("/tablet", StaticFiles(directory=STATIC_DIR / "tablet", html=True), name="tablet")
     if STATIC_DIR.is_dir():
         app.mount("/dashboard", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
     return app
