@@ -179,6 +179,8 @@ class TabletComponent(Component):
             return {"state": "stopped"}
         if task is None:
             return {"state": "charging" if battery.get("charging") else "idle"}
+        if task["progress"].get("phase") == "wait":  # at the resident, waiting for their answer
+            return {"state": "idle"}
         if task["type"] in ON_MY_WAY:
             return {"state": "on_my_way", "to": await self._whom(task)}
         if task["type"] == "navigate":

@@ -1,0 +1,449 @@
+// The resident's kiosk: pairing, then one screen at a time. What the robot says (an emergency dialogue, a
+// reminder) comes over the WebSocket and goes in front of what the resident chose (home, a game, guiding);
+// when it is over, the resident's screen comes back as they left it.
+
+import { ApiError, Stream, api, keepToken, token, whenUnauthorized } from './api.js';
+import { activitiesScreen, memoryGame, quizGame } from './games.js';
+import { Countdown, pairingScreen, prompt } from './screens.js';
+import { button, el, icon, language, locale, place, setLanguage, silence, speak, t } from './ui.js';
+
+const $ = (id) => document.getElementById(id);
+const HOME_REFRESH = 5000; // [ms]
+const ACTIVE = new Set(['asking', 'confirming']);
+const HELP_COMING = new Set(['help_called', 'staff_on_site']);
+const CLOSED = new Set(['resolved', 'nobody_found', 'canceled']);
+const KIND_ICON = { medication: 'medication', appointment: 'appointment', drink: 'drink', custom: 'custom' };
+
+const state = {
+  home: null, // GET /tablet/home
+  flow: null, // { key, node } the screen the resident chose
+  emergency: null, // the open emergency the tablet shows
+  helpPressed: false, // Help pressed, the emergency not known yet
+  reminder: null, // the reminders 'show' event on screen
+  shownKey: null,
+  countdown: null,
+  stream: null,
+  homeTimer: null,
+};
+
+// ---- boot and pairing ------------------------------------------------------------------------------------
+function pairFromUrl() {
+  const m = location.hash.match(/pair=(\d{6})/);
+  history.replaceState(null, '', location.pathname);
+  return m ? m[1] : null;
+}
+
+async function redeem(code, message) {
+  try {
+    const res = await api.redeem(code);
+    keepToken(res.token);
+    if (message) message.textContent = t('pair_done');
+    start();
+  } catch (err) {
+    const text = err instanceof ApiError && err.status === 429 ? t('pair_wait', { seconds: err.retryAfter || 60 })
+      : t('pair_wrong');
+    if (message) message.textContent = text;
+    else showPairing(text);
+  }
+}
+
+function showPairing(text) {
+  stop();
+  setLanguage(document.documentElement.lang || 'de');
+  $('bar').hidden = true;
+  const node = pairingScreen((code, message) => redeem(code, message));
+  $('screen').replaceChildren(node);
+  if (text) $('pair-message').textContent = text;
+  document.body.dataset.screen = 'pair';
+}
+
+function stop() {
+  if (state.stream) state.stream.close();
+  state.stream = null;
+  clearInterval(state.homeTimer);
+  if (state.countdown) state.countdown.stop();
+  state.countdown = null;
+}
+
+async function start() {
+  stop();
+  state.flow = null;
+  state.shownKey = null;
+  await refreshHome();
+  goHome();
+  state.stream = new Stream(['reminders', 'emergencies', 'events'], onMessage, (up) => {
+    $('offline').hidden = up;
+    $('offline').textContent = up ? '' : t('offline');
+    if (up) syncEmergencies();
+  });
+  state.stream.open();
+  state.homeTimer = setInterval(refreshHome, HOME_REFRESH);
+}
+
+whenUnauthorized(() => {
+  keepToken(null);
+  showPairing();
+});
+
+// ---- what the server says --------------------------------------------------------------------------------
+function onMessage(msg) {
+  if (msg.type === 'reminders') onReminder(msg.data);
+  else if (msg.type === 'emergencies') onEmergency(msg.data);
+  else if (msg.type === 'event' && msg.data && msg.data.kind === 'task' && state.flow && state.flow.task) {
+    if (msg.data.task.id === state.flow.task) guidingUpdate(msg.data.task);
+  }
+}
+
+function onReminder(ev) {
+  if (ev.event === 'show') {
+    state.reminder = ev;
+    state.shownKey = null; // a re-ask shows (and says) it again
+  } else if (ev.event === 'hide' && state.reminder && state.reminder.occurrence_id === ev.occurrence_id) {
+    state.reminder = null;
+  }
+  render();
+}
+
+function onEmergency(em) {
+  if (CLOSED.has(em.state)) {
+    if (state.emergency && state.emergency.id === em.id) state.emergency = null;
+  } else {
+    state.emergency = em;
+  }
+  state.helpPressed = false;
+  render();
+  refreshHome();
+}
+
+async function syncEmergencies() {
+  try {
+    const open = await api.emergencies();
+    const list = Array.isArray(open) ? open : open.emergencies || [];
+    state.emergency = list.find((e) => e.dialogue && ACTIVE.has(e.dialogue.state)) || list.find((e) => HELP_COMING.has(e.state)) || null;
+    render();
+  } catch {
+    // no emergencies service (yet): nothing to show
+  }
+}
+
+async function refreshHome() {
+  try {
+    state.home = await api.home();
+  } catch {
+    return;
+  }
+  const lang = state.reminder?.resident?.language?.slice(0, 2) || state.home.language;
+  if (lang !== language()) {
+    setLanguage(lang);
+    state.shownKey = null;
+  }
+  const home = state.flow && state.flow.key === 'home';
+  if (!state.flow || (home && (state.flow.sig !== servicesSig() || state.flow.lang !== language()))) {
+    state.shownKey = null;
+    goHome(false); // a button appeared or went, or the language changed: build home again
+  } else if (home) updateHome();
+  updateBar();
+  render();
+}
+
+// ---- choosing what is on screen ----------------------------------------------------------------------------
+function urgent() {
+  const em = state.emergency;
+  if (em && em.dialogue && ACTIVE.has(em.dialogue.state)) return ['emergency', `${em.id}:${em.dialogue.question}`];
+  if (em && HELP_COMING.has(em.state)) return ['help_coming', `${em.id}:${em.state}`];
+  if (state.helpPressed) return ['help_calling', 'help'];
+  if (state.reminder) return ['reminder', `${state.reminder.occurrence_id}:${state.reminder.ask}`];
+  return null;
+}
+
+function render() {
+  const u = urgent();
+  const key = u ? u.join('|') : `flow|${state.flow ? state.flow.key : ''}`;
+  if (key === state.shownKey) return;
+  state.shownKey = key;
+  if (state.countdown) state.countdown.stop();
+  state.countdown = null;
+  let node;
+  if (!u) {
+    silence();
+    if (state.flow.key === 'home' && state.flow.lang !== language()) goHome(false); // the language changed
+    node = state.flow.node;
+  } else if (u[0] === 'emergency') node = emergencyScreen(state.emergency);
+  else if (u[0] === 'help_coming') node = helpComingScreen(state.emergency);
+  else if (u[0] === 'help_calling') node = prompt({
+    screen: 'help_calling', icon: 'help', tone: 'alert', title: t('help_calling'), lines: [t('help_calling_text')], buttons: [],
+  });
+  else node = reminderScreen(state.reminder);
+  const screenName = node.dataset.screen;
+  document.body.dataset.screen = screenName;
+  $('bar').hidden = ['home', 'emergency', 'help_calling', 'help_coming'].includes(screenName);
+  $('bar-home').hidden = !!u;
+  $('screen').replaceChildren(node);
+  const heading = node.querySelector('h1');
+  if (heading) heading.setAttribute('tabindex', '-1');
+  updateBar();
+}
+
+function setFlow(key, node, extra = {}, show = true) {
+  state.flow = { key, node, lang: language(), ...extra };
+  if (show) render();
+}
+
+function updateBar() {
+  $('bar-home').replaceChildren(icon('back', 'icon icon-btn'), t('home'));
+  $('bar-help').replaceChildren(icon('help', 'icon icon-btn'), t('help'));
+  $('bar-status').textContent = statusLine();
+}
+
+$('bar-home').addEventListener('click', () => {
+  if (state.flow && state.flow.task) stopGuiding();
+  goHome();
+});
+$('bar-help').addEventListener('click', () => pressHelp());
+
+// ---- home ----------------------------------------------------------------------------------------------------
+function fmtTime(iso) {
+  const tz = state.home?.resident?.timezone;
+  return new Date(iso).toLocaleTimeString(locale(), { hour: '2-digit', minute: '2-digit', timeZone: tz || undefined });
+}
+
+function statusLine() {
+  const h = state.home;
+  if (!h) return '';
+  if (state.emergency && HELP_COMING.has(state.emergency.state)) return t('doing_help');
+  const d = h.doing || { state: 'idle' };
+  let doing;
+  if (d.state === 'on_my_way') doing = d.to ? t('doing_on_my_way_to', { name: d.to }) : t('doing_on_my_way');
+  else if (d.state === 'driving') doing = d.to ? t('doing_driving', { place: place(d.to) }) : t('doing_driving_somewhere');
+  else doing = t(`doing_${d.state}`);
+  const b = h.battery;
+  if (!b) return doing;
+  const key = b.charging ? 'battery_charging' : b.low ? 'battery_low' : 'battery';
+  return `${doing} · ${t(key, { percent: b.percent })}`;
+}
+
+function homeScreen() {
+  const h = state.home || { services: {}, destinations: [] };
+  const s = h.services || {};
+  const big = (name, cls, action, show = true) => (show
+    ? button([icon(name, 'icon icon-btn'), el('span', { class: 'btn-label' }, t(name))], cls, action, { 'data-action': name })
+    : null);
+  const buttons = [
+    big('help', 'btn-help btn-home', () => pressHelp()),
+    big('call', 'btn-calm btn-home', () => {}, s.call), // slots in once telepresence exists: hidden until then
+    big('activities', 'btn-calm btn-home', () => openActivities()),
+    big('take_me', 'btn-calm btn-home', () => openTakeMe(), s.take_me),
+  ].filter(Boolean);
+  return el('section', { class: 'home', 'aria-labelledby': 'clock', 'data-screen': 'home' },
+    el('div', { class: 'home-info' },
+      el('h1', { class: 'clock', id: 'clock' }),
+      el('p', { class: 'date', id: 'date' }),
+      el('p', { class: 'greeting', id: 'greeting' }),
+      el('p', { class: 'next', id: 'next' }),
+      el('p', { class: 'home-status', id: 'home-status', role: 'status' })),
+    el('div', { class: `home-buttons home-buttons-${buttons.length}` }, buttons));
+}
+
+function tick() {
+  const clock = $('clock');
+  if (!clock) return;
+  const tz = state.home?.resident?.timezone;
+  const now = new Date();
+  clock.textContent = now.toLocaleTimeString(locale(), { hour: '2-digit', minute: '2-digit', timeZone: tz || undefined });
+  $('date').textContent = now.toLocaleDateString(locale(), {
+    weekday: 'long', day: 'numeric', month: 'long', year: 'numeric', timeZone: tz || undefined,
+  });
+}
+setInterval(tick, 1000);
+
+function updateHome() {
+  if (!$('greeting')) return;
+  const h = state.home || {};
+  $('greeting').textContent = h.resident ? t('hello', { name: h.resident.name }) : t('hello_anyone');
+  const next = h.next_appointment;
+  $('next').textContent = next ? t('next_appointment', { title: next.title, time: fmtTime(next.due) })
+    : h.resident ? t('no_appointment') : '';
+  $('home-status').textContent = statusLine();
+  tick();
+}
+
+function servicesSig() {
+  return JSON.stringify([state.home?.services || {}, state.home?.destinations || []]);
+}
+
+function goHome(show = true) {
+  setFlow('home', homeScreen(), { sig: servicesSig() }, show);
+  updateHome();
+}
+
+// ---- help and the emergency dialogue ------------------------------------------------------------------------
+async function pressHelp() {
+  state.helpPressed = true;
+  render();
+  speak(t('help_calling'));
+  try {
+    const em = await api.help();
+    onEmergency(em);
+  } catch {
+    state.helpPressed = false;
+    render();
+    setFlow('help_failed', prompt({
+      screen: 'help_failed', icon: 'help', tone: 'alert', title: t('help'), lines: [t('help_failed')],
+      buttons: [{ name: 'help', label: t('help'), cls: 'btn-help', icon: 'help', action: () => pressHelp() }],
+    }));
+  }
+}
+
+function emergencyScreen(em) {
+  const d = em.dialogue;
+  const confirming = d.question === 'confirm_no';
+  const answer = (value) => async () => {
+    try {
+      onEmergency(await api.answerEmergency(em.id, value));
+    } catch {
+      syncEmergencies();
+    }
+  };
+  const buttons = confirming
+    ? [{ name: 'yes', label: t('fine'), cls: 'btn-go', icon: 'ok', action: answer('yes') },
+      { name: 'no', label: t('get_help'), cls: 'btn-help', icon: 'help', action: answer('no') }]
+    : [{ name: 'yes', label: t('yes'), cls: 'btn-help', icon: 'help', action: answer('yes') },
+      { name: 'no', label: t('no'), cls: 'btn-calm', action: answer('no') }];
+  const node = prompt({
+    screen: 'emergency', icon: 'help', tone: 'alert', title: t(confirming ? 'confirm_no' : 'need_help'),
+    buttons, countdown: '',
+  });
+  const seconds = Math.max(0, Number(d.seconds_left ?? 0));
+  state.countdown = new Countdown(seconds, (s) => t('countdown', { seconds: s }));
+  speak(t(confirming ? 'confirm_speech' : 'countdown_speech'));
+  return node;
+}
+
+function helpComingScreen(em) {
+  speak(t('help_on_way_speech'));
+  return prompt({
+    screen: 'help_coming', icon: 'help', tone: 'ok', title: t('help_on_way'),
+    lines: [em.state === 'staff_on_site' ? t('staff_here') : t('help_on_way_text')],
+    buttons: [],
+  });
+}
+
+// ---- reminders ----------------------------------------------------------------------------------------------
+function reminderScreen(ev) {
+  const who = ev.resident && ev.resident.name;
+  const lang = ev.resident?.language?.slice(0, 2);
+  if (lang && lang !== language()) setLanguage(lang);
+  const answer = (action) => async () => {
+    try {
+      await api.answerReminder(ev.occurrence_id, action);
+    } catch {
+      // already answered elsewhere: the hide event brings the resident back
+    }
+    if (state.reminder && state.reminder.occurrence_id === ev.occurrence_id) state.reminder = null;
+    render();
+  };
+  const buttons = ev.needs_confirmation
+    ? [{ name: 'done', label: t('done'), cls: 'btn-go', icon: 'ok', action: answer('confirm') },
+      { name: 'later', label: t('later'), cls: 'btn-calm', action: answer('snooze') },
+      { name: 'no', label: t('no'), cls: 'btn-quiet', action: answer('decline') }]
+    : [{ name: 'done', label: t('done'), cls: 'btn-go', icon: 'ok', action: () => { state.reminder = null; render(); } }];
+  speak(t('reminder_speech', { name: who || '', title: ev.title, text: ev.text || '' }));
+  return prompt({
+    screen: 'reminder', icon: KIND_ICON[ev.kind] || 'custom', tone: 'calm',
+    title: ev.title,
+    lines: [t(`kind_${ev.kind}`), ev.text, who ? t('for_whom', { name: who }) : null],
+    buttons,
+  });
+}
+
+// ---- activities ---------------------------------------------------------------------------------------------
+function openActivities() {
+  setFlow('activities', activitiesScreen((name) => (name === 'memory' ? playMemory() : playQuiz())));
+}
+
+function playMemory() {
+  setFlow('memory', memoryGame(finished));
+}
+
+function playQuiz() {
+  setFlow('quiz', quizGame(finished));
+}
+
+async function finished(result) {
+  const body = { ...result, duration: Math.round(result.duration * 10) / 10 };
+  if (state.home?.resident) body.resident_id = state.home.resident.id;
+  let saved = '';
+  try {
+    await api.activity(body);
+    saved = t('saved');
+  } catch {
+    saved = '';
+  }
+  const text = result.activity === 'memory' ? t('memory_result', { total: result.max_score, moves: result.moves })
+    : t('quiz_result', { score: result.score, total: result.max_score });
+  speak(text);
+  setFlow('result', prompt({
+    screen: 'result', icon: 'ok', tone: 'ok', title: t(result.activity), lines: [text, saved],
+    buttons: [
+      { name: 'again', label: t('play_again'), cls: 'btn-calm', action: result.activity === 'memory' ? playMemory : playQuiz },
+      { name: 'home', label: t('home'), cls: 'btn-go', action: goHome },
+    ],
+  }));
+}
+
+// ---- take me to… (a navigate task; the robot drives, the resident follows) ------------------------------------
+function openTakeMe() {
+  const places = (state.home?.destinations || []).map((name) => button(place(name), 'btn-calm btn-place', () => guide(name), {
+    'data-place': name,
+  }));
+  setFlow('take_me', el('section', { class: 'menu', 'aria-labelledby': 'menu-title', 'data-screen': 'take_me' },
+    el('h1', { id: 'menu-title' }, t('take_me_title')),
+    el('div', { class: `choices choices-${Math.min(places.length, 3)}` }, places)));
+}
+
+async function guide(name) {
+  let task;
+  try {
+    task = await api.guide(name);
+  } catch {
+    guideEnded(name, false);
+    return;
+  }
+  speak(t('guiding', { place: place(name) }));
+  setFlow(`guiding:${task.id}`, prompt({
+    screen: 'guiding', icon: 'take_me', tone: 'calm', title: t('guiding', { place: place(name) }),
+    lines: [t('guiding_text')],
+    buttons: [{ name: 'stop', label: t('stop'), cls: 'btn-calm', action: () => stopGuiding() }],
+  }), { task: task.id, place: name });
+}
+
+function guidingUpdate(task) {
+  if (['succeeded', 'failed', 'canceled'].includes(task.state)) guideEnded(state.flow.place, task.state === 'succeeded');
+}
+
+async function stopGuiding() {
+  const id = state.flow && state.flow.task;
+  if (!id) return;
+  state.flow.task = null;
+  try {
+    await api.cancelTask(id);
+  } catch {
+    // it ended already
+  }
+  goHome();
+}
+
+function guideEnded(name, ok) {
+  const text = ok ? t('arrived', { place: place(name) }) : t('not_there', { place: place(name) });
+  speak(text);
+  setFlow('guided', prompt({
+    screen: 'guided', icon: ok ? 'ok' : 'take_me', tone: ok ? 'ok' : 'calm', title: text,
+    buttons: [{ name: 'home', label: t('home'), cls: 'btn-go', action: goHome }],
+  }));
+}
+
+// ---- go ----------------------------------------------------------------------------------------------------
+const code = pairFromUrl();
+if (code) redeem(code, null);
+else if (token()) start();
+else showPairing();
