@@ -25,6 +25,7 @@ from .planning.controller import ControllerConfig
 from .planning.global_planner import PlannerConfig
 from .messages import MountPose
 from .care.alerts.config import AlertsConfig
+from .care.emergencies.config import EmergenciesConfig
 from .care.residents.config import ResidentsConfig
 from .care.reminders.config import RemindersConfig
 from .care.tablet.config import TabletConfig
@@ -263,6 +264,7 @@ class Config(Section):
     alerts: AlertsConfig = AlertsConfig()
     residents: ResidentsConfig = ResidentsConfig()
     reminders: RemindersConfig = RemindersConfig()
+    emergencies: EmergenciesConfig = EmergenciesConfig()
     tablet: TabletConfig = TabletConfig()
     mapping: MappingConfig | None = MappingConfig()
 
