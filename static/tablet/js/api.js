@@ -71,6 +71,7 @@ export const api = {
   answerReminder: (id, action) => request('POST', `/reminders/occurrences/${encodeURIComponent(id)}/${action}`),
   help: () => request('POST', '/emergencies', { kind: 'help', source: 'tablet' }),
   emergencies: () => request('GET', '/emergencies?state=open'),
+  emergency: (id) => request('GET', `/emergencies/${encodeURIComponent(id)}`),
   answerEmergency: (id, answer) => request('POST', `/emergencies/${encodeURIComponent(id)}/answer`, { answer }),
   activity: (result) => request('POST', '/tablet/activities', result),
   guide: (location) => request('POST', '/tasks', { type: 'navigate', location }),

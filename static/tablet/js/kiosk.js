@@ -19,6 +19,8 @@ const state = {
   flow: null, // { key, node } the screen the resident chose
   emergency: null, // the open emergency the tablet shows
   helpPressed: false, // Help pressed, the emergency not known yet
+  mine: null, // the emergency this tablet raised (Help): staff are alerted even when the robot finds nobody
+  dismissed: null, // the emergency whose "Help is on the way" the resident put away
   reminder: null, // the reminders 'show' event on screen
   shownKey: null,
   countdown: null,
@@ -104,8 +106,12 @@ function onReminder(ev) {
   render();
 }
 
+function helpComing(em) {
+  return HELP_COMING.has(em.state) || (em.id === state.mine && em.state === 'nobody_found' && em.alert_id);
+}
+
 function onEmergency(em) {
-  if (CLOSED.has(em.state)) {
+  if (CLOSED.has(em.state) && !helpComing(em)) {
     if (state.emergency && state.emergency.id === em.id) state.emergency = null;
   } else {
     state.emergency = em;
@@ -150,8 +156,9 @@ async function refreshHome() {
 function urgent() {
   const em = state.emergency;
   if (em && em.dialogue && ACTIVE.has(em.dialogue.state)) return ['emergency', `${em.id}:${em.dialogue.question}`];
-  if (em && HELP_COMING.has(em.state)) return ['help_coming', `${em.id}:${em.state}`];
-  if (state.helpPressed) return ['help_calling', 'help'];
+  if (em && helpComing(em) && em.id !== state.dismissed) return ['help_coming', `${em.id}:${em.state}`];
+  const calling = em && em.id === state.mine && !CLOSED.has(em.state) && em.id !== state.dismissed;
+  if (state.helpPressed || calling) return ['help_calling', em ? em.id : 'help'];
   if (state.reminder) return ['reminder', `${state.reminder.occurrence_id}:${state.reminder.ask}`];
   return null;
 }
@@ -171,7 +178,8 @@ function render() {
   } else if (u[0] === 'emergency') node = emergencyScreen(state.emergency);
   else if (u[0] === 'help_coming') node = helpComingScreen(state.emergency);
   else if (u[0] === 'help_calling') node = prompt({
-    screen: 'help_calling', icon: 'help', tone: 'alert', title: t('help_calling'), lines: [t('help_calling_text')], buttons: [],
+    screen: 'help_calling', icon: 'help', tone: 'alert', title: t('help_calling'), lines: [t('help_calling_text')],
+    buttons: [],
   });
   else node = reminderScreen(state.reminder);
   const screenName = node.dataset.screen;
@@ -210,7 +218,7 @@ function fmtTime(iso) {
 function statusLine() {
   const h = state.home;
   if (!h) return '';
-  if (state.emergency && HELP_COMING.has(state.emergency.state)) return t('doing_help');
+  if (state.emergency && helpComing(state.emergency)) return t('doing_help');
   const d = h.doing || { state: 'idle' };
   let doing;
   if (d.state === 'on_my_way') doing = d.to ? t('doing_on_my_way_to', { name: d.to }) : t('doing_on_my_way');
@@ -283,7 +291,9 @@ async function pressHelp() {
   speak(t('help_calling'));
   try {
     const em = await api.help();
-    onEmergency(em);
+    state.mine = em.id;
+    onEmergency(await api.emergency(em.id).catch(() => em)); // it may have moved on while the answer came
+
   } catch {
     state.helpPressed = false;
     render();
@@ -314,7 +324,7 @@ function emergencyScreen(em) {
     buttons, countdown: '',
   });
   const seconds = Math.max(0, Number(d.seconds_left ?? 0));
-  state.countdown = new Countdown(seconds, (s) => t('countdown', { seconds: s }));
+  state.countdown = new Countdown(node.querySelector('.countdown'), seconds, (s) => t('countdown', { seconds: s }));
   speak(t(confirming ? 'confirm_speech' : 'countdown_speech'));
   return node;
 }
@@ -322,9 +332,12 @@ function emergencyScreen(em) {
 function helpComingScreen(em) {
   speak(t('help_on_way_speech'));
   return prompt({
-    screen: 'help_coming', icon: 'help', tone: 'ok', title: t('help_on_way'),
+    screen: 'help_coming', icon: 'ok', tone: 'ok', title: t('help_on_way'),
     lines: [em.state === 'staff_on_site' ? t('staff_here') : t('help_on_way_text')],
-    buttons: [],
+    buttons: [{ name: 'home', label: t('home'), cls: 'btn-quiet', icon: 'back', action: () => {
+      state.dismissed = em.id;
+      render();
+    } }],
   });
 }
 

@@ -22,7 +22,8 @@ export function prompt(spec) {
 
 // A countdown shown in the prompt, counted locally from the server's seconds_left (never a limit of its own).
 export class Countdown {
-  constructor(seconds, format) {
+  constructor(node, seconds, format) {
+    this.node = node;
     this.deadline = performance.now() + seconds * 1000;
     this.format = format;
     this.timer = setInterval(() => this.tick(), 250);
@@ -34,8 +35,7 @@ export class Countdown {
   }
 
   tick() {
-    const node = document.getElementById('countdown');
-    if (node) node.textContent = this.format(this.left());
+    this.node.textContent = this.format(this.left());
   }
 
   stop() {
