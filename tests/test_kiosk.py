@@ -246,3 +246,33 @@ def test_take_me_to_guides_the_robot_to_the_chosen_place(kiosk, server: str) -> 
     tasks = api(server, "GET", "/tasks").json()["tasks"]
     mine = next(t for t in tasks if t["type"] == "navigate" and t.get("location") == "dining")
     assert mine["state"] == "succeeded"
+
+
+def test_the_dashboard_pairs_a_tablet_with_its_qr_code_and_shows_the_activation_log(browser, server: str, tmp_path: Path) -> None:
+    game = {"activity": "quiz", "resident_id": "bernd", "duration": 240.0, "score": 4, "max_score": 5}
+    r = httpx.post(f"{server}/api/v1/tablet/activities", json=game, headers={"Authorization": f"Bearer {TOKENS['tablet']}"})
+    assert r.status_code == 201, r.text
+    with open_page(browser, timezone_id="UTC") as staff, open_page(browser, timezone_id="UTC") as tablet:
+        staff.goto(f"{server}/dashboard/#token={TOKENS['operator']}")
+        staff.wait_for_selector("#tablet-card:not([hidden])")
+        staff.wait_for_function("() => document.querySelector('#activity-list tr') !== null")
+        row = staff.locator(f"#activity-list tr[data-id='{r.json()['id']}']").text_content()
+        assert "Bernd Weber" in row and "Quiz" in row and "4 / 5" in row and "4 min" in row
+        staff.fill("#pair-label", "robot 3")
+        staff.click("#pair-button")
+        staff.wait_for_function("() => document.getElementById('pair-qr').src.startsWith('data:image/svg+xml')")
+        staff.wait_for_function("() => document.getElementById('pair-qr').naturalWidth > 0")  # the SVG decodes
+        code = staff.get_attribute("#pair-code", "data-code")
+        assert "valid for" in staff.text_content("#pair-expiry").lower()
+        staff.locator("#tablet-card").screenshot(path=str(tmp_path / "dashboard-tablets.png"))
+        shutil.copy(tmp_path / "dashboard-tablets.png", SCREENS / "dashboard-tablets.png")
+        tablet.set_viewport_size(PORTRAIT)
+        tablet.goto(f"{server}/tablet/")
+        wait_screen(tablet, "pair")
+        for d in code:
+            tablet.click(f"[data-key='{d}']")
+        tablet.click("[data-key=ok]")
+        wait_screen(tablet, "home")
+        staff.click("#pair-button")  # a new code; the list refreshes with it
+        staff.reload()
+        staff.wait_for_function("() => document.getElementById('tablet-list').textContent.includes('robot 3')")

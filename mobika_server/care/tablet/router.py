@@ -25,7 +25,18 @@ async def create_code(
     return tablet.create_code(label, str(request.base_url))
 
 
-@router.post("/pairing/redeem", status_code=201, summary="Trade a pairing code for a tablet token (no token needed)")
+LIMITED = {
+    429: {
+        "description": "too many pairing attempts from this address or from all (sliding window)",
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}},
+        "headers": {"Retry-After": {"description": "[s] until an attempt is allowed", "schema": {"type": "integer"}}},
+    }
+}
+
+
+@router.post(
+    "/pairing/redeem", status_code=201, responses=LIMITED, summary="Trade a pairing code for a tablet token (no token needed)"
+)
 async def redeem(request: Request, body: RedeemBody, tablet: TabletDep) -> Any:
     client = request.client.host if request.client else "unknown"
     try:
