@@ -77,16 +77,17 @@ export default {
   play_again: 'Noch einmal',
   saved: 'Für das Personal gespeichert.',
   take_me_title: 'Wohin möchten Sie?',
-  guiding: 'Bitte folgen Sie mir: {place}.',
-  guiding_text: 'Ich fahre langsam. Drücken Sie Halt, wann immer Sie möchten.',
+  guiding: 'Bitte folgen Sie mir',
+  guiding_to: 'Wir gehen zu: {place}',
+  guiding_text: 'Drücken Sie Halt, wenn Sie anhalten möchten.',
   stop: 'Halt',
-  arrived: 'Wir sind da: {place}.',
+  arrived: 'Wir sind da: {place}',
   not_there: 'Ich kann gerade nicht dorthin ({place}). Bitte fragen Sie eine Pflegekraft.',
   symbols: {
     heart: 'rotes Herz', sun: 'gelbe Sonne', leaf: 'grünes Blatt', drop: 'blauer Tropfen', star: 'lila Stern',
     moon: 'grauer Mond',
   },
-  places: {},
+  places: {}, // wie ein Ort heißt, z. B. dining: 'der Speisesaal' (sonst sein Name)
   quiz_items: [
     { q: 'Welcher ist der größte Ozean?', a: ['Der Pazifik', 'Der Atlantik', 'Der Indische Ozean'] },
     { q: 'Wie viele Tage hat eine Woche?', a: ['Sieben', 'Fünf', 'Zehn'] },

@@ -422,12 +422,13 @@ async function guide(name) {
     guideEnded(name, false);
     return;
   }
-  speak(t('guiding', { place: place(name) }));
+  speak(`${t('guiding')}. ${t('guiding_to', { place: place(name) })}`);
   setFlow(`guiding:${task.id}`, prompt({
-    screen: 'guiding', icon: 'take_me', tone: 'calm', title: t('guiding', { place: place(name) }),
-    lines: [t('guiding_text')],
+    screen: 'guiding', icon: 'take_me', tone: 'calm', title: t('guiding'),
+    lines: [t('guiding_to', { place: place(name) }), t('guiding_text')],
     buttons: [{ name: 'stop', label: t('stop'), cls: 'btn-calm', action: () => stopGuiding() }],
   }), { task: task.id, place: name });
+  refreshHome(); // the bar says where the robot is going
 }
 
 function guidingUpdate(task) {

@@ -31,7 +31,8 @@ export function t(key, vars = {}) {
 }
 
 export function place(name) {
-  return (strings.places && strings.places[name]) || name.replace(/_/g, ' ');
+  const said = (strings.places && strings.places[name]) || name.replace(/_/g, ' ');
+  return said.charAt(0).toUpperCase() + said.slice(1);
 }
 
 export function el(tag, attrs = {}, ...children) {
