@@ -94,3 +94,16 @@ def test_the_help_button_raises_an_emergency_from_the_tablet(kiosk, server: str)
     page.wait_for_function(
         "() => ['help_calling', 'help_coming', 'emergency'].includes(document.body.dataset.screen)", timeout=10_000)
     check(page, "help")
+    # beside Erna (the robot stayed with her) it asks her; 'no', then 'I am all right': staff look in all the same
+    wait_screen(page, "emergency", timeout=30.0)
+    page.click("[data-action=no]")
+    page.wait_for_function("() => document.querySelector('h1').textContent.startsWith('Sind Sie sicher')")
+    check(page, "emergency-confirm")
+    page.click("[data-action=yes]")
+    wait_screen(page, "help_coming")
+    assert page.locator("h1").text_content() == "Danke"
+    e = until(lambda: (x := api(server, "GET", f"/emergencies/{mine['id']}").json())["state"] == "help_called" and x,
+              what="staff informed")
+    assert e["dialogue"] == {**e["dialogue"], "state": "answered", "question": "confirm_no", "answer": "yes"}
+    assert api(server, "POST", f"/emergencies/{mine['id']}/resolve").status_code == 200
+    wait_screen(page, "home")

@@ -58,6 +58,8 @@ export default {
   help_on_way_text: 'Eine Pflegekraft kommt zu Ihnen. Bitte bleiben Sie, wo Sie sind.',
   help_on_way_speech: 'Hilfe ist unterwegs. Eine Pflegekraft kommt zu Ihnen.',
   staff_here: 'Die Pflegekraft ist da.',
+  fine_title: 'Danke',
+  fine_text: 'Eine Pflegekraft schaut bald bei Ihnen vorbei.',
   activities_title: 'Was möchten Sie tun?',
   memory: 'Memory',
   memory_text: 'Paare finden',

@@ -58,6 +58,8 @@ export default {
   help_on_way_text: 'A carer is coming to you. Please stay where you are.',
   help_on_way_speech: 'Help is on the way. A carer is coming to you.',
   staff_here: 'The carer is here.',
+  fine_title: 'Thank you',
+  fine_text: 'A carer will look in on you soon.',
   activities_title: 'What would you like to do?',
   memory: 'Memory game',
   memory_text: 'Find the pairs',

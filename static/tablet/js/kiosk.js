@@ -330,10 +330,11 @@ function emergencyScreen(em) {
 }
 
 function helpComingScreen(em) {
-  speak(t('help_on_way_speech'));
+  const fine = em.dialogue && em.dialogue.question === 'confirm_no' && em.dialogue.answer === 'yes';
+  speak(fine ? `${t('fine_title')}. ${t('fine_text')}` : t('help_on_way_speech'));
   return prompt({
-    screen: 'help_coming', icon: 'ok', tone: 'ok', title: t('help_on_way'),
-    lines: [em.state === 'staff_on_site' ? t('staff_here') : t('help_on_way_text')],
+    screen: 'help_coming', icon: 'ok', tone: 'ok', title: fine ? t('fine_title') : t('help_on_way'),
+    lines: [em.state === 'staff_on_site' ? t('staff_here') : fine ? t('fine_text') : t('help_on_way_text')],
     buttons: [{ name: 'home', label: t('home'), cls: 'btn-quiet', icon: 'back', action: () => {
       state.dismissed = em.id;
       render();
