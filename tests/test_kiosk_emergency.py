@@ -1,6 +1,7 @@
 """The kiosk's emergency screens against the real daemon in simulation (a world with a resident lying in the
 corridor near the robot): the dialogue 'Brauchen Sie Hilfe?' with its countdown calls staff when nobody answers,
-'Hilfe ist unterwegs' afterwards; the Help button raises an emergency from the tablet. Checked like every kiosk
+'Hilfe ist unterwegs' afterwards; the Help button raises an emergency from the tablet (the tests run in order: the
+second starts where the first left the robot, beside Erna, who is then asked). Checked like every kiosk
 screen (axe-core, sizes, no scrolling at 1280×800 and 800×1280), screenshots in the test's directory and screens/."""
 
 from __future__ import annotations
