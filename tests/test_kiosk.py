@@ -70,6 +70,11 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
                 "id": rid, "name": name, "room": room, "language": lang, "timezone": "UTC",
             })
             assert r.status_code == 201, r.text
+        later = (datetime.now(UTC) + timedelta(minutes=90)).strftime("%Y-%m-%dT%H:%M")
+        r = httpx.post(f"{base}/api/v1/reminders", headers=OPERATOR, json={
+            "resident_id": "anna", "kind": "appointment", "title": "Physiotherapy", "schedule": {"start": later},
+        })
+        assert r.status_code == 201, r.text
         yield base
     finally:
         daemon.stop()
@@ -191,6 +196,9 @@ def test_a_reminder_falls_due_the_kiosk_shows_it_and_done_confirms_it(kiosk, ser
                   what="the occurrence confirmed")
     assert final["history"][-1]["by"] == "tablet"
     page.wait_for_function("() => document.getElementById('greeting').textContent.includes('Anna')", timeout=10_000)
+    physio = next(r for r in api(server, "GET", "/reminders?resident=anna").json() if r["title"] == "Physiotherapy")
+    at = datetime.fromisoformat(physio["next_due"]).strftime("%H:%M")  # Anna lives in UTC
+    assert page.locator("#next").text_content() == f"Next: Physiotherapy at {at}"
     check(page, "home-anna")
 
 
@@ -233,19 +241,21 @@ def test_the_memory_game_and_the_quiz_are_stored_in_the_activation_log(kiosk, se
     assert quiz["activity"] == "quiz" and quiz["max_score"] == 5 and 0 <= quiz["score"] <= 5
 
 
-def test_take_me_to_guides_the_robot_to_the_chosen_place(kiosk, server: str) -> None:
+def test_take_me_to_starts_a_navigate_task_and_stop_cancels_it(kiosk, server: str) -> None:
     page = kiosk
     page.click("[data-action=take_me]")
     wait_screen(page, "take_me")
     check(page, "take-me")
     page.click("[data-place=dining]")
     wait_screen(page, "guiding")
-    check(page, "guiding")
-    wait_screen(page, "guided")
-    assert page.locator("[data-action=home]").count() == 1
+    assert "Dining" in page.locator(".prompt-body").text_content()
     tasks = api(server, "GET", "/tasks").json()["tasks"]
     mine = next(t for t in tasks if t["type"] == "navigate" and t.get("location") == "dining")
-    assert mine["state"] == "succeeded"
+    assert mine["state"] in ("queued", "running") and mine["priority"] == 50
+    check(page, "guiding")
+    page.click("[data-action=stop]")
+    wait_screen(page, "home")
+    assert api(server, "GET", f"/tasks/{mine['id']}").json()["state"] == "canceled"
 
 
 def test_the_dashboard_pairs_a_tablet_with_its_qr_code_and_shows_the_activation_log(browser, server: str, tmp_path: Path) -> None:

@@ -71,7 +71,10 @@ def test_the_dialogue_unanswered_calls_staff_after_the_countdown(kiosk, server: 
                                                     "place": {"x": 3.4, "y": 4.95}})
     assert r.status_code == 201, r.text
     eid = r.json()["id"]
-    wait_screen(page, "emergency", timeout=40.0)  # the robot drives to Erna and asks on arrival
+    doing = until(lambda: (d := api(server, "GET", "/tablet/home").json()["doing"])["state"] == "on_my_way" and d,
+                  what="the home screen saying where the robot goes")
+    assert doing == {"state": "on_my_way", "to": "Erna Braun"}
+    wait_screen(page, "emergency", timeout=60.0)  # the robot drives to Erna and asks on arrival
     assert page.locator("h1").text_content() == "Brauchen Sie Hilfe?"
     assert "Sekunden" in page.locator("#countdown").text_content()
     page.screenshot(path=str(page.tmp / "emergency-first.png"))

@@ -179,7 +179,7 @@ class TabletComponent(Component):
             return {"state": "stopped"}
         if task is None:
             return {"state": "charging" if battery.get("charging") else "idle"}
-        if task["progress"].get("phase") == "wait":  # at the resident, waiting for their answer
+        if task["progress"].get("phase") in ("wait", "stay"):  # at the resident (a reminder, an emergency)
             return {"state": "idle"}
         if task["type"] in ON_MY_WAY:
             return {"state": "on_my_way", "to": await self._whom(task)}
@@ -194,12 +194,13 @@ class TabletComponent(Component):
             return None
         residents = self.core.component("residents")
         rid = full.params.get("resident_id")
-        oid = full.params.get("occurrence_id")
-        if rid is None and oid is not None and self.core.has_component("reminders"):
-            try:
-                rid = (await self.core.component("reminders").occurrence(oid))["resident_id"]
-            except MobikaError:
-                rid = None
+        lookups = (("occurrence_id", "reminders", "occurrence"), ("emergency_id", "emergencies", "get"))
+        for param, service, method in lookups:  # a reminder's or an emergency's resident
+            if rid is None and full.params.get(param) is not None and self.core.has_component(service):
+                try:
+                    rid = (await getattr(self.core.component(service), method)(full.params[param]))["resident_id"]
+                except MobikaError:
+                    rid = None
         if rid is None and full.params.get("person_id"):
             rid = next((r["id"] for r in residents.all() if r.get("person_id") == full.params["person_id"]), None)
         found = residents.find(rid) if rid else None

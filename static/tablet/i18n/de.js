@@ -15,7 +15,7 @@ export default {
   hello: 'Hallo, {name}',
   hello_anyone: 'Hallo',
   next_appointment: 'Als Nächstes: {title} um {time} Uhr',
-  no_appointment: 'Heute keine Termine mehr.',
+  no_appointment: 'Keine anstehenden Termine.',
   battery: 'Akku {percent} %',
   battery_charging: 'Akku {percent} %, lädt',
   battery_low: 'Akku schwach ({percent} %): Ich fahre bald zum Laden',

@@ -15,7 +15,7 @@ export default {
   hello: 'Hello, {name}',
   hello_anyone: 'Hello',
   next_appointment: 'Next: {title} at {time}',
-  no_appointment: 'No more appointments today.',
+  no_appointment: 'No appointments coming up.',
   battery: 'Battery {percent} %',
   battery_charging: 'Battery {percent} %, charging',
   battery_low: 'Battery low ({percent} %): I will go and charge soon',
