@@ -149,3 +149,24 @@ def test_an_activity_result_is_logged_for_the_resident_and_bad_ones_are_refused(
     assert [(e["activity"], e["score"], e["detail"]) for e in r["log"]] == [("memory", 6, {"moves": 16})]
     assert [e["resident_id"] for e in r["everything"]] == [None, "anna"]
     assert r["by_tablet"].status_code == 403 and r["bad_since"].status_code == 422
+
+
+def test_pairing_beyond_max_tablets_is_refused_and_keeps_the_code(tmp_path):
+    cfg = _tablet_cfg(tmp_path, "max_tablets = 1\n")
+
+    async def scenario(h: Harness) -> dict:
+        first = (await h.post("/api/v1/pairing/codes")).json()["code"]
+        second = (await h.post("/api/v1/pairing/codes")).json()["code"]
+        ok = await h.client.post("/api/v1/pairing/redeem", json={"code": first})
+        full = await h.client.post("/api/v1/pairing/redeem", json={"code": second})
+        arabic = await h.client.post("/api/v1/pairing/redeem", json={"code": "١٢٣٤٥٦"})
+        device = ok.json()["device"]["id"]
+        await h.delete(f"/api/v1/pairing/tablets/{device}")
+        later = await h.client.post("/api/v1/pairing/redeem", json={"code": second})
+        return locals()
+
+    r = run_app(cfg, scenario)
+    assert r["ok"].status_code == 201
+    assert r["full"].status_code == 409 and "max_tablets" in r["full"].json()["error"]["message"]
+    assert r["arabic"].status_code == 422
+    assert r["later"].status_code == 201  # the refused attempt did not spend the code

@@ -88,15 +88,15 @@ class TabletComponent(Component):
         if wait > 0:
             self.stats["limited"] += 1
             raise RateLimited(f"too many pairing attempts: try again in {math.ceil(wait)} s", wait)
-        if not (len(code) == 6 and code.isdigit()):
+        if not (len(code) == 6 and code.isascii() and code.isdigit()):
             raise InvalidRequest("code", "six digits, as the dashboard shows them")
+        tokens = self.core.tokens
+        if sum(d.role is Role.TABLET for d in tokens.devices()) >= self.cfg.max_tablets:  # before the code is spent
+            raise Conflict(f"{self.cfg.max_tablets} tablets are paired ([tablet] max_tablets): revoke one first")
         entry = self.codes.redeem(code, t)
         if entry is None:
             self.stats["refused"] += 1
             raise BadCode("no such pairing code: it is wrong, used or expired (make a new one on the dashboard)")
-        tokens = self.core.tokens
-        if sum(d.role is Role.TABLET for d in tokens.devices()) >= self.cfg.max_tablets:
-            raise Conflict(f"{self.cfg.max_tablets} tablets are paired ([tablet] max_tablets): revoke one first")
         device, token = tokens.add_device(Role.TABLET, entry.label, utc_now())
         self.stats["paired"] += 1
         log.info("tablet %s (%s) paired from %s", device.id, device.label, client)
