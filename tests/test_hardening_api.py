@@ -156,7 +156,9 @@ def test_the_openapi_schema_is_public_but_every_api_route_needs_a_token(cfg):
         return answers
 
     answers = run_app(cfg, scenario)
-    assert answers and all(code == 401 for code in answers.values()), answers
+    public = {("post", "/api/v1/pairing/redeem"): 422}  # a component's public path: no token, the body is checked
+    assert {k: v for k, v in answers.items() if k in public} == public
+    assert answers and all(code == 401 for k, code in answers.items() if k not in public), answers
 
 
 def test_a_large_valid_body_is_parsed_off_the_loop_and_taken(cfg):
