@@ -6,7 +6,10 @@ from .care.alerts.component import AlertsComponent
 from .care.emergencies.component import EmergenciesComponent
 from .care.reminders.component import Reminders
 from .care.residents.component import Residents
+from .care.tablet.component import TabletComponent
 from .component import Component
 from .slam.service import MappingComponent
 
-COMPONENTS: tuple[type[Component], ...] = (AlertsComponent, Residents, Reminders, EmergenciesComponent, MappingComponent)
+COMPONENTS: tuple[type[Component], ...] = (
+    AlertsComponent, Residents, Reminders, EmergenciesComponent, TabletComponent, MappingComponent,
+)

@@ -28,6 +28,7 @@ from .care.alerts.config import AlertsConfig
 from .care.emergencies.config import EmergenciesConfig
 from .care.residents.config import ResidentsConfig
 from .care.reminders.config import RemindersConfig
+from .care.tablet.config import TabletConfig
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = PACKAGE_ROOT / "config" / "sim.toml"
@@ -265,6 +266,7 @@ class Config(Section):
     residents: ResidentsConfig = ResidentsConfig()
     reminders: RemindersConfig = RemindersConfig()
     emergencies: EmergenciesConfig = EmergenciesConfig()
+    tablet: TabletConfig = TabletConfig()
     mapping: MappingConfig | None = MappingConfig()
 
     base_dir: Path = Field(Path("."), exclude=True, description="directory of the config file (set by the loader)")
