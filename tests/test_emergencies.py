@@ -197,3 +197,41 @@ def test_the_robot_goes_to_a_fallen_person_asks_calls_staff_stays_until_on_site_
     nobody = next(a for a in out["alerts_end"] if str(a["id"]) == false["alert_id"])
     assert nobody["message"].startswith("emergency: nobody found at room_3") and nobody["kind"] == "emergency"
     assert out["published"] > 10
+
+
+def test_help_pressed_on_the_tablet_with_nobody_in_view_calls_staff_and_the_robot_stays(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST + RATES[0], sim_extra=RATES[1], server_extra=RATES[2]))
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        await h.sleep(1.0)
+        out = {"start": h.robot.sim_truth()["robot"], "persons": h.robot.persons.tracks()}
+        r = await h.post("/api/v1/emergencies", {"kind": "help", "source": "tablet"}, role="tablet")
+        eid = r.json()["id"]
+        out["called"] = await wait_state(h, eid, {"help_called"}, 10)
+        await h.sleep(8.0)
+        out["staying"] = h.robot.sim_truth()["robot"]
+        out["alerts"] = (await h.get("/api/v1/alerts")).json()
+        out["on_site"] = (await h.post(f"/api/v1/emergencies/{eid}/on_site")).json()
+        for _ in range(60):
+            await h.sleep(0.5)
+            task = next(t for t in (await h.get("/api/v1/tasks")).json()["tasks"] if t["type"] == "emergency")
+            if task["state"] != "running":
+                break
+        out["task"] = task
+        return out
+
+    out = run_app(cfg, scenario)
+    start, called = out["start"], out["called"]
+    near = [p for p in out["persons"] if math.hypot(p["x"] - start["x"], p["y"] - start["y"]) < 4.0]
+    assert near == [], near  # nobody the robot could see beside it
+    assert called["state"] == "help_called", called
+    events = [e["event"] for e in called["timeline"]]
+    assert "unseen" in events and "nobody_found" not in events and "searching" not in events, events
+    alert = next(a for a in out["alerts"] if str(a["id"]) == called["alert_id"])
+    assert alert["kind"] == "help" and alert["severity"] == "critical", alert
+    assert "does not see the person" in alert["message"]
+    staying = out["staying"]
+    assert math.hypot(staying["x"] - start["x"], staying["y"] - start["y"]) < 0.05  # it did not drive off to search
+    assert out["on_site"]["state"] == "staff_on_site"
+    assert out["task"]["state"] == "succeeded" and out["task"]["detail"] == "stayed at the tablet until staff came"

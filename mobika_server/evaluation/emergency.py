@@ -206,7 +206,11 @@ def _condition(home: _Home, trial: dict[str, Any]) -> dict[str, Any]:
     """Put the robot in the trial's condition: idle at home, delivering a reminder, or at the far end."""
     out: dict[str, Any] = {"condition": trial["condition"]}
     if trial["condition"] == "far_end":
-        task = home.robot.submit_navigate(None, FAR[trial["room"]], 50)
+        try:
+            task = home.robot.submit_navigate(None, FAR[trial["room"]], 50)
+        except MobikaError as err:  # a resident stands on that spot: the robot stays where it is
+            out["far_end"] = f"refused: {err}"
+            return out
         home.wait(lambda: task.state.final, 180.0)
         out["far_end"] = task.state.value
     elif trial["condition"] == "reminder":

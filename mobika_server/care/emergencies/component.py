@@ -52,6 +52,7 @@ class EmergenciesComponent(Component):
         self._dialogues: dict[str, Dialogue] = {}
         self._behaviours: dict[str, ResponseBehaviour] = {}
         self._persons: dict[str, str] = {}  # emergency id -> the detector track to help
+        self._here: set[str] = set()  # emergencies raised by the tablet's Help button: the person is at the robot
         self._jobs: set[asyncio.Task[Any]] = set()
         self._lock = asyncio.Lock()
         beds = [(b.x_min, b.y_min, b.x_max, b.y_max) for b in cfg.beds]
@@ -175,6 +176,8 @@ class EmergenciesComponent(Component):
             e = Emergency(uuid.uuid4().hex[:12], body.kind, body.source, resident_id, place, stamp, xy=xy)
             if person_id is not None:
                 self._persons[e.id] = person_id
+            if role is Role.TABLET and body.place is None:  # the help button: the person is at the robot
+                self._here.add(e.id)
             self._open[e.id] = e
             self.stats["reported"] += 1
             await self._note(e, "reported", {"kind": body.kind, "source": body.source, "by": role.value,
@@ -318,6 +321,7 @@ class EmergenciesComponent(Component):
                 if e.closed and e.task_id is None:
                     self._open.pop(e.id, None)
                     self._persons.pop(e.id, None)
+                    self._here.discard(e.id)
         if self.cfg.detect_falls:
             for fall in self.falls.update(self.core.persons(), t):
                 await self._suspected(fall)
@@ -371,7 +375,7 @@ class EmergenciesComponent(Component):
             places = [(n, known[n]) for n in [first, *rest[: self.cfg.search_adjacent]]]
         plan = ResponsePlan(
             e.xy, places, self.core.locations().get(self.cfg.home), self.cfg.search_radius,
-            self.cfg.look_around_speed, self.cfg.reapproach,
+            self.cfg.look_around_speed, self.cfg.reapproach, here=e.id in self._here,
         )
         behaviour = ResponseBehaviour(
             plan, self.core.persons, lambda: self._person_of(e), self.falls.in_bed, self.core.navigate_behaviour,
@@ -402,6 +406,9 @@ class EmergenciesComponent(Component):
                 await self._note(e, event, detail, State.SEARCHING if e.state in BEFORE_ARRIVAL else None)
             elif event == "arrived":
                 await self._arrived(e, detail)
+            elif event == "unseen":  # Help pressed at the tablet, nobody in view: call staff, stay here
+                await self._note(e, event, detail)
+                await self._call_staff(e, HELP, "Help was pressed on the tablet; the robot does not see the person")
             elif event == "nobody_found":
                 self.stats["nobody_found"] += 1
                 await self._note(e, event, detail, State.NOBODY_FOUND)

@@ -25,6 +25,7 @@ class ResponsePlan:
     search_radius: float  # [m]
     look_around_speed: float  # [rad/s]
     reapproach: int
+    here: bool = False  # Help pressed on the tablet: the person is at the robot, even when it does not see them
 
 
 class ResponseBehaviour(Behaviour):
@@ -102,6 +103,11 @@ class ResponseBehaviour(Behaviour):
                 self._drop_inner()
                 self.target = found
                 self.phase, self.inner = "approach", self.approach(found)
+        if self.phase == "start" and self.plan.here:
+            # someone pressed Help on the tablet: never drive away from them to search elsewhere
+            self.phase = "stay"
+            self.notify("unseen", {})
+            return Twist()
         if self.phase == "start":
             return self._next_place()
         if self.phase == "look":
@@ -155,6 +161,8 @@ class ResponseBehaviour(Behaviour):
         return self._done()
 
     def _done(self) -> Outcome:
+        if self.target is None and self.plan.here:
+            return Outcome(TaskState.SUCCEEDED, None, "stayed at the tablet until staff came")
         if self.target is None:
             return Outcome(TaskState.SUCCEEDED, None, NOBODY_FOUND + ": searched " + ", ".join(self.searched))
         return Outcome(TaskState.SUCCEEDED, None, f"helped {self.target}")
