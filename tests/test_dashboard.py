@@ -176,7 +176,9 @@ def map_meta(server: str) -> dict:
 
 def map_point(page, meta: dict, x: float, y: float) -> tuple[float, float]:
     """The page position (CSS px) of map point (x, y): px = (x - x_min) / res * scale, py = (y_max - y) / res * scale
-    with scale = CSS px per cell, from the canvas's box as laid out now."""
+    with scale = CSS px per cell, from the canvas's box as laid out now (scrolled into view first: a click on a
+    button further down the page may have scrolled the map away)."""
+    page.locator("#map").scroll_into_view_if_needed()
     left, top, width = page.eval_on_selector(
         "#map", "c => { const r = c.getBoundingClientRect(); return [r.left + c.clientLeft, r.top + c.clientTop, c.clientWidth]; }"
     )
