@@ -13,7 +13,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from ..clock import in_lockstep
 from ..errors import StoreError
 from ..messages import Pose2D
 from .files import backup_path, private_dir, private_file, rotate_backup
@@ -77,10 +76,6 @@ class Store:
     async def _run(self, fn: Any, *args: Any) -> Any:
         loop = asyncio.get_running_loop()
         try:
-            if in_lockstep():
-                # wait on the loop thread: the answer comes at the same point of every run (an awaited worker
-                # thread would resume between the tasks of the same virtual instant in a different order each run)
-                return self._pool.submit(fn, *args).result()
             return await loop.run_in_executor(self._pool, fn, *args)
         except sqlite3.Error as err:
             raise StoreError(f"{self.path}: {err}") from err
