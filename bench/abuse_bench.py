@@ -139,8 +139,9 @@ def attack(port: int, connections: int, seconds: float) -> None:
 
 
 def measure(port: int, seconds: float) -> dict[str, float]:
-    """The legitimate operator: e-stop and release every 100 ms over a kept-alive connection."""
-    latencies, failures = [], 0
+    """The legitimate operator: e-stop and release every 100 ms over a kept-alive connection, and every second an
+    e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue)."""
+    latencies, fresh, failures = [], [], 0
     with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -155,6 +156,15 @@ def measure(port: int, seconds: float) -> dict[str, float]:
                 client.post("/api/v1/stop/release")
             except httpx.HTTPError:
                 failures += 1
+            if len(latencies) % 10 == 0:
+                t1 = time.perf_counter()
+                try:
+                    ok = httpx.post(f"http://127.0.0.1:{port}/api/v1/stop", json={"reason": "bench"},
+                                    headers=OPERATOR, timeout=5.0).status_code == 200
+                except httpx.HTTPError:
+                    ok = False
+                fresh.append((time.perf_counter() - t1) * 1000.0)
+                failures += not ok
             time.sleep(max(0.0, 0.1 - (time.perf_counter() - t0)))
         diag = client.get("/api/v1/diagnostics", params={"lag_window": seconds}).json()
     a = np.asarray(latencies)
@@ -162,6 +172,8 @@ def measure(port: int, seconds: float) -> dict[str, float]:
         "stop_p50_ms": float(np.percentile(a, 50)),
         "stop_p99_ms": float(np.percentile(a, 99)),
         "stop_max_ms": float(a.max()),
+        "stop_new_conn_p50_ms": float(np.percentile(fresh, 50)),
+        "stop_new_conn_max_ms": float(max(fresh)),
         "stop_failed": failures,
         "stops": len(latencies),
         "lag_p99_ms": diag["loop_lag"]["p99_ms"],
@@ -211,9 +223,9 @@ def main() -> None:
     print(f"daemon with ulimit -n 1024, nice {args.daemon_nice:+d}; attack: {args.connections} idle/half-sent "
           f"connections from {len(SOURCES)} addresses + 3 x 24 MB unauthenticated bodies; {args.seconds:g} s measured; "
           f"machine load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs\n")
-    print(f"{'figure':<22}{'alone':>12}{'attacked':>12}{'ratio':>9}  target")
-    targets = {"stop_p99_ms": 100.0, "lag_p99_ms": 20.0}
-    for key in ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_failed", "stops", "lag_p99_ms", "lag_max_ms",
+    print(f"{'figure':<24}{'alone':>12}{'attacked':>12}{'ratio':>9}  target")
+    targets = {"stop_p99_ms": 100.0, "stop_new_conn_max_ms": 500.0, "lag_p99_ms": 20.0}
+    for key in ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed", "stops", "lag_p99_ms", "lag_max_ms",
                 "watchdog_stalls", "evicted", "refused", "rss_peak_mib", "log_bytes"):
         a, b = alone[key], attacked[key]
         ratio = f"{b / a:8.2f}x" if a else "       -"
@@ -222,7 +234,7 @@ def main() -> None:
             target = f"< {targets[key]:g} {'ok' if b < targets[key] else 'MISSED'}"
         elif key == "stop_failed":
             target = f"0 {'ok' if b == 0 else 'MISSED'}"
-        print(f"{key:<22}{a:>12.1f}{b:>12.1f}{ratio}  {target}")
+        print(f"{key:<24}{a:>12.1f}{b:>12.1f}{ratio}  {target}")
 
 
 if __name__ == "__main__":

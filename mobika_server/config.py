@@ -46,6 +46,14 @@ class ServerConfig(Section):
     )
     max_connections: int = Field(256, ge=8, le=10000, description="open HTTP/WebSocket connections, all clients")
     max_connections_per_client: int = Field(32, ge=2, le=1000, description="open connections from one address")
+    accept_batch: int = Field(
+        16, ge=1, le=4096, description="most connections accepted in one event-loop step (a flood of new "
+        "connections then delays the control loop by at most this many connection set-ups)"
+    )
+    listen_queue: int = Field(
+        2048, ge=16, le=65535, description="the kernel's queue of connections not yet accepted (bounded by "
+        "net.core.somaxconn)"
+    )
     header_timeout: float = Field(10.0, gt=0, le=120, description="[s] to send a request's line and headers")
     body_timeout: float = Field(10.0, gt=0, le=600, description="[s] to send a request's body after its headers")
     keep_alive_timeout: float = Field(5.0, gt=0, le=120, description="[s] an idle keep-alive connection is closed")

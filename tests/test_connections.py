@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import json
 import socket
 
 import httpx
 import pytest
+import uvicorn
+import uvicorn.server
 import websockets
 from conftest import TOKENS, auth, write_sim_config
 from daemon import Daemon
 
-from mobika_server.api.connections import ConnectionTable
+from mobika_server.api.connections import ConnectionTable, guarded_protocol
+from mobika_server.api.server import widen_listen_queues
 
 SERVER = """max_connections = 24
 max_connections_per_client = 8
@@ -225,3 +229,60 @@ def test_connection_attempts_beyond_every_cap_keep_the_process_responsive(daemon
         for s in socks:
             s.close()
         httpx.post(f"{daemon.base}/api/v1/stop/release", headers=auth("operator"), timeout=5.0)
+
+
+def test_the_kernel_queues_a_burst_of_connections_that_asyncio_accepts_a_few_at_a_time():
+    listener = socket.create_server(("127.0.0.1", 0), backlog=1)  # what asyncio's backlog=accept_batch leaves
+    clients = []
+    try:
+        widen_listen_queues([listener], 64)
+        for _ in range(20):  # nothing accepts them: they must wait in the kernel's queue, not be dropped
+            clients.append(socket.create_connection(listener.getsockname(), timeout=2.0))
+        assert len(clients) == 20
+    finally:
+        for c in clients:
+            c.close()
+        listener.close()
+
+
+def test_closed_connections_are_freed_without_the_cyclic_garbage_collector():
+    """CPython 3.11's selector transport refers to itself; the guarded protocol breaks that cycle when a connection
+    is lost, so a flood of connections does not make the collector stall the loop for milliseconds."""
+
+    def request(port: int) -> bytes:
+        with socket.create_connection(("127.0.0.1", port), timeout=5.0) as s:
+            s.sendall(b"GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+            return s.recv(4096)
+
+    async def scenario() -> list[bytes]:
+        protocol = guarded_protocol(ConnectionTable(64, 64), 5.0, 5.0, lambda token: False)
+        config = uvicorn.Config(_app, http=protocol, log_config=None, lifespan="off")
+        config.load()
+        state = uvicorn.server.ServerState()
+        server = await asyncio.get_running_loop().create_server(
+            lambda: protocol(config=config, server_state=state, app_state={}), "127.0.0.1", 0
+        )
+        port = server.sockets[0].getsockname()[1]
+        answers = [await asyncio.to_thread(request, port) for _ in range(30)]
+        await asyncio.sleep(0.05)
+        server.close()
+        await server.wait_closed()
+        return answers
+
+    gc.collect()
+    gc.set_debug(gc.DEBUG_SAVEALL)
+    try:
+        answers = asyncio.run(scenario())
+        gc.collect()
+        leaked = [o for o in gc.garbage if type(o).__name__ == "_SelectorSocketTransport"]
+    finally:
+        gc.set_debug(0)
+        gc.garbage.clear()
+    assert all(a.startswith(b"HTTP/1.1 204") for a in answers)
+    assert leaked == []
+
+
+async def _app(scope, receive, send):
+    assert scope["type"] == "http"
+    await send({"type": "http.response.start", "status": 204, "headers": []})
+    await send({"type": "http.response.body", "body": b""})

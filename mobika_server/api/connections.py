@@ -117,9 +117,11 @@ def guarded_protocol(
             self._arm(header_timeout)
 
         def connection_lost(self, exc: Exception | None) -> None:
+            transport = self.transport
             self._disarm()
             table.release(self)
             super().connection_lost(exc)
+            _free_without_gc(transport)
 
         def closed(self) -> bool:
             return self.transport is None or self.transport.is_closing()
@@ -177,6 +179,14 @@ def guarded_protocol(
             self.transport.close()
 
     return GuardedHttpProtocol
+
+
+def _free_without_gc(transport: asyncio.BaseTransport | None) -> None:
+    """Break the reference cycle CPython 3.11's selector transport keeps to itself (``_read_ready_cb`` is one of its
+    own bound methods), so a closed connection is freed at once instead of by the cyclic collector: under a flood of
+    connections those collections took 3–16 ms of loop time each, several times a second."""
+    if transport is not None and hasattr(transport, "_read_ready_cb"):
+        transport._read_ready_cb = None
 
 
 def _bearer(headers: list[tuple[bytes, bytes]]) -> str | None:

@@ -7,8 +7,10 @@ import contextlib
 import gc
 import logging
 import resource
+import socket
 import sys
-from collections.abc import Iterator, Mapping
+from asyncio.trsock import TransportSocket
+from collections.abc import Iterable, Iterator, Mapping
 
 import uvicorn
 
@@ -57,6 +59,15 @@ def login_hint(cfg: Config, host: str, port: int, generated: Mapping[str, str], 
     return "\n".join(lines)
 
 
+def widen_listen_queues(sockets: Iterable[socket.socket | TransportSocket], queue: int) -> None:
+    """Give the kernel a long queue of pending connections, while asyncio accepts only ``accept_batch`` of them per
+    loop step (it uses one number for both): a flood waits in the kernel instead of in the control loop, and a new
+    connection from a valid client is still queued rather than dropped (its SYN would be retried after 1 s)."""
+    for listening in sockets:
+        with listening.dup() as sock:
+            sock.listen(queue)
+
+
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
     """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
     app = create_app(cfg)
@@ -91,6 +102,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
 
         async def startup(self, sockets: list | None = None) -> None:
             await super().startup(sockets)
+            widen_listen_queues((ts for server in self.servers for ts in server.sockets), s.listen_queue)
             # The start-up heap (modules, the app, the map, the planners) lives as long as the process: out of
             # every later collection with it, so that a full collection under connection churn scans only what
             # is new (one took 87 ms of loop time in the abuse bench, against a few ms frozen).
@@ -114,6 +126,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         ws_max_size=WS_MAX_BYTES,
         lifespan="on",
         server_header=False,
+        backlog=s.accept_batch,
     )
     server = Server(config)
     asyncio.run(server.serve())
