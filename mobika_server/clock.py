@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import asyncio
+import heapq
+import itertools
 import selectors
 from collections.abc import Callable, Coroutine
 from typing import Any, TypeVar
@@ -55,6 +57,25 @@ class _VirtualSelector(selectors.DefaultSelector):
         return events
 
 
+class _FifoTimer(asyncio.TimerHandle):
+    """A timer that orders after every timer of the same deadline scheduled before it (asyncio's compare only the
+    deadline, so equal deadlines come out of the heap in an order that depends on everything pushed meanwhile).
+    The loop's heap (heapq) compares with ``<`` only."""
+
+    __slots__ = ("_seq",)
+
+    def __init__(self, when: float, callback: Any, args: Any, loop: Any, context: Any, seq: int) -> None:
+        super().__init__(when, callback, args, loop, context)
+        self._seq = seq
+
+    def __lt__(self, other: Any) -> bool:
+        if isinstance(other, _FifoTimer):
+            return (self._when, self._seq) < (other._when, other._seq)
+        return super().__lt__(other)
+
+    __hash__ = asyncio.TimerHandle.__hash__
+
+
 class VirtualTimeLoop(asyncio.SelectorEventLoop):
     """An event loop whose clock jumps to the next timer when idle: the daemon's own tasks in lockstep.
 
@@ -67,6 +88,15 @@ class VirtualTimeLoop(asyncio.SelectorEventLoop):
         selector.loop = self
         self._virtual_time = 0.0
         self.executor_jobs = 0
+        self._timer_seq = itertools.count()
+
+    def call_at(self, when: float, callback: Any, *args: Any, context: Any = None) -> asyncio.TimerHandle:
+        """As asyncio's, with timers of equal deadlines run in the order they were scheduled (reproducible runs)."""
+        self._check_closed()
+        timer = _FifoTimer(when, callback, args, self, context, next(self._timer_seq))
+        heapq.heappush(self._scheduled, timer)
+        timer._scheduled = True
+        return timer
 
     def run_in_executor(self, executor: Any, func: Any, *args: Any) -> asyncio.Future[Any]:
         fut = super().run_in_executor(executor, func, *args)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from conftest import write_sim_config
 
+from mobika_server.clock import VirtualTimeLoop
 from mobika_server.config import load_config
 from mobika_server.lockstep import LockstepRunner
 
@@ -49,3 +50,19 @@ def test_different_seeds_differ(tmp_path: Path) -> None:
             run.advance(1.0)
             out.append(run.robot.hub.latest("scan").ranges.tobytes())
     assert out[0] != out[1]
+
+
+def test_timers_of_one_deadline_run_in_the_order_they_were_scheduled() -> None:
+    """asyncio orders its timer heap by deadline alone; in lockstep equal deadlines must come out first-in first-out
+    whatever else was pushed meanwhile, or a run depends on when a worker thread's answer arrived."""
+    loop = VirtualTimeLoop()
+    order: list[int] = []
+    try:
+        for i in range(40):
+            loop.call_at(1.0, order.append, i)
+            loop.call_at(0.5 + (i * 7 % 11) / 10.0, lambda: None)  # other deadlines reshuffle the heap
+        loop.call_at(1.5, loop.stop)
+        loop.run_forever()
+    finally:
+        loop.close()
+    assert order == list(range(40))

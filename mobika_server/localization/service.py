@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from ..clock import in_lockstep
@@ -60,7 +61,8 @@ class CorrectionService:
 
 
 class RelocalizationService:
-    """Steps the :class:`Relocalizer` from the control loop; runs its searches with asyncio.to_thread."""
+    """Steps the :class:`Relocalizer` from the control loop; runs its searches with asyncio.to_thread (inline in
+    lockstep runs)."""
 
     def __init__(self, ekf: EkfLocalizer, grid: OccupancyGrid) -> None:
         cfg = ekf.cfg.relocalization
@@ -80,15 +82,23 @@ class RelocalizationService:
                 return
             self._future = None
             if self._future_generation == self._generation:
-                try:
-                    r.finish(t, fut.result())
-                except Exception as err:  # noqa: BLE001 - a failed search is reported, the loop goes on
-                    log.error("global relocalization search failed: %s", err)
-                    r.status.state, r.status.message = "idle", f"search failed: {type(err).__name__}: {err}"
+                self._finish(t, fut.result)
         job = r.step(t, odom)
-        if job is not None:
-            self._future = asyncio.ensure_future(asyncio.to_thread(job.run))
-            self._future_generation = self._generation
+        if job is None:
+            return
+        if in_lockstep():  # inline: a worker's result would be collected at a wall-clock moment
+            self._finish(t, job.run)
+            return
+        self._future = asyncio.ensure_future(asyncio.to_thread(job.run))
+        self._future_generation = self._generation
+
+    def _finish(self, t: float, result: Callable[[], SearchResult]) -> None:
+        r = self.relocalizer
+        try:
+            r.finish(t, result())
+        except Exception as err:  # noqa: BLE001 - a failed search is reported, the loop goes on
+            log.error("global relocalization search failed: %s", err)
+            r.status.state, r.status.message = "idle", f"search failed: {type(err).__name__}: {err}"
 
     def turn(self, odom: Odometry | None, idle: bool) -> Twist | None:
         """The relocalizer's turn in place when the robot is idle (no task, teleop or e-stop); else None."""

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from ..clock import in_lockstep
 from ..mapping.costmap_grid import INSCRIBED, Costmap
 from ..mapping.grid import OccupancyGrid
 from ..messages import Pose2D, Twist
@@ -74,9 +75,18 @@ class NavigationService:
         return path
 
     def request_plan(self, start: Pose2D, goal: Pose2D, keepout: Keepout = ()) -> asyncio.Future[Any]:
-        """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing)."""
+        """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing); inline
+        in lockstep runs, where a worker's result would arrive at a wall-clock moment and make runs differ."""
         snapshot = self.costmap.global_costmap()
-        return asyncio.get_running_loop().run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout)
+        loop = asyncio.get_running_loop()
+        if not in_lockstep():
+            return loop.run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout)
+        done = loop.create_future()
+        try:
+            done.set_result(self.plan_on(snapshot, start, goal, keepout))
+        except Exception as err:  # handed to the behaviour exactly as the worker's future would
+            done.set_exception(err)
+        return done
 
     def behaviour(
         self, goal: Pose2D, xy_tolerance: float | None = None, yaw_tolerance_deg: float | None = None
