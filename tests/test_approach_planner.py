@@ -303,3 +303,42 @@ def test_deterministic(care_home: Costmap) -> None:
     a, b = plan_approach(*args), plan_approach(*args)
     assert a.goal == b.goal and a.best == b.best
     np.testing.assert_array_equal(a.total, b.total)
+
+
+def test_with_the_search_area_blocked_the_fallback_searches_all_round_but_never_behind() -> None:
+    costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)  # standing, facing +x
+    block(costmap, 3.3, 4.2, 2.0, 4.0)  # a cupboard fills the whole front sector
+    strict = plan_approach(costmap, Pose2D(0.5, 3.0), person, "standing", CFG, relax=False)
+    assert strict.goal is None and not strict.relaxed
+    plan = plan_approach(costmap, Pose2D(0.5, 3.0), person, "standing", CFG)
+    assert plan.relaxed and plan.goal is not None
+    r, alpha = bearing(plan)
+    assert CFG.r_min - RES <= r <= CFG.fallback_r_max + RES and abs(alpha) <= CFG.fallback_max_bearing_deg + 1.0
+    assert (np.abs(np.degrees(plan.alpha)) <= CFG.fallback_max_bearing_deg + 1e-6).all()  # never from behind
+    off = ApproachConfig(visibility=False, fallback_r_max=0.0)
+    assert plan_approach(costmap, Pose2D(0.5, 3.0), person, "standing", off).goal is None
+    lying = plan_approach(costmap, Pose2D(0.5, 3.0), person, "lying", CFG)
+    assert not lying.relaxed or (np.abs(np.degrees(lying.alpha)) > CFG.fallback_max_bearing_deg).any()
+    with pytest.raises(ValidationError, match="fallback_r_max"):
+        ApproachConfig(fallback_r_max=0.6)
+
+
+def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusable() -> None:
+    costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)
+    tracker = ApproachTracker(CFG)
+    goal = tracker.update(plan_approach(costmap, Pose2D(5.5, 3.0), person, "standing", CFG), Pose2D(5.5, 3.0), 0.0)
+    block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01, 200)  # its cell gets dearer by 1.0
+    far, near = Pose2D(5.5, 3.0), Pose2D(goal.x + 0.2, goal.y + 0.1)  # near: within lock_distance
+    plan = plan_approach(costmap, near, person, "standing", CFG)
+    assert (plan.goal.x, plan.goal.y) != (goal.x, goal.y)
+    assert tracker.update(plan, near, 0.1) == goal and tracker.reason == "locked"
+    away = ApproachTracker(CFG)
+    away.update(plan_approach(flat(), far, person, "standing", CFG), far, 0.0)
+    assert away.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.1) != goal  # not near: improved
+    assert away.reason == "improved"
+    block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)  # a mark flickers onto the cell
+    flicker = plan_approach(costmap, near, person, "standing", CFG)
+    assert tracker.update(flicker, near, 0.2) == goal and tracker.reason == "held goal briefly unusable"
+    assert tracker.update(flicker, near, 0.2 + CFG.hold_invalid - 0.05) == goal
+    moved = tracker.update(flicker, near, 0.2 + CFG.hold_invalid + 0.05)
+    assert tracker.reason == "held goal invalid" and (moved.x, moved.y) != (goal.x, goal.y)

@@ -53,8 +53,8 @@ def test_a_person_who_is_no_longer_seen_ends_the_task_as_lost() -> None:
         ev.close()
 
 
-def test_a_person_facing_a_wall_has_no_reachable_pose() -> None:
-    ev = EvalRobot(None, seed=3)
+def test_a_person_facing_a_wall_has_no_reachable_pose_in_front() -> None:
+    ev = EvalRobot(None, seed=3, overrides="[approach]\nfallback_r_max = 0\n")
     try:
         ev.sim.world.add_person(SimPerson("resident_erna", 6.0, 0.35, -math.pi / 2, "standing"))
         ev.run.advance(1.5)
@@ -62,5 +62,24 @@ def test_a_person_facing_a_wall_has_no_reachable_pose() -> None:
         run_until_final(ev, task, 20.0)
         assert task.state.value == "failed" and task.reason == "no reachable pose"
         assert task.detail in ("no free cell in the search area", "no reachable cell")
+    finally:
+        ev.close()
+
+
+def test_with_no_cell_in_front_the_robot_comes_beside_the_person_instead() -> None:
+    ev = EvalRobot(None, seed=3)
+    try:
+        ev.sim.world.add_person(SimPerson("resident_erna", 6.0, 0.35, -math.pi / 2, "standing"))
+        ev.run.advance(1.5)
+        task = ev.robot.submit_approach("resident_erna", "front", None, 50)
+        run_until_final(ev, task, 90.0)
+        assert task.state.value == "succeeded", (task.reason, task.detail, task.progress)
+        robot = ev.sim.truth()
+        r = math.hypot(robot.x - 6.0, robot.y - 0.35)
+        bearing = abs(math.degrees(math.atan2(robot.y - 0.35, robot.x - 6.0) + math.pi / 2))
+        bearing = min(bearing, 360.0 - bearing)
+        facing = math.degrees(math.atan2(0.35 - robot.y, 6.0 - robot.x) - robot.theta)
+        assert 0.45 - 0.05 <= r <= 1.3 + 0.05 and 90.0 - 1.0 <= bearing <= 135.0 + 5.0, (r, bearing)
+        assert abs((facing + 180.0) % 360.0 - 180.0) < 5.0
     finally:
         ev.close()

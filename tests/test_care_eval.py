@@ -1,13 +1,9 @@
 """The care evaluation's short day: an escalation, a restart with downtime, a late delivery, a miss, nothing lost."""
 
-import pytest
 
 from mobika_server.evaluation import care
 
 
-@pytest.mark.xfail(reason="known defect, open in issue 11: Bernd's 11:29 dose is never shown. He sits on the lounge "
-                   "sofa beside Anna with Dora in the armchair; once the robot is near, the approach ends 'no reachable "
-                   "pose: no reachable cell with a view of the person', and the retry falls after the restart", strict=False)
 def test_the_short_day_matches_its_truth_across_a_restart():
     result = care.run(care.SHORT)
     s = result["summary"]

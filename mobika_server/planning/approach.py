@@ -110,11 +110,29 @@ class ApproachConfig(Section):
         0.02, ge=0, le=5.0, description="[m²] occupied patches (8-connected) smaller than this do not block the "
         "view: table and chair legs; walls, cupboards and other solid furniture do"
     )
+    fallback_r_max: float = Field(
+        1.3, ge=0, le=5.0, description="[m] when no cell of the search area is reachable and sees the person (a "
+        "resident on a sofa between two others, a fall beside the bed), search again all round them from r_min to "
+        "this, still preferring cells near the sectors; 0: fail instead"
+    )
+    fallback_max_bearing_deg: float = Field(
+        135.0, ge=90, le=180, description="[deg] the fallback keeps |α| within this for a standing or sitting person "
+        "(never from behind them); a lying person is searched all round the upper body"
+    )
     switch_abs: float = Field(
         0.05, ge=0, le=100, description="hysteresis: a new best replaces the held goal only if its total is lower by "
         "more than max(switch_abs, switch_rel · held total)"
     )
     switch_rel: float = Field(0.05, ge=0, le=1.0, description="relative part of the hysteresis margin")
+    lock_distance: float = Field(
+        0.4, ge=0, le=5.0, description="[m] with the robot this near the held goal, the goal is locked: no cheaper cell "
+        "replaces it (c_path favours the cells around the robot, so the best cell would wander with it) until the "
+        "held cell stays unusable for hold_invalid or the person moves"
+    )
+    hold_invalid: float = Field(
+        1.0, ge=0, le=10, description="[s] a held goal whose cell becomes occupied, unreached or hidden is kept this "
+        "long (a flicker of the lidar's marks around seated persons and furniture) before another cell replaces it"
+    )
     reset_move: float = Field(0.25, ge=0, le=10, description="[m] the person moved this far: the held goal is dropped")
     reset_turn_deg: float = Field(
         30.0, ge=0, le=180, description="[deg] the person turned this far: the held goal is dropped"
@@ -124,17 +142,20 @@ class ApproachConfig(Section):
     def _radii(self) -> ApproachConfig:
         if self.r_min >= self.r_max:
             raise ValueError(f"r_min ({self.r_min} m) must be below r_max ({self.r_max} m)")
+        if 0 < self.fallback_r_max < self.r_max:
+            raise ValueError(f"fallback_r_max ({self.fallback_r_max} m) must not be below r_max ({self.r_max} m)")
         return self
 
 
 @dataclass(frozen=True, slots=True)
 class Sectors:
-    """A posture's search area: centre (x, y) [m], reference direction, sector means and half width [rad]."""
+    """A posture's search area: centre (x, y) [m], reference direction, sector means, half width and |α| limit [rad]."""
 
     center: tuple[float, float]
     reference: float
     means: tuple[float, ...]
     half_width: float
+    max_bearing: float = math.pi  # [rad] cells with |α| beyond this are outside too
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,7 +166,8 @@ class ApproachPlan:
     the centre; alpha [rad] from the reference direction; the four costs and their total (inf where unreached);
     path_length l [m] (inf where unreached); reached; visible (the line of sight to the person is clear, or the
     check is off). ``center`` (x, y) [m] is where the goal looks; ``best``
-    indexes the chosen cell. Diagnostics: ``area`` cells in the search area (Algorithm 1), ``path_limit`` [m] the
+    indexes the chosen cell. ``relaxed``: the search area of Algorithm 1 had no goal and this is the fallback
+    search all round the person (cfg.fallback_r_max). Diagnostics: ``area`` cells in the search area (Algorithm 1), ``path_limit`` [m] the
     wavefront's depth limit, ``searched`` the cells of the wavefront's regions and ``passes`` their number.
     """
 
@@ -173,6 +195,8 @@ class ApproachPlan:
     path_limit: float
     searched: int
     passes: int
+    relaxed: bool = False
+    resolution: float = 0.0  # [m] of the cells (x, y are their centres)
 
     @property
     def candidates(self) -> int:
@@ -211,6 +235,7 @@ def plan_approach(
     view: np.ndarray | None = None,
     body_posture: str | None = None,
     wavefront: WavefrontFn | None = None,
+    relax: bool = True,
 ) -> ApproachPlan:
     """Recompute the approach goal for ``person`` (map frame, §IV) in ``posture``, approached by ``robot``.
 
@@ -232,8 +257,14 @@ def plan_approach(
     Visibility (cfg.visibility): a cell is kept only if the straight line from it to the search centre (the
     person's upper body) crosses no cell of ``view`` (bool [row, col] like the costmap: what blocks the view, by
     default the costmap's lethal cells) beyond view_ignore_radius from the centre and, for a seated person, outside
-    the zone of their feet, ignoring occupied patches smaller than view_min_area (see :func:`line_of_sight`). Hidden cells stay in the plan (visible False) with
-    an infinite total.
+    the zone of their feet, ignoring occupied patches smaller than view_min_area (see :func:`line_of_sight`).
+    Hidden cells stay in the plan (visible False) with an infinite total.
+
+    Fallback (cfg.fallback_r_max): if no cell of the search area is reachable and sees the person, the search runs
+    again over every bearing from r_min to fallback_r_max, with the same costs (c_angle still to the nearest sector
+    mean, so cells near the sectors win; never behind a standing or sitting person, |α| ≤ fallback_max_bearing), and
+    that plan is returned with ``relaxed`` True if it has a goal. ``relax`` False skips the fallback (the approach
+    task uses it only once the search area has failed for a moment).
 
     ``body_posture`` is the person's own posture when the search area is another's (a mode), else ``posture``.
     ``preferred_distance`` [m] is the person's own r_pref (else cfg.preferred_distance). ``wavefront`` is the
@@ -250,8 +281,38 @@ def plan_approach(
     elif not (math.isfinite(preferred_distance) and preferred_distance > 0):
         raise ValueError(f"preferred_distance must be a positive number of metres, got {preferred_distance}")
     geo = sectors(person, posture, cfg)
+    feet = None
+    if (body_posture or posture) == "sitting":
+        feet = (person.x + cfg.view_feet_offset * math.cos(person.theta),
+                person.y + cfg.view_feet_offset * math.sin(person.theta))
+    plan = _plan(costmap, robot, person, posture, cfg, preferred_distance, view, feet, wavefront, geo, cfg.r_max)
+    if relax and plan.goal is None and plan.reason != ROBOT_OUTSIDE and cfg.fallback_r_max > 0:
+        behind = math.pi if posture == "lying" else math.radians(cfg.fallback_max_bearing_deg)
+        around = Sectors(geo.center, geo.reference, geo.means, math.pi, behind)
+        relaxed = _plan(
+            costmap, robot, person, posture, cfg, preferred_distance, view, feet, wavefront, around, cfg.fallback_r_max
+        )
+        if relaxed.goal is not None:
+            return relaxed
+    return plan
+
+
+def _plan(
+    costmap: Costmap,
+    robot: Pose2D,
+    person: Pose2D,
+    posture: str,
+    cfg: ApproachConfig,
+    preferred_distance: float | None,
+    view: np.ndarray | None,
+    feet: tuple[float, float] | None,
+    wavefront: WavefrontFn,
+    geo: Sectors,
+    r_max: float,
+) -> ApproachPlan:
+    """One pass of :func:`plan_approach` over the search area ``geo`` with rings r_min..``r_max`` [m]."""
     res = costmap.resolution
-    rows, cols, r, alpha, error, area = _search_area(costmap, geo, cfg)
+    rows, cols, r, alpha, error, area = _search_area(costmap, geo, cfg, r_max)
     cost = costmap.data[rows, cols]
     keep = cost < cfg.lethal_cost
     rows, cols, r, alpha, error, cost = rows[keep], cols[keep], r[keep], alpha[keep], error[keep], cost[keep]
@@ -276,11 +337,7 @@ def plan_approach(
     visible = np.ones(rows.size, dtype=bool)
     if cfg.visibility and rows.size:
         blockers = view if view is not None else costmap.data >= LETHAL
-        feet = None
-        if (body_posture or posture) == "sitting":
-            feet = (person.x + cfg.view_feet_offset * math.cos(person.theta),
-                    person.y + cfg.view_feet_offset * math.sin(person.theta))
-        visible = line_of_sight(blockers, res, costmap.origin, rows, cols, geo.center, cfg, feet)
+        visible = line_of_sight(blockers, res, costmap.origin, rows, cols, geo.center, cfg, feet, r_max)
     c_path = np.where(reached, length * cfg.m_path, np.inf)
     total = np.where(reached & visible, c_cm + c_path + c_dist + c_angle, np.inf)
     best, goal = None, None
@@ -292,6 +349,7 @@ def plan_approach(
     return ApproachPlan(
         goal, reason, person, posture, geo.center, rows, cols, x, y, r, alpha, c_cm, c_path, c_dist, c_angle, total,
         np.where(reached, length, np.inf), reached, visible, best, area, limit, searched, passes,
+        r_max > cfg.r_max, res,
     )
 
 
@@ -305,12 +363,12 @@ def facing(x: float, y: float, center: tuple[float, float]) -> Pose2D:
 
 
 def _search_area(
-    costmap: Costmap, geo: Sectors, cfg: ApproachConfig
+    costmap: Costmap, geo: Sectors, cfg: ApproachConfig, r_max: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """Algorithm 1, vectorised over the cells around the centre: rows, cols, r [m], α and |α_mean − α| [rad]."""
     cx, cy = geo.center
     res, (ox, oy) = costmap.resolution, costmap.origin
-    reach = cfg.r_max + res
+    reach = r_max + res
     r0 = max(math.floor((cy - reach - oy) / res), 0)
     r1 = min(math.floor((cy + reach - oy) / res) + 1, costmap.height)
     c0 = max(math.floor((cx - reach - ox) / res), 0)
@@ -324,13 +382,15 @@ def _search_area(
     r = np.hypot(dx, dy)
     alpha = wrap_angles(np.arctan2(dy, dx) - geo.reference)
     error = np.min([np.abs(wrap_angles(alpha - m)) for m in geo.means], axis=0)
-    inside = (r >= cfg.r_min - EPS) & (r <= cfg.r_max + EPS) & (error <= geo.half_width + EPS)
+    inside = (r >= cfg.r_min - EPS) & (r <= r_max + EPS) & (error <= geo.half_width + EPS)
+    inside &= np.abs(alpha) <= geo.max_bearing + EPS
     return rows[inside], cols[inside], r[inside], alpha[inside], error[inside], int(np.count_nonzero(inside))
 
 
 class ApproachTracker:
     """Goal hysteresis: hold the previous goal cell unless the new best is cheaper by more than the margin, the held
-    cell was dropped or became unreachable, or the person moved, turned or changed posture."""
+    cell stayed unusable for hold_invalid, or the person moved, turned or changed posture; near the held goal
+    (lock_distance) only the last two replace it."""
 
     def __init__(self, cfg: ApproachConfig | None = None) -> None:
         self.cfg = cfg or ApproachConfig()
@@ -338,18 +398,29 @@ class ApproachTracker:
         self.reason = "no goal yet"
         self._person: Pose2D | None = None
         self._posture = ""
+        self._invalid_since: float | None = None
 
     def reset(self) -> None:
         """Forget the held goal."""
         self.goal, self._person, self._posture, self.reason = None, None, "", "reset"
+        self._invalid_since = None
 
-    def update(self, plan: ApproachPlan) -> Pose2D | None:
-        """The goal to drive to after ``plan``; ``reason`` says why it was kept or switched."""
+    def update(self, plan: ApproachPlan, robot: Pose2D | None = None, t: float | None = None) -> Pose2D | None:
+        """The goal to drive to after ``plan`` (robot pose and time t [s] enable the lock and the hold of an
+        unusable cell); ``reason`` says why it was kept or switched."""
+        held = self._held(plan)
+        if self.goal is not None and not self._moved(plan):
+            if held is None and self._holding(t):
+                self.reason = "held goal briefly unusable"
+                return self.goal
+            near = robot is not None and math.hypot(robot.x - self.goal.x, robot.y - self.goal.y) < self.cfg.lock_distance
+            if held is not None and near:
+                self._invalid_since, self.reason = None, "locked"
+                return self.goal
         if plan.best is None:
             self.reset()
             self.reason = plan.reason or NO_REACHABLE_CELL
             return None
-        held = self._held(plan)
         if self.goal is None:
             why = "first goal"
         elif self._moved(plan):
@@ -365,14 +436,27 @@ class ApproachTracker:
         index = held if why == "kept" and held is not None else plan.best
         self.goal = facing(float(plan.x[index]), float(plan.y[index]), plan.center)
         self._person, self._posture, self.reason = plan.person, plan.posture, why
+        self._invalid_since = None
         return self.goal
 
+    def _holding(self, t: float | None) -> bool:
+        """The held cell is unusable now: still within hold_invalid of when it became so?"""
+        if t is None or self.cfg.hold_invalid <= 0:
+            return False
+        if self._invalid_since is None:
+            self._invalid_since = t
+        return t - self._invalid_since < self.cfg.hold_invalid
+
     def _held(self, plan: ApproachPlan) -> int | None:
-        """Index of the held goal's cell among the plan's reached candidates."""
-        if self.goal is None:
-            return None
-        hit = np.flatnonzero((np.abs(plan.x - self.goal.x) < 1e-6) & (np.abs(plan.y - self.goal.y) < 1e-6))
-        if not hit.size or not np.isfinite(plan.total[hit[0]]):  # dropped, unreached or without a view now
+        """Index of the held goal's cell among the plan's usable candidates (None: dropped, unreached or hidden)."""
+        return None if self.goal is None else self._cell(plan, self.goal.x, self.goal.y)
+
+    @staticmethod
+    def _cell(plan: ApproachPlan, x: float, y: float) -> int | None:
+        """Index of the usable candidate whose cell holds (x, y) [m], if any."""
+        half = plan.resolution / 2.0 + 1e-6
+        hit = np.flatnonzero((np.abs(plan.x - x) <= half) & (np.abs(plan.y - y) <= half))
+        if not hit.size or not np.isfinite(plan.total[hit[0]]):
             return None
         return int(hit[0])
 

@@ -23,18 +23,20 @@ def line_of_sight(
     center: tuple[float, float],
     cfg: ApproachConfig,
     feet: tuple[float, float] | None = None,
+    r_max: float | None = None,
 ) -> np.ndarray:
     """For each cell (rows, cols): True if the segment from its centre to ``center`` (x, y) [m] crosses no blocking
     cell of ``view`` farther than view_ignore_radius from the centre (nor within view_feet_radius of ``feet``
     (x, y) [m], a seated person's feet, if given). Blocking cells are those of 8-connected
-    patches of at least view_min_area, measured in a window reaching one r_max past the cells (a patch running on
+    patches of at least view_min_area, measured in a window reaching one ``r_max`` [m] (cfg.r_max if not given) past
+    the cells (a patch running on
     beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every quarter cell
     along each segment, gathered from the mask at once."""
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     h, w = view.shape
     cc = (center[0] - origin[0]) / resolution - 0.5  # the centre in (fractional) cell-index coordinates
     cr = (center[1] - origin[1]) / resolution - 0.5
-    pad = math.ceil(cfg.r_max / resolution) + 2
+    pad = math.ceil((cfg.r_max if r_max is None else r_max) / resolution) + 2
     r0, r1 = max(int(min(rows.min(), cr)) - pad, 0), min(int(max(rows.max(), cr)) + pad + 1, h)
     c0, c1 = max(int(min(cols.min(), cc)) - pad, 0), min(int(max(cols.max(), cc)) + pad + 1, w)
     window = np.asarray(view[r0:r1, c0:c1], dtype=bool)

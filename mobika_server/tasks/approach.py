@@ -17,6 +17,7 @@ from ..planning.approach import (
     ApproachConfig,
     ApproachPlan,
     ApproachTracker,
+    facing,
     plan_approach,
 )
 from .manager import Behaviour, Outcome
@@ -44,6 +45,15 @@ class ApproachTaskConfig(Section):
     )
     yaw_tolerance_deg: float = Field(
         2.0, gt=0, le=45, description="[deg] the approach ends this close to facing the person's centre"
+    )
+    relax_after: float = Field(
+        1.0, ge=0, le=30, description="[s] the search area has had no usable cell this long: search all round the "
+        "person ([approach] fallback_r_max); a moment's flicker of the marks does not send the robot elsewhere"
+    )
+    settle_after: float = Field(
+        6.0, ge=0, le=60, description="[s] within [approach] lock_distance of its goals this long without arriving "
+        "(the cells of a tight spot flicker between usable and not as the lidar's marks move), the robot stays where "
+        "it is if that is within r_min..fallback_r_max of the person, and turns to face them; 0: never"
     )
     preferred_distances: dict[str, Annotated[float, Field(ge=0.3, le=2.0)]] = Field(
         default_factory=dict, description="[m] per person id: the distance that person likes (c_dist = |r − r_pref|)"
@@ -81,6 +91,9 @@ class ApproachBehaviour(Behaviour):
         self.recomputes = 0
         self._last = -math.inf
         self._no_pose_since: float | None = None
+        self._near_since: float | None = None
+        self._strict_failed_since: float | None = None
+        self._settled: tuple[Pose2D, Pose2D] | None = None  # (goal where the robot stayed, the person then)
         self._posture = "standing"
 
     def progress(self) -> dict[str, Any]:
@@ -89,7 +102,7 @@ class ApproachBehaviour(Behaviour):
             "person_id": self.person_id,
             "recomputes": self.recomputes,
             "goal": None if goal is None else {"x": goal.x, "y": goal.y, "theta": goal.theta},
-            "goal_reason": self.tracker.reason,
+            "goal_reason": "settled" if self._settled is not None else self.tracker.reason,
         }
         if self.nav is not None:
             out.update(self.nav.progress())
@@ -122,13 +135,23 @@ class ApproachBehaviour(Behaviour):
         return out
 
     def _recompute(self, t: float, ctx: NavContext, person: Pose2D) -> Outcome | None:
+        if self._settled is not None:
+            if math.hypot(person.x - self._settled[1].x, person.y - self._settled[1].y) <= self.cfg.reset_move:
+                return None
+            self._settled, self._near_since = None, None
+            self.tracker.reset()
         posture = search_posture(self.mode, self._posture)
+        relax = self._strict_failed_since is not None and t - self._strict_failed_since >= self.task_cfg.relax_after
         self.plan = plan_approach(
             ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred,
-            view=ctx.costmap.view_blockers(), body_posture=self._posture,
+            view=ctx.costmap.view_blockers(), body_posture=self._posture, relax=relax,
         )
         self.recomputes += 1
-        goal = self.tracker.update(self.plan)
+        if self.plan.goal is not None and not self.plan.relaxed:
+            self._strict_failed_since = None
+        elif self._strict_failed_since is None:
+            self._strict_failed_since = t
+        goal = self.tracker.update(self.plan, ctx.pose, t)
         if goal is None:
             if self._no_pose_since is None:
                 self._no_pose_since = t
@@ -136,11 +159,32 @@ class ApproachBehaviour(Behaviour):
                 return Outcome(TaskState.FAILED, "no reachable pose", self.plan.reason)
             return None
         self._no_pose_since = None
+        if self._settle(t, ctx.pose, goal):
+            return None
         if self.nav is None:
             self.nav = self.navigate(goal, self.task_cfg.xy_tolerance, self.task_cfg.yaw_tolerance_deg)
         elif self._differs(goal, self.nav.goal):
             self.nav.retarget(goal)
         return None
+
+    def _settle(self, t: float, pose: Pose2D, goal: Pose2D) -> bool:
+        """Near the goals for settle_after without arriving: stay here, facing the person, if that is close enough."""
+        near = math.hypot(pose.x - goal.x, pose.y - goal.y) < self.cfg.lock_distance
+        self._near_since = (self._near_since if self._near_since is not None else t) if near else None
+        if self.nav is None or not near or self.task_cfg.settle_after <= 0:
+            return False
+        if t - self._near_since < self.task_cfg.settle_after or self.plan is None:
+            return False
+        center = self.plan.center
+        r = math.hypot(pose.x - center[0], pose.y - center[1])
+        reach = max(self.cfg.fallback_r_max, self.cfg.r_max)
+        if not self.cfg.r_min - self.task_cfg.xy_tolerance <= r <= reach:
+            return False
+        stay = facing(pose.x, pose.y, center)
+        self._settled = (stay, self.plan.person)
+        self.tracker.goal = stay
+        self.nav.retarget(stay)
+        return True
 
     def _differs(self, a: Pose2D, b: Pose2D) -> bool:
         far = math.hypot(a.x - b.x, a.y - b.y) > self.task_cfg.retarget_distance

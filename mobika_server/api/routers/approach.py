@@ -29,6 +29,7 @@ async def get_plan(
         "posture": plan.posture,
         "goal": None if goal is None else {"x": goal.x, "y": goal.y, "theta": goal.theta},
         "reason": plan.reason,
+        "relaxed": plan.relaxed,
         "resolution": robot.costmap.costmap.resolution,
         "candidates": plan.candidates,
         "reachable": plan.reachable,
