@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -167,8 +167,8 @@ class ApproachPlan:
     path_length l [m] (inf where unreached); reached; visible (the line of sight to the person is clear, or the
     check is off). ``center`` (x, y) [m] is where the goal looks; ``best``
     indexes the chosen cell. ``relaxed``: the search area of Algorithm 1 had no goal and this is the fallback
-    search all round the person (cfg.fallback_r_max). Diagnostics: ``area`` cells in the search area (Algorithm 1), ``path_limit`` [m] the
-    wavefront's depth limit, ``searched`` the cells of the wavefront's regions and ``passes`` their number.
+    search all round the person (cfg.fallback_r_max). Diagnostics: ``area`` cells in the search area (Algorithm 1),
+    ``path_limit`` [m] the wavefront's depth limit, ``searched`` the cells of the wavefront's regions and ``passes`` their number.
     """
 
     goal: Pose2D | None
@@ -196,7 +196,6 @@ class ApproachPlan:
     searched: int
     passes: int
     relaxed: bool = False
-    resolution: float = 0.0  # [m] of the cells (x, y are their centres)
 
     @property
     def candidates(self) -> int:
@@ -293,7 +292,7 @@ def plan_approach(
             costmap, robot, person, posture, cfg, preferred_distance, view, feet, wavefront, around, cfg.fallback_r_max
         )
         if relaxed.goal is not None:
-            return relaxed
+            return replace(relaxed, relaxed=True)
     return plan
 
 
@@ -349,7 +348,6 @@ def _plan(
     return ApproachPlan(
         goal, reason, person, posture, geo.center, rows, cols, x, y, r, alpha, c_cm, c_path, c_dist, c_angle, total,
         np.where(reached, length, np.inf), reached, visible, best, area, limit, searched, passes,
-        r_max > cfg.r_max, res,
     )
 
 
@@ -449,13 +447,9 @@ class ApproachTracker:
 
     def _held(self, plan: ApproachPlan) -> int | None:
         """Index of the held goal's cell among the plan's usable candidates (None: dropped, unreached or hidden)."""
-        return None if self.goal is None else self._cell(plan, self.goal.x, self.goal.y)
-
-    @staticmethod
-    def _cell(plan: ApproachPlan, x: float, y: float) -> int | None:
-        """Index of the usable candidate whose cell holds (x, y) [m], if any."""
-        half = plan.resolution / 2.0 + 1e-6
-        hit = np.flatnonzero((np.abs(plan.x - x) <= half) & (np.abs(plan.y - y) <= half))
+        if self.goal is None:
+            return None
+        hit = np.flatnonzero((np.abs(plan.x - self.goal.x) < 1e-6) & (np.abs(plan.y - self.goal.y) < 1e-6))
         if not hit.size or not np.isfinite(plan.total[hit[0]]):
             return None
         return int(hit[0])

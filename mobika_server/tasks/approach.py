@@ -97,7 +97,7 @@ class ApproachBehaviour(Behaviour):
         self._posture = "standing"
 
     def progress(self) -> dict[str, Any]:
-        goal = self.tracker.goal
+        goal = self.tracker.goal if self._settled is None else self._settled[0]
         out = {
             "person_id": self.person_id,
             "recomputes": self.recomputes,
@@ -169,20 +169,19 @@ class ApproachBehaviour(Behaviour):
 
     def _settle(self, t: float, pose: Pose2D, goal: Pose2D) -> bool:
         """Near the goals for settle_after without arriving: stay here, facing the person, if that is close enough."""
-        near = math.hypot(pose.x - goal.x, pose.y - goal.y) < self.cfg.lock_distance
-        self._near_since = (self._near_since if self._near_since is not None else t) if near else None
-        if self.nav is None or not near or self.task_cfg.settle_after <= 0:
+        if math.hypot(pose.x - goal.x, pose.y - goal.y) >= self.cfg.lock_distance:
+            self._near_since = None
             return False
-        if t - self._near_since < self.task_cfg.settle_after or self.plan is None:
+        if self._near_since is None:
+            self._near_since = t
+        if self.nav is None or self.task_cfg.settle_after <= 0 or t - self._near_since < self.task_cfg.settle_after:
             return False
         center = self.plan.center
         r = math.hypot(pose.x - center[0], pose.y - center[1])
-        reach = max(self.cfg.fallback_r_max, self.cfg.r_max)
-        if not self.cfg.r_min - self.task_cfg.xy_tolerance <= r <= reach:
+        if not self.cfg.r_min - self.task_cfg.xy_tolerance <= r <= max(self.cfg.fallback_r_max, self.cfg.r_max):
             return False
         stay = facing(pose.x, pose.y, center)
         self._settled = (stay, self.plan.person)
-        self.tracker.goal = stay
         self.nav.retarget(stay)
         return True
 
