@@ -342,3 +342,23 @@ def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusa
     assert tracker.update(flicker, near, 0.2 + CFG.hold_invalid - 0.05) == goal
     moved = tracker.update(flicker, near, 0.2 + CFG.hold_invalid + 0.05)
     assert tracker.reason == "held goal invalid" and (moved.x, moved.y) != (goal.x, goal.y)
+
+
+def test_a_robot_on_an_inscribed_cell_beside_the_bed_still_finds_a_goal() -> None:
+    """Issue 12's fall 10: the robot beside the bed and the person's marks stood on an inscribed cell whose neighbours
+    were inscribed too; the wavefront must leave through them (not through lethal cells) to reach the candidates."""
+    costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)  # lying along +x
+    block(costmap, 1.5, 4.5, 3.55, 4.5)  # the bed, north of her
+    block(costmap, 1.5, 4.5, 3.3, 3.5, INSCRIBED)  # its inscribed band
+    robot = Pose2D(2.4, 3.4)  # in the band, 0.15 m from the bed's edge and from free space
+    rr, rc = (int(v) for v in costmap.world_to_cell(robot.x, robot.y))
+    assert (costmap.data[rr - 1 : rr + 2, rc - 1 : rc + 2] == INSCRIBED).all()
+    stuck = plan_approach(costmap, robot, person, "lying", ApproachConfig(visibility=False, start_escape=0.0))
+    assert stuck.goal is None and stuck.reason == NO_REACHABLE_CELL
+    plan = plan_approach(costmap, robot, person, "lying", CFG)
+    assert plan.goal is not None and costmap.cost_at(plan.goal.x, plan.goal.y) < INSCRIBED
+    assert plan.c_path[plan.best] / CFG.m_path < 2.0  # the short way out of the band, not around the bed
+    walled = flat()
+    block(walled, 1.5, 4.5, 3.55, 4.5)
+    block(walled, 1.5, 4.5, 3.3, 3.5)  # the band is lethal: no way out through it
+    assert plan_approach(walled, robot, person, "lying", CFG).goal is None

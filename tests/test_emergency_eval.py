@@ -16,4 +16,6 @@ def test_small_emergency_evaluation_reaches_every_fallen_resident_and_reports_th
     assert s["merged_reports"] >= 1  # the fall mat's report and the detector's are one emergency
     assert s["false_alarms_nobody_found"] == 1, r["false_alarms"]
     assert all(1.0 <= x for x in s["ratio_to_physical_limit"])
+    for f in r["falls"]:  # the report comes after the fall (detector: lying_time later), the arrival after both
+        assert 0.0 < f["report_to_beside_s"] < f["event_to_beside_s"], f
     assert [f["alert_severity"] for f in r["falls"]] == ["critical", "critical"]  # "yes", then "no" + "no"

@@ -217,3 +217,19 @@ def test_turtlebot3_world_around_the_pillars():
     costs = cell_costs(costmap, RAW)
     expected = scipy_cost(costs, (int(s[0]), int(s[1])), (int(g[0]), int(g[1])))
     assert raw.cost == pytest.approx(expected * costmap.resolution / RAW.neutral_cost, rel=1e-12)
+
+
+def test_a_start_on_an_inscribed_cell_leaves_through_inscribed_cells_only() -> None:
+    data = np.zeros((40, 40), np.uint8)
+    data[25:, :] = LETHAL  # a wall
+    data[20:25, :] = INSCRIBED  # its inscribed band
+    costmap = Costmap(data, 0.05, (0.0, 0.0))
+    start, goal = world(costmap, (23, 10)), world(costmap, (5, 30))
+    path = plan(costmap, start, goal)
+    assert np.allclose(path.points[-1], goal)
+    costs = costmap.costs_at(path.points[:, 0], path.points[:, 1])
+    assert costs.max() < LETHAL and costs[-5:].max() < INSCRIBED
+    with pytest.raises(NoPathError, match="start in obstacle"):
+        plan(costmap, start, goal, PlannerConfig(start_escape=0.0))
+    with pytest.raises(NoPathError, match="no path"):  # free space lies beyond the escape radius
+        plan(costmap, start, goal, PlannerConfig(start_escape=0.1))

@@ -266,6 +266,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     out["state_at_arrival"] = e["state"]
     if arrived is not None:
         out["event_to_beside_s"] = round(arrived["t"] - fall_t, 2)
+        out["report_to_beside_s"] = round(arrived["t"] - e["created"], 2)
         limit = _path_limit(home, start, home.robot.pose())
         out["physical_limit_s"] = None if limit is None else round(limit, 2)
     _answer(home, eid, trial)
@@ -425,6 +426,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
     times = [f["event_to_beside_s"] for f in falls if f.get("event_to_beside_s") is not None]
     ratios = [f["event_to_beside_s"] / f["physical_limit_s"] for f in falls
               if f.get("event_to_beside_s") is not None and f.get("physical_limit_s")]
+    responses = [f["report_to_beside_s"] for f in falls if f.get("report_to_beside_s") is not None]
     latency = [f["detection_latency_s"] for f in falls if f.get("detection_latency_s") is not None]
     preempted = [f for f in falls if f.get("reminder_task")]
     summary = {
@@ -432,6 +434,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
         "successes": sum(1 for f in falls if f.get("success")),
         "collisions": collisions,
         "event_to_beside_s": _pct(times), "ratio_to_physical_limit": _pct(ratios),
+        "report_to_beside_s": _pct(responses),
         "detection_latency_s": _pct(latency), "detector_only_falls": len(latency),
         "reminders_preempted": sum(1 for f in preempted if f.get("reminder_preempted")),
         "reminders_delivered_after": sum(1 for f in preempted if f.get("reminder_delivered_after")),
@@ -458,6 +461,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("collisions", str(s["collisions"]), "0"),
         ("event -> beside the person: p50 / p95 / max", trio(s["event_to_beside_s"], " s"), ""),
         ("  as a ratio to the physical limit", trio(s["ratio_to_physical_limit"]), "path length / max speed"),
+        ("report -> beside the person: p50 / p95 / max", trio(s["report_to_beside_s"], " s"), "the robot's part"),
         ("detection latency (detector only): p50 / p95 / max", trio(s["detection_latency_s"], " s"),
          f"n = {s['detector_only_falls']}, lying_time 10 s"),
         ("reminder tasks preempted / delivered afterwards",

@@ -60,3 +60,18 @@ class Costmap:
         out = np.full(np.shape(r), NO_INFORMATION, dtype=np.uint8)
         out[ok] = self.data[r[ok], c[ok]]
         return out
+
+    def escape_zone(self, row: int, col: int, radius: float) -> tuple[slice, slice, np.ndarray]:
+        """Where a robot standing on an inscribed cell (row, col) may still move: the cells whose centre lies within
+        ``radius`` [m] of that cell's centre and that are not lethal or unknown, as (rows, cols, mask in them).
+
+        The controller lets a robot whose footprint already touches an obstacle move through inscribed cells but
+        not into lethal ones; the planners open this zone so that their paths can leave such a start too.
+        """
+        n = max(int(radius / self.resolution), 0)
+        rows = slice(max(row - n, 0), min(row + n + 1, self.height))
+        cols = slice(max(col - n, 0), min(col + n + 1, self.width))
+        dr = np.arange(rows.start, rows.stop)[:, None] - row
+        dc = np.arange(cols.start, cols.stop)[None, :] - col
+        near = (dr * dr + dc * dc) * self.resolution**2 <= radius * radius + 1e-12
+        return rows, cols, near & (self.data[rows, cols] < LETHAL)

@@ -90,6 +90,10 @@ class ApproachConfig(Section):
     lethal_cost: int = Field(
         INSCRIBED, ge=1, le=255, description="costmap value from which cells are dropped and block the wavefront"
     )
+    start_escape: float = Field(
+        0.35, ge=0.0, le=2.0, description="[m] a robot on an inscribed cell (beside a bed, close to a person) starts "
+        "the wavefront through the inscribed, not lethal, cells this close to it; 0: only from its own cell"
+    )
     wavefront_slack: float = Field(
         1.0, ge=0, le=100, description="[m] the wavefront first searches the region holding every path up to the "
         "free-space length to each candidate plus this (it grows only where a longer detour could matter)"
@@ -251,7 +255,8 @@ def plan_approach(
     - c_angle = |α_mean − α_i| · m_angle, α_mean of the nearest sector.
 
     Totals within 1e-9 of each other tie; the first cell in row-major order wins, so any implementation picks
-    the same cell. Path lengths run between cell centres (the robot's offset inside its cell is ignored).
+    the same cell. Path lengths run between cell centres (the robot's offset inside its cell is ignored). A robot on
+    an inscribed cell starts through the non-lethal cells within start_escape of it (:meth:`Costmap.escape_zone`).
 
     Visibility (cfg.visibility): a cell is kept only if the straight line from it to the search centre (the
     person's upper body) crosses no cell of ``view`` (bool [row, col] like the costmap: what blocks the view, by
@@ -330,6 +335,9 @@ def _plan(
         far = float(np.hypot(rows - rr, cols - rc).max()) * res
         limit = cfg.max_path_ratio * far + cfg.path_margin
         free = costmap.data < cfg.lethal_cost
+        if not free[rr, rc] and cfg.start_escape > 0:
+            zr, zc, zone = costmap.escape_zone(rr, rc, cfg.start_escape)
+            free[zr, zc] |= zone
         wf = wavefront(free, (rr, rc), rows, cols, limit / res, cfg.wavefront_slack / res)
         length, searched, passes = wf.lengths * res, wf.cells, wf.passes
     reached = np.isfinite(length) & (length <= limit + EPS)

@@ -10,7 +10,7 @@ from pydantic import Field
 
 from mobika_server.config_base import Section
 from mobika_server.errors import MobikaError
-from mobika_server.mapping.costmap_grid import INSCRIBED, NO_INFORMATION, Costmap
+from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from mobika_server.messages import Pose2D
 from mobika_server.planning.smoothing import SmoothingConfig, headings, smooth_path
 
@@ -40,6 +40,10 @@ class PlannerConfig(Section):
     allow_unknown: bool = Field(False, description="plan through unknown (255) cells at the highest traversable cost")
     goal_tolerance: float = Field(
         0.5, ge=0.0, le=5.0, description="[m] a goal in an obstacle moves to the nearest free cell within this radius"
+    )
+    start_escape: float = Field(
+        0.35, ge=0.0, le=2.0, description="[m] from a start on an inscribed cell, paths may cross the inscribed (not "
+        "lethal) cells this close to it at the highest traversable cost, as the controller lets the robot; 0: refuse"
     )
     smoothing: SmoothingConfig = Field(default_factory=SmoothingConfig)
 
@@ -74,6 +78,10 @@ def plan(
     sx, sy = _xy(start)
     gx, gy = _xy(goal)
     s_cell = _cell(costmap, sx, sy, "start")
+    if not math.isfinite(costs[s_cell]) and costmap.data[s_cell] < LETHAL and cfg.start_escape > 0:
+        rows, cols, zone = costmap.escape_zone(*s_cell, cfg.start_escape)
+        window = costs[rows, cols]
+        window[zone & ~np.isfinite(window)] = cfg.neutral_cost + cfg.cost_weight
     if not math.isfinite(costs[s_cell]):
         raise NoPathError("start in obstacle", f"({sx:.2f}, {sy:.2f}) has cost {costmap.data[s_cell]}")
     g_cell = _cell(costmap, gx, gy, "goal")
