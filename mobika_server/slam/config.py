@@ -34,6 +34,21 @@ class SlamConfig(Section):
     submap_radius: float = Field(8.0, gt=1.0, le=50.0, description="[m] half-side of the submap around the robot")
     submap_every: int = Field(1, ge=1, le=50, description="keyframes between rebuilds of the submap")
     min_match_score: float = Field(0.3, ge=0.0, le=1.0, description="front-end match score below which odometry is kept")
+    prior_sigma_xy: float = Field(
+        0.005, ge=0.0, le=1.0, description="[m] std dev of the odometry prediction per scan in the front end's "
+        "refinement (a motion prior: along a corridor the walls do not fix the pose); 0: no prior"
+    )
+    prior_sigma_theta: float = Field(
+        0.005, gt=0.0, le=3.2, description="[rad] std dev of the odometry prediction's heading per scan"
+    )
+    prior_sigma_theta_per_m: float = Field(
+        0.05, ge=0.0, le=10.0, description="[rad/m] added to the prior's heading std dev per metre driven (a wheel "
+        "radius error of 1 % turns a 0.3 m wide base by 0.033 rad/m)"
+    )
+    prior_sigma_rel: float = Field(
+        0.1, ge=0.0, le=10.0, description="added to the prior's std devs per unit of the scan's odometry motion "
+        "([m/m], [rad/rad]): worn or slipping wheels"
+    )
     max_range: float = Field(15.0, gt=0.5, le=80.0, description="[m] returns farther are neither matched nor mapped")
     map_range: float = Field(
         8.0, gt=0.5, le=80.0, description="[m] returns farther only clear the cells up to it in the map (GMapping's "

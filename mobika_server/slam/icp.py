@@ -7,6 +7,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry import wrap_angle
+
 MIN_PAIRS = 10
 
 
@@ -23,10 +25,17 @@ class PointToLine:
         self.normals = vecs[:, :, 0]  # eigenvector of the smallest eigenvalue: across the local line
 
     def refine(
-        self, scan: np.ndarray, pose: np.ndarray, max_pair: float = 0.2, huber: float = 0.03, iterations: int = 10
+        self, scan: np.ndarray, pose: np.ndarray, max_pair: float = 0.2, huber: float = 0.03, iterations: int = 10,
+        prior: np.ndarray | None = None, prior_sigma: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float]:
-        """Gauss-Newton on Σ ρ(n_q · (R p + t - q)) from ``pose`` (x, y, θ); returns (pose, paired fraction)."""
+        """Gauss-Newton on Σ ρ(n_q · (R p + t - q)) / huber² from ``pose`` (x, y, θ); returns (pose, paired fraction).
+
+        With a ``prior`` pose x̂ (the odometry prediction) and its std devs ``prior_sigma`` (σ_x, σ_y [m], σ_θ [rad])
+        the cost gains ‖(x − x̂) / σ‖² (θ residual wrapped), as Cartographer's scan matcher weighs its translation and
+        rotation against the map: along a corridor, where the walls say little, the prediction holds the pose.
+        """
         x = np.asarray(pose, dtype=float).copy()
+        info = None if prior is None else np.diag(1.0 / np.square(np.asarray(prior_sigma, dtype=float)))
         frac = 0.0
         for _ in range(iterations):
             c, s = math.cos(x[2]), math.sin(x[2])
@@ -42,8 +51,13 @@ class PointToLine:
             r = np.einsum("ij,ij->i", n, world[ok] - self.points[idx[ok]])  # [m] signed point-to-line distance
             jac = np.column_stack((n[:, 0], n[:, 1], n[:, 1] * rx[ok] - n[:, 0] * ry[ok]))
             w = np.minimum(1.0, huber / np.maximum(np.abs(r), 1e-12))
-            jw = jac * w[:, None]
-            step = np.linalg.solve(jw.T @ jac + 1e-9 * np.eye(3), -(jw.T @ r))
+            jw = jac * (w / huber**2)[:, None]  # a point's residual in units of the Huber width
+            hessian, gradient = jw.T @ jac, jw.T @ r
+            if info is not None:
+                e = x - prior
+                e[2] = wrap_angle(e[2])
+                hessian, gradient = hessian + info, gradient + info @ e
+            step = np.linalg.solve(hessian + 1e-9 * np.eye(3), -gradient)
             x += step
             if abs(step[0]) < 1e-4 and abs(step[1]) < 1e-4 and abs(step[2]) < 1e-5:
                 break

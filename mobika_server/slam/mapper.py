@@ -33,7 +33,7 @@ class GraphSlam:
     """Feed (odometry pose, scan) pairs with :meth:`update`; every scan gets a pose, keyframes form the graph.
 
     Each scan is matched against a submap of the last ``submap_keyframes`` keyframes around the odometry
-    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k). A scan that moved keyframe_distance/angle from the last
+    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior. A scan that moved keyframe_distance/angle from the last
     keyframe becomes one, with an edge from it. Every loop_every-th keyframe searches closures; a closure that
     another one nearby in time agrees with is added to the graph with its partner and the graph is optimised.
     The first scan's pose is ``start`` [map] (default the origin): the map frame is where the drive began.
@@ -78,7 +78,10 @@ class GraphSlam:
         if self._matcher is not None and len(cloud) >= 10:
             res = self._matcher.match(cloud, Pose2D(*pred))
             if res.score >= self.cfg.min_match_score:
-                pose, _ = self._icp.refine(cloud, np.array(res.pose.as_tuple()))
+                sigma = self._prior_sigma(step)
+                pose, _ = self._icp.refine(
+                    cloud, np.array(res.pose.as_tuple()), prior=None if sigma is None else pred, prior_sigma=sigma
+                )
                 pose[2] = wrap_angle(pose[2])
                 self.stats.matched += 1
         self._pose = pose
@@ -90,6 +93,16 @@ class GraphSlam:
             self.scan_keyframe.append(kf)
             self.scan_offset.append(rel)
         return self.pose
+
+    def _prior_sigma(self, step: np.ndarray) -> np.ndarray | None:
+        """Std devs (σ_x, σ_y [m], σ_θ [rad]) of the odometry prediction over ``step``, None without a prior."""
+        cfg = self.cfg
+        if cfg.prior_sigma_xy <= 0:
+            return None
+        moved = float(np.hypot(step[0], step[1]))
+        theta = cfg.prior_sigma_theta + cfg.prior_sigma_rel * abs(float(step[2])) + cfg.prior_sigma_theta_per_m * moved
+        xy = cfg.prior_sigma_xy + cfg.prior_sigma_rel * moved
+        return np.array([xy, xy, theta])
 
     def _add_keyframe(self, cloud: np.ndarray, rel: np.ndarray | None) -> None:
         cfg = self.cfg

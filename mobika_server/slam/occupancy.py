@@ -22,6 +22,11 @@ class LogOddsGrid:
 
     Each scan updates a cell at most once (a hit wins over a miss), so dense scans do not dominate; values are
     clamped to ±l_max so the map can change its mind. Rows are y, columns x, row 0 at ``origin`` (bottom).
+
+    A return marks the cell half a cell beyond it: with a surface at a uniform place inside its cell, the marked
+    cell's near edge then lies on the surface on average (marking the return's own cell puts the edge half a cell
+    in front, and range noise spills hits further into free space), so a localization matching against the map
+    finds the pose the surfaces say; without it the EKF settled 5 cm off on a map built from the true poses.
     """
 
     def __init__(
@@ -68,8 +73,8 @@ class LogOddsGrid:
             ok = np.isfinite(r) & (r >= scan.range_min)
         if not ok.any():
             return
-        dist = np.minimum(r[ok], self.max_range)
         hit = r[ok] <= min(self.max_range, scan.range_max)
+        dist = np.where(hit, r[ok] + 0.5 * self.resolution, np.minimum(r[ok], self.max_range))
         a = scan.angles()[ok] + pose[2] + m.yaw
         ex, ey = sx + dist * np.cos(a), sy + dist * np.sin(a)
         self._ensure(min(sx, ex.min()), min(sy, ey.min()), max(sx, ex.max()), max(sy, ey.max()))
