@@ -21,7 +21,7 @@ from .components import COMPONENTS
 from .config import Config
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
 from .control.watchdog import LoopWatchdog
-from .errors import DeviceError, InvalidRequest, MapError, MobikaError
+from .errors import DeviceError, InvalidRequest, MobikaError
 from .geometry import wrap_angle
 from .hardware.factory import build_backends
 from .hardware.interfaces import (
@@ -39,6 +39,7 @@ from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
+from .mapping.active import save_active, start_map
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
 from .mapping.png import render_map_png
@@ -148,7 +149,9 @@ class Robot(TaskCommands):
             cfg.data_dir() / cfg.auth.token_file, cfg.auth.generate, self._environ, cfg.auth.ws_ticket_ttl
         )
         self.generated_tokens = {r.value: t for r, t in generated.items()}
-        self.grid = await self._start_map()
+        chosen = await asyncio.to_thread(start_map, self.cfg.resolve(self.cfg.map.file), self.cfg.data_dir())
+        self.grid, self.map_path = chosen.grid, chosen.path
+        self.map_state.update(activated=chosen.activated, fallback=chosen.fallback)
         await self.store.open()
         self.locations = await self.store.locations()
         restored = await self.store.load_pose()
@@ -198,37 +201,6 @@ class Robot(TaskCommands):
         await self._start_components()
         self.started_at = time.time()
         self.start_duration = time.perf_counter() - t0
-
-    async def _start_map(self) -> OccupancyGrid:
-        """The map of this start: the one last activated (active_map.json in data_dir) if it loads and ``[map]
-        file`` is still the one configured then, else the configured map; a recorded map that does not load is
-        logged and reported in the diagnostics ("map"), never fatal."""
-        from .mapping.active import clear_active, load_active
-
-        configured, data = self.cfg.resolve(self.cfg.map.file), self.cfg.data_dir()
-        try:
-            rec = await asyncio.to_thread(load_active, data)
-        except MapError as err:
-            rec, problem, activated = None, str(err), None
-        else:
-            problem, activated = None, None if rec is None else str(rec.map)
-        if rec is not None and rec.configured != configured.resolve():
-            log.info("[map] file is %s, not %s as when %s was activated: using the configured map",
-                     configured, rec.configured, rec.map)
-            await asyncio.to_thread(clear_active, data)
-        elif rec is not None:
-            try:
-                grid = await asyncio.to_thread(load_map, rec.map)
-            except MapError as err:
-                problem = str(err)
-            else:
-                self.map_path, self.map_state["activated"] = rec.map, {"map": str(rec.map), "at": rec.activated_at}
-                log.info("the activated map %s (since %s) is the active one", rec.map, rec.activated_at)
-                return grid
-        if problem is not None:
-            log.error("the activated map cannot be used (%s): falling back to the configured map %s", problem, configured)
-            self.map_state["fallback"] = {"activated": activated, "error": problem}
-        return await asyncio.to_thread(load_map, configured)
 
     async def _start_components(self) -> None:
         """Build each configured component from its section, bring its tables up to date, start it, in order."""
@@ -575,8 +547,6 @@ class Robot(TaskCommands):
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
         (restarted at ``pose`` [new map]), the costmap (with the map's stored keep-out mask) and the
         planner are replaced. Recorded in data_dir (active_map.json): the next start comes up on it."""
-        from .mapping.active import save_active
-
         grid = await asyncio.to_thread(load_map, path)
         localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
         relocalization = await asyncio.to_thread(RelocalizationService, localization, grid)

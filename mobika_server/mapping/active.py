@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ..errors import MapError
 from ..store.db import utc_now
 from ..store.files import write_private
+from .grid import OccupancyGrid
+from .map_io import load_map
 
 ACTIVE_FILE = "active_map.json"
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,3 +58,43 @@ def load_active(data_dir: Path) -> ActiveMap | None:
 def clear_active(data_dir: Path) -> None:
     """Forget the recorded active map (the configured one is used from the next start)."""
     (data_dir / ACTIVE_FILE).unlink(missing_ok=True)
+
+
+@dataclass(frozen=True, slots=True)
+class StartMap:
+    """The map a start comes up on: its grid and file, the activation it came from (or None), and why a recorded
+    activation was not used (or None)."""
+
+    grid: OccupancyGrid
+    path: Path
+    activated: dict[str, Any] | None
+    fallback: dict[str, Any] | None
+
+
+def start_map(configured: Path, data_dir: Path) -> StartMap:
+    """The map of this start (blocking): the one last activated if it loads and ``[map] file`` is still
+    ``configured`` as then, else the configured map; a recorded map that does not load is logged and returned as
+    ``fallback``, never fatal (the configured map's own MapError is)."""
+    try:
+        rec = load_active(data_dir)
+    except MapError as err:
+        rec, problem, activated = None, str(err), None
+    else:
+        problem, activated = None, None if rec is None else str(rec.map)
+    if rec is not None and rec.configured != configured.resolve():
+        log.info("[map] file is %s, not %s as when %s was activated: using the configured map",
+                 configured, rec.configured, rec.map)
+        clear_active(data_dir)
+    elif rec is not None:
+        try:
+            grid = load_map(rec.map)
+        except MapError as err:
+            problem = str(err)
+        else:
+            log.info("the activated map %s (since %s) is the active one", rec.map, rec.activated_at)
+            return StartMap(grid, rec.map, {"map": str(rec.map), "at": rec.activated_at}, None)
+    fallback = None
+    if problem is not None:
+        log.error("the activated map cannot be used (%s): falling back to the configured map %s", problem, configured)
+        fallback = {"activated": activated, "error": problem}
+    return StartMap(load_map(configured), configured, None, fallback)
