@@ -6,14 +6,14 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+import browserharness
 import httpx
 import pytest
-import test_dashboard
+from browserharness import open_page, wait_for
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
-from test_dashboard import open_page, wait_for
 
-browser = test_dashboard.browser  # the module-scoped headless Chromium fixture
+browser = browserharness.browser  # the module-scoped headless Chromium fixture
 SCREENSHOT = Path(__file__).resolve().parent.parent / "var" / "screenshots" / "alerts.png"
 # the simulated battery starts at 30 %: with "critical" below 50 % the robot raises its own alert at start,
 # and the ladder's second dashboard step (5 s) and its repeats (every 10 s) sound on the open page

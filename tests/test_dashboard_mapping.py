@@ -6,9 +6,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import browserharness
 import httpx
-import test_dashboard
-from test_dashboard import (  # noqa: F401 - browser, fresh_server and page are fixtures
+from browserharness import (  # noqa: F401 - browser, fresh_server and page are fixtures
     OPERATOR,
     browser,
     fresh_server,
@@ -21,7 +21,7 @@ from test_dashboard import (  # noqa: F401 - browser, fresh_server and page are 
 )
 
 # the daemon's start-up is slower on a shared, loaded machine than the dashboard tests' default allows
-test_dashboard.READY_TIMEOUT = max(test_dashboard.READY_TIMEOUT, 60.0)
+browserharness.READY_TIMEOUT = max(browserharness.READY_TIMEOUT, 60.0)
 BUILD_TIMEOUT = 120.0  # [s] real time for the build of a short drive on a loaded machine
 
 

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import browserharness
 import httpx
 import pytest
-import test_dashboard
+from browserharness import open_page, wait_for
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
-from test_dashboard import open_page, wait_for
 
-browser = test_dashboard.browser  # the module-scoped headless Chromium fixture
+browser = browserharness.browser  # the module-scoped headless Chromium fixture
 
 
 def _auth(role: str) -> dict[str, str]:

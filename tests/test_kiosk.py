@@ -13,15 +13,15 @@ from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+import browserharness
 import httpx
 import pytest
-import test_dashboard
 from axe_playwright_python.sync_playwright import Axe
+from browserharness import open_page
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
-from test_dashboard import open_page
 
-browser = test_dashboard.browser
+browser = browserharness.browser
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 LANDSCAPE, PORTRAIT = {"width": 1280, "height": 800}, {"width": 800, "height": 1280}
 SCREENS = Path(__file__).resolve().parent.parent / "screens"

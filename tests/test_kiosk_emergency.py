@@ -9,15 +9,15 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+import browserharness
 import httpx
 import pytest
-import test_dashboard
+from browserharness import open_page
 from conftest import WORLDS, write_sim_config
 from daemon import Daemon
-from test_dashboard import open_page
 from test_kiosk import LANDSCAPE, OPERATOR, _code, api, check, until, wait_screen
 
-browser = test_dashboard.browser
+browser = browserharness.browser
 ANSWER_TIMEOUT = 6.0  # [s] the dialogue's countdown in this test (the default is 30 s)
 # Erna lies along the corridor's south wall, 2 m ahead of the robot (which starts at x 1.5, y 5.3)
 ERNA = """

@@ -8,14 +8,14 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from zoneinfo import ZoneInfo
 
+import browserharness
 import httpx
 import pytest
-import test_dashboard
+from browserharness import open_page, wait_for
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
-from test_dashboard import open_page, wait_for
 
-browser = test_dashboard.browser
+browser = browserharness.browser
 SCREENSHOT = Path(__file__).resolve().parent.parent / "var" / "screenshots" / "reminders.png"
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 
