@@ -126,8 +126,9 @@ def epoch(t_day: float) -> float:
     return local.timestamp()
 
 
-def _config(data_dir: Path, seed: int) -> Any:
-    """The simulation at rates a day can run at: lidar 2 Hz, depth 1 Hz, control 10 Hz (navigation still sound)."""
+def day_config(data_dir: Path, seed: int, name: str, sim_extra: str = "", extra: str = "") -> Any:
+    """The care home at rates a day can run at: lidar 2 Hz, depth 1 Hz, control 10 Hz (navigation still sound),
+    written to ``data_dir/name.toml`` with ``sim_extra`` lines in [sim] and ``extra`` sections after the rest."""
     text = f"""
 [server]
 data_dir = "{data_dir}"
@@ -142,18 +143,23 @@ rate = 1.0
 world = "{WORLDS / 'care_home.toml'}"
 seed = {seed}
 physics_rate = 20.0
-idle_power_w = 1.0
-motion_power_w = 5.0
+{sim_extra}
 [sim.detector]
 rate = 2.0
 [approach_task]
 rate = 10.0
 [map]
 file = "{WORLDS / 'care_home.yaml'}"
+{extra}
 """
-    path = data_dir / "care.toml"
+    path = data_dir / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return load_config(path)
+
+
+def _config(data_dir: Path, seed: int) -> Any:
+    """The day's configuration: the simulated battery drains slowly enough for 8.75 hours."""
+    return day_config(data_dir, seed, "care", sim_extra="idle_power_w = 1.0\nmotion_power_w = 5.0")
 
 
 def _reminder_bodies(sc: Scenario) -> list[ReminderBody]:

@@ -18,14 +18,13 @@ from ..auth import Role
 from ..care.emergencies.model import EmergencyBody
 from ..care.reminders.model import ReminderBody
 from ..care.residents.model import ResidentCreate
-from ..config import load_config
 from ..errors import MobikaError
 from ..lockstep import LockstepRunner
 from ..messages import Pose2D
 from ..planning.global_planner import NoPathError, PlannerConfig, plan
 from ..sim.residents import Activity, Place, Routine, SimResidents
 from .approach import upper_body
-from .care import DINING_VIA, LOUNGE_VIA, PI2, PLACES, ROBOT_PLACES, ROOM_VIA, WORLDS
+from .care import DINING_VIA, LOUNGE_VIA, PI2, PLACES, ROBOT_PLACES, ROOM_VIA, day_config
 
 EPOCH = datetime(2026, 12, 17, 9, 0, tzinfo=UTC).timestamp()  # the robot's clock at start; residents in UTC
 BEDS = [("bed_1", 0.25, 7.85, 1.25, 9.85), ("bed_2", 5.3, 7.85, 6.3, 9.85), ("bed_3", 13.65, 7.85, 14.65, 9.85)]
@@ -62,32 +61,11 @@ SMALL = Scenario(falls=2, false_alarms=1, ladder=(0.0, 10.0), staff_after=15.0) 
 
 
 def _config(data_dir: Path, sc: Scenario) -> Any:
-    seed = sc.seed
     beds = "\n".join(
         f'[[emergencies.beds]]\nname = "{n}"\nx_min = {a}\ny_min = {b}\nx_max = {c}\ny_max = {d}' for n, a, b, c, d in BEDS
     )
     ladder = "\n".join(f'[[alerts.ladder]]\nafter = {a}\ntargets = ["dashboard"]' for a in sc.ladder)
-    text = f"""
-[server]
-data_dir = "{data_dir}"
-control_rate = 10.0
-[auth]
-generate = false
-[lidar]
-rate = 2.0
-[camera]
-rate = 1.0
-[sim]
-world = "{WORLDS / 'care_home.toml'}"
-seed = {seed}
-physics_rate = 20.0
-[sim.detector]
-rate = 2.0
-[approach_task]
-rate = 10.0
-[map]
-file = "{WORLDS / 'care_home.yaml'}"
-[alerts]
+    extra = f"""[alerts]
 repeat_interval = 600.0
 {ladder}
 [emergencies]
@@ -95,11 +73,8 @@ detect_falls = true
 lying_time = 10.0
 answer_timeout = 20.0
 confirm_timeout = 15.0
-{beds}
-"""
-    path = data_dir / "emergency.toml"
-    path.write_text(text, encoding="utf-8")
-    return load_config(path)
+{beds}"""
+    return day_config(data_dir, sc.seed, "emergency", extra=extra)
 
 
 def _plan_trials(sc: Scenario) -> list[dict[str, Any]]:
