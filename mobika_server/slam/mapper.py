@@ -33,9 +33,10 @@ class GraphSlam:
     """Feed (odometry pose, scan) pairs with :meth:`update`; every scan gets a pose, keyframes form the graph.
 
     Each scan is matched against a submap of the last ``submap_keyframes`` keyframes around the odometry
-    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior. A scan that moved keyframe_distance/angle from the last
-    keyframe becomes one, with an edge from it. Every loop_every-th keyframe searches closures; a closure that
-    another one nearby in time agrees with is added to the graph with its partner and the graph is optimised.
+    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior. A scan that
+    moved keyframe_distance/angle from the last keyframe becomes one, with an edge from it. Every loop_every-th
+    keyframe searches closures; a closure that another one nearby in time agrees with is added to the graph with
+    its partner and the graph is optimised.
     The first scan's pose is ``start`` [map] (default the origin): the map frame is where the drive began.
     """
 
