@@ -362,3 +362,15 @@ def test_a_robot_on_an_inscribed_cell_beside_the_bed_still_finds_a_goal() -> Non
     block(walled, 1.5, 4.5, 3.55, 4.5)
     block(walled, 1.5, 4.5, 3.3, 3.5)  # the band is lethal: no way out through it
     assert plan_approach(walled, robot, person, "lying", CFG).goal is None
+
+
+def test_far_from_its_goal_the_tracker_hands_on_a_goal_that_turns_unusable_at_once() -> None:
+    """The hold of a flickering cell is for the last approach (issue 11's sofa pocket); from afar, keeping a cell
+    through flicker kept a goal chosen 5 m away all the way (a sofa approached at 25° instead of 0-2°)."""
+    costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)
+    far = Pose2D(5.5, 3.0)
+    tracker = ApproachTracker(CFG)
+    goal = tracker.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.0)
+    block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)  # a mark flickers onto the cell
+    moved = tracker.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.1)
+    assert tracker.reason == "held goal invalid" and (moved.x, moved.y) != (goal.x, goal.y)

@@ -134,8 +134,9 @@ class ApproachConfig(Section):
         "held cell stays unusable for hold_invalid or the person moves"
     )
     hold_invalid: float = Field(
-        1.0, ge=0, le=10, description="[s] a held goal whose cell becomes occupied, unreached or hidden is kept this "
-        "long (a flicker of the lidar's marks around seated persons and furniture) before another cell replaces it"
+        1.0, ge=0, le=10, description="[s] with the robot within lock_distance of it, a held goal whose cell becomes "
+        "occupied, unreached or hidden is kept this long (a flicker of the lidar's marks around seated persons and "
+        "furniture) before another cell replaces it; farther away the best cell of the moment takes over at once"
     )
     reset_move: float = Field(0.25, ge=0, le=10, description="[m] the person moved this far: the held goal is dropped")
     reset_turn_deg: float = Field(
@@ -395,8 +396,8 @@ def _search_area(
 
 class ApproachTracker:
     """Goal hysteresis: hold the previous goal cell unless the new best is cheaper by more than the margin, the held
-    cell stayed unusable for hold_invalid, or the person moved, turned or changed posture; near the held goal
-    (lock_distance) only the last two replace it."""
+    cell became unusable (near it: stayed so for hold_invalid), or the person moved, turned or changed posture; near
+    the held goal (lock_distance) only the last two replace it."""
 
     def __init__(self, cfg: ApproachConfig | None = None) -> None:
         self.cfg = cfg or ApproachConfig()
@@ -416,10 +417,10 @@ class ApproachTracker:
         unusable cell); ``reason`` says why it was kept or switched."""
         held = self._held(plan)
         if self.goal is not None and not self._moved(plan):
-            if held is None and self._holding(t):
+            near = robot is not None and math.hypot(robot.x - self.goal.x, robot.y - self.goal.y) < self.cfg.lock_distance
+            if held is None and near and self._holding(t):  # farther away a flicker may hand the goal on: no harm
                 self.reason = "held goal briefly unusable"
                 return self.goal
-            near = robot is not None and math.hypot(robot.x - self.goal.x, robot.y - self.goal.y) < self.cfg.lock_distance
             if held is not None and near:
                 self._invalid_since, self.reason = None, "locked"
                 return self.goal
