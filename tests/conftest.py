@@ -9,6 +9,8 @@ import pytest
 
 from mobika_server.config import PACKAGE_ROOT, Config, load_config
 
+pytest.register_assert_rewrite("browserharness")  # its asserts fail with the values, as in the test modules
+
 WORLDS = PACKAGE_ROOT / "config" / "worlds"
 # real data kept in the repository (sources and licences in tests/data/*/SOURCES.md); no test reads outside the checkout
 TEST_DATA = Path(__file__).resolve().parent / "data"

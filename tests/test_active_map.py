@@ -89,7 +89,7 @@ def test_an_unusable_activated_map_falls_back_to_the_configured_one(tmp_path: Pa
         save_active(data, built, WORLDS / "care_home.yaml")
         apply()
         caplog.clear()
-        with caplog.at_level(logging.WARNING, logger="mobika_server.runtime"):
+        with caplog.at_level(logging.WARNING, logger="mobika_server.mapping.active"):
             run = _start(cfg)
         try:
             robot = run.robot

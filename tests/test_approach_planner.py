@@ -349,8 +349,8 @@ def test_a_robot_on_an_inscribed_cell_beside_the_bed_still_finds_a_goal() -> Non
     were inscribed too; the wavefront must leave through them (not through lethal cells) to reach the candidates."""
     costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)  # lying along +x
     block(costmap, 1.5, 4.5, 3.55, 4.5)  # the bed, north of her
-    block(costmap, 1.5, 4.5, 3.3, 3.5, INSCRIBED)  # its inscribed band
-    robot = Pose2D(2.4, 3.4)  # in the band, 0.15 m from the bed's edge and from free space
+    block(costmap, 1.5, 4.5, 3.3, 3.55, INSCRIBED)  # its inscribed band, up to the bed
+    robot = Pose2D(2.4, 3.4)  # in the band, 0.15 m from free space
     rr, rc = (int(v) for v in costmap.world_to_cell(robot.x, robot.y))
     assert (costmap.data[rr - 1 : rr + 2, rc - 1 : rc + 2] == INSCRIBED).all()
     stuck = plan_approach(costmap, robot, person, "lying", ApproachConfig(visibility=False, start_escape=0.0))
@@ -360,8 +360,13 @@ def test_a_robot_on_an_inscribed_cell_beside_the_bed_still_finds_a_goal() -> Non
     assert plan.c_path[plan.best] / CFG.m_path < 2.0  # the short way out of the band, not around the bed
     walled = flat()
     block(walled, 1.5, 4.5, 3.55, 4.5)
-    block(walled, 1.5, 4.5, 3.3, 3.5)  # the band is lethal: no way out through it
+    block(walled, 1.5, 4.5, 3.3, 3.55)  # the band is lethal: no way out through it
     assert plan_approach(walled, robot, person, "lying", CFG).goal is None
+    marked = flat()
+    block(marked, 1.5, 4.5, 3.55, 4.5)
+    block(marked, 1.5, 4.5, 3.3, 3.55, INSCRIBED)
+    marked.data[rr, rc] = LETHAL  # a lethal mark on its own cell
+    assert plan_approach(marked, robot, person, "lying", CFG).goal is None  # as the global planner: no escape
 
 
 def test_far_from_its_goal_the_tracker_hands_on_a_goal_that_turns_unusable_at_once() -> None:

@@ -233,3 +233,16 @@ def test_a_start_on_an_inscribed_cell_leaves_through_inscribed_cells_only() -> N
         plan(costmap, start, goal, PlannerConfig(start_escape=0.0))
     with pytest.raises(NoPathError, match="no path"):  # free space lies beyond the escape radius
         plan(costmap, start, goal, PlannerConfig(start_escape=0.1))
+
+
+def test_the_escape_zone_reaches_its_radius_and_a_goal_in_it_still_moves_to_free_space() -> None:
+    data = np.zeros((40, 40), np.uint8)
+    data[13:, :] = INSCRIBED  # free space ends 7 cells (0.35 m) above the start
+    costmap = Costmap(data, 0.05, (0.0, 0.0))
+    start = world(costmap, (20, 20))
+    _, _, zone = costmap.escape_zone(20, 20, 0.35)
+    assert zone.sum() == 149  # every cell centre within 0.35 m, the four at exactly 0.35 m on the axes too
+    assert plan(costmap, start, world(costmap, (5, 20))).length > 0.0
+    goal = world(costmap, (18, 20))  # inscribed, inside the start's escape zone
+    path = plan(costmap, start, goal, PlannerConfig(goal_tolerance=0.5))
+    assert costmap.cost_at(*path.points[-1]) < INSCRIBED  # moved to the nearest free cell, as any inscribed goal

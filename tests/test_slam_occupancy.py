@@ -19,6 +19,7 @@ from mobika_server.sim.world import load_world
 from mobika_server.slam.builder import rasterise
 from mobika_server.slam.config import SlamConfig
 from mobika_server.slam.icp import PointToLine
+from mobika_server.slam.mapper import GraphSlam
 
 
 def _corridor_drive() -> tuple[np.ndarray, list]:
@@ -56,3 +57,18 @@ def test_the_motion_prior_holds_the_pose_along_a_corridor() -> None:
     assert abs(free[1]) < 1e-3 and abs(free[2]) < 1e-3  # the walls fix y and the heading either way
     assert abs(free[0] - 0.04) < 1e-3  # without a prior the pose stays wherever it started along the corridor
     assert abs(held[0]) < 1e-3 and abs(held[1]) < 1e-3  # the prediction holds it
+    # a prediction 2 cm off across the corridor: the walls and the prior share y by their information, each point
+    # 1 / huber² (all residuals within the Huber width), the prior 1 / σ²
+    sigma, huber = 0.005, 0.03
+    pulled, _ = icp.refine(scan, np.zeros(3), prior=np.array([0.0, 0.02, 0.0]), prior_sigma=np.full(3, sigma))
+    expected = 0.02 * sigma**-2 / (sigma**-2 + len(scan) / huber**2)
+    assert abs(pulled[1] - expected) < 2e-4, (pulled, expected)
+
+
+def test_the_front_end_prior_grows_with_the_motion_and_can_be_turned_off() -> None:
+    cfg = SlamConfig()
+    sigma = GraphSlam(cfg)._prior_sigma(np.array([0.3, 0.4, 0.2]))  # 0.5 m and 0.2 rad since the last scan
+    xy = cfg.prior_sigma_xy + cfg.prior_sigma_rel * 0.5
+    theta = cfg.prior_sigma_theta + cfg.prior_sigma_rel * 0.2 + cfg.prior_sigma_theta_per_m * 0.5
+    np.testing.assert_allclose(sigma, [xy, xy, theta])
+    assert GraphSlam(SlamConfig(prior_sigma_xy=0.0))._prior_sigma(np.zeros(3)) is None

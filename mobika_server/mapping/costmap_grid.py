@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +69,7 @@ class Costmap:
         The controller lets a robot whose footprint already touches an obstacle move through inscribed cells but
         not into lethal ones; the planners open this zone so that their paths can leave such a start too.
         """
-        n = max(int(radius / self.resolution), 0)
+        n = max(math.floor(radius / self.resolution + 1e-9), 0)  # int() of 0.35 / 0.05 would give 6
         rows = slice(max(row - n, 0), min(row + n + 1, self.height))
         cols = slice(max(col - n, 0), min(col + n + 1, self.width))
         dr = np.arange(rows.start, rows.stop)[:, None] - row

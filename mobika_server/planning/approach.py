@@ -336,7 +336,7 @@ def _plan(
         far = float(np.hypot(rows - rr, cols - rc).max()) * res
         limit = cfg.max_path_ratio * far + cfg.path_margin
         free = costmap.data < cfg.lethal_cost
-        if not free[rr, rc] and cfg.start_escape > 0:
+        if not free[rr, rc] and costmap.data[rr, rc] < LETHAL and cfg.start_escape > 0:
             zr, zc, zone = costmap.escape_zone(rr, rc, cfg.start_escape)
             free[zr, zc] |= zone
         wf = wavefront(free, (rr, rc), rows, cols, limit / res, cfg.wavefront_slack / res)

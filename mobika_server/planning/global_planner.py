@@ -78,18 +78,19 @@ def plan(
     sx, sy = _xy(start)
     gx, gy = _xy(goal)
     s_cell = _cell(costmap, sx, sy, "start")
-    if not math.isfinite(costs[s_cell]) and costmap.data[s_cell] < LETHAL and cfg.start_escape > 0:
-        rows, cols, zone = costmap.escape_zone(*s_cell, cfg.start_escape)
-        window = costs[rows, cols]
-        window[zone & ~np.isfinite(window)] = cfg.neutral_cost + cfg.cost_weight
-    if not math.isfinite(costs[s_cell]):
+    escape = not math.isfinite(costs[s_cell]) and costmap.data[s_cell] < LETHAL and cfg.start_escape > 0
+    if not math.isfinite(costs[s_cell]) and not escape:
         raise NoPathError("start in obstacle", f"({sx:.2f}, {sy:.2f}) has cost {costmap.data[s_cell]}")
     g_cell = _cell(costmap, gx, gy, "goal")
     end = (gx, gy)
-    if not math.isfinite(costs[g_cell]):
+    if not math.isfinite(costs[g_cell]):  # on the costs as they are: a goal in the start's escape zone moves too
         g_cell = _nearest_free(costmap, costs, gx, gy, cfg.goal_tolerance)
         wx, wy = costmap.cell_to_world(g_cell[0], g_cell[1])
         end = (float(wx), float(wy))
+    if escape:
+        rows, cols, zone = costmap.escape_zone(*s_cell, cfg.start_escape)
+        window = costs[rows, cols]  # a view: the zone's inscribed cells become traversable at the highest cost
+        window[zone & ~np.isfinite(window)] = cfg.neutral_cost + cfg.cost_weight
     cells, raw = search(costs, s_cell, g_cell)
     x, y = costmap.cell_to_world(cells[:, 0], cells[:, 1])
     points = np.column_stack((x, y))
