@@ -225,8 +225,9 @@ def main() -> None:
           f"machine load average {load:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs\n")
     print(f"{'figure':<24}{'alone':>12}{'attacked':>12}{'ratio':>9}  target")
     targets = {"stop_p99_ms": 100.0, "stop_new_conn_max_ms": 500.0, "lag_p99_ms": 20.0}
-    for key in ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed", "stops", "lag_p99_ms", "lag_max_ms",
-                "watchdog_stalls", "evicted", "refused", "rss_peak_mib", "log_bytes"):
+    for key in ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms",
+                "stop_failed", "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused",
+                "rss_peak_mib", "log_bytes"):
         a, b = alone[key], attacked[key]
         ratio = f"{b / a:8.2f}x" if a else "       -"
         target = ""

@@ -129,9 +129,9 @@ class ApproachConfig(Section):
     )
     switch_rel: float = Field(0.05, ge=0, le=1.0, description="relative part of the hysteresis margin")
     lock_distance: float = Field(
-        0.4, ge=0, le=5.0, description="[m] with the robot this near the held goal, the goal is locked: no cheaper cell "
-        "replaces it (c_path favours the cells around the robot, so the best cell would wander with it) until the "
-        "held cell stays unusable for hold_invalid or the person moves"
+        0.4, ge=0, le=5.0, description="[m] with the robot this near the held goal, the goal is locked: no cheaper "
+        "cell replaces it (c_path favours the cells around the robot, so the best cell would wander with it) until "
+        "the held cell stays unusable for hold_invalid or the person moves"
     )
     hold_invalid: float = Field(
         1.0, ge=0, le=10, description="[s] with the robot within lock_distance of it, a held goal whose cell becomes "
@@ -173,7 +173,8 @@ class ApproachPlan:
     check is off). ``center`` (x, y) [m] is where the goal looks; ``best``
     indexes the chosen cell. ``relaxed``: the search area of Algorithm 1 had no goal and this is the fallback
     search all round the person (cfg.fallback_r_max). Diagnostics: ``area`` cells in the search area (Algorithm 1),
-    ``path_limit`` [m] the wavefront's depth limit, ``searched`` the cells of the wavefront's regions and ``passes`` their number.
+    ``path_limit`` [m] the wavefront's depth limit, ``searched`` the cells of the wavefront's regions and
+    ``passes`` their number.
     """
 
     goal: Pose2D | None
@@ -417,7 +418,9 @@ class ApproachTracker:
         unusable cell); ``reason`` says why it was kept or switched."""
         held = self._held(plan)
         if self.goal is not None and not self._moved(plan):
-            near = robot is not None and math.hypot(robot.x - self.goal.x, robot.y - self.goal.y) < self.cfg.lock_distance
+            near = robot is not None and (
+                math.hypot(robot.x - self.goal.x, robot.y - self.goal.y) < self.cfg.lock_distance
+            )
             if held is None and near and self._holding(t):  # farther away a flicker may hand the goal on: no harm
                 self.reason = "held goal briefly unusable"
                 return self.goal

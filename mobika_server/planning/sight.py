@@ -29,8 +29,8 @@ def line_of_sight(
     cell of ``view`` farther than view_ignore_radius from the centre (nor within view_feet_radius of ``feet``
     (x, y) [m], a seated person's feet, if given). Blocking cells are those of 8-connected patches of at least
     view_min_area, measured in a window reaching one ``r_max`` [m] (cfg.r_max if not given) past the cells (a patch
-    running on beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every quarter cell
-    along each segment, gathered from the mask at once."""
+    running on beyond it counts at least its part inside). One vectorised ray cast for all cells: samples every
+    quarter cell along each segment, gathered from the mask at once."""
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     h, w = view.shape
     cc = (center[0] - origin[0]) / resolution - 0.5  # the centre in (fractional) cell-index coordinates
