@@ -9,11 +9,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from functools import partial
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any
 
 from .auth import Role, TokenStore, load_tokens
 from .clock import Clock, VirtualTimeLoop
@@ -23,12 +19,10 @@ from .config import Config
 from .control.durable import DurableLatch
 from .control.motion_gate import GateInputs, GateLimits, MotionGate
 from .control.watchdog import ProcessWatchdog
-from .errors import DeviceError, InvalidRequest, MobikaError
-from .geometry import wrap_angle
+from .errors import DeviceError, MobikaError
 from .hardware.factory import build_backends
 from .hardware.interfaces import (
     TOPIC_AXIS,
-    TOPIC_BATTERY,
     TOPIC_BUMPER,
     TOPIC_DEPTH,
     TOPIC_ODOM,
@@ -41,13 +35,10 @@ from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
-from .mapping.active import save_active, start_map
+from .mapping.active import start_map
 from .mapping.grid import OccupancyGrid
-from .mapping.map_io import load_map
-from .mapping.png import render_map_png
 from .messages import (
     AxisState,
-    BatteryState,
     BumperState,
     LaserScan,
     Odometry,
@@ -57,17 +48,17 @@ from .messages import (
 from .navigation.perception import CostmapUpdater
 from .navigation.service import NavigationService
 from .perception.person_service import PersonService
+from .robot_map import MapCommands
+from .robot_status import StatusViews
 from .robot_tasks import TaskCommands
+from .sim.wiring import spawn_detector, spawn_emulators, spawn_simulation
 from .staff import Sessions, UserStore
-from .store.db import Store, utc_now
+from .store.db import Store
 from .store import labels as location_labels
 from .supervisor import Supervisor
 from .tasks.journal import TaskJournal
 from .tasks.manager import TaskManager
 from .tasks.model import Reason
-
-if TYPE_CHECKING:
-    from .sim.detector import SimDetector
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +70,7 @@ class AxisError(MobikaError):
     """A tablet-axis request cannot be carried out now (e.g. not homed)."""
 
 
-class Robot(TaskCommands):
+class Robot(TaskCommands, MapCommands, StatusViews):
     """Owns the devices, the motion gate, the pose and the store; the API calls only its methods."""
 
     def __init__(
@@ -200,29 +191,14 @@ class Robot(TaskCommands):
             drive.count_foreign_replies(self.watchdog.replies_drawn)
             sv.spawn("drive_watchdog", self.watchdog.run)
         if self.backends.simulator is not None:
-            from .hardware.sim_backends import SimDrive, SimPhysics
-
-            auto_stop = cfg.server.loop_watchdog if isinstance(drive, SimDrive) else None
-            board = self.backends.emulators.items.get("arduino") if self.backends.emulators is not None else None
-            if board is not None:
-                auto_stop = board.auto_stop  # the emulated firmware's AUTO_STOP_INTERVAL: it refreshes the command
-            physics = SimPhysics(self.backends.simulator, self.clock, 1.0 / cfg.sim.physics_rate, auto_stop)
-            sv.spawn("sim.physics", physics.run)
+            spawn_simulation(self)
         if self.backends.emulators is not None:
-            for name, emu in self.backends.emulators.items.items():
-                sv.spawn(f"emulator.{name}", emu.run)
+            spawn_emulators(self)
         for dev in self.backends.devices():
             sv.spawn(f"device.{dev.name}", self._device_runner(dev))
         sv.spawn("control", self._control_loop)
         if self.backends.simulator is not None and cfg.sim.detector.enabled:
-            if cfg.hardware_devices():  # simulated persons must never reach a real robot's planners
-                log.warning("simulated person detector off: real devices %s", ", ".join(cfg.hardware_devices()))
-            else:
-                from .sim.detector import SimDetector
-
-                sim_rng = np.random.default_rng(cfg.sim.seed + 101)
-                detector = SimDetector(self.backends.simulator.world, cfg.sim.detector, sim_rng)
-                sv.spawn("sim.detector", partial(self._sim_detector, detector))
+            spawn_detector(self)
         sv.spawn("pose_saver", self._pose_saver)
         sv.spawn("loop_lag", self.lag.run)
         if cfg.axis.home_on_start:
@@ -403,21 +379,6 @@ class Robot(TaskCommands):
         self.command = cmd
         await self.backends.drive.set_velocity(cmd.linear, cmd.angular)
 
-    async def _sim_detector(self, detector: SimDetector) -> None:
-        """Emulates the external person detector: batches of what it sees, through the API's own path."""
-        from .api.schemas import PersonsBatch
-
-        cfg = self.cfg.sim.detector
-        sim = self.backends.simulator
-        while True:
-            await self.clock.sleep(1.0 / cfg.rate)
-            stamp = self.epoch_now() - cfg.latency
-            batch = detector.batch(sim.truth(), stamp)
-            try:
-                self.persons.ingest(PersonsBatch.model_validate(batch))
-            except InvalidRequest as err:
-                log.debug("simulated detector batch refused: %s", err)
-
     async def _pose_saver(self) -> None:
         while True:
             await self.clock.sleep(self.cfg.store.pose_save_interval)
@@ -464,91 +425,6 @@ class Robot(TaskCommands):
 
     def axis_state(self) -> AxisState | None:
         return self.hub.latest(TOPIC_AXIS)
-
-    def status(self) -> dict[str, Any]:
-        odom: Odometry | None = self.hub.latest(TOPIC_ODOM)
-        battery: BatteryState | None = self.hub.latest(TOPIC_BATTERY)
-        bumper: BumperState | None = self.hub.latest(TOPIC_BUMPER)
-        axis = self.axis_state()
-        pose = self.pose()
-        ax_cfg = self.cfg.axis
-        return {
-            "stamp": round(self.now(), 4),
-            "time": utc_now(),
-            "simulated": self.simulated,
-            "pose": {"x": float(pose.x), "y": float(pose.y), "theta": float(pose.theta)},
-            "velocity": {
-                "linear": float(odom.twist.linear) if odom else 0.0,
-                "angular": float(odom.twist.angular) if odom else 0.0,
-            },
-            "command": {"linear": float(self.command.linear), "angular": float(self.command.angular)},
-            "battery": None if battery is None else {
-                "voltage": round(float(battery.voltage), 3),
-                "current": round(float(battery.current), 3),
-                "percentage": round(float(battery.percentage), 4),
-                "charging": bool(battery.charging),
-                "low": bool(battery.percentage < self.cfg.battery.low_percentage),
-            },
-            "axis": {
-                "height": axis.height if axis else None,
-                "target": axis.target if axis else None,
-                "homed": axis.homed if axis else False,
-                "moving": axis.moving if axis else False,
-                "lower_limit": axis.lower_limit if axis else False,
-                "upper_limit": axis.upper_limit if axis else False,
-                "fault": axis.fault if axis else "no data",
-                "min_height": ax_cfg.min_height,
-                "max_height": ax_cfg.max_height,
-                "presets": ax_cfg.presets.model_dump(),
-            },
-            "bumper": bool(bumper and bumper.pressed),
-            **self.latch.view(),
-            "mode": "stopping" if self._stopping else self.gate.mode,
-            "localization": self._localization_status(),
-            "footprint": {"radius": self.cfg.robot.radius},
-            "task": self._task_status(),
-        }
-
-    def _localization_status(self) -> dict[str, Any]:
-        d = self.localization.diagnostics()
-        return {
-            "quality": d["quality"],
-            "sigma_xy": round(math.hypot(d["sigma_x"], d["sigma_y"]), 4),
-            "sigma_theta": round(d["sigma_theta"], 4),
-            "inlier_fraction": None if d["inlier_fraction"] is None else round(d["inlier_fraction"], 3),
-            "consistency": None if d["consistency"] is None else round(d["consistency"], 3),
-            "checking_declared_pose": d["checking_declared_pose"],
-            "message": self.relocalization.status()["message"] if d["quality"] == "lost" or d["checking_declared_pose"]
-            else None,
-        }
-
-    def diagnostics(self, lag_window: float | None = None) -> dict[str, Any]:
-        devices = {}
-        if self.backends is not None:
-            for dev in self.backends.devices():
-                devices[dev.name] = dev.health()
-        return {
-            "time": utc_now(),
-            "uptime_s": None if self.started_at is None else round(time.time() - self.started_at, 3),
-            "start_duration_s": self.start_duration,
-            "loop_lag": self.lag.stats(lag_window),
-            "watchdog": None if self.watchdog is None else self.watchdog.diagnostics(),
-            "server_faults": self.server_faults,
-            "websocket_clients": {r.value: n for r, n in self.ws_clients.items()},
-            "components": {name: c.diagnostics() for name, c in self.components.items()},
-            "tasks": self.supervisor.report(),
-            "devices": devices,
-            "topics": dict(self.hub.counts),
-            "restored_pose": self.restored_pose,
-            "start": self.start_report,
-            "task_journal_errors": self.task_journal.write_errors,
-            "map": {**self.map_state, "path": str(self.map_path)},
-            "localization": {**self.localization.diagnostics(), "relocalization": self.relocalization.status()},
-            "simulator": None if not self.simulated else {
-                "time": round(self.backends.simulator.time, 4),
-                "collisions": self.backends.simulator.collisions,
-            },
-        }
 
     # ---- commands --------------------------------------------------------------------------------
 
@@ -597,77 +473,6 @@ class Robot(TaskCommands):
             raise AxisError("the tablet axis is not homed yet")
         await self.backends.axis.move_to(height)
         return height
-
-    def map_png(self) -> bytes:
-        """The map rendered as a PNG, once."""
-        if self._map_png is None:
-            self._map_png = render_map_png(self.grid)
-        return self._map_png
-
-    async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
-        """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
-        (restarted at ``pose`` [new map]), the costmap (with the map's stored keep-out mask) and the
-        planner are replaced. Recorded in data_dir (active_map.json): the next start comes up on it."""
-        grid = await asyncio.to_thread(load_map, path)
-        localization = await asyncio.to_thread(EkfLocalizer, grid, self.cfg.localization, pose)
-        relocalization = await asyncio.to_thread(RelocalizationService, localization, grid)
-        costmap = await self._costmap_for(path, grid)
-        configured = self.cfg.resolve(self.cfg.map.file)
-        await asyncio.to_thread(save_active, self.cfg.data_dir(), Path(path), configured)
-        self.map_state = {"configured": str(configured), "activated": {"map": str(Path(path).resolve()),
-                          "at": utc_now()}, "fallback": None}
-        self.tasks.cancel_all(Reason.CANCELED)
-        old_nav, c = self.nav, self.cfg
-        self.grid, self.localization, self.costmap, self.map_path = grid, localization, costmap, Path(path)
-        self.relocalization = relocalization
-        self.correction = CorrectionService(localization)
-        self.nav = NavigationService(grid, c.robot.radius, costmap, c.navigation, c.planner, c.controller)
-        self.persons.grid = grid
-        self._map_png = None
-        self.set_pose(pose)
-        old_nav.close()
-
-    async def _costmap_for(self, path: str | os.PathLike[str], grid: OccupancyGrid) -> CostmapUpdater:
-        """The costmap of a map, with its stored keep-out mask (if any)."""
-        from .mapping.keepout import load_keepout
-
-        costmap = await asyncio.to_thread(CostmapUpdater, grid, self.cfg.robot.radius, self.cfg.costmap)
-        _, mask = await asyncio.to_thread(load_keepout, path, grid, self.cfg.data_dir())
-        if mask is not None:
-            await asyncio.to_thread(costmap.costmap.set_keepout, mask)
-        return costmap
-
-    def check_on_map(self, x: float, y: float, field: str) -> None:
-        """Raise InvalidRequest (422) unless (x, y) [m] lies on the map."""
-        if not self.grid.contains(x, y):
-            x0, y0, x1, y1 = self.grid.extent()
-            raise InvalidRequest(f"{field}.x/y", f"({x}, {y}) m is outside the map [{x0}, {x1}] × [{y0}, {y1}] m")
-
-    def locations_view(self) -> dict[str, dict[str, Any]]:
-        return {
-            name: {"x": p.x, "y": p.y, "theta": p.theta, "updated_at": at, "labels": self.location_labels.get(name, {})}
-            for name, (p, at) in self.locations.items()
-        }
-
-    async def put_location(
-        self, name: str, x: float, y: float, theta: float, labels: dict[str, str] | None = None
-    ) -> None:
-        """Create or replace a location; ``labels`` (display names per language) replace its labels, None keeps them."""
-        pose = Pose2D(x, y, wrap_angle(theta))
-        at = await self.store.put_location(name, pose)
-        self.locations[name] = (pose, at)
-        if labels is not None:
-            await self.store.call(location_labels.write, name, labels)
-            self.location_labels[name] = dict(labels)
-            if not labels:
-                self.location_labels.pop(name, None)
-
-    async def delete_location(self, name: str) -> bool:
-        existed = await self.store.delete_location(name)
-        await self.store.call(location_labels.write, name, {})
-        self.locations.pop(name, None)
-        self.location_labels.pop(name, None)
-        return existed
 
     def sim_truth(self) -> dict[str, Any]:
         return self.backends.simulator.truth_snapshot()
