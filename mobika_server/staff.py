@@ -4,6 +4,7 @@ sessions a login opens (random bearer tokens, kept hashed, that expire), so ever
 from __future__ import annotations
 
 import asyncio
+import functools
 import hashlib
 import hmac
 import json
@@ -46,7 +47,10 @@ def verify_password(password: str, stored: str) -> bool:
     return hmac.compare_digest(got.hex(), digest)
 
 
-_DUMMY = hash_password("never-a-password", b"\0" * 16)  # checked for an unknown user: the answer takes as long
+@functools.cache
+def _dummy() -> str:
+    """A hash checked for an unknown user, so that the answer takes as long (made at the first login, not at import)."""
+    return hash_password("never-a-password", b"\0" * 16)
 
 
 @dataclass(frozen=True)
@@ -139,7 +143,7 @@ class UserStore:
     def check(self, username: str, password: str) -> User | None:
         """The user if the password is theirs (slow on purpose: run it off the event loop)."""
         user = self.users().get(username)
-        ok = verify_password(password, user.password if user else _DUMMY)
+        ok = verify_password(password, user.password if user else _dummy())
         return user if ok and user is not None else None
 
 

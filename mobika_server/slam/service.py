@@ -9,7 +9,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from mcap.exceptions import McapError
@@ -24,17 +24,26 @@ from ..messages import DepthFrame, LaserScan, Odometry, Pose2D
 from ..perception.virtual_scan import pointcloud_to_laserscan
 from ..store.db import utc_now
 from ..store.files import private_dir
-from .builder import BuildResult, build_map
 from .config import MappingConfig
 from .mcap_scan import is_finished, scan_file
-from .online import OnlineMapper
 from .recording import McapRecorder, RecordingError, read_recording
 from .se2 import between, compose
+
+if TYPE_CHECKING:  # the pose-graph optimiser (scipy.optimize, sparse) loads only when a drive is mapped
+    from .builder import BuildResult
+    from .online import OnlineMapper
 
 log = logging.getLogger(__name__)
 TOPIC_MAPPING = "mapping"
 STOP_TIMEOUT = 5.0  # [s] for the recording to finish its file
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+
+def _online_mapper(cfg: Any) -> OnlineMapper:
+    """A live mapper, its module (and the optimiser's) loaded in the calling worker thread, not on the loop."""
+    from .online import OnlineMapper
+
+    return OnlineMapper(cfg)
 
 
 class MappingBusy(MobikaError):
@@ -146,7 +155,7 @@ class MappingComponent(Component):
             self._io, McapRecorder, path, self.cfg.flush_interval, self.cfg.flush_bytes
         )
         self.interrupted.pop(str(path), None)
-        self.online = OnlineMapper(self.cfg.slam)
+        self.online = await loop.run_in_executor(self._io, _online_mapper, self.cfg.slam)
         self.state = "recording"
         self.last_recording = {"name": name, "path": str(path), "started": self.core.now()}
         self._recording.set()
@@ -262,6 +271,8 @@ class MappingComponent(Component):
             self.build.update(stage=stage, done=done, total=total)
 
         def work() -> tuple[BuildResult, np.ndarray]:
+            from .builder import build_map
+
             recording = read_recording(rec["path"])
             result = build_map(recording.odometry, recording.scans, self.cfg.slam, progress)
             try:
