@@ -42,9 +42,12 @@ class Supervisor:
         self._records: dict[str, TaskRecord] = {}
 
     def spawn(self, name: str, factory: Callable[[], Awaitable[None]], restart: bool = True) -> None:
-        """Run ``factory()`` as task ``name``; if it raises (or returns, when ``restart``), run it again."""
-        if name in self._records:
+        """Run ``factory()`` as task ``name``; if it raises (or returns, when ``restart``), run it again. The name of
+        a task that has ended (a one-shot job done or failed) may be used again."""
+        old = self._records.get(name)
+        if old is not None and (old.task is None or not old.task.done()):
             raise ValueError(f"task {name!r} already supervised")
+        self._records.pop(name, None)  # a new run goes last: stop_all stops newest first
         rec = TaskRecord(name, factory, restart)
         self._records[name] = rec
         rec.task = asyncio.get_running_loop().create_task(self._guard(rec), name=name)

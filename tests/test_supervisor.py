@@ -100,3 +100,30 @@ def test_loop_lag_monitor_sees_a_blocked_loop() -> None:
     stats = asyncio.run(main())
     assert stats["samples"] >= 3
     assert stats["max_ms"] >= 20.0
+
+
+def test_a_one_shot_name_is_free_again_once_its_task_ended_but_not_while_it_runs() -> None:
+    ran: list[int] = []
+
+    def once(n: int):
+        async def run() -> None:
+            await asyncio.sleep(1.0)
+            ran.append(n)
+        return run
+
+    async def main() -> tuple[str, dict]:
+        sv = Supervisor()
+        sv.spawn("report.anna", once(1), restart=False)
+        try:
+            sv.spawn("report.anna", once(2), restart=False)
+            refused = "no"
+        except ValueError as err:
+            refused = str(err)
+        await asyncio.sleep(2.0)
+        sv.spawn("report.anna", once(3), restart=False)  # the first report is done: the same person falls again
+        await asyncio.sleep(2.0)
+        return refused, sv.report()
+
+    refused, report = run_virtual(main())
+    assert refused == "task 'report.anna' already supervised"
+    assert ran == [1, 3] and report["report.anna"]["state"] == "done"

@@ -59,6 +59,7 @@ class AutonomyComponent(Component):
         self._idle_since = 0.0
         self._running: dict[str, Run] = {}
         self.alerts_raised: list[str] = []
+        self._reporting: set[str] = set()  # persons whose fall found on a round is being reported
 
     # ---- lifecycle -------------------------------------------------------------------------------
     async def start(self) -> None:
@@ -133,9 +134,12 @@ class AutonomyComponent(Component):
             return
         from ..care.emergencies.model import EmergencyBody
 
+        if track["id"] in self._reporting:  # its report is under way: the same fall, seen again
+            return
         emergencies = self.core.component("emergencies")
         body = EmergencyBody(kind="fall", source=f"round at {location}", place={"x": track["x"], "y": track["y"]},
                              resident_id=emergencies._resident_of_person(track["id"]))
+        self._reporting.add(track["id"])
         self.core.spawn(f"autonomy.fall.{track['id']}", lambda: self._report(body, track["id"]), restart=False)
 
     async def _report(self, body: Any, person_id: str) -> None:
@@ -143,6 +147,8 @@ class AutonomyComponent(Component):
             await self.core.component("emergencies").report(body, Role.DETECTOR, person_id=person_id)
         except MobikaError as err:
             log.error("the fall found on a round was not reported: %s", err)
+        finally:
+            self._reporting.discard(person_id)
 
     # ---- tasks -----------------------------------------------------------------------------------
     def submit(self, task_type: str, params: dict[str, Any], priority: int | None) -> Task:
