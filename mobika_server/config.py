@@ -86,6 +86,10 @@ class ServerConfig(Section):
         description="[s] the watchdog process stops the drive when the control loop stalls this long (a simulated "
         "drive drops a command this old)",
     )
+    ws_compression: bool = Field(
+        False, description="offer permessage-deflate to WebSocket clients: a scan in about 40 % of its 6.5 kB, "
+        "but every message compressed once per client on the event loop (a fifth of the loop's time with 20 clients)"
+    )
     max_connections: int = Field(256, ge=8, le=10000, description="open HTTP/WebSocket connections, all clients")
     max_connections_per_client: int = Field(32, ge=2, le=1000, description="open connections from one address")
     connection_shares: ConnectionShares = ConnectionShares()

@@ -31,7 +31,8 @@ def _ticket(d: Daemon, role: str = "operator") -> str:
 def test_stream_full_state_first_then_scans_at_10_hz(daemon: Daemon) -> None:
     async def main() -> tuple:
         url = f"ws://127.0.0.1:{daemon.port}/api/v1/ws?ticket={_ticket(daemon)}"
-        async with websockets.connect(url) as ws:
+        async with websockets.connect(url, compression="deflate") as ws:  # offered, as browsers do
+            extensions = ws.response.headers.get("Sec-WebSocket-Extensions")
             hello = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             first = json.loads(await asyncio.wait_for(ws.recv(), RECV_TIMEOUT))
             await ws.send(json.dumps({"op": "subscribe", "topic": "scan", "rate": 10}))
@@ -47,9 +48,10 @@ def test_stream_full_state_first_then_scans_at_10_hz(daemon: Daemon) -> None:
                 if msg["type"] == "error":
                     errors.append(msg)
                     break
-        return hello, first, scans, states, errors
+        return hello, first, scans, states, errors, extensions
 
-    hello, first, scans, states, errors = asyncio.run(main())
+    hello, first, scans, states, errors, extensions = asyncio.run(main())
+    assert extensions is None  # [server] ws_compression = false: no per-client compression on the event loop
     assert hello["type"] == "hello" and hello["role"] == "operator"
     assert first["type"] == "state" and first["full"] is True and {"pose", "axis", "battery"} <= set(first["data"])
     assert all(s["full"] is False for s in states)

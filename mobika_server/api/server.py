@@ -126,6 +126,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         ws_ping_interval=20,
         ws_ping_timeout=20,
         ws_max_size=WS_MAX_BYTES,
+        ws_per_message_deflate=s.ws_compression,
         lifespan="on",
         server_header=False,
         backlog=s.accept_batch,
