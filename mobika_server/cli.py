@@ -107,6 +107,8 @@ def _parser() -> argparse.ArgumentParser:
     ee.add_argument("--detector", choices=DETECTORS, default="camera", help=DETECTOR_HELP)
     ee.add_argument("--world", type=Path, help=WORLD_HELP)
     ee.add_argument("--residents", type=Path, help=RESIDENTS_HELP)
+    ee.add_argument("--rounds", metavar="RRULE", help="planned rounds through the residents' rooms, e.g. FREQ=HOURLY "
+                    "(the first 5 minutes after the start): a fall that no camera sees is then found by the next round")
     ee.add_argument("--json", action="store_true", help="also print a JSON summary as the last line")
     es = esub.add_parser("services", help="guides with simulated followers of different speeds, transports to "
                          "residents, a drinks round and guides preempted by an emergency, in the care home and the "
@@ -196,7 +198,8 @@ def _eval(args: argparse.Namespace) -> int:
         from .evaluation import emergency
 
         home = _home(args)
-        sc = emergency.Scenario(args.falls, args.false_alarms, args.seed, detector=args.detector, home=home)
+        sc = emergency.Scenario(args.falls, args.false_alarms, args.seed, detector=args.detector, home=home,
+                                rounds=args.rounds)
         if home is not None and not emergency.layout(home).spots:
             raise InvalidArgument(f"--residents of {args.world}: no fall spot in a resident's room")
         result = emergency.run(sc)

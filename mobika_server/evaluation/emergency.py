@@ -99,8 +99,10 @@ class Scenario:
     staff_after: float = 60.0  # [s] from the alert to staff on site (after every step)
     detector: str = "camera"  # the simulated person detector's model (cameras.DETECTORS)
     home: Home | None = None  # the world and its people (None: the care home)
+    rounds: str | None = None  # RRULE of planned rounds through the residents' rooms (e.g. FREQ=HOURLY); None: none
 
 
+ROUND_WAIT = 3600.0 + 900.0  # [s] with hourly rounds, a fall nobody reports is found by the next one (and its walk)
 SMALL = Scenario(falls=2, false_alarms=1, ladder=(0.0, 10.0), staff_after=15.0)  # the tests' version
 
 
@@ -123,7 +125,10 @@ lying_time = 10.0
 answer_timeout = 20.0
 confirm_timeout = 15.0
 {beds}"""
-    return day_config(data_dir, sc.seed, "emergency", extra=extra, detector=sc.detector, home=sc.home)
+    # rounds keep the robot out for hours: the battery drains as slowly as in the care day, so no charging is due
+    power = "idle_power_w = 1.0\nmotion_power_w = 5.0" if sc.rounds else ""
+    return day_config(data_dir, sc.seed, "emergency", sim_extra=power, extra=extra, detector=sc.detector,
+                      home=sc.home)
 
 
 def _plan_trials(sc: Scenario) -> list[dict[str, Any]]:
@@ -186,6 +191,20 @@ class _Home:
         for room, (rid, name, pid, _) in self.lay.residents.items():
             body = ResidentCreate(id=rid, name=name, room=room, person_id=pid, timezone="UTC")
             self.run.run(residents.create(body, rid))
+        if self.sc.rounds:
+            self._plan_rounds()
+
+    def _plan_rounds(self) -> None:
+        """A patrol through every resident's room on the rounds' schedule, the first five minutes from now, planned
+        as staff plan one (the day plan)."""
+        from ..autonomy.model import JobBody
+
+        rooms = [room for room in self.lay.residents if room in self.lay.locations]
+        start = datetime.fromtimestamp(EPOCH + 300.0, UTC).strftime("%Y-%m-%dT%H:%M")
+        body = JobBody.model_validate({
+            "name": "rounds", "task": {"type": "patrol", "locations": rooms, "look_around": True}, "window": 1200.0,
+            "schedule": {"start": start, "timezone": "UTC", "rrule": self.sc.rounds}})
+        self.run.run(self.robot.components["autonomy"].create_job(body))
 
     def advance(self, seconds: float, step: float = 0.5) -> None:
         for _ in range(max(1, round(seconds / step))):
@@ -280,7 +299,8 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
         home.advance(1.0)
         body = EmergencyBody(kind="sensor", source=f"fall_mat_{room}", place={"location": room})
         home.run.run(home.comp.report(body, Role.SENSOR))
-    home.wait(lambda: set(home.views) - known, 60.0)
+    unreported = home.sc.rounds is not None and not trial["sensor"]  # only a round can find it if no camera does
+    home.wait(lambda: set(home.views) - known, ROUND_WAIT if unreported else 60.0)
     new = sorted(set(home.views) - known)
     out.update({"n": n, "room": room, "spot": spot_name, "resident": rid, "reporter": "sensor" if trial["sensor"]
                 else "detector", "answer_plan": trial["answer"]})
@@ -293,6 +313,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     eid = min(new, key=lambda i: home.latest(i)["created"])
     e = home.latest(eid)
     out["emergency_id"] = eid
+    out["found_by"] = e["source"]
     out["detection_latency_s"] = None if trial["sensor"] else round(e["created"] - fall_t, 2)
     home.wait(lambda: home.latest(eid)["state"] in ("asking", "help_called", "nobody_found", "resolved"), 300.0)
     e = home.latest(eid)
@@ -470,6 +491,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
         "event_to_beside_s": _pct(times), "ratio_to_physical_limit": _pct(ratios),
         "report_to_beside_s": _pct(responses),
         "detection_latency_s": _pct(latency), "detector_only_falls": len(latency),
+        "found_by_rounds": sum(1 for f in falls if str(f.get("found_by", "")).startswith("round at")),
         "reminders_preempted": sum(1 for f in preempted if f.get("reminder_preempted")),
         "reminders_delivered_after": sum(1 for f in preempted if f.get("reminder_delivered_after")),
         "reminder_trials": len(preempted),
@@ -498,6 +520,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("report -> beside the person: p50 / p95 / max", trio(s["report_to_beside_s"], " s"), "the robot's part"),
         ("detection latency (detector only): p50 / p95 / max", trio(s["detection_latency_s"], " s"),
          f"n = {s['detector_only_falls']}, lying_time 10 s"),
+        ("  of them found by a planned round", str(s["found_by_rounds"]), "with --rounds"),
         ("reminder tasks preempted / delivered afterwards",
          f"{s['reminders_preempted']} / {s['reminders_delivered_after']}", f"{s['reminder_trials']} / {s['reminder_trials']}"),
         ("alerts escalated as the ladder says", f"{s['alerts_per_ladder']}/{s['falls']}", f"{s['falls']}/{s['falls']}"),
