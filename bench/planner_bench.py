@@ -1,27 +1,35 @@
-"""Global planner speed: one start→goal plan on a 400×400 and on ~1M-cell costmaps, against peers in this process.
+"""Global planner speed: start→goal plans on a real ROS map and on synthetic ones, against peers in this process.
 
-Maps (costmap_2d inflation: inscribed 0.25 m, radius 0.55 m, scaling 3/m): a synthetic office (rooms off corridors,
+Maps (costmap_2d inflation: inscribed 0.25 m, radius 0.55 m, scaling 3/m): willow, the Willow Garage office
+(tests/data/maps, a real map built from laser data, 566×608 at 0.1 m) upsampled to 0.05 m (1216×1132) through the
+daemon's layered costmap (unknown cells stay unknown: not traversable), with 20 long queries (seeded random pairs
+of its largest free area at least half the map's diagonal apart); a synthetic office (rooms off corridors,
 furniture, 0.05 m cells) of 400×400 and 1000×1000 cells, and the bundled care home upsampled 4× (0.0125 m cells,
-880×1280). Queries: a long one (free cells nearest two opposite corners) and a medium one (centre → a third of the
-way). Every solver gets the planner's per-cell costs (neutral + weight·cost/252, inf = blocked):
+880×1280), each with a long query (free cells nearest two opposite corners) and a medium one (centre → a third of
+the way). Every solver gets the planner's per-cell costs (neutral + weight·cost/252, inf = blocked):
 
 - ours: ``search`` (the grid search) and ``plan`` (cell costs from the uint8 costmap + search + smoothing);
-- scipy.sparse.csgraph.dijkstra on the same directed 8-connected graph, with the graph prebuilt and with the
+- scipy.sparse.csgraph.dijkstra on the same directed 8-connected graph, prebuilt, with an oracle early exit
+  (``limit`` = the optimal cost, which a planner does not know beforehand), prebuilt without it, and with the
   graph build included (the costmap changes between plans, so a planner would pay it every time);
-- skimage.graph.MCP_Geometric on the same cell costs (its edges average the two cells, so costs differ slightly);
+- skimage.graph.MCP_Geometric on the same cell costs (its edges average the two cells, so costs differ slightly),
+  if scikit-image is installed;
 - a straightforward pure-Python A* (heapq on flat indices, octile heuristic × neutral cost) on the same graph.
 
 Prints the median [ms] of each and its ratio to our search (> 1: ours is faster); checks that ours, scipy and the
-heapq A* agree on the optimal cost.
+heapq A* agree on the optimal cost. ``--profile`` adds cProfile's top entries for our search on willow.
 
-Usage: .venv/bin/python bench/planner_bench.py [--repeat 5] [--budget 3.0]
+Usage: .venv/bin/python bench/planner_bench.py [--repeat 5] [--budget 3.0] [--queries 20] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import heapq
 import math
+import os
+import pstats
 import statistics
 import time
 from collections.abc import Callable
@@ -30,14 +38,21 @@ from pathlib import Path
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-from skimage.graph import MCP_Geometric
 
+from mobika_server.mapping.costmap import CostmapConfig, LayeredCostmap
 from mobika_server.mapping.costmap_grid import Costmap
+from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.inflation import inflate
 from mobika_server.mapping.map_io import load_map
 from mobika_server.planning.global_planner import PlannerConfig, cell_costs, plan, search
 
+try:
+    from skimage.graph import MCP_Geometric
+except ImportError:  # the [bench] extra is optional: that peer is left out
+    MCP_Geometric = None
+
 ROOT = Path(__file__).resolve().parent.parent
+WILLOW = ROOT / "tests" / "data" / "maps" / "willow-2010-02-18-0.10.yaml"
 CFG = PlannerConfig()
 
 
@@ -84,6 +99,67 @@ def care_home_x4() -> Costmap:
     grid = load_map(ROOT / "config" / "worlds" / "care_home.yaml")
     walls = np.kron(grid.data >= 65, np.ones((4, 4), bool))
     return Costmap(inflate(walls, grid.resolution / 4, 0.25, 0.55, 3.0), grid.resolution / 4, grid.origin[:2])
+
+
+def willow() -> Costmap:
+    """The Willow Garage map at 0.05 m (each 0.1 m cell split in four) through the layered costmap."""
+    grid = load_map(WILLOW)
+    fine = OccupancyGrid(np.kron(grid.data, np.ones((2, 2), np.int8)), grid.resolution / 2, grid.origin)
+    return LayeredCostmap(fine, 0.25, CostmapConfig(track_unknown=True)).global_costmap()
+
+
+def long_queries(costs: np.ndarray, n: int, seed: int = 1) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``n`` seeded random pairs of cells of the largest traversable area, at least half the diagonal apart."""
+    from scipy.ndimage import label
+
+    labels, _ = label(np.isfinite(costs), structure=np.ones((3, 3), bool))
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    free = np.argwhere(labels == sizes.argmax())
+    rng = np.random.default_rng(seed)
+    out: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    while len(out) < n:
+        a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+        if math.hypot(*(a - b)) >= 0.5 * math.hypot(*costs.shape):
+            out.append(((int(a[0]), int(a[1])), (int(b[0]), int(b[1]))))
+    return out
+
+
+def bench_willow(n: int, profile: bool) -> None:
+    """Our search against scipy's prebuilt Dijkstra with and without the oracle early exit, over ``n`` queries."""
+    costmap = willow()
+    costs = cell_costs(costmap, CFG)
+    graph = build_graph(costs)
+    w = costs.shape[1]
+    print(f"\nwillow: {costs.shape[0]}×{w} at {costmap.resolution} m, {np.isfinite(costs).mean():.0%} traversable,"
+          f" {n} long queries")
+    ours, oracle, full, agree = [], [], [], 0
+    for a, b in long_queries(costs, n):
+        t0 = time.perf_counter()
+        _, cost = search(costs, a, b)
+        t1 = time.perf_counter()
+        ref = dijkstra(graph, indices=a[0] * w + a[1], limit=cost * (1 + 1e-9))[b[0] * w + b[1]]
+        t2 = time.perf_counter()
+        dijkstra(graph, indices=a[0] * w + a[1])
+        t3 = time.perf_counter()
+        ours.append(t1 - t0)
+        oracle.append(t2 - t1)
+        full.append(t3 - t2)
+        agree += math.isclose(cost, ref, rel_tol=1e-9)
+    print(f"  optimal cost agrees with scipy on {agree} of {n} queries")
+    base = statistics.median(ours)
+    for what, times in (("ours: search", ours), ("scipy dijkstra prebuilt, oracle exit", oracle),
+                        ("scipy dijkstra prebuilt, no exit", full)):
+        med = statistics.median(times)
+        print(f"    {what:<38} {med * 1e3:9.1f} ms   ×{med / base:6.2f}   (max {max(times) * 1e3:.1f} ms)")
+    if profile:
+        prof = cProfile.Profile()
+        prof.enable()
+        for a, b in long_queries(costs, n)[:5]:
+            search(costs, a, b)
+        prof.disable()
+        print("  cProfile of our search over 5 of those queries (top entries by own time):")
+        pstats.Stats(prof).sort_stats("tottime").print_stats(8)
 
 
 def queries(costmap: Costmap) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
@@ -196,22 +272,27 @@ def run_query(
     mcp_costs = np.where(np.isfinite(costs), costs, -1.0)
     ours, (cells, cost), _ = timed(lambda: search(costs, a, b), repeat, budget)
     full, path, _ = timed(lambda: plan(costmap, start, goal, CFG), repeat, budget)
-    dij, ref, _ = timed(lambda: dijkstra(graph, indices=a[0] * w + a[1])[b[0] * w + b[1]], repeat, budget)
-    built, _, _ = timed(lambda: dijkstra(build_graph(costs), indices=a[0] * w + a[1]), repeat, budget)
-    mcp, mcp_cost, _ = timed(lambda: MCP_Geometric(mcp_costs).find_costs([a], [b])[0][b], repeat, budget)
+    source, target = a[0] * w + a[1], b[0] * w + b[1]
+    oracle, ref, _ = timed(lambda: dijkstra(graph, indices=source, limit=cost * (1 + 1e-9))[target], repeat, budget)
+    dij, _, _ = timed(lambda: dijkstra(graph, indices=source)[target], repeat, budget)
+    built, _, _ = timed(lambda: dijkstra(build_graph(costs), indices=source), repeat, budget)
     slow, astar_cost, runs = timed(lambda: heapq_astar(costs, a, b, CFG.neutral_cost), repeat, budget)
     agree = math.isclose(cost, ref, rel_tol=1e-9) and math.isclose(cost, astar_cost, rel_tol=1e-9)
+    mcp_note, rows = " (scikit-image not installed: no MCP_Geometric)", []
+    if MCP_Geometric is not None:
+        mcp, mcp_cost, _ = timed(lambda: MCP_Geometric(mcp_costs).find_costs([a], [b])[0][b], repeat, budget)
+        mcp_note, rows = f" (MCP_Geometric {mcp_cost / cost - 1:+.2%})", [("skimage MCP_Geometric", mcp)]
     print(
         f"  {label} query {a}→{b}: path {path.length:.1f} m, {len(cells)} cells;"
-        f" optimal cost agrees with scipy and heapq A*: {'yes' if agree else 'NO'}"
-        f" (MCP_Geometric {mcp_cost / cost - 1:+.2%})"
+        f" optimal cost agrees with scipy and heapq A*: {'yes' if agree else 'NO'}{mcp_note}"
     )
     rows = [
         ("ours: search", ours),
         ("ours: plan (costs+search+smoothing)", full),
+        ("scipy dijkstra prebuilt, oracle exit", oracle),
         ("scipy dijkstra, graph prebuilt", dij),
         ("scipy graph build + dijkstra", built),
-        ("skimage MCP_Geometric", mcp),
+        *rows,
         (f"heapq A* (pure Python, n={runs})", slow),
     ]
     for what, ms in rows:
@@ -222,8 +303,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
     ap.add_argument("--budget", type=float, default=3.0, help="[s] stop repeating a slow peer after this")
+    ap.add_argument("--queries", type=int, default=20, help="long queries on willow")
+    ap.add_argument("--profile", action="store_true", help="cProfile's top entries for our search on willow")
     args = ap.parse_args()
-    print("ratio = peer time / our search time (> 1: ours is faster)")
+    print(f"ratio = peer time / our search time (> 1: ours is faster); load average {os.getloadavg()[0]:.2f}")
+    bench_willow(args.queries, args.profile)
     bench("office 400", costmap_of(office(400), 0.05), args.repeat, args.budget)
     bench("office 1000", costmap_of(office(1000), 0.05), args.repeat, args.budget)
     bench("care home ×4", care_home_x4(), args.repeat, args.budget)

@@ -7,7 +7,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 import pytest
-from conftest import TURTLEBOT3
+from conftest import TEST_DATA, TURTLEBOT3
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -30,6 +30,7 @@ from mobika_server.planning.global_planner import (
 )
 
 CARE_HOME = PACKAGE_ROOT / "config" / "worlds" / "care_home.yaml"
+WILLOW = TEST_DATA / "maps" / "willow-2010-02-18-0.10.yaml"
 RAW = PlannerConfig(smoothing={"enabled": False})
 
 
@@ -49,8 +50,8 @@ def map_costmap(path: FsPath) -> Costmap:
     return Costmap(data, grid.resolution, grid.origin[:2])
 
 
-def scipy_cost(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> float:
-    """The same graph (8 neighbours, step length x entered cell's cost) solved by scipy."""
+def scipy_graph(costs: np.ndarray):
+    """The planner's graph (8 neighbours, step length x entered cell's cost) as a scipy CSR matrix."""
     h, w = costs.shape
     idx = np.arange(h * w).reshape(h, w)
     ok = np.isfinite(costs)
@@ -64,8 +65,14 @@ def scipy_cost(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int])
                 src.append(idx[a][m])
                 dst.append(idx[b][m])
                 weight.append(math.hypot(dr, dc) * costs[b][m])
-    graph = coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))), shape=(h * w, h * w))
-    return float(dijkstra(graph.tocsr(), indices=start[0] * w + start[1])[goal[0] * w + goal[1]])
+    return coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))), shape=(h * w, h * w)).tocsr()
+
+
+def scipy_cost(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int], graph=None) -> float:
+    """The same graph solved by scipy (``graph``: :func:`scipy_graph` of ``costs``, built here if not given)."""
+    w = costs.shape[1]
+    graph = scipy_graph(costs) if graph is None else graph
+    return float(dijkstra(graph, indices=start[0] * w + start[1])[goal[0] * w + goal[1]])
 
 
 def steps_cost(costs: np.ndarray, cells: np.ndarray) -> float:
@@ -217,6 +224,40 @@ def test_turtlebot3_world_around_the_pillars():
     costs = cell_costs(costmap, RAW)
     expected = scipy_cost(costs, (int(s[0]), int(s[1])), (int(g[0]), int(g[1])))
     assert raw.cost == pytest.approx(expected * costmap.resolution / RAW.neutral_cost, rel=1e-12)
+
+
+@pytest.mark.parametrize("path", [TURTLEBOT3, WILLOW], ids=["turtlebot3", "willow"])
+def test_random_queries_on_real_maps_cost_what_scipy_finds(path: FsPath) -> None:
+    """Ends on free and on inflated cells of the map's largest free area, and goals in areas it does not reach (a
+    room walled off by the map, or by a lethal ring drawn into it where the map has none)."""
+    costmap = map_costmap(path)
+    costs = cell_costs(costmap, RAW)
+    labels, _ = ndimage.label(np.isfinite(costs), structure=np.ones((3, 3), bool))
+    if labels.max() < 2:
+        r, c = (int(v) for v in np.argwhere(costmap.data == 0)[0])
+        costs[r - 1 : r + 6, c - 1 : c + 6] = np.inf
+        costs[r : r + 5, c : c + 5] = cell_costs(costmap, RAW)[r : r + 5, c : c + 5]
+        labels, _ = ndimage.label(np.isfinite(costs), structure=np.ones((3, 3), bool))
+    graph = scipy_graph(costs)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    main = np.argwhere(labels == sizes.argmax())
+    inflated = np.argwhere((labels == sizes.argmax()) & (costmap.data > 0))
+    elsewhere = np.argwhere((labels > 0) & (labels != sizes.argmax()))
+    assert len(inflated) and len(elsewhere)
+    rng = np.random.default_rng(7)
+    pick = lambda cells: tuple(int(v) for v in cells[rng.integers(len(cells))])  # noqa: E731
+    for a, b in [(pick(main), pick(main)) for _ in range(3)] + [(pick(inflated), pick(inflated)) for _ in range(3)]:
+        cells, cost = search(costs, a, b)
+        assert cost == pytest.approx(scipy_cost(costs, a, b, graph), rel=1e-12)
+        assert tuple(cells[0]) == a and tuple(cells[-1]) == b
+        assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+    for _ in range(2):
+        a, b = pick(main), pick(elsewhere)
+        assert math.isinf(scipy_cost(costs, a, b, graph))
+        with pytest.raises(NoPathError) as err:
+            search(costs, a, b)
+        assert err.value.reason == "no path"
 
 
 def test_a_start_on_an_inscribed_cell_leaves_through_inscribed_cells_only() -> None:
