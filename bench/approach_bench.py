@@ -17,15 +17,21 @@ checks that the three choose the same cell and that ours and scipy agree on ever
 three run the paper's four terms (visibility off). Then the line-of-sight check (issue 16) in the same run: the
 recompute with it against the recompute without it (what the check adds), and the vectorised ray cast
 (``line_of_sight``) against a direct per-candidate, per-sample Python loop over the same samples, which must agree
-cell for cell.
+cell for cell. Then the recompute as the daemon runs it (line of sight on) against the paper's transcription, for
+the scenes above and for the same persons with the robot 4 m away (median and max), and cProfile's top entries of
+that recompute with ``--profile``. The load average is printed first: the machine is shared, ratios in one run
+are what count.
 
-Usage: .venv/bin/python bench/approach_bench.py [--repeat 200] [--peer-repeat 20] [--paper-repeat 3]
+Usage: .venv/bin/python bench/approach_bench.py [--repeat 200] [--peer-repeat 20] [--paper-repeat 3] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import math
+import os
+import pstats
 import statistics
 import time
 from collections import deque
@@ -61,6 +67,14 @@ SCENES: list[Scene] = [
     ("sitting at the table", Pose2D(6.0, 3.6, 0.0), Pose2D(11.6, 1.3, math.pi / 2), "sitting"),
     ("lying in room 2", Pose2D(1.5, 5.3, 0.0), Pose2D(7.8, 8.0, 0.0), "lying"),
     ("standing, from the hall", Pose2D(17.5, 1.0, math.pi / 2), Pose2D(13.5, 5.3, math.pi), "standing"),
+]
+
+NEAR: list[Scene] = [  # the same persons, the robot 4 m away (towards where it stood above, on a free cell)
+    ("standing, robot behind", Pose2D(4.51, 5.18, 0.0), Pose2D(8.5, 4.95, 0.0), "standing"),
+    ("sitting on the sofa", Pose2D(5.1, 3.66, 0.0), Pose2D(2.5, 0.62, math.pi / 2), "sitting"),
+    ("sitting at the table", Pose2D(8.07, 3.18, 0.0), Pose2D(11.6, 1.3, math.pi / 2), "sitting"),
+    ("lying in room 2", Pose2D(3.98, 6.8, 0.0), Pose2D(7.8, 8.0, 0.0), "lying"),
+    ("standing, from the hall", Pose2D(15.92, 2.11, math.pi / 2), Pose2D(13.5, 5.3, math.pi), "standing"),
 ]
 
 
@@ -242,7 +256,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=200, help="runs of ours per scene")
     ap.add_argument("--peer-repeat", type=int, default=20, help="runs of the scipy peer per scene")
     ap.add_argument("--paper-repeat", type=int, default=3, help="runs of the paper transcription per scene")
+    ap.add_argument("--profile", action="store_true", help="cProfile's top entries of the recompute (sight on)")
     args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}")
     costmap = care_home_flat()
     cfg = ApproachConfig(visibility=False)  # the paper's four terms, as the transcription computes them
     print(
@@ -316,6 +332,37 @@ def sight(costmap: Costmap, cfg: ApproachConfig, args: argparse.Namespace) -> No
     print(f"recompute with / without the line of sight = {med['sight'] / med['plan']:.2f}×; "
           f"Python loop / vectorised ray cast = {med['loop'] / med['cast']:.0f}× (medians)")
     print("the ray casts agree cell for cell" if same_all else "DISAGREEMENT between the ray casts")
+    daemon(costmap, view, seeing, args)
+
+
+def daemon(costmap: Costmap, view: np.ndarray, seeing: ApproachConfig, args: argparse.Namespace) -> None:
+    """The recompute as the daemon runs it (line of sight on) against the paper's transcription (its four terms),
+    with the robot about 6 m and 4 m from the person; the paper's cell must be ours where every cell sees them."""
+    print(f"\n{'line of sight on':26} {'D [m]':>5} {'ours med/max':>14} {'paper med':>10} {'same cell':>9}")
+    for label, scenes in (("6 m", SCENES), ("4 m", NEAR)):
+        ours_all, paper_all = [], []
+        for name, robot, person, posture in scenes:
+            scene = (costmap, robot, person, posture)
+            ours_t, plan = timed(lambda a=scene: plan_approach(*a, seeing, view=view), args.repeat)
+            paper_t, (cell, _) = timed(lambda a=scene: paper_plan(*a, seeing), args.paper_repeat)
+            ours_all += ours_t
+            paper_all += paper_t
+            mine = None if plan.best is None else (int(plan.rows[plan.best]), int(plan.cols[plan.best]))
+            same = "yes" if mine == cell else ("hidden" if not plan.visible.all() else "NO")
+            print(f"{name:26} {math.hypot(robot.x - person.x, robot.y - person.y):5.1f}"
+                  f" {statistics.median(ours_t):6.2f}/{max(ours_t):6.2f} {statistics.median(paper_t):10.1f} {same:>9}")
+        med, top, paper = statistics.median(ours_all), max(ours_all), statistics.median(paper_all)
+        print(f"robot {label} away: ours {med:.2f} ms median, {top:.2f} ms max; paper {paper:.1f} ms;"
+              f" paper / ours = {paper / med:.0f}× (medians)")
+    if args.profile:
+        prof = cProfile.Profile()
+        prof.enable()
+        for _ in range(20):
+            for _, robot, person, posture in SCENES:
+                plan_approach(costmap, robot, person, posture, seeing, view=view)
+        prof.disable()
+        print("cProfile of the recompute, line of sight on, 20 × the 6 m scenes (top entries by own time):")
+        pstats.Stats(prof).sort_stats("tottime").print_stats(10)
 
 
 if __name__ == "__main__":
