@@ -65,7 +65,8 @@ def scipy_graph(costs: np.ndarray):
                 src.append(idx[a][m])
                 dst.append(idx[b][m])
                 weight.append(math.hypot(dr, dc) * costs[b][m])
-    return coo_matrix((np.concatenate(weight), (np.concatenate(src), np.concatenate(dst))), shape=(h * w, h * w)).tocsr()
+    edges = (np.concatenate(src), np.concatenate(dst))
+    return coo_matrix((np.concatenate(weight), edges), shape=(h * w, h * w)).tocsr()
 
 
 def scipy_cost(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int], graph=None) -> float:
@@ -246,7 +247,11 @@ def test_random_queries_on_real_maps_cost_what_scipy_finds(path: FsPath) -> None
     elsewhere = np.argwhere((labels > 0) & (labels != sizes.argmax()))
     assert len(inflated) and len(elsewhere)
     rng = np.random.default_rng(7)
-    pick = lambda cells: tuple(int(v) for v in cells[rng.integers(len(cells))])  # noqa: E731
+
+    def pick(cells: np.ndarray) -> tuple[int, int]:
+        r, c = cells[rng.integers(len(cells))]
+        return int(r), int(c)
+
     for a, b in [(pick(main), pick(main)) for _ in range(3)] + [(pick(inflated), pick(inflated)) for _ in range(3)]:
         cells, cost = search(costs, a, b)
         assert cost == pytest.approx(scipy_cost(costs, a, b, graph), rel=1e-12)
