@@ -37,9 +37,13 @@ def headers(role: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {TOKENS[role]}"}
 
 
-def start(compression: bool, tmp: Path) -> tuple[subprocess.Popen, int]:
+def start(compression: bool, tmp: Path, n: int) -> tuple[subprocess.Popen, int]:
+    """The daemon with the WebSocket quotas raised for ``n`` clients when n > 20 (the defaults: 12 operators and 8
+    tablets, the 20-client case as shipped)."""
     server = f"ws_compression = {'true' if compression else 'false'}\nmax_connections = 1024"
-    cfg = write_sim_config(tmp, server_extra=server)
+    operators = sum(1 for i in range(n) if i % 5 < 3)
+    quotas = f"[websocket.quotas]\noperator = {operators}\ntablet = {n - operators}\n" if n > 20 else ""
+    cfg = write_sim_config(tmp, extra=quotas, server_extra=server)
     port = free_port()
     cmd = [sys.executable, "-m", "mobika_server", "--config", str(cfg), "--port", str(port), "--log-level", "warning"]
     proc = subprocess.Popen(cmd, env={**os.environ, **TOKEN_ENV}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -109,7 +113,7 @@ async def load(port: int, n: int, seconds: float) -> tuple[float, int, int]:
 
 def run(compression: bool, n: int, seconds: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        proc, port = start(compression, Path(tmp))
+        proc, port = start(compression, Path(tmp), n)
         try:
             time.sleep(2.0)  # the start-up's last work is not the load's
             rate, posts, _ = asyncio.run(load(port, n, seconds))
