@@ -85,6 +85,22 @@ def test_after_a_link_login_blocked_sound_shows_a_banner_and_blinks_the_title_un
         page.wait_for_function("() => !document.title.includes('ALERT')", timeout=5_000)
 
 
+def test_a_german_dashboard_shows_the_alert_in_german_with_the_technical_line_on_expand(browser, server: str) -> None:
+    with open_page(browser) as page:
+        page.goto(f"{server}/dashboard/?lang=de#token={TOKENS['operator']}")
+        wait_for(page, server, "document.getElementById('role').textContent === 'operator'")
+        wait_for(page, server, "document.querySelector('#alert-list li.alert-open') !== null")
+        item = page.locator("#alert-list li.alert-open").first
+        assert item.locator("strong").text_content() == "Akku kritisch"
+        assert "Akku bei 30 %, lädt nicht" in item.locator(".alert-message").text_content()
+        assert item.locator("button[data-action=ack]").text_content() == "Quittieren"
+        item.locator(".alert-tech summary").click()
+        assert item.locator(".alert-tech summary").text_content() == "Technische Angabe"
+        assert "battery critical: 30 %" in item.locator(".alert-tech-text").text_content()
+        SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+        page.locator("#alerts-card").screenshot(path=str(SCREENSHOT.with_name("alerts-de.png")))
+
+
 def test_the_tablet_sees_alerts_without_buttons(browser, server: str) -> None:
     with open_page(browser) as page:
         page.goto(f"{server}/dashboard/#token={TOKENS['tablet']}")
@@ -103,7 +119,10 @@ def test_open_alert_is_shown_beeps_and_is_acknowledged_then_resolved(browser, se
         wait_for(page, server, "document.querySelector('#alert-list li.alert-critical.alert-open') !== null")
         item = page.locator("#alert-list li.alert-open").first
         assert item.locator("strong").text_content() == "Battery critical"
-        assert "battery critical: 30 %" in item.locator(".alert-message").text_content()
+        # the words staff read (the alert's texts), the engineers' message folded under "Technical detail"
+        assert "Battery at 30 %, not charging" in item.locator(".alert-message").text_content()
+        assert "battery critical: 30 %" in item.locator(".alert-tech-text").text_content()
+        assert not item.locator(".alert-tech-text").is_visible()
         assert page.text_content("#alerts-count") == "1"
         page.wait_for_function("() => Number(document.getElementById('alerts-card').dataset.beeps) >= 1", timeout=25_000)
         assert page.evaluate("document.querySelector('#alert-list li') && true")

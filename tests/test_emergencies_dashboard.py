@@ -49,6 +49,10 @@ def test_an_emergency_is_listed_with_its_timeline_and_staff_mark_on_site_then_re
         assert page.text_content(f"{item} strong") == "Sensor alarm"
         assert "room_2" in page.text_content(f"{item} .emergency-where")
         assert "fall_mat_2" in page.text_content(f"{item} .emergency-event-reported")
+        wait_for(page, server, f"document.querySelector(\"{item} .emergency-event-alert\") !== null")
+        alert = page.locator(f"{item} .emergency-event-alert .emergency-d")
+        assert alert.text_content().startswith("Fall: A sensor reported a fall (place: room 2)"), alert.text_content()
+        assert alert.get_attribute("title")  # the engineers' line
         shot = tmp_path / "emergencies.png"
         page.locator("#emergencies-card").screenshot(path=str(shot))
         assert shot.stat().st_size > 1000
@@ -61,6 +65,12 @@ def test_an_emergency_is_listed_with_its_timeline_and_staff_mark_on_site_then_re
         assert page.text_content("#emergencies-count") == "0"
         assert page.locator(f"{item} button").count() == 0
         page.locator("#emergencies-card").screenshot(path=str(tmp_path / "emergencies-resolved.png"))
+    with open_page(browser) as page:
+        page.goto(f"{server}/dashboard/?lang=de#token={TOKENS['operator']}")
+        wait_for(page, server, f"document.querySelector(\"{item} .emergency-event-alert\") !== null")
+        alert = page.text_content(f"{item} .emergency-event-alert .emergency-d")
+        assert alert.startswith("Sturz: Ein Sensor hat einen Sturz gemeldet (Ort: room 2)"), alert
+        page.locator("#emergencies-card").screenshot(path=str(tmp_path / "emergencies-de.png"))
     e = httpx.get(f"{server}/api/v1/emergencies/{eid}", headers=_auth("operator")).json()
     assert e["state"] == "resolved" and [x["event"] for x in e["timeline"]][:2] == ["reported", "dispatched"]
-    print(f"screenshots: {shot} and {tmp_path / 'emergencies-resolved.png'}")
+    print(f"screenshots: {shot}, {tmp_path / 'emergencies-resolved.png'}, {tmp_path / 'emergencies-de.png'}")

@@ -1,10 +1,12 @@
 // Alerts on the dashboard: the open and acknowledged alerts, live from the WebSocket topic "alerts" (followed over
 // the page's one socket, stream.js), a WebAudio beep when one is raised or escalated (and again every minute while
 // any is open), acknowledge / resolve buttons. It starts when the dashboard signs in (body loses "logged-out") and
-// stops when it signs out.
+// stops when it signs out. What people read is the alert's words in the dashboard's language (``texts``, from the
+// server's phrase book); the engineers' ``message`` stays one click away under "Technical detail".
 
 import { api } from './api.js';
 import { Beeper } from './beeper.js';
+import { lang, t } from './formkit.js';
 import { askOnceAtNextClick, notifyIfHidden } from './notify.js';
 import { follow as followTopic } from './stream.js';
 
@@ -18,6 +20,15 @@ const KIND = {
   battery_critical: 'Battery critical', device_fault: 'Device fault', robot_restarted: 'Robot restarted',
 };
 
+/** The alert's words in the page's language: {title, body, resident, place}, from its ``texts`` when it has them. */
+export function wordsOf(a) {
+  const w = (a.texts && (a.texts[lang()] || a.texts.en)) || {};
+  return {
+    title: w.title || KIND[a.kind] || a.kind, body: w.body || a.message, resident: w.resident || a.resident_id,
+    place: w.place || placeText(a.place),
+  };
+}
+
 function placeText(place) {
   if (!place) return '';
   if (place.location) return place.location;
@@ -26,7 +37,8 @@ function placeText(place) {
 
 function timeText(iso) {
   const d = new Date(iso);
-  return Number.isNaN(d.getTime()) ? iso : d.toLocaleTimeString([], { hour: '2-digit', minute: '2-digit', second: '2-digit' });
+  const opts = { hour: '2-digit', minute: '2-digit', second: '2-digit', hourCycle: 'h23' };
+  return Number.isNaN(d.getTime()) ? iso : d.toLocaleTimeString([], opts);
 }
 
 const RANK = { critical: 0, warning: 1, info: 2 };
@@ -119,7 +131,8 @@ class AlertsPanel {
     const sounds = event === 'raised' || (event === 'escalated' && data.step && data.step.n > 0);
     if (sounds && alert.state === 'open') {
       this.beep(alert.severity);
-      if (event === 'raised') notifyIfHidden(KIND[alert.kind] || alert.kind, alert.message, `alert-${alert.id}`);
+      const words = wordsOf(alert);
+      if (event === 'raised') notifyIfHidden(words.title, words.body, `alert-${alert.id}`);
     }
     this.soundChanged();
   }
@@ -146,7 +159,7 @@ class AlertsPanel {
     } catch (err) {
       button.disabled = false;
       $('alerts-empty').hidden = false;
-      $('alerts-empty').textContent = `Could not ${action === 'ack' ? 'acknowledge' : 'resolve'}: ${err.message}`;
+      $('alerts-empty').textContent = t('alerts.failed', { message: err.message });
     }
   }
 
@@ -161,40 +174,54 @@ class AlertsPanel {
     $('alerts-count').className = `pill ${open ? 'pill-off' : 'pill-ok'}`;
     $('alerts-card').classList.toggle('alerts-open', open > 0);
     $('alerts-empty').hidden = sorted.length > 0;
-    if (!sorted.length) $('alerts-empty').textContent = 'No open alerts.';
+    if (!sorted.length) $('alerts-empty').textContent = t('alerts.none');
   }
 
   item(a) {
+    const words = wordsOf(a);
     const li = document.createElement('li');
     li.className = `alert alert-${a.severity} alert-${a.state}`;
     li.dataset.id = String(a.id);
     const head = document.createElement('div');
     head.className = 'alert-head';
     const kind = document.createElement('strong');
-    kind.textContent = KIND[a.kind] || a.kind;
+    kind.textContent = words.title;
     const when = document.createElement('span');
     when.className = 'muted';
     when.textContent = timeText(a.created_at);
     head.append(kind, when);
     const text = document.createElement('p');
     text.className = 'alert-message';
-    text.textContent = a.message;
+    text.textContent = words.body;
     const meta = document.createElement('p');
     meta.className = 'alert-meta muted';
-    const where = placeText(a.place);
-    meta.textContent = [a.resident_id && `Resident: ${a.resident_id}`, where && `Place: ${where}`,
-      a.state === 'acknowledged' && `Acknowledged by ${a.acknowledged_by} at ${timeText(a.acknowledged_at)}`]
+    meta.textContent = [words.resident && t('alerts.resident', { name: words.resident }), words.place,
+      a.state === 'acknowledged' && t('alerts.acked', { name: a.acknowledged_by, time: timeText(a.acknowledged_at) })]
       .filter(Boolean).join(' · ');
     li.append(head, text, meta);
+    if (words.body !== a.message) li.append(technical(a.message));
     if (this.canAct) {
       const buttons = document.createElement('div');
       buttons.className = 'alert-buttons';
-      if (a.state === 'open') buttons.append(button('ack', a.id, 'Acknowledge', 'primary'));
-      buttons.append(button('resolve', a.id, 'Resolve', 'secondary'));
+      if (a.state === 'open') buttons.append(button('ack', a.id, t('alerts.ack'), 'primary'));
+      buttons.append(button('resolve', a.id, t('alerts.resolve'), 'secondary'));
       li.append(buttons);
     }
     return li;
   }
+}
+
+/** The engineers' own line (the API's ``message``), folded away. */
+export function technical(message) {
+  const box = document.createElement('details');
+  box.className = 'alert-tech';
+  const summary = document.createElement('summary');
+  summary.textContent = t('alerts.technical');
+  const text = document.createElement('p');
+  text.className = 'alert-tech-text';
+  text.textContent = message;
+  box.append(summary, text);
+  return box;
 }
 
 function button(action, id, label, cls) {

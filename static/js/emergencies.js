@@ -1,8 +1,11 @@
 // Emergencies on the dashboard: open ones (and the last closed ones) with their state, the dialogue on the
 // tablet and the timeline of what happened; operators mark "Staff on site" (the robot returns) and "Resolve".
 // Refreshed every 2 s and after each click. Self-contained like alerts.js: runs while the dashboard is signed in.
+// The staff alert and what was added to it show the words staff read, in the dashboard's language (the entry's
+// ``texts``); the engineers' line is the entry's tooltip.
 
 import { api, request } from './api.js';
+import { lang } from './formkit.js';
 
 const $ = (id) => document.getElementById(id);
 const REFRESH = 2000; // [ms]
@@ -13,7 +16,8 @@ const QUESTION = { need_help: 'Do you need help?', confirm_no: 'Are you sure you
 const EVENT = {
   reported: 'reported', merged: 'second report merged', dispatched: 'robot dispatched', not_dispatched: 'robot not sent',
   searching: 'searching', arrived: 'robot beside the person', tablet: 'tablet lowered', asked: 'asked',
-  answered: 'answered', timed_out: 'no answer', alert: 'staff alerted', alert_failed: 'alert failed',
+  answered: 'answered', timed_out: 'no answer', alert: 'staff alerted', alert_note: 'added to the alert',
+  alert_failed: 'alert failed',
   staff_on_site: 'staff on site', returning: 'robot returning', returned: 'robot back', resolved: 'resolved',
   nobody_found: 'nobody found', preempted: 'task preempted, sent again', task_ended: 'robot task ended',
   robot_cannot_respond: 'robot cannot respond', restart: 'server restarted', tablet_failed: 'tablet did not move',
@@ -36,8 +40,17 @@ function where(e) {
   return `(${e.place.x.toFixed(1)}, ${e.place.y.toFixed(1)}) m`;
 }
 
+/** An entry's words in the page's language ({lang: text} or {lang: {title, body}}), or null when it has none. */
+export function wordsOf(texts) {
+  const w = texts && (texts[lang()] || texts.en);
+  if (!w) return null;
+  return typeof w === 'string' ? w : [w.title, w.body].filter(Boolean).join(': ');
+}
+
 function detail(entry) {
   const d = entry.detail || {};
+  const words = wordsOf(d.texts);
+  if (words) return words;
   if (entry.event === 'asked') return QUESTION[d.question] || d.question;
   if (entry.event === 'answered') return `${d.answer} (${d.by})`;
   if (entry.event === 'searching') return d.place;
@@ -102,8 +115,11 @@ class EmergencyPanel {
     const ol = el('ol', 'emergency-timeline');
     for (const entry of e.timeline) {
       const row = el('li', `emergency-event emergency-event-${entry.event}`);
+      const what = el('span', 'emergency-d', detail(entry));
+      const technical = entry.detail && entry.detail.texts && (entry.detail.message || entry.detail.text);
+      if (technical) what.title = technical; // the engineers' line
       row.append(el('span', 'emergency-t', clock(entry.t)), el('span', 'emergency-e', EVENT[entry.event] || entry.event),
-        el('span', 'emergency-d', detail(entry)));
+        what);
       ol.append(row);
     }
     li.append(ol);

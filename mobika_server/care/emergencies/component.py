@@ -14,7 +14,8 @@ from ...errors import Conflict, InvalidRequest, MobikaError
 from ...messages import Pose2D
 from ...tasks.model import Reason, Task, TaskState
 from ...wording.reasons import cannot_drive
-from ...wording.say import Places, Say, Where, Who, Words, say
+from ...wording.say import Places, Say, Where, Who, Words, in_every_language, say
+from ..alerts.words import scene_for
 from . import store
 from .config import EmergenciesConfig
 from .dialogue import FINE, HELP, Dialogue
@@ -310,7 +311,9 @@ class EmergenciesComponent(Component):
             await self._note(e, "alert_failed", {"message": message, "error": str(err)})
             return
         e.alert_id = str(alert["id"])
-        await self._note(e, "alert", {"alert_id": e.alert_id, "kind": kind, "severity": severity, "message": message})
+        texts = {lang: {"title": w["title"], "body": w["body"]} for lang, w in (alert.get("texts") or {}).items()}
+        await self._note(e, "alert", {"alert_id": e.alert_id, "kind": kind, "severity": severity, "message": message,
+                                      "texts": texts})
 
     async def _call_staff(self, e: Emergency, outcome: str, why: str, why_words: Say) -> None:
         self._dialogues.pop(e.id, None)
@@ -329,11 +332,13 @@ class EmergenciesComponent(Component):
         await self._raise(e, ALERT_KIND[e.kind], severity, f"{self._describe(e)}: {text} ({why})", words)
 
     async def _add_to_alert(self, e: Emergency, text: str, words: Say) -> None:
+        alerts = self.core.component("alerts")
         try:
-            await self.core.component("alerts").add_note(e.alert_id, text, words)
+            await alerts.add_note(e.alert_id, text, words)
         except MobikaError as err:
             log.error("emergency %s: adding to alert %s failed: %s", e.id, e.alert_id, err)
-        await self._note(e, "alert_note", {"alert_id": e.alert_id, "text": text})
+        texts = in_every_language(words, scene_for(self.core, alerts.cfg.timezone, e.resident_id))
+        await self._note(e, "alert_note", {"alert_id": e.alert_id, "text": text, "texts": texts})
 
     async def _robot_cannot(self, e: Emergency, why: str, reason: Say) -> None:
         async with self._lock:
