@@ -92,7 +92,7 @@ def test_a_german_dashboard_shows_the_alert_in_german_with_the_technical_line_on
         wait_for(page, server, "document.querySelector('#alert-list li.alert-open') !== null")
         item = page.locator("#alert-list li.alert-open").first
         assert item.locator("strong").text_content() == "Akku kritisch"
-        assert "Akku bei 30 %, lädt nicht" in item.locator(".alert-message").text_content()
+        assert "Akku bei 30 % und lädt nicht" in item.locator(".alert-message").text_content()
         assert item.locator("button[data-action=ack]").text_content() == "Quittieren"
         item.locator(".alert-tech summary").click()
         assert item.locator(".alert-tech summary").text_content() == "Technische Angabe"

@@ -182,8 +182,8 @@ def test_the_german_ward_speaks_german_counts_what_it_lists_and_names_the_nurse(
         item.wait_for()
         assert item.locator(".item-title").text_content() == "Sturz"
         said = item.locator(".item-message").text_content()
-        assert said.startswith("Ein Sensor hat einen Sturz gemeldet (Ort: nahe Aufenthaltsraum)"), said
-        assert "Der Roboter kann nicht hinfahren, der Not-Halt ist aktiv." in said, said
+        assert said.startswith("Ein Sensor hat einen Sturz gemeldet (nächster Ort: Aufenthaltsraum)"), said
+        assert "Der Roboter kann nicht hinfahren (der Not-Halt ist aktiv)." in said, said
         shown = page.text_content("main")
         for word in ("fall_mat", "Room_2", "sensor", "on_site", "confirm_no", "bernd"):
             assert word not in shown, (word, shown)

@@ -4,7 +4,9 @@ wall clock; alerts' titles and bodies, and the e-mail and pager texts, in the ho
 
 from __future__ import annotations
 
+import re
 import string
+from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
@@ -36,11 +38,11 @@ def test_a_sensor_fall_reads_by_place_name_in_german_and_english_with_no_interna
     texts = alert_texts("fall", "Bernd Weber, sensor near Dining_room: reported by fall_mat", words, None, SCENE,
                         "bernd", {"x": 3.3, "y": 3.0}, T)
     assert texts["de"] == {
-        "title": "Sturz", "resident": "Bernd Weber", "place": "Ort: nahe Speisesaal", "raised": "23.12.2026, 20:45",
-        "body": "Ein Sensor hat einen Sturz gemeldet (Ort: nahe Speisesaal); der Roboter fährt hin und sieht nach.",
+        "title": "Sturz", "resident": "Bernd Weber", "place": "nächster Ort: Speisesaal", "raised": "23.12.2026 um 20:45",
+        "body": "Ein Sensor hat einen Sturz gemeldet (nächster Ort: Speisesaal); der Roboter fährt hin und sieht nach.",
     }
     assert texts["en"]["body"] == "A sensor reported a fall (place: near Dining room); the robot is on its way to look."
-    assert texts["en"]["raised"] == "2026-12-23 20:45"
+    assert texts["en"]["raised"] == "2026-12-23 at 20:45"
     for lang in LANGUAGES:
         assert not any(w in " ".join(texts[lang].values()) for w in INTERNAL), texts[lang]
 
@@ -49,7 +51,7 @@ def test_a_reminder_names_the_resident_and_its_local_due_time_and_a_dialogue_ans
     why = say("why.answered", answer=say("answer.no"), question=say("question.confirm_no"))
     body = say("rem.body", who=Who("bernd"), what=say("reminder.medication"), title="Herztablette",
                due=At(T, day=True), why=say("rem.not_confirmed"))
-    assert render(body, "de", SCENE) == "Bernd Weber: Medikament „Herztablette“, fällig 23.12.2026, 20:45: " \
+    assert render(body, "de", SCENE) == "Bernd Weber: Medikament „Herztablette“, fällig am 23.12.2026 um 20:45: " \
                                        "nicht rechtzeitig bestätigt."
     assert render(why, "de", SCENE) == "Antwort „Nein“ auf „Sind Sie sicher, dass alles in Ordnung ist?“"
     assert render(say("em.needs_help", who=Who("nobody-known"), place=Where("Room_2"), why=why), "en", SCENE) == (
@@ -57,7 +59,7 @@ def test_a_reminder_names_the_resident_and_its_local_due_time_and_a_dialogue_ans
     assert render(Places(("Room_2", "Dining_room")), "de", SCENE) == "Room 2, Speisesaal"
     assert render(Places(()), "de", SCENE) == "nirgends"
     assert render(Sentences((say("robot.restarted"), say("robot.restart_tasks", n=2))), "de", SCENE) == (
-        "Der Roboter wurde neu gestartet. 2 Auftrag/Aufträge unterbrochen, nicht fortgesetzt.")
+        "Der Roboter wurde neu gestartet. Unterbrochene und nicht fortgesetzte Aufträge: 2.")
     assert render(Where(), "de", Scene()) == "Ort unbekannt"
 
 
@@ -72,7 +74,7 @@ def test_e_mail_and_pager_speak_the_homes_language() -> None:
     assert body.splitlines() == [
         "Ein Sensor hat einen Sturz gemeldet (Ort: Speisesaal); der Roboter fährt hin und sieht nach.", "",
         "Alarm Nr. 7",
-        "Bewohner: Bernd Weber", "Ort: Speisesaal", "Ausgelöst um 23.12.2026, 20:45", "Eskalationsstufe 2",
+        "Bewohner: Bernd Weber", "Ort: Speisesaal", "Ausgelöst am 23.12.2026 um 20:45", "Eskalationsstufe 2",
         "Bitte in der MobiKa-Stationsansicht quittieren.",
     ]
     assert message(alert, {"n": 0}, "en")[0].startswith("[CRITICAL] Fall – Bernd Weber: A sensor reported a fall")
@@ -86,3 +88,45 @@ def test_the_homes_language_and_zone_are_checked_where_they_are_defined() -> Non
         AlertsConfig(language="fr")
     with pytest.raises(ValidationError, match="unknown IANA time zone 'Mars/Base'"):
         AlertsConfig(timezone="Mars/Base")
+
+
+PLACE_FIELDS = ("place", "from", "to", "where", "location")
+# a German preposition needs the place's article and case ("im Aufenthaltsraum", "am Empfang"), which a bare name
+# has not: "bei Aufenthaltsraum" is what a foreigner writes. Phrases name a place after a colon instead.
+BARE_PREPOSITION = re.compile(r"\b(bei|beim|nahe|in|im|am|an|zu|zum|zur|nach|von|vom|aus|auf)\s+[„\"]?\{(\w+)\}")
+STATIC = Path(__file__).resolve().parent.parent / "static"
+
+
+def _german_tables() -> dict[str, str]:
+    """The German string tables of the pages (their source text; formstrings and gueststrings from ``de:`` on)."""
+    out = {str(p.relative_to(STATIC)): p.read_text() for p in STATIC.glob("*/i18n/de.js")}
+    for name in ("formstrings.js", "gueststrings.js"):
+        text = (STATIC / "js" / name).read_text()
+        out[f"js/{name}"] = text[text.index("\n  de: {"):]
+    return out
+
+
+def test_no_german_text_puts_a_preposition_before_a_bare_place_name() -> None:
+    bad = [(key, texts["de"]) for key, texts in PHRASES.items()
+           if any(f in PLACE_FIELDS or (key.startswith("place.") and f == "name")
+                  for _, f in BARE_PREPOSITION.findall(texts["de"]))]
+    for name, text in _german_tables().items():
+        bad += [(name, m.group(0)) for m in BARE_PREPOSITION.finditer(text) if m.group(2) in PLACE_FIELDS]
+    assert not bad, bad
+    near = render(say("em.sensor_report", event=say("event.sensor"), place=Where(x=3.3, y=3.0)), "de", SCENE)
+    assert near == "Ein Sensor hat einen Sturz gemeldet (nächster Ort: Speisesaal); der Roboter fährt hin und sieht nach."
+
+
+def test_german_sentences_read_as_german_staff_write_them() -> None:
+    cannot = say("em.robot_cannot", who=Who("bernd"), place=Where("Room_2"), reason=say("reason.estop"))
+    assert render(cannot, "de", SCENE) == "Bernd Weber (Ort: Room 2): Der Roboter kann nicht hinfahren (der Not-Halt " \
+                                          "ist aktiv)."
+    body = say("rem.body", who=Who("bernd"), what=say("reminder.medication"), title="Herztablette",
+               due=At(T, day=True), why=say("rem.cannot_bring", reason=say("reason.battery")))
+    assert render(body, "de", SCENE) == "Bernd Weber: Medikament „Herztablette“, fällig am 23.12.2026 um 20:45: der " \
+                                        "Roboter kann die Erinnerung gerade nicht überbringen (der Akku ist kritisch); " \
+                                        "er versucht es weiter."
+    assert render(say("note.raised", at=At(T, day=True)), "de", SCENE) == "Ausgelöst am 23.12.2026 um 20:45"
+    assert render(say("note.raised", at=At(T, day=True)), "en", SCENE) == "Raised on 2026-12-23 at 20:45"
+    for key, texts in PHRASES.items():
+        assert "/" not in texts["de"], (key, texts["de"])  # no "Auftrag/Aufträge"

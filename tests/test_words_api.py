@@ -48,11 +48,11 @@ def test_a_fall_mat_alert_speaks_german_and_english_by_name_place_and_local_time
     de, en = fall["texts"]["de"], fall["texts"]["en"]
     assert de["title"] == "Sturz" and en["title"] == "Fall"
     assert de["resident"] == en["resident"] == "Bernd Weber"
-    assert de["place"] == "Ort: nahe Speisesaal" and en["place"] == "place: near Dining room"
-    assert de["body"] == ("Ein Sensor hat einen Sturz gemeldet (Ort: nahe Speisesaal); der Roboter fährt hin und sieht "
-                          "nach. Der Roboter kann nicht hinfahren, der Not-Halt ist aktiv.")  # what was learnt since
-    assert en["body"].endswith("on its way to look. The robot cannot go, the e-stop is latched.")
-    assert de["raised"] == "23.12.2026, 14:45" and en["raised"] == "2026-12-23 14:45"  # the resident's zone
+    assert de["place"] == "nächster Ort: Speisesaal" and en["place"] == "place: near Dining room"
+    assert de["body"] == ("Ein Sensor hat einen Sturz gemeldet (nächster Ort: Speisesaal); der Roboter fährt hin und sieht "
+                          "nach. Der Roboter kann nicht hinfahren (der Not-Halt ist aktiv).")  # what was learnt since
+    assert en["body"].endswith("on its way to look. The robot cannot go (the e-stop is latched).")
+    assert de["raised"] == "23.12.2026 um 14:45" and en["raised"] == "2026-12-23 at 14:45"  # the resident's zone
     for words in (de, en):
         assert not any(w in " ".join(words.values()) for w in INTERNAL), words
 

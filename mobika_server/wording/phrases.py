@@ -15,10 +15,12 @@ PHRASES: dict[str, dict[str, str]] = {
     "kind.emergency": {"en": "Emergency", "de": "Notfall"},
     "kind.reminder_unconfirmed": {"en": "Reminder not confirmed", "de": "Erinnerung nicht bestätigt"},
     "kind.reminder_declined": {"en": "Reminder declined", "de": "Erinnerung abgelehnt"},
-    "kind.reminder_undeliverable": {"en": "Reminder cannot be brought", "de": "Erinnerung kann nicht gebracht werden"},
+    "kind.reminder_undeliverable": {
+        "en": "Reminder cannot be brought", "de": "Erinnerung kann nicht überbracht werden",
+    },
     "kind.resident_not_found": {"en": "Resident not found", "de": "Bewohner nicht gefunden"},
     "kind.robot_stuck": {"en": "Robot stuck", "de": "Roboter steckt fest"},
-    "kind.localization_lost": {"en": "Robot lost its position", "de": "Roboter kennt seine Position nicht"},
+    "kind.localization_lost": {"en": "Robot lost its position", "de": "Roboter weiß nicht, wo er ist"},
     "kind.battery_critical": {"en": "Battery critical", "de": "Akku kritisch"},
     "kind.device_fault": {"en": "Device fault", "de": "Gerätefehler"},
     "kind.robot_restarted": {"en": "Robot restarted", "de": "Roboter neu gestartet"},
@@ -26,7 +28,7 @@ PHRASES: dict[str, dict[str, str]] = {
     "title.sensor_silent": {"en": "Sensor silent", "de": "Sensor meldet sich nicht"},
     # places and people
     "place.at": {"en": "place: {name}", "de": "Ort: {name}"},
-    "place.near": {"en": "place: near {name}", "de": "Ort: nahe {name}"},
+    "place.near": {"en": "place: near {name}", "de": "nächster Ort: {name}"},
     "place.unknown": {"en": "place unknown", "de": "Ort unbekannt"},
     "someone": {"en": "Someone", "de": "Jemand"},
     "nowhere": {"en": "nowhere", "de": "nirgends"},
@@ -47,15 +49,15 @@ PHRASES: dict[str, dict[str, str]] = {
         "de": "{who} sagt, es sei keine Hilfe nötig ({place}); bitte nachsehen. {why}",
     },
     "em.robot_cannot": {
-        "en": "{who} ({place}): the robot cannot go, {reason}.",
-        "de": "{who} ({place}): der Roboter kann nicht hinfahren, {reason}.",
+        "en": "{who} ({place}): the robot cannot go ({reason}).",
+        "de": "{who} ({place}): Der Roboter kann nicht hinfahren ({reason}).",
     },
     "em.not_there": {
         "en": "{who} ({place}): the robot did not get there.",
-        "de": "{who} ({place}): der Roboter ist nicht hingekommen.",
+        "de": "{who} ({place}): Der Roboter ist nicht hingekommen.",
     },
     "em.task_ended": {
-        "en": "{who} ({place}): the robot had to stop.", "de": "{who} ({place}): der Roboter musste abbrechen.",
+        "en": "{who} ({place}): the robot had to stop.", "de": "{who} ({place}): Der Roboter musste abbrechen.",
     },
     "em.nobody_found": {
         "en": "Nobody found ({place}; searched: {searched}). Please check in person.",
@@ -66,7 +68,9 @@ PHRASES: dict[str, dict[str, str]] = {
         "en": "Says no help is needed; please check. {why}",
         "de": "Sagt, es sei keine Hilfe nötig; bitte nachsehen. {why}",
     },
-    "note.robot_cannot": {"en": "The robot cannot go, {reason}.", "de": "Der Roboter kann nicht hinfahren, {reason}."},
+    "note.robot_cannot": {
+        "en": "The robot cannot go ({reason}).", "de": "Der Roboter kann nicht hinfahren ({reason}).",
+    },
     "note.not_there": {"en": "The robot did not get there.", "de": "Der Roboter ist nicht hingekommen."},
     "note.task_ended": {"en": "The robot had to stop.", "de": "Der Roboter musste abbrechen."},
     "why.help_pressed": {"en": "Help was pressed on the tablet.", "de": "Auf dem Tablet wurde Hilfe gedrückt."},
@@ -85,37 +89,40 @@ PHRASES: dict[str, dict[str, str]] = {
     "answer.no": {"en": "No", "de": "Nein"},
     "reason.estop": {"en": "the e-stop is latched", "de": "der Not-Halt ist aktiv"},
     "reason.battery": {"en": "the battery is critical", "de": "der Akku ist kritisch"},
-    "reason.other": {"en": "it cannot drive now", "de": "er kann gerade nicht fahren"},
+    "reason.other": {"en": "it is not ready to drive", "de": "er ist gerade nicht fahrbereit"},
     # reminders
     "reminder.medication": {"en": "medication", "de": "Medikament"},
     "reminder.appointment": {"en": "appointment", "de": "Termin"},
     "reminder.drink": {"en": "drink", "de": "Trinken"},
     "reminder.custom": {"en": "reminder", "de": "Erinnerung"},
     "rem.body": {
-        "en": "{who}: {what} “{title}”, due {due}: {why}",
-        "de": "{who}: {what} „{title}“, fällig {due}: {why}",
+        "en": "{who}: {what} “{title}”, due on {due}: {why}",
+        "de": "{who}: {what} „{title}“, fällig am {due}: {why}",
     },
     "rem.declined": {"en": "declined.", "de": "abgelehnt."},
     "rem.tablet_offline": {
-        "en": "the tablet is offline, nobody saw it.", "de": "das Tablet ist nicht erreichbar, niemand hat es gesehen.",
+        "en": "the tablet is offline, nobody saw it.",
+        "de": "das Tablet ist nicht erreichbar, niemand hat die Erinnerung gesehen.",
     },
     "rem.not_confirmed": {"en": "not confirmed in time.", "de": "nicht rechtzeitig bestätigt."},
     "rem.shown_unconfirmed": {"en": "shown {n} times, not confirmed.", "de": "{n}-mal gezeigt, nicht bestätigt."},
     "rem.no_answer": {"en": "no answer at the robot.", "de": "keine Antwort am Roboter."},
     "rem.cannot_bring": {
-        "en": "the robot cannot bring it now, {reason}; it keeps trying.",
-        "de": "der Roboter kann es gerade nicht bringen, {reason}; er versucht es weiter.",
+        "en": "the robot cannot bring it now ({reason}); it keeps trying.",
+        "de": "der Roboter kann die Erinnerung gerade nicht überbringen ({reason}); er versucht es weiter.",
     },
     "rem.stuck": {
         "en": "the robot is stuck; it tries again at {at}.",
-        "de": "der Roboter steckt fest; er versucht es um {at} wieder.",
+        "de": "der Roboter steckt fest; er versucht es um {at} erneut.",
     },
     "rem.not_found": {
         "en": "not found where the robot looked.",
-        "de": "nicht dort gefunden, wo der Roboter gesucht hat.",
+        "de": "der Roboter hat dort, wo er gesucht hat, niemanden angetroffen.",
     },
-    "rem.failed": {"en": "the robot could not bring it.", "de": "der Roboter konnte es nicht bringen."},
-    "rem.missed": {"en": "missed: its time window has passed.", "de": "verpasst: das Zeitfenster ist vorbei."},
+    "rem.failed": {
+        "en": "the robot could not bring it.", "de": "der Roboter konnte die Erinnerung nicht überbringen.",
+    },
+    "rem.missed": {"en": "missed: its time window has passed.", "de": "verpasst, das Zeitfenster ist vorbei."},
     # the robot
     "robot.stuck": {
         "en": "The robot is stuck ({place}) and has given up; please free it.",
@@ -135,11 +142,11 @@ PHRASES: dict[str, dict[str, str]] = {
         "de": "Der Not-Halt ist aktiv: den Roboter prüfen, dann lösen.",
     },
     "robot.restart_tasks": {
-        "en": "{n} job(s) interrupted and not resumed.", "de": "{n} Auftrag/Aufträge unterbrochen, nicht fortgesetzt.",
+        "en": "Jobs interrupted and not resumed: {n}.", "de": "Unterbrochene und nicht fortgesetzte Aufträge: {n}.",
     },
     "robot.battery": {
         "en": "Battery at {percent} %, not charging: take the robot to its charger.",
-        "de": "Akku bei {percent} %, lädt nicht: den Roboter zur Ladestation bringen.",
+        "de": "Akku bei {percent} % und lädt nicht: bitte den Roboter zur Ladestation bringen.",
     },
     "robot.device": {
         "en": "A device of the robot reports a fault: {device}.",
@@ -159,7 +166,7 @@ PHRASES: dict[str, dict[str, str]] = {
     # notifications (e-mail, pager)
     "note.alert": {"en": "Alert {id}", "de": "Alarm Nr. {id}"},
     "note.resident": {"en": "Resident: {who}", "de": "Bewohner: {who}"},
-    "note.raised": {"en": "Raised at {at}", "de": "Ausgelöst um {at}"},
+    "note.raised": {"en": "Raised on {at}", "de": "Ausgelöst am {at}"},
     "note.step": {"en": "Escalation step {step}", "de": "Eskalationsstufe {step}"},
     "note.step_repeat": {
         "en": "Escalation step {step}, repeat {repeat}",

@@ -89,11 +89,12 @@ def display_name(name: str, labels: Mapping[str, Mapping[str, str]], lang: str) 
 
 
 def clock(t: float, zone: str, lang: str, day: bool = False) -> str:
-    """UNIX time ``t`` [s] on the wall clock of ``zone``: "08:05", or with the date ("23.12.2026, 08:05")."""
+    """UNIX time ``t`` [s] on the wall clock of ``zone``: "08:05", or with the date ("23.12.2026 um 08:05",
+    "2026-12-23 at 08:05"), which reads after "am" / "on"."""
     local = datetime.fromtimestamp(t, ZoneInfo(zone))
     if not day:
         return local.strftime("%H:%M")
-    return local.strftime("%d.%m.%Y, %H:%M" if lang == "de" else "%Y-%m-%d %H:%M")
+    return local.strftime("%d.%m.%Y um %H:%M" if lang == "de" else "%Y-%m-%d at %H:%M")
 
 
 def nearest(locations: Mapping[str, tuple[float, float]], x: float, y: float) -> str | None:
