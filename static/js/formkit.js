@@ -1,25 +1,30 @@
-// Shared pieces of the dashboard's forms: the page's words (formstrings.js), an element builder, and the API's
-// 422 shown next to the field it names ({"details": [{"field": "contacts.0.email", "message"}]}).
+// Shared pieces of the forms of the dashboard and the ward view: the page's words (formstrings.js), an element
+// builder, check-box lists, list rows, and the API's 422 shown next to the field it names
+// ({"details": [{"field": "contacts.0.email", "message"}]}).
 
 import { STRINGS } from './formstrings.js';
 
-const LANG = (new URLSearchParams(location.search).get('lang') || document.documentElement.lang || 'en').slice(0, 2);
-const TABLE = STRINGS[LANG] || STRINGS.en;
+/** The page's language: ?lang= in the address, else <html lang> (read when asked: a page may set it at start). */
+export function lang() {
+  const asked = new URLSearchParams(location.search).get('lang') || document.documentElement.lang || 'en';
+  return STRINGS[asked.slice(0, 2)] ? asked.slice(0, 2) : 'en';
+}
 
 /** The string ``key`` in the page's language with ``{name}`` placeholders filled from ``vars``. */
 export function t(key, vars = {}) {
-  const text = TABLE[key] ?? STRINGS.en[key] ?? key;
+  const text = STRINGS[lang()][key] ?? STRINGS.en[key] ?? key;
   return text.replace(/\{(\w+)\}/g, (m, name) => (name in vars ? String(vars[name]) : m));
 }
 
-export const lang = () => LANG;
-
 /** Every [data-i18n] element under ``root`` gets its text in the page's language ([data-i18n-placeholder]: its
- * placeholder). */
+ * placeholder, [data-i18n-label]: its aria-label). */
 export function translate(root = document) {
   for (const node of root.querySelectorAll('[data-i18n]')) node.textContent = t(node.dataset.i18n);
   for (const node of root.querySelectorAll('[data-i18n-placeholder]')) {
     node.placeholder = t(node.dataset.i18nPlaceholder);
+  }
+  for (const node of root.querySelectorAll('[data-i18n-label]')) {
+    node.setAttribute('aria-label', t(node.dataset.i18nLabel));
   }
 }
 
@@ -113,4 +118,56 @@ export function twoStep(button, action) {
       button.textContent = label;
     }, 5000));
   });
+}
+
+/** A named location as people read it: its label in the page's language, else its name with spaces. */
+export function placeName(name, location) {
+  const labels = (location && location.labels) || {};
+  return labels[lang()] || String(name).replaceAll('_', ' ');
+}
+
+/** ``box`` filled with one check box per name (``checked`` ticked; ``label(name)`` shown), or ``empty`` when none. */
+export function fillCheckList(box, names, checked, empty, label = (n) => n) {
+  box.replaceChildren(...(names.length ? names.map((n) => {
+    const input = el('input', { type: 'checkbox', value: n });
+    input.checked = checked.includes(n);
+    const row = el('label', { class: 'toggle' });
+    row.append(input, ` ${label(n)}`);
+    return row;
+  }) : [el('span', { class: 'muted' }, empty)]));
+}
+
+/** The values of the ticked check boxes in ``box``. */
+export function checkedValues(box) {
+  return [...box.querySelectorAll('input:checked')].map((b) => b.value);
+}
+
+/** A list row: the name, a muted line, then ``buttons`` ([label, aria-label, onClick, {cls, twoStep}]). */
+export function listRow(id, name, meta, buttons, cls = 'form-row') {
+  const li = el('li', { class: cls, data: { id } });
+  li.append(el('span', { class: 'row-name' }, name), el('span', { class: 'row-meta muted' }, meta));
+  for (const [label, aria, action, opts = {}] of buttons) {
+    const b = el('button', { type: 'button', class: opts.cls || 'small', 'aria-label': aria }, label);
+    if (opts.twoStep) twoStep(b, action);
+    else b.addEventListener('click', () => action(b));
+    li.append(b);
+  }
+  return li;
+}
+
+/** Submit ``form``: ``body()`` gives {body} or {local: [field, message]} (judged in the page); ``send(body)`` saves
+ * it, and its ApiError is shown next to the fields it names. Resolves to what ``send`` returned, or null. */
+export async function submitForm(form, body, send) {
+  clearErrors(form);
+  const { body: value, local } = body();
+  if (local) {
+    fieldError(form, ...local);
+    return null;
+  }
+  try {
+    return await send(value);
+  } catch (err) {
+    showApiError(form, err);
+    return null;
+  }
 }

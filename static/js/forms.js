@@ -5,6 +5,7 @@
 
 import { api } from './api.js';
 import { translate } from './formkit.js';
+import { mountGuestCard } from './guestcard.js';
 import { GuestForm } from './guestform.js';
 import { ReminderForm } from './reminderform.js';
 import { ResidentForm } from './residentform.js';
@@ -15,6 +16,7 @@ const CARDS = ['residents-card', 'reminders-card', 'guests-card'];
 
 class Forms {
   constructor() {
+    mountGuestCard($('guests-card'));
     translate();
     this.running = false;
     this.unfollow = null;

@@ -1,9 +1,12 @@
 // The Guest links card (operators): make a link for a resident (who, when — once within up to 24 h or recurring
 // visiting hours on the resident's wall clock —, call length, one or many calls, PIN, what the guest may do), show
-// it once with Copy and its QR code, list the resident's links with their uses, and revoke one.
+// it once with Copy and its QR code, list the resident's links with their uses, and revoke one. The same component
+// runs on the dashboard and on the ward view (guestcard.js gives both the markup).
 
 import { request } from './api.js';
-import { clearErrors, clearOnEdit, el, fieldError, numberOf, showApiError, t, twoStep } from './formkit.js';
+import {
+  checkedValues, clearErrors, clearOnEdit, el, fillCheckList, lang, listRow, numberOf, placeName, submitForm, t,
+} from './formkit.js';
 import { describe } from './reminderform.js';
 import { DAYS, PickError, buildSchedule } from './rrule.js';
 
@@ -12,7 +15,7 @@ const pad = (n) => String(n).padStart(2, '0');
 const localDate = (d = new Date()) => `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())}`;
 const localMinute = (d = new Date()) => `${localDate(d)}T${pad(d.getHours())}:${pad(d.getMinutes())}`;
 const minutesOf = (hhmm) => (/^\d\d:\d\d$/.test(hhmm) ? Number(hhmm.slice(0, 2)) * 60 + Number(hhmm.slice(3)) : NaN);
-const when = (iso) => (iso ? new Date(iso).toLocaleString([], {
+const when = (iso) => (iso ? new Date(iso).toLocaleString(lang() === 'de' ? 'de-DE' : 'en-GB', {
   weekday: 'short', day: 'numeric', month: 'short', hour: '2-digit', minute: '2-digit', hourCycle: 'h23' }) : '');
 
 export class GuestForm {
@@ -63,17 +66,11 @@ export class GuestForm {
 
   fillPlaces(checked) {
     const names = Object.keys(this.locations).sort((a, b) => a.localeCompare(b));
-    $('gf-places').replaceChildren(...(names.length ? names.map((n) => {
-      const box = el('input', { type: 'checkbox', value: n });
-      box.checked = checked.includes(n);
-      const label = el('label', { class: 'toggle' });
-      label.append(box, ` ${n}`);
-      return label;
-    }) : [el('span', { class: 'muted' }, t('residents.noPlaces'))]));
+    fillCheckList($('gf-places'), names, checked, t('residents.noPlaces'), (n) => placeName(n, this.locations[n]));
   }
 
   checkedPlaces() {
-    return [...$('gf-places').querySelectorAll('input:checked')].map((b) => b.value);
+    return checkedValues($('gf-places'));
   }
 
   open() {
@@ -116,7 +113,7 @@ export class GuestForm {
 
   pick() {
     return { date: $('gf-date').value, times: [$('gf-start').value], repeat: $('gf-repeat').value,
-      days: [...$('gf-days').querySelectorAll('input:checked')].map((b) => b.value) };
+      days: checkedValues($('gf-days')) };
   }
 
   summary() {
@@ -172,20 +169,11 @@ export class GuestForm {
   }
 
   async save() {
-    clearErrors(this.form);
-    const { body, local } = this.body();
-    if (local) {
-      fieldError(this.form, ...local);
-      return;
-    }
-    try {
-      const made = await request('POST', '/guests', body);
-      this.close();
-      this.showMade(made);
-      this.load();
-    } catch (err) {
-      showApiError(this.form, err);
-    }
+    const made = await submitForm(this.form, () => this.body(), (body) => request('POST', '/guests', body));
+    if (!made) return;
+    this.close();
+    this.showMade(made);
+    this.load();
   }
 
   showMade(made) {
@@ -228,25 +216,21 @@ export class GuestForm {
   }
 
   row(link) {
-    const li = el('li', { class: 'form-row guest-row', data: { id: link.id } });
     const state = link.revoked ? t('guests.revoked', { time: when(link.revoked) })
       : new Date(link.valid_until) <= new Date() ? t('guests.expired')
         : link.open_now ? t('guests.openUntil', { time: when(link.open_until) })
           : link.next_open ? t('guests.nextOpen', { time: when(link.next_open) }) : t('guests.expired');
     const meta = [state, t('guests.usesCount', { n: link.uses }), link.pin ? t('guests.withPin') : '',
       link.single_use ? t('guests.single') : ''].filter(Boolean).join(' · ');
-    li.append(el('span', { class: 'row-name' }, link.name), el('span', { class: 'row-meta muted' }, meta));
     const log = el('ol', { class: 'guest-uses', hidden: '' });
-    const uses = el('button', { type: 'button', class: 'small', 'aria-expanded': 'false',
-      'aria-label': `${t('guests.showUses')} ${link.name}` }, t('guests.showUses'));
-    uses.addEventListener('click', () => this.showUses(link, log, uses));
-    li.append(uses);
+    const show = (b) => this.showUses(link, log, b);
+    const buttons = [[t('guests.showUses'), `${t('guests.showUses')} ${link.name}`, show]];
     if (!link.revoked) {
-      const revoke = el('button', { type: 'button', class: 'small quiet',
-        'aria-label': `${t('guests.revoke')} ${link.name}` }, t('guests.revoke'));
-      twoStep(revoke, () => this.revoke(link));
-      li.append(revoke);
+      buttons.push([t('guests.revoke'), `${t('guests.revoke')} ${link.name}`, () => this.revoke(link),
+        { cls: 'small quiet', twoStep: true }]);
     }
+    const li = listRow(link.id, link.name, meta, buttons, 'form-row guest-row');
+    li.querySelector('button').setAttribute('aria-expanded', 'false');
     li.append(log);
     return li;
   }

@@ -2,7 +2,9 @@
 // (PUT /residents/{id}) a resident with everything the API takes; the API's 422 is shown next to the field.
 
 import { api, request } from './api.js';
-import { clearErrors, clearOnEdit, el, fieldError, numberOf, showApiError, t, twoStep } from './formkit.js';
+import {
+  checkedValues, clearErrors, clearOnEdit, el, fieldError, fillCheckList, listRow, numberOf, placeName, submitForm, t,
+} from './formkit.js';
 
 const $ = (id) => document.getElementById(id);
 const CONTACT = ['name', 'relation', 'phone', 'email'];
@@ -45,17 +47,10 @@ export class ResidentForm {
   }
 
   row(r) {
-    const li = el('li', { class: 'form-row', data: { id: r.id } });
-    li.append(el('span', { class: 'row-name' }, r.name), el('span', { class: 'row-meta muted' },
-      t('residents.roomOf', { room: r.room })));
-    const edit = el('button', { type: 'button', class: 'small', 'aria-label': `${t('form.edit')} ${r.name}` },
-      t('form.edit'));
-    edit.addEventListener('click', () => this.open(r));
-    const remove = el('button', { type: 'button', class: 'small quiet', 'aria-label': `${t('form.remove')} ${r.name}` },
-      t('form.remove'));
-    twoStep(remove, () => this.remove(r));
-    li.append(edit, remove);
-    return li;
+    return listRow(r.id, r.name, t('residents.roomOf', { room: r.room }), [
+      [t('form.edit'), `${t('form.edit')} ${r.name}`, () => this.open(r)],
+      [t('form.remove'), `${t('form.remove')} ${r.name}`, () => this.remove(r), { cls: 'small quiet', twoStep: true }],
+    ]);
   }
 
   setLocations(locations) {
@@ -69,20 +64,12 @@ export class ResidentForm {
     if (room && !names.includes(room)) options.push(new Option(room, room)); // a room deleted since: keep it visible
     $('rf-room').replaceChildren(...options);
     $('rf-room').value = room || '';
-    const boxes = names.map((n) => {
-      const box = el('input', { type: 'checkbox', value: n });
-      box.checked = places.includes(n);
-      const label = el('label', { class: 'toggle' });
-      label.append(box, ` ${n}`);
-      return label;
-    });
-    const none = el('span', { class: 'muted' }, t('residents.noPlaces'));
-    $('rf-places').replaceChildren(...(boxes.length ? boxes : [none]));
+    fillCheckList($('rf-places'), names, places, t('residents.noPlaces'), (n) => placeName(n, this.locations[n]));
     $('residents-state').textContent = names.length ? '' : t('residents.noPlaces');
   }
 
   checkedPlaces() {
-    return [...$('rf-places').querySelectorAll('input:checked')].map((b) => b.value);
+    return checkedValues($('rf-places'));
   }
 
   open(r) {
@@ -206,21 +193,14 @@ export class ResidentForm {
   }
 
   async save() {
-    clearErrors(this.form);
-    const { body, local } = this.body();
-    if (local) {
-      fieldError(this.form, ...local);
-      return;
-    }
-    try {
-      let saved = this.editing ? await api.putResident(this.editing, body) : await api.createResident(body);
-      saved = await this.savePhotos(saved, body);
-      this.close();
-      $('residents-state').textContent = t('residents.saved', { name: saved.name });
-      this.onSaved(saved);
-    } catch (err) {
-      showApiError(this.form, err);
-    }
+    const saved = await submitForm(this.form, () => this.body(), async (body) => {
+      const made = this.editing ? await api.putResident(this.editing, body) : await api.createResident(body);
+      return this.savePhotos(made, body);
+    });
+    if (!saved) return;
+    this.close();
+    $('residents-state').textContent = t('residents.saved', { name: saved.name });
+    this.onSaved(saved);
   }
 
   /** Upload the photos chosen in this form (the resident exists now), then store the contacts naming them. */

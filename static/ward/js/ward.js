@@ -1,10 +1,13 @@
 // The ward view for care staff: sign in (staff account or token), then what needs attention first (alerts and
 // emergencies, each with the resident, the room large, the place by name, the local time and one-click buttons),
 // today's reminders per resident, today's plan, the tablets and the robot; a beep per severity, a banner when sound is
-// blocked.
+// blocked; for nurses (operators) the Guest links card of the dashboard (make, show with its QR code, revoke).
 // Polls the API (fast: alerts, emergencies, status; slow: residents, places, reminders, tablets, the plan).
 
+import { setToken } from '/dashboard/js/api.js';
 import { Beeper } from '/dashboard/js/beeper.js';
+import { mountGuestCard } from '/dashboard/js/guestcard.js';
+import { GuestForm } from '/dashboard/js/guestform.js';
 import { askOnceAtNextClick, notifyIfHidden } from '/dashboard/js/notify.js';
 import { forgetToken, storeToken, storedToken, tokenFromFragment } from '/dashboard/js/session.js';
 import de from '../i18n/de.js';
@@ -93,12 +96,18 @@ class Ward {
       return;
     }
     storeToken(token);
+    setToken(token); // the Guest links card calls the API through the dashboard's api.js
     document.body.classList.remove('logged-out');
     $('login').hidden = true;
     $('logout').hidden = false;
     $('who').textContent = fill(t.signed_in_as, { name: this.whoami.name || this.whoami.role });
     $('who').dataset.role = this.whoami.role;
     this.canAct = this.whoami.role === 'operator';
+    $('guests-card').hidden = !this.canAct;
+    if (this.canAct && !this.guests) {
+      mountGuestCard($('guests-card'));
+      this.guests = new GuestForm();
+    }
     await Promise.all([this.slow(), this.fast()]);
     this.timers = [setInterval(() => this.fast(), FAST), setInterval(() => this.slow(), SLOW),
       setInterval(() => this.remindOpen(), REMIND_EVERY)];
@@ -135,7 +144,12 @@ class Ward {
     this.timers = [];
     this.token = null;
     this.whoami = null;
+    setToken(null);
     forgetToken();
+    $('guests-card').hidden = true;
+    if (this.guests) this.guests.close();
+    this.guestResidents = null;
+    this.guestPlaces = null;
     document.body.classList.add('logged-out');
     $('login').hidden = false;
     $('logout').hidden = true;
@@ -174,7 +188,23 @@ class Ward {
     const places = Array.isArray(locations) ? locations
       : Object.entries(locations.locations || {}).map(([name, pose]) => ({ name, ...pose }));
     Object.assign(this.data, { residents, locations: places, occurrences, tablets, plan });
+    this.updateGuests();
     this.render();
+  }
+
+  /** The Guest links card gets the residents (with their contacts) and the places when they changed. */
+  updateGuests() {
+    if (!this.guests) return;
+    const residents = JSON.stringify(this.data.residents);
+    if (residents !== this.guestResidents) {
+      this.guestResidents = residents;
+      this.guests.setResidents([...this.data.residents].sort((a, b) => a.name.localeCompare(b.name)));
+    }
+    const places = JSON.stringify(this.data.locations);
+    if (places !== this.guestPlaces) {
+      this.guestPlaces = places;
+      this.guests.setLocations(Object.fromEntries(this.data.locations.map((l) => [l.name, l])));
+    }
   }
 
   online(ok) {
