@@ -73,10 +73,11 @@ export class KioskCalls {
           { 'data-action': 'call_decline' }))));
   }
 
-  /** The caller's photo (a resident's contact's, fetched with the tablet's token) or their initial in a circle. */
-  avatar(remote) {
+  /** A caller's or contact's photo (a resident's contact's, fetched with the tablet's token) or their initial in a
+   * circle; ``size`` a class: the ringing screen's large circle, or 'call-avatar-list' in the Call list. */
+  avatar(remote, size = 'prompt-icon') {
     const initial = (remote.name || '?').trim().charAt(0).toLocaleUpperCase() || '?';
-    const box = el('div', { class: 'prompt-icon call-avatar', 'data-avatar': 'initial', 'aria-hidden': 'true' },
+    const box = el('div', { class: `${size} call-avatar`, 'data-avatar': 'initial', 'aria-hidden': 'true' },
       el('span', { class: 'call-initial' }, initial));
     if (remote.photo) this.loadPhoto(box, remote.photo);
     return box;

@@ -577,8 +577,10 @@ async function openCall() {
   } catch {
     // offline: the nurse only, whose call fails visibly if the link is down
   }
-  const choices = contacts.map((c) => button(c.name, 'btn-calm btn-place', () => state.calls.place(c, resident)
-    .catch(() => goHome()), { 'data-contact': c.link || 'staff' }));
+  // each with the contact's photo, or their initial in a circle (the nurse: the initial)
+  const choices = contacts.map((c) => button([state.calls.avatar(c, 'call-avatar-list'), el('span', {}, c.name)],
+    'btn-calm btn-place btn-contact', () => state.calls.place(c, resident).catch(() => goHome()),
+    { 'data-contact': c.link || 'staff' }));
   setFlow('call', el('section', { class: 'menu', 'aria-labelledby': 'menu-title', 'data-screen': 'call' },
     el('h1', { id: 'menu-title' }, t('call_whom')),
     el('div', { class: `choices choices-${Math.min(choices.length, 3)}` }, choices)));
