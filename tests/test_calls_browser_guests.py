@@ -107,6 +107,31 @@ def test_the_kiosk_rings_with_the_callers_photo_and_the_guest_sees_the_robot_and
         kiosk.wait_for_selector("#call-layer", state="hidden", timeout=WAIT)
 
 
+def test_the_kiosks_call_list_shows_each_contacts_photo_or_their_initial(server, browsers, tmp_path):
+    from test_kiosk import check
+
+    kiosk_browser, guest_browser = browsers
+    link = _link(server)
+    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser, timezone_id="UTC") as guest:
+        kiosk.tmp = tmp_path
+        guest.goto(link["url"])  # the guest's page is open: the resident can call her
+        guest.wait_for_selector("#start:not([hidden])")
+        kiosk.goto(_kiosk(server))
+        kiosk.wait_for_selector("[data-screen=home] [data-action=call]")
+        kiosk.click("[data-action=call]")
+        maria = f"[data-screen=call] [data-contact='{link['id']}']"
+        kiosk.wait_for_selector(f"{maria} [data-avatar=photo] img.call-photo", timeout=WAIT)
+        kiosk.wait_for_function(f"() => document.querySelector(\"{maria} img.call-photo\").naturalWidth === 96")
+        assert kiosk.text_content(maria).strip() == "Maria"
+        nurse = "[data-screen=call] [data-contact=staff]"
+        assert kiosk.get_attribute(f"{nurse} .call-avatar", "data-avatar") == "initial"
+        label = kiosk.text_content(f"{nurse} span:not(.call-initial)")  # "The nurse" or "Die Pflegekraft"
+        assert kiosk.text_content(f"{nurse} .call-initial") == label[0], label
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        kiosk.screenshot(path=str(SHOTS / "call-list-photos.png"))
+        check(kiosk, "call-list-photos")
+
+
 def test_outside_the_visiting_hours_the_page_says_when_the_next_visit_opens_and_call_waits(server, browsers):
     _, guest_browser = browsers
     now = datetime.now(UTC)
@@ -124,6 +149,7 @@ def test_outside_the_visiting_hours_the_page_says_when_the_next_visit_opens_and_
         guest.screenshot(path=str(SHOTS / "call-guest-hours.png"), full_page=True)
         r = httpx.post(f"{server}/api/v1/calls", json={}, headers={"Authorization": f"Bearer {closed['token']}"})
         assert r.status_code == 403 and r.json()["error"]["message"].startswith("outside the visiting hours")
+        assert r.json()["error"]["reason"]["code"] == "outside_hours"
         guest.goto("about:blank")
         guest.goto(open_now["url"])
         guest.wait_for_selector("#hours:not([hidden])")
@@ -162,9 +188,34 @@ def test_staff_looking_in_are_seen_on_the_kiosk_and_a_second_call_meanwhile_is_r
         assert httpx.post(f"{server}/api/v1/calls/{look_in['id']}/hangup", headers=OPERATOR).status_code == 200
         kiosk.wait_for_selector("#call-layer", state="hidden", timeout=WAIT)
         dashboard.wait_for_function("() => window.mobikaLookIn.state === 'ended'", timeout=WAIT)
-    assert said == "Not now: the robot is in another call now: please try again in a few minutes."
+    assert said == "Not now: the robot is in another call. Please try again in a few minutes."  # the page's words
     assert guest.status_code == 409
     assert guest.json()["error"]["message"] == "the robot is in another call now: please try again in a few minutes"
     assert staff.status_code == 409
     assert staff.json()["error"]["message"].startswith("the robot is in a call already (look_in with Staff (dashboard), "
                                                        "connected, call ")
+
+
+def test_a_german_guest_page_words_the_servers_refusals_in_german(server, browsers):
+    _, guest_browser = browsers
+    pin = _link(server, pin="4711")
+    with open_page(guest_browser, timezone_id="Europe/Berlin", locale="de-DE") as guest:
+        guest.goto(pin["url"])
+        guest.wait_for_selector("#start:not([hidden])")
+        guest.fill("#pin", "1234")
+        guest.click("#call")
+        guest.wait_for_function("() => document.getElementById('status').textContent.length > 0")
+        assert guest.text_content("#status") == "Die PIN ist falsch. Bitte versuchen Sie es noch einmal."
+        guest.fill("#pin", "")
+        guest.click("#call")
+        guest.wait_for_function("() => document.getElementById('status').textContent.startsWith('Bitte geben')")
+        assert guest.text_content("#status") == "Bitte geben Sie die PIN ein."
+        SHOTS.mkdir(parents=True, exist_ok=True)
+        guest.screenshot(path=str(SHOTS / "call-guest-de-refused.png"), full_page=True)
+        assert httpx.delete(f"{server}/api/v1/guests/{pin['id']}", headers=OPERATOR).status_code == 200
+        guest.goto("about:blank")
+        guest.goto(pin["url"])
+        guest.wait_for_function("() => document.getElementById('status').textContent.length > 0")
+        said = guest.text_content("#status")
+        assert said == "Dieser Link funktioniert nicht: Er ist unbekannt oder wurde zurückgezogen.", said
+        assert guest.is_hidden("#start")

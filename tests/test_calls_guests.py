@@ -162,3 +162,47 @@ def test_the_guests_map_and_the_robots_place_on_it_only_during_the_guests_connec
     assert out["where_idle"] == 409
     assert out["where"] == ("home", True)
     assert out["as_operator"] == 403
+
+
+def test_every_refusal_a_guest_sees_carries_a_stable_reason_code_and_its_parameters(tmp_path):
+    cfg = load_config(write_sim_config(tmp_path, extra=CALLS))
+    base = {"resident_id": "anna", "name": "Maria", "valid_for": 3600.0, "single_use": False,
+            "permissions": {"drive": False, "locations": ["home"]}}
+
+    async def scenario(h: Harness) -> dict:
+        assert (await h.put("/api/v1/locations/home", {"x": 1.0, "y": 5.3, "theta": 0.0})).status_code == 200
+        assert (await h.post("/api/v1/residents", {"id": "anna", "name": "Anna", "room": "home"})).status_code == 201
+        hours = (await h.post("/api/v1/guests", {**base, "valid_for": 7 * 86400.0, "hours": DAILY})).json()
+        pin = (await h.post("/api/v1/guests", {**base, "pin": "4711"})).json()
+        once = (await h.post("/api/v1/guests", {**base, "single_use": True})).json()
+        gone = (await h.post("/api/v1/guests", base)).json()
+        other = (await h.post("/api/v1/guests", base)).json()
+        call = h.client.post
+        out = {
+            "outside_hours": (await call("/api/v1/calls", json={}, headers=_bearer(hours["token"]))),
+            "pin_needed": (await call("/api/v1/calls", json={}, headers=_bearer(pin["token"]))),
+            "wrong_pin": (await call("/api/v1/calls", json={"pin": "1234"}, headers=_bearer(pin["token"]))),
+            "ringing": (await call("/api/v1/calls", json={}, headers=_bearer(once["token"]))),
+            "busy": (await call("/api/v1/calls", json={}, headers=_bearer(other["token"]))),
+            "not_in_call": (await call("/api/v1/guest/go", json={"location": "home"},
+                                       headers=_bearer(other["token"]))),
+        }
+        ringing = out["ringing"].json()["id"]
+        hang = await call(f"/api/v1/calls/{ringing}/hangup", json={}, headers=_bearer(once["token"]))
+        assert hang.status_code == 200, hang.text
+        out["used"] = await call("/api/v1/calls", json={}, headers=_bearer(once["token"]))
+        assert (await h.client.delete(f"/api/v1/guests/{gone['id']}", headers=auth("operator"))).status_code == 200
+        out["revoked"] = await h.client.get("/api/v1/guest", headers=_bearer(gone["token"]))
+        return {k: (r.status_code, r.json().get("error", {}).get("reason")) for k, r in out.items()}
+
+    out = run_app(cfg, scenario, epoch=_t("2026-12-24T13:59:00"))
+    assert out.pop("ringing")[0] == 201
+    assert out["outside_hours"] == (403, {"code": "outside_hours", "params": {"next": "2026-12-24T14:00:00Z"}})
+    assert out["pin_needed"] == (403, {"code": "pin_needed", "params": {}})
+    assert out["wrong_pin"] == (403, {"code": "wrong_pin", "params": {}})
+    assert out["busy"] == (409, {"code": "busy", "params": {}})
+    assert out["not_in_call"] == (409, {"code": "not_in_call", "params": {}})
+    assert out["used"] == (403, {"code": "used", "params": {}})
+    # a revoked link's token is gone: the auth layer answers 401 before the link is looked at (no reason code); the
+    # guest's page words every 401 as "unknown or withdrawn"
+    assert out["revoked"] == (401, None)

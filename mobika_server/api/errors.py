@@ -51,7 +51,9 @@ async def _http(_: Request, exc: HTTPException) -> JSONResponse:
         exc.status_code, "error"
     )
     detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
-    return JSONResponse(status_code=exc.status_code, content=error_body(code, detail), headers=exc.headers)
+    reason = getattr(exc, "reason", None)  # {"code", "params"}: a stable reason a page words in its language
+    extra = {"reason": reason} if reason else {}
+    return JSONResponse(status_code=exc.status_code, content=error_body(code, detail, **extra), headers=exc.headers)
 
 
 async def _axis(_: Request, exc: AxisError) -> JSONResponse:

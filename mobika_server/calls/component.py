@@ -18,7 +18,7 @@ from ..config_base import Section
 from ..errors import Conflict, InvalidRequest
 from ..care.reminders.store import iso
 from . import store
-from .guests import GuestDenied, check_pin, check_usable, new_link, public_view, visit_window
+from .guests import GuestConflict, GuestDenied, check_pin, check_usable, new_link, public_view, visit_window
 from .hours import check_hours, local_time
 from .lease import ControlLease
 from .machine import FINAL, LIVE, Call, CallState, CallStateError, Timeouts
@@ -185,9 +185,10 @@ class CallsComponent(Component):
             if not await asyncio.to_thread(check_pin, link, body.pin):  # PBKDF2: off the event loop
                 await self._log_use(link, "wrong_pin", {})
                 await self.core.store.call(store.save_link, link)
-                raise GuestDenied(403, "wrong PIN" if body.pin else "this link needs its PIN")
+                raise GuestDenied(403, "wrong PIN" if body.pin else "this link needs its PIN",
+                                  "wrong_pin" if body.pin else "pin_needed")
             if self._guest_blocked():
-                raise Conflict("the robot is needed for an emergency now: please try again later")
+                raise GuestConflict("the robot is needed for an emergency now: please try again later", "emergency")
             link["uses"] += 1
             await self.core.store.call(store.save_link, link)
             call = self._new("guest", "robot", self._guest_remote(link), t, f"guest:{link['id']}",
@@ -222,7 +223,7 @@ class CallsComponent(Component):
         if self.calls and kind != "emergency":
             busy = next(iter(self.calls.values()))
             if by.startswith("guest:"):  # a guest is not told who else calls
-                raise Conflict("the robot is in another call now: please try again in a few minutes")
+                raise GuestConflict("the robot is in another call now: please try again in a few minutes", "busy")
             raise Conflict(f"the robot is in a call already ({busy.kind} with {busy.remote.get('name', '?')}, "
                            f"{busy.state.value}, call {busy.id}): one call at a time; hang that one up first")
         max_length = min(kw.pop("max_length", self.cfg.max_length), self.cfg.max_length)
@@ -290,8 +291,9 @@ class CallsComponent(Component):
                 check_usable(self.links[call.remote["link"]], self.core.epoch_now(), uses=False)
             await self._signal(call, party, session, kind, msg)
         except (InvalidRequest, CallStateError, GuestDenied, Conflict) as err:
+            reason = {"reason": err.reason} if isinstance(err, (GuestDenied, GuestConflict)) else {}
             await send(session, {"type": "call", "event": "error", "call": msg.get("call"), "kind": kind,
-                                 "message": str(err)})
+                                 "message": str(err), **reason})
 
     async def _signal(self, call: Call, party: str, session: Any, kind: Any, msg: dict[str, Any]) -> None:
         if kind == "join":
@@ -354,18 +356,18 @@ class CallsComponent(Component):
         if call.state not in (CallState.CONNECTED, CallState.RECONNECTING):
             raise CallStateError(f"call {call.id} is {call.state.value}: drive once it is connected")
         if not call.permissions.get("drive"):
-            raise GuestDenied(403, "this call may not drive the robot")
+            raise GuestDenied(403, "this call may not drive the robot", "no_drive")
         active = self.core.active_task()
         if holder == "guest" and active is not None and active.params.get("call_id") != call.id:
             self.stats["drive_refused"] += 1
-            raise Conflict(f"the robot is busy ({active.type}): it cannot be driven now")
+            raise GuestConflict(f"the robot is busy ({active.type}): it cannot be driven now", "robot_busy")
         if holder == "guest" and self.core.teleop_active() and self.lease.lease is None:
             self.stats["drive_refused"] += 1
-            raise Conflict("staff are driving the robot from the dashboard")
+            raise GuestConflict("staff are driving the robot from the dashboard", "staff_driving")
         granted, taken = self.lease.acquire(call.id, holder, self.core.now())
         if not granted:
             self.stats["drive_refused"] += 1
-            raise Conflict("staff are driving the robot")
+            raise GuestConflict("staff are driving the robot", "staff_driving")
         if taken is not None:
             self.core.spawn(f"calls.lease_lost.{taken.call_id}", lambda: self._lease_lost(taken.call_id), restart=False)
         if holder == "guest":
@@ -386,10 +388,11 @@ class CallsComponent(Component):
     async def go(self, link: dict[str, Any], location: str) -> dict[str, Any]:
         call = self._guest_call(link)
         if location not in link["permissions"]["locations"]:
-            raise GuestDenied(403, f"this link may not send the robot to {location!r}")
+            raise GuestDenied(403, f"this link may not send the robot to {location!r}", "place_not_allowed",
+                              location=location)
         active = self.core.active_task()
         if active is not None and active.params.get("call_id") != call.id:
-            raise Conflict(f"the robot is busy ({active.type}): it cannot go now")
+            raise GuestConflict(f"the robot is busy ({active.type}): it cannot go now", "robot_busy")
         task = await self.core.navigate_to(location, GUEST_TASK_PRIORITY)
         task.params["call_id"] = call.id
         self.guest_tasks = {**dict(list(self.guest_tasks.items())[-99:]), call.id: task.id}
@@ -399,7 +402,7 @@ class CallsComponent(Component):
     async def axis(self, link: dict[str, Any], preset: str) -> dict[str, Any]:
         call = self._guest_call(link)
         if not link["permissions"]["tablet_height"]:
-            raise GuestDenied(403, "this link may not move the tablet")
+            raise GuestDenied(403, "this link may not move the tablet", "no_tablet")
         target = await self.core.move_axis(preset)
         await self._log_use(link, "axis", {"call": call.id, "preset": preset})
         return {"target": target, "preset": preset}
@@ -416,7 +419,7 @@ class CallsComponent(Component):
     def _guest_call(self, link: dict[str, Any]) -> Call:
         call = next((c for c in self.calls.values() if c.remote.get("link") == link["id"]), None)
         if call is None or call.state not in (CallState.CONNECTED, CallState.RECONNECTING):
-            raise Conflict("only during a connected call")
+            raise GuestConflict("only during a connected call", "not_in_call")
         return call
 
     # ---- emergencies preempt guests and call staff in ----------------------------------------------
@@ -442,7 +445,7 @@ class CallsComponent(Component):
         reason = "the robot is needed for an emergency; the care staff will call you back"
         for call in [c for c in self.calls.values() if c.remote["type"] == "guest"]:
             await send_all(self.lines.sessions(call.id), {"type": "call", "event": "bye", "call": call.id,
-                                                          "from": "robot", "reason": reason})
+                                                          "from": "robot", "reason": reason, "code": "emergency"})
             self.stats["preempted"] += 1
             await self._changed(call, call.hang_up(t, "emergency", reason))
         if "emergency" not in self.cfg.auto_accept or any(c.kind == "emergency" for c in self.calls.values()):
@@ -533,7 +536,7 @@ class CallsComponent(Component):
         """The link a guest token belongs to, usable now (GuestDenied 401/403 otherwise)."""
         link = next((lk for lk in self.links.values() if lk["device_id"] == device), None)
         if link is None:
-            raise GuestDenied(401, "unknown guest link")
+            raise GuestDenied(401, "unknown guest link", "unknown")
         check_usable(link, self.core.epoch_now(), uses=False)
         return link
 

@@ -7,7 +7,8 @@ import hmac
 import secrets
 from typing import Any
 
-from ..errors import MobikaError
+from ..care.reminders.store import iso
+from ..errors import Conflict, MobikaError
 from .hours import window
 
 PIN_TRIES = 5
@@ -15,11 +16,22 @@ PIN_TRIES = 5
 
 class GuestDenied(MobikaError):
     """A guest link that cannot be used now: ``status`` 401 (revoked, unknown) or 403 (outside its window,
-    used up, wrong PIN, not permitted)."""
+    used up, wrong PIN, not permitted). ``message`` is the engineers' line; ``code`` and ``params`` are the stable
+    reason the guest's page words in its own language (the API's ``error.reason``)."""
 
-    def __init__(self, status: int, message: str) -> None:
+    def __init__(self, status: int, message: str, code: str = "not_allowed", **params: Any) -> None:
         super().__init__(message)
         self.status = status
+        self.reason = {"code": code, "params": params}
+
+
+class GuestConflict(Conflict):
+    """A guest's request the robot cannot carry out now (409), with a stable reason ``code`` and ``params``."""
+
+    def __init__(self, message: str, code: str, **params: Any) -> None:
+        super().__init__(message)
+        self.status = 409
+        self.reason = {"code": code, "params": params}
 
 
 def hash_pin(pin: str, salt: str) -> str:
@@ -65,20 +77,22 @@ def check_usable(link: dict[str, Any], t: float, uses: bool = True, when: Any = 
     refused, the window and visiting hours are kept; its call, once started, goes on; a guest's page may load
     before its window to say when it opens). ``when`` formats an instant."""
     if link.get("revoked_t") is not None:
-        raise GuestDenied(401, "this guest link was revoked")
+        raise GuestDenied(401, "this guest link was revoked", "revoked")
     if uses and t < link["valid_from"]:
-        raise GuestDenied(403, f"this guest link is not valid yet: it opens at {(when or str)(link['valid_from'])}")
+        raise GuestDenied(403, f"this guest link is not valid yet: it opens at {(when or str)(link['valid_from'])}",
+                          "not_yet", opens=iso(link["valid_from"]))
     if t >= link["valid_until"]:
-        raise GuestDenied(403, "this guest link has expired")
+        raise GuestDenied(403, "this guest link has expired", "expired")
     if uses and link["single_use"] and link["uses"] >= 1:
-        raise GuestDenied(403, "this guest link was for one call and has been used")
+        raise GuestDenied(403, "this guest link was for one call and has been used", "used")
     if link["pin_failures"] >= PIN_TRIES:
-        raise GuestDenied(403, f"the PIN was wrong {PIN_TRIES} times: ask the care home for a new link")
+        raise GuestDenied(403, f"the PIN was wrong {PIN_TRIES} times: ask the care home for a new link", "pin_locked",
+                          tries=PIN_TRIES)
     if uses and link.get("hours") is not None:
         end, nxt = visit_window(link, t)
         if end is None:
             at = f": the next visit opens at {(when or str)(nxt)}" if nxt is not None else ": no visit is left"
-            raise GuestDenied(403, f"outside the visiting hours{at}")
+            raise GuestDenied(403, f"outside the visiting hours{at}", "outside_hours", next=iso(nxt))
 
 
 def check_pin(link: dict[str, Any], pin: str | None) -> bool:

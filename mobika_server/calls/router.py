@@ -9,7 +9,7 @@ from fastapi import APIRouter, HTTPException, Request, Response
 
 from ..api.deps import Operator, RobotDep, bearer_token, component, require
 from ..auth import Role
-from .guests import GuestDenied
+from .guests import GuestConflict, GuestDenied
 from .model import CallBody, EndBody, GuestAxisBody, GuestGoBody, GuestLinkBody
 
 router = APIRouter(tags=["calls"])
@@ -24,18 +24,27 @@ def _device(request: Request) -> str | None:
     return request.app.state.robot.tokens.device_of(bearer_token(request))
 
 
+class ReasonedHTTPException(HTTPException):
+    """An HTTP error with the stable reason a guest's page words in its language: ``{"code", "params"}``, sent as
+    the error's ``reason`` beside the engineers' ``message``."""
+
+    def __init__(self, status: int, message: str, reason: dict[str, Any]) -> None:
+        super().__init__(status, message)
+        self.reason = reason
+
+
 async def _denied(coro: Awaitable[T]) -> T:
     try:
         return await coro
-    except GuestDenied as err:
-        raise HTTPException(err.status, str(err)) from err
+    except (GuestDenied, GuestConflict) as err:
+        raise ReasonedHTTPException(err.status, str(err), err.reason) from err
 
 
 def _now(fn: Any, *args: Any) -> Any:
     try:
         return fn(*args)
-    except GuestDenied as err:
-        raise HTTPException(err.status, str(err)) from err
+    except (GuestDenied, GuestConflict) as err:
+        raise ReasonedHTTPException(err.status, str(err), err.reason) from err
 
 
 @router.post("/calls", status_code=201, summary="Place a call: staff to the robot, the resident to staff or a "

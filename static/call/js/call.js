@@ -3,6 +3,7 @@
 // fallback) and the link's allowed places; the connection's quality from getStats.
 
 import { GuestMap } from './guestmap.js';
+import { endText, reasonText } from './reasons.js';
 import { CallPeer, quality } from './rtc.js';
 import de from '../i18n/de.js';
 import en from '../i18n/en.js';
@@ -10,6 +11,7 @@ import en from '../i18n/en.js';
 const $ = (id) => document.getElementById(id);
 const strings = (navigator.language || 'en').toLowerCase().startsWith('de') ? de : en;
 const t = (key, vars = {}) => (strings[key] || key).replace(/\{(\w+)\}/g, (_, k) => vars[k] ?? '');
+t.has = (key) => key in strings;
 const DRIVE = { forward: [0.25, 0], back: [-0.15, 0], left: [0, 0.6], right: [0, -0.6] };
 const RESEND = 100; // [ms] while a drive button is held (the robot stops 0.5 s after the last command)
 const FINAL = new Set(['declined', 'missed', 'ended', 'failed']);
@@ -36,12 +38,27 @@ async function request(method, path, body) {
   }
   const res = await fetch(`/api/v1${path}`, init);
   const data = await res.json().catch(() => ({}));
-  if (!res.ok) throw Object.assign(new Error((data.error || {}).message || res.status), { status: res.status });
+  if (!res.ok) {
+    const error = data.error || {};
+    throw Object.assign(new Error(error.message || res.status), { status: res.status, reason: error.reason });
+  }
   return data;
 }
 
 function say(key, vars) {
   $('status').textContent = t(key, vars);
+}
+
+/** A moment (ISO) as the page shows it: weekday, date and 24 h time in the link's zone (else the browser's). */
+function localTime(iso, zone = state.link && state.link.hours ? state.link.hours.timezone : undefined) {
+  return new Date(iso).toLocaleString(strings === de ? 'de-DE' : 'en-GB', {
+    weekday: 'long', day: 'numeric', month: 'long', hour: '2-digit', minute: '2-digit', hourCycle: 'h23',
+    timeZone: zone });
+}
+
+/** Why the server refused, in the page's language (never its English message). */
+function refused(err) {
+  $('status').textContent = reasonText(err, t, localTime);
 }
 
 async function boot() {
@@ -52,14 +69,14 @@ async function boot() {
     $(id).textContent = t(key);
   }
   for (const b of document.querySelectorAll('[data-drive]')) b.textContent = t(b.dataset.drive);
-  if (!token) return say('link_bad', { message: 'no token' });
+  if (!token) return say('reason_unknown');
   try {
     state.link = await request('GET', '/guest');
   } catch (err) {
-    return say('link_bad', { message: err.message });
+    return refused(err);
   }
   $('who').textContent = `${t('guest', { name: state.link.name })} ${t('valid_until', {
-    time: new Date(state.link.valid_until).toLocaleString() })}`;
+    time: localTime(state.link.valid_until) })}`;
   $('pin').hidden = $('pin-label').hidden = !state.link.pin;
   $('start').hidden = false;
   showHours();
@@ -83,8 +100,7 @@ function showHours() {
     return;
   }
   const zone = link.hours ? link.hours.timezone : undefined;
-  const at = (iso) => new Date(iso).toLocaleString(strings === de ? 'de-DE' : 'en-GB', {
-    weekday: 'long', day: 'numeric', month: 'long', hour: '2-digit', minute: '2-digit', timeZone: zone });
+  const at = (iso) => localTime(iso, zone);
   const local = Intl.DateTimeFormat().resolvedOptions().timeZone;
   const where = zone && zone !== local ? ` (${zone})` : '';
   let text = t('hours_none');
@@ -105,7 +121,7 @@ async function reloadLink() {
     state.link = await request('GET', '/guest');
     showHours();
   } catch (err) {
-    say('link_bad', { message: err.message });
+    refused(err);
   }
 }
 
@@ -142,7 +158,7 @@ async function placeCall() {
     $('start').hidden = true;
     say('waiting');
   } catch (err) {
-    say(err.status === 409 ? 'busy' : 'link_bad', { message: err.message }); // 409: the robot is busy, not the link
+    if (!(err instanceof DOMException)) refused(err); // a DOMException: the camera was refused, media() said so
   }
 }
 
@@ -163,7 +179,7 @@ async function answer(yes) {
   $('incoming').hidden = true;
   if (yes) await media();
   await request('POST', `/calls/${state.call.id}/${yes ? 'accept' : 'decline'}`)
-    .catch((err) => say('link_bad', { message: err.message }));
+    .catch(refused);
 }
 
 function onMessage(msg) {
@@ -174,7 +190,8 @@ function onMessage(msg) {
   if (msg.event === 'joined') state.joined = msg;
   else if (msg.event === 'peer_joined' && state.joined) connect(state.joined);
   else if (['offer', 'answer', 'ice'].includes(msg.event) && state.peer) state.peer.receive(msg);
-  else if (msg.event === 'bye' && msg.reason) say('link_bad', { message: msg.reason });
+  else if (msg.event === 'bye' && msg.code && t.has(`reason_ended_${msg.code}`)) say(`reason_ended_${msg.code}`);
+  else if (msg.event === 'error' && msg.reason) refused({ reason: msg.reason, status: 409 });
   else if (msg.event === 'error') console.warn('call', msg.message);
 }
 
@@ -210,7 +227,7 @@ function connect(joined) {
 }
 
 function go(name) {
-  request('POST', '/guest/go', { location: name }).catch((e) => say('link_bad', { message: e.message }));
+  request('POST', '/guest/go', { location: name }).catch(refused);
 }
 
 /** The allowed places as buttons on the map (where they are), or in a row when there is no map. */
@@ -283,9 +300,7 @@ function end(call) {
   state.peer = null;
   state.channel = null;
   $('live').hidden = true;
-  const last = call.transitions[call.transitions.length - 1] || {};
-  say(call.state);
-  if (last.reason && call.state === 'ended') $('status').textContent += ` ${last.reason}`;
+  $('status').textContent = endText(call, t) || t(call.state);
   $('start').hidden = false;
 }
 
