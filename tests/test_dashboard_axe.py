@@ -77,7 +77,9 @@ def test_the_dashboard_with_history_has_no_serious_axe_finding_and_a_hidden_tab_
                                        "place": {"location": "Lounge"}}, SENSOR)
         page.wait_for_function("() => window.__notes.length > 0")
         note = page.evaluate("window.__notes[0]")
-        assert note["title"] == "Fall" and "reported by bed_sensor_9" in note["body"], note
+        # the words staff read (the alert's texts), not the engineers' line with the sensor's id
+        assert note == {"title": "Fall", "body": "A sensor reported a fall (place: Lounge); the robot is on its way to "
+                                                 "look."}, note
     with open_page(browser, timezone_id="UTC") as page:  # a new visit in the same browser profile is not asked again
         page.add_init_script(NOTIFICATIONS)
         page.add_init_script("localStorage.setItem('mobika.notify.asked', '1')")
