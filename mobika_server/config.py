@@ -93,6 +93,10 @@ class ServerConfig(Section):
         2, ge=1, le=100000, description="requests below operator (and not the e-stop) that enter the app per turn "
         "of the event loop; the rest wait their turn, so a burst of them cannot hold up an e-stop"
     )
+    read_lane_per_turn: int = Field(
+        4, ge=1, le=100000, description="[connections] kept-alive connections below operator whose new request is "
+        "read and parsed per turn of the event loop; the rest wait, paused (never an e-stop's request line)"
+    )
     accept_batch: int = Field(
         16, ge=1, le=4096, description="most connections accepted in one event-loop step (a flood of new "
         "connections then delays the control loop by at most this many connection set-ups)"

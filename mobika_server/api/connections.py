@@ -1,4 +1,4 @@
-"""Connection limits below HTTP: caps per client and in all, read deadlines, shares by role, operators always served."""
+"""Connection limits below HTTP: caps per client and in all, read deadlines, shares by role, the read lane."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from typing import Any, Protocol
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from ..auth import Role
+from .guard import FAST_PATHS
+from .lane import ReadLane
 
 REQUEST_TIMEOUT = b"HTTP/1.1 408 Request Timeout\r\ncontent-length: 0\r\nconnection: close\r\n\r\n"
 _SHARE_FULL_BODY = (b'{"error": {"code": "role_share_full", "message": "every connection of this role is answering a '
@@ -22,6 +24,8 @@ SHARE_FULL = (b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/js
 RANKS = (None, Role.GUEST, Role.SENSOR, Role.APP, Role.DETECTOR, Role.TABLET, Role.OPERATOR)
 RANK = {role: i for i, role in enumerate(RANKS)}
 OPERATOR = RANK[Role.OPERATOR]
+# request lines that never wait in the read lane (origin form, as every client sends them): the e-stop's
+ESTOP_LINES = tuple(b"POST " + path.encode() for path in sorted(FAST_PATHS))
 
 
 class Connection(Protocol):
@@ -57,6 +61,10 @@ class ConnectionTable:
 
     def __len__(self) -> int:
         return len(self._addr)
+
+    def rank(self, conn: Connection) -> int | None:
+        """The rank of the highest role ``conn`` has shown (0: none yet); None if it holds no slot."""
+        return self._rank.get(conn)
 
     def admit(self, conn: Connection, addr: str) -> list[Connection] | None:
         """Register ``conn``; returns the connections to evict for it, or None if it must be refused."""
@@ -145,15 +153,46 @@ def role_shares(max_total: int, shares: Mapping[str, float]) -> dict[Role, int]:
     return {Role(name): max(1, int(max_total * share)) for name, share in shares.items()}
 
 
+def may_be_estop(data: bytes) -> bool:
+    """Whether ``data``, the first bytes of a request, are (or may still become) an e-stop's request line."""
+    head = data[:40].lstrip(b"\r\n")
+    for line in ESTOP_LINES:
+        if len(head) <= len(line):
+            if line.startswith(head):
+                return True
+        elif head.startswith(line) and head[len(line):len(line) + 1] in (b" ", b"?"):
+            return True
+    return False
+
+
+def deferrable(rank: int | None, served: int, in_message: bool, data: bytes) -> bool:
+    """Whether bytes a connection sent may wait in the read lane: only the start of a request, on a kept-alive
+    connection (``served`` requests before) that has not shown an operator's token, and never what may be an
+    e-stop. A new connection's first request is read at once (asyncio accepts ``accept_batch`` a turn), so an
+    operator whose connection was closed is never queued behind a burst; nor is a body already under way, whose
+    deadline and limit the guard keeps."""
+    if served == 0 or in_message or rank is None or rank == OPERATOR:
+        return False
+    return not may_be_estop(data)
+
+
 def guarded_protocol(
-    table: ConnectionTable, header_timeout: float, body_timeout: float, role_of: Callable[[str], Role | None]
+    table: ConnectionTable, header_timeout: float, body_timeout: float, role_of: Callable[[str], Role | None],
+    read_lane: ReadLane | None = None,
 ) -> type[HttpToolsProtocol]:
-    """uvicorn's httptools protocol with the table's admission and read deadlines (header and body)."""
+    """uvicorn's httptools protocol with the table's admission, read deadlines (header and body) and, given a
+    ``read_lane``, the parsing of kept-alive connections below operator deferred to its per-turn budget."""
 
     class GuardedHttpProtocol(HttpToolsProtocol):
         _deadline: asyncio.TimerHandle | None = None
+        _deadline_changes = 0  # counts arming and disarming: whether parsing moved a deadline
         _upgraded = False
         _refused = False  # answered 503 and closing: the rest of what the client sent is ignored
+        _pending: bytes | None = None  # bytes waiting in the read lane
+        _lane_paused = False  # reading paused while they wait (the kernel holds what follows)
+        _armed_on_arrival = False  # the header deadline runs from when the waiting bytes came
+        _in_message = False
+        _served = 0  # requests whose headers were read on this connection
 
         def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
             super().connection_made(transport)
@@ -168,6 +207,9 @@ def guarded_protocol(
         def connection_lost(self, exc: Exception | None) -> None:
             transport = self.transport
             self._disarm()
+            self._pending = None
+            if read_lane is not None:
+                read_lane.forget(self)
             table.release(self)
             super().connection_lost(exc)
             _free_without_gc(transport)
@@ -183,12 +225,45 @@ def guarded_protocol(
             if self.transport is not None:
                 self.transport.abort()
 
+        def data_received(self, data: bytes) -> None:
+            if self._pending is not None:  # (not while paused; kept in order should a transport deliver more)
+                self._pending += data
+                return
+            if read_lane is None or self._refused or not deferrable(
+                table.rank(self), self._served, self._in_message, data
+            ):
+                super().data_received(data)
+                return
+            self._pending = data
+            self._unset_keepalive_if_required()  # the client did send in time
+            self._arm(header_timeout)
+            self._armed_on_arrival = True
+            if self.transport.is_reading():
+                self.transport.pause_reading()
+                self._lane_paused = True
+            read_lane.defer(self)
+
+        def read_deferred(self) -> None:
+            """The read lane's turn (or a deadline) came: parse the bytes that waited, then read on."""
+            data, self._pending = self._pending, None
+            if data is None or self.parser is None or self.closed():
+                return
+            super().data_received(data)
+            if self._lane_paused:
+                self._lane_paused = False
+                if not self.flow.read_paused:  # uvicorn pauses too (a pipelined request, a large body)
+                    self.transport.resume_reading()
+
         def on_message_begin(self) -> None:
             super().on_message_begin()
-            if not self._refused:
+            self._in_message = True
+            if self._armed_on_arrival:
+                self._armed_on_arrival = False
+            elif not self._refused:
                 self._arm(header_timeout)
 
         def on_headers_complete(self) -> None:
+            self._served += 1
             if self._refused:
                 return
             token = _bearer(self.headers)
@@ -213,6 +288,7 @@ def guarded_protocol(
                 super().on_body(body)
 
         def on_message_complete(self) -> None:
+            self._in_message = False
             self._disarm()
             if not self._refused:
                 super().on_message_complete()
@@ -234,15 +310,23 @@ def guarded_protocol(
             self._deadline = self.loop.call_later(seconds, self._timed_out)
 
         def _disarm(self) -> None:
+            self._deadline_changes += 1
             if self._deadline is not None:
                 self._deadline.cancel()
                 self._deadline = None
 
         def _timed_out(self) -> None:
             self._deadline = None
+            if self._pending is not None and read_lane is not None:  # bytes that came in time wait: they count
+                read_lane.forget(self)
+                changes = self._deadline_changes
+                self.read_deferred()
+                if self._deadline_changes != changes:  # the headers are complete: a later deadline, or none
+                    return
             if self.transport is None or self.transport.is_closing() or self._upgraded:
                 return
-            if self.cycle is None or not self.cycle.response_started:
+            cycle = self.cycle  # the request's, or (a new one half-sent) the last one's, answered
+            if cycle is None or not cycle.response_started or (cycle.response_complete and self._in_message):
                 self.transport.write(REQUEST_TIMEOUT)
             self.transport.close()
 

@@ -18,6 +18,7 @@ from ..auth import ENV_PREFIX, Role, read_credentials
 from ..config import Config
 from .app import create_app
 from .connections import ConnectionTable, guarded_protocol, role_shares
+from .lane import ReadLane
 
 log = logging.getLogger(__name__)
 FD_RESERVE = 64  # [files] kept free beyond the connection cap: serial ports, the store, logs, the map
@@ -87,6 +88,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         return None if robot is None else robot.tokens.role_of(token)
 
     app.state.connections = table
+    read_lane = app.state.read_lane = ReadLane(s.read_lane_per_turn)
 
     class Server(uvicorn.Server):
         def handle_exit(self, sig: int, frame: object) -> None:
@@ -120,7 +122,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         log_level=log_level,
         log_config=None,
         access_log=log_level == "debug",
-        http=guarded_protocol(table, s.header_timeout, s.body_timeout, role_of),
+        http=guarded_protocol(table, s.header_timeout, s.body_timeout, role_of, read_lane),
         timeout_keep_alive=max(1, round(s.keep_alive_timeout)),
         timeout_graceful_shutdown=1,
         ws_ping_interval=20,
