@@ -26,10 +26,11 @@ it would otherwise take the daemon's CPU, which measures the machine and not the
 daemon's, not the scheduler's queue.
 
 ``--without-lane`` runs the attacks once more with the slow lane open (every request enters the app when it is
-read, as before the lane): the peer in the same run.
+read, as before the lane), ``--without-read-lane`` with the read lane open (``read_lane_per_turn`` 100,000: every
+kept-alive connection's request is parsed in the turn after its bytes arrive, however many): the peers in the same run.
 
 Usage: .venv/bin/python bench/abuse_bench.py [--seconds 10] [--connections 1100] [--daemon-nice 0]
-       [--attacks connections,public,chunked,slots,ics] [--separately] [--without-lane]
+       [--attacks connections,public,chunked,slots,ics] [--separately] [--without-lane] [--without-read-lane]
 """
 
 from __future__ import annotations
@@ -94,7 +95,8 @@ def start_daemon(workdir: Path, port: int, nice: int = 0, server: str = SERVER) 
         [sys.executable, "-m", "mobika_server", "--config", str(write_sim_config(workdir, server_extra=server)),
          "--host", "127.0.0.1",
          "--port", str(port), "--log-level", "info"],
-        env={**os.environ, **TOKEN_ENV}, stdout=log.open("wb"), stderr=subprocess.STDOUT, preexec_fn=daemon_preexec(nice),
+        env={**os.environ, **TOKEN_ENV}, stdout=log.open("wb"), stderr=subprocess.STDOUT,
+        preexec_fn=daemon_preexec(nice),
     )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -310,6 +312,8 @@ def measure(port: int, seconds: float) -> dict[str, float]:
         "lag_max_ms": diag["loop_lag"]["max_ms"],
         "watchdog_stalls": diag["watchdog"]["stalls"] if diag.get("watchdog") else 0,
         "evicted": diag["connections"]["evicted"],
+        "read_deferred": (diag.get("read_lane") or {}).get("deferred", 0),
+        "read_most_waiting": (diag.get("read_lane") or {}).get("most_waiting", 0),
         "refused": diag["connections"]["refused"],
     }
 
@@ -359,8 +363,8 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
 TARGETS = {"stop_p99_ms": 50.0, "stop_max_ms": 250.0, "stop_new_conn_max_ms": 250.0}
 ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
-           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "rss_before_mib",
-           "rss_after_mib", "rss_peak_mib", "log_bytes")
+           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "read_deferred",
+           "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes")
 
 
 def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
@@ -388,6 +392,8 @@ def main() -> None:
     p.add_argument("--separately", action="store_true", help="also run each attack on its own")
     p.add_argument("--without-lane", action="store_true",
                    help="also run the attacks with the slow lane open ([server] slow_lane_per_turn = 100000): the peer")
+    p.add_argument("--without-read-lane", action="store_true",
+                   help="also run the attacks with the read lane open ([server] read_lane_per_turn = 100000): a peer")
     args = p.parse_args()
     attacks = tuple(a for a in args.attacks.split(",") if a)
     unknown = set(attacks) - set(ATTACKS)
@@ -402,6 +408,13 @@ def main() -> None:
         open_lane = SERVER + "\nslow_lane_per_turn = 100000"
         runs.append(((*attacks, "(slow lane open)"),
                      run(attacks, args.seconds, args.connections, args.daemon_nice, open_lane)))
+    if args.without_read_lane:
+        open_read_lane = SERVER + "\nread_lane_per_turn = 100000"
+        for chosen in [(a,) for a in attacks] if args.separately and len(attacks) > 1 else []:
+            runs.append(((*chosen, "(read lane open)"),
+                         run(chosen, args.seconds, args.connections, args.daemon_nice, open_read_lane)))
+        runs.append(((*attacks, "(read lane open)"),
+                     run(attacks, args.seconds, args.connections, args.daemon_nice, open_read_lane)))
     print(f"daemon with ulimit -n 1024, nice {args.daemon_nice:+d}; {args.seconds:g} s measured per run; machine "
           f"load average {load[0]:.1f}/{load[1]:.1f}/{load[2]:.1f} -> {'/'.join(f'{x:.1f}' for x in os.getloadavg())} "
           f"(1/5/15 min) on {os.cpu_count()} CPUs")

@@ -219,33 +219,37 @@ def test_a_tablets_own_stop_and_a_new_operator_connection_are_read_at_once_in_a_
     assert handled[:2] == ["/api/v1/stop", "/api/v1/stop"] and len(handled) == 21
 
 
-def test_bytes_waiting_in_the_lane_count_for_the_header_deadline_when_it_falls():
-    """A request that arrived in time is answered even if its deadline falls while it waits; one that is still
-    half-sent is 408 as on any connection; the keep-alive timer does not close a connection that waits."""
+def test_the_header_deadline_of_bytes_that_waited_in_the_lane_runs_from_their_arrival():
+    """A request that arrived whole is answered however long it waited; one still half-sent when its header deadline
+    (counted from the arrival of its first bytes) has passed is 408 as on any connection; the keep-alive timer does
+    not close a connection while its bytes wait."""
 
     async def main():
-        h = _Harness(per_turn=1)
+        h = _Harness(per_turn=8, header_timeout=10.0)
         conns = [h.connect(1000 + i) for i in range(3)]
         for conn in conns:
             conn.data_received(_request("tablet"))
         await h.settle()
+        arrived = asyncio.get_running_loop().time()
         conns[0].data_received(_request("tablet"))
         conns[1].data_received(_request("tablet", path="/api/v1/persons"))
         conns[2].data_received(b"GET /api/v1/status HTTP/1.1\r\nHost: loc")
         waiting = [conn in h.lane for conn in conns]
         keep_alive_timers = [conn.timeout_keep_alive_task for conn in conns]
-        armed = [conn._deadline is not None for conn in conns]
-        conns[1]._timed_out()
-        conns[2]._timed_out()
+        for conn in conns[1:]:
+            conn._arrived -= 20.0  # as if they had waited 20 s in the lane: past their 10 s
+        await asyncio.sleep(0)  # the lane's turn
+        deadline = conns[0]._deadline  # (none: its headers are complete) ...
+        half_deadline = conns[2]._deadline.when() - (arrived - 20.0)
         await h.settle()
-        return h, conns, waiting, keep_alive_timers, armed
+        return h, conns, waiting, keep_alive_timers, deadline, half_deadline
 
-    h, conns, waiting, keep_alive_timers, armed = asyncio.run(main())
-    assert waiting == [True, True, True] and keep_alive_timers == [None, None, None] and armed == [True] * 3
+    h, conns, waiting, keep_alive_timers, deadline, half_deadline = asyncio.run(main())
+    assert waiting == [True, True, True] and keep_alive_timers == [None, None, None]
+    assert deadline is None and half_deadline == pytest.approx(10.0, abs=0.5)
     assert conns[1].transport.written.count(b"HTTP/1.1 200") == 2 and not conns[1].transport.closing
-    assert b"HTTP/1.1 408" in conns[2].transport.written and conns[2].transport.closing
     assert conns[0].transport.written.count(b"HTTP/1.1 200") == 2
-    assert [path for path, *_ in h.handled][-2:] == ["/api/v1/persons", "/api/v1/status"]
+    assert b"HTTP/1.1 408" in conns[2].transport.written and conns[2].transport.closing
 
 
 def test_a_kept_alive_connection_paused_in_the_lane_reads_on_over_a_real_socket():

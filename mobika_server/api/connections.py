@@ -185,12 +185,12 @@ def guarded_protocol(
 
     class GuardedHttpProtocol(HttpToolsProtocol):
         _deadline: asyncio.TimerHandle | None = None
-        _deadline_changes = 0  # counts arming and disarming: whether parsing moved a deadline
         _upgraded = False
         _refused = False  # answered 503 and closing: the rest of what the client sent is ignored
         _pending: bytes | None = None  # bytes waiting in the read lane
+        _arrived = 0.0  # when they came (loop time): the header deadline runs from then
         _lane_paused = False  # reading paused while they wait (the kernel holds what follows)
-        _armed_on_arrival = False  # the header deadline runs from when the waiting bytes came
+        _armed_on_arrival = False
         _in_message = False
         _served = 0  # requests whose headers were read on this connection
 
@@ -234,21 +234,22 @@ def guarded_protocol(
             ):
                 super().data_received(data)
                 return
-            self._pending = data
+            self._pending, self._arrived = data, self.loop.time()
             self._unset_keepalive_if_required()  # the client did send in time
-            self._arm(header_timeout)
-            self._armed_on_arrival = True
             if self.transport.is_reading():
                 self.transport.pause_reading()
                 self._lane_paused = True
             read_lane.defer(self)
 
         def read_deferred(self) -> None:
-            """The read lane's turn (or a deadline) came: parse the bytes that waited, then read on."""
+            """The read lane's turn came: parse the bytes that waited, then read on."""
             data, self._pending = self._pending, None
             if data is None or self.parser is None or self.closed():
                 return
+            self._arm(header_timeout, self._arrived)  # past already if it waited that long: then 408 next turn
+            self._armed_on_arrival = True
             super().data_received(data)
+            self._armed_on_arrival = False
             if self._lane_paused:
                 self._lane_paused = False
                 if not self.flow.read_paused:  # uvicorn pauses too (a pipelined request, a large body)
@@ -305,24 +306,18 @@ def guarded_protocol(
                     return True
             return False
 
-        def _arm(self, seconds: float) -> None:
+        def _arm(self, seconds: float, since: float | None = None) -> None:
             self._disarm()
-            self._deadline = self.loop.call_later(seconds, self._timed_out)
+            self._deadline = self.loop.call_at((self.loop.time() if since is None else since) + seconds,
+                                               self._timed_out)
 
         def _disarm(self) -> None:
-            self._deadline_changes += 1
             if self._deadline is not None:
                 self._deadline.cancel()
                 self._deadline = None
 
         def _timed_out(self) -> None:
             self._deadline = None
-            if self._pending is not None and read_lane is not None:  # bytes that came in time wait: they count
-                read_lane.forget(self)
-                changes = self._deadline_changes
-                self.read_deferred()
-                if self._deadline_changes != changes:  # the headers are complete: a later deadline, or none
-                    return
             if self.transport is None or self.transport.is_closing() or self._upgraded:
                 return
             cycle = self.cycle  # the request's, or (a new one half-sent) the last one's, answered

@@ -102,7 +102,7 @@ class ReadLane:
         self._arm()
 
     def forget(self, conn: Deferred) -> None:
-        """``conn`` closed, or had its bytes parsed out of turn (a deadline): it no longer waits."""
+        """``conn`` closed: it no longer waits."""
         self._waiting.pop(conn, None)
 
     def turn(self) -> int:
