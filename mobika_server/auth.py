@@ -43,6 +43,7 @@ class Ticket:
     role: Role
     expires: float
     device: str | None = None  # the paired device whose token asked for it (presence: which kiosk is online)
+    app: str | None = None  # the registered app whose token asked for it (its scopes hold on the stream)
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,7 @@ class TokenStore:
         self._devices = dict(devices or {})
         self._base = dict(base or {})  # the file's own role tokens, written back unchanged beside the devices
         self.sessions: Any = None  # staff.Sessions once the runtime has opened the user store: logged-in staff
+        self.apps: Any = None  # apps.registry.AppFile once the apps component runs: registered apps' tokens
         for device in self._devices.values():
             self._roles[device.hash] = device.role
 
@@ -122,8 +124,18 @@ class TokenStore:
         for known, role in self._roles.items():
             if hmac.compare_digest(known, digest):
                 return role
+        if self.app_of(token) is not None:
+            return Role.APP
         session = None if self.sessions is None else self.sessions.get(token)
         return None if session is None else session.role
+
+    def app_of(self, token: str) -> Any:
+        """The registered app (``apps.registry.App``) holding ``token``, or None (revoked apps hold none)."""
+        return None if self.apps is None else self.apps.find(hash_token(token))
+
+    def app_of_id(self, app_id: str) -> Any:
+        """The registered app ``app_id`` while it is not revoked, else None."""
+        return None if self.apps is None else self.apps.by_id(app_id)
 
     def staff_of(self, token: str) -> Any:
         """The staff session (username, name, role) of ``token``, or None for a role or device token."""
@@ -137,11 +149,13 @@ class TokenStore:
     def roles_configured(self) -> set[Role]:
         return set(self._roles.values())
 
-    def issue_ticket(self, role: Role, now: float | None = None, device: str | None = None) -> str:
+    def issue_ticket(
+        self, role: Role, now: float | None = None, device: str | None = None, app: str | None = None
+    ) -> str:
         now = time.monotonic() if now is None else now
         self._tickets = {k: v for k, v in self._tickets.items() if v.expires > now}
         ticket = secrets.token_urlsafe(24)
-        self._tickets[hash_token(ticket)] = Ticket(role, now + self.ticket_ttl, device)
+        self._tickets[hash_token(ticket)] = Ticket(role, now + self.ticket_ttl, device, app)
         return ticket
 
     def redeem_ticket(self, ticket: str, now: float | None = None) -> Role | None:

@@ -16,6 +16,7 @@ from .evaluation.cameras import DETECTORS
 from .logthrottle import install as install_logging
 from .slam import commands as slam_commands
 from . import staff_commands
+from .apps import commands as app_commands
 
 if TYPE_CHECKING:
     from .evaluation.home import Home
@@ -45,6 +46,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="cmd")
     sub.add_parser("run", help="run the robot (the default)")
     staff_commands.add_parser(sub)
+    app_commands.add_parser(sub)
     cc = sub.add_parser("check-config", help="validate a config file and exit (status 2 if invalid)")
     cc.add_argument("file", type=Path)
     mp = sub.add_parser("map", help="map tools")
@@ -374,6 +376,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg = load_config(args.config)
         if args.cmd == "user":
             return staff_commands.run(args, cfg)
+        if args.cmd == "app":
+            return app_commands.run(args, cfg)
         host = args.host or cfg.server.host
         port = args.port if args.port is not None else cfg.server.port
         if args.cmd == "record":

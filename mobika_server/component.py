@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from fastapi import APIRouter
 
-from .auth import Role
 from .config_base import Section
 from .hub import Subscription
+from .scopes import Scope
 from .hardware.interfaces import TOPIC_BATTERY, TOPIC_SCAN
 from .messages import BatteryState, LaserScan, Pose2D
 from .tasks.manager import Behaviour
@@ -26,13 +26,13 @@ class Component:
     """A care service or integration (Moonraker-style): its own config section, tables, routers and topics.
 
     Subclasses set ``name`` (the config section, also the key in ``Core.component``), and optionally ``routers``
-    (included under ``/api/v1``), ``topics`` (event-driven WebSocket topics it publishes, with the roles that may
-    subscribe) and ``migrations`` (SQL scripts applied once each, in order, versioned per component).
+    (included under ``/api/v1``, each route declaring its scope with ``api.deps.allow``), ``topics`` (event-driven
+    WebSocket topics it publishes, with the scope a subscriber needs) and ``migrations`` (SQL scripts applied once each, in order, versioned per component).
     """
 
     name: ClassVar[str]
     routers: ClassVar[Sequence[APIRouter]] = ()
-    topics: ClassVar[Mapping[str, frozenset[Role]]] = {}
+    topics: ClassVar[Mapping[str, Scope]] = {}
     migrations: ClassVar[Sequence[str]] = ()
     public_paths: ClassVar[Sequence[str]] = ()  # full paths (``/api/v1/...``) served without a token, e.g. pairing
     ws_ops: ClassVar[Sequence[str]] = ()  # WebSocket ops ({"op": ...}) this component answers (``ws_message``)
@@ -113,6 +113,11 @@ class Core:
         """The token store (``auth.TokenStore``): pairing adds and revokes device tokens through it."""
         return self._robot.tokens
 
+    @property
+    def lease(self) -> Any:
+        """The control lease (``calls.lease.ControlLease``): who may drive now, by rank."""
+        return self._robot.lease
+
     def component(self, name: str) -> Any:
         """Another component by name (KeyError if it is not configured)."""
         return self._robot.components[name]
@@ -121,9 +126,10 @@ class Core:
         return name in self._robot.components
 
     # ---- tasks -----------------------------------------------------------------------------------
-    def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
-        """Let tasks of ``task_type`` run with the behaviour ``factory(task)`` builds."""
-        self._robot.register_task_type(task_type, factory)
+    def register_task_type(self, task_type: str, factory: TaskFactory, scope: Scope = Scope.TASKS_WRITE) -> None:
+        """Let tasks of ``task_type`` run with the behaviour ``factory(task)`` builds; submitting one through the API
+        needs ``scope``."""
+        self._robot.register_task_type(task_type, factory, scope)
 
     def task_types(self) -> list[str]:
         """Every task type the robot runs: navigate, approach and those the components registered."""

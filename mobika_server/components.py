@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .apps.component import AppsComponent
 from .care.alerts.component import AlertsComponent
 from .care.emergencies.component import EmergenciesComponent
 from .care.reminders.component import Reminders
@@ -16,5 +17,5 @@ from .slam.service import MappingComponent
 
 COMPONENTS: tuple[type[Component], ...] = (
     AlertsComponent, Residents, Reminders, EmergenciesComponent, ServicesComponent, TabletComponent, CallsComponent,
-    MappingComponent, MqttComponent, AutonomyComponent,
+    MappingComponent, MqttComponent, AutonomyComponent, AppsComponent,
 )

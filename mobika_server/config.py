@@ -31,6 +31,7 @@ from .care.residents.config import ResidentsConfig
 from .care.reminders.config import RemindersConfig
 from .care.services.config import ServicesConfig
 from .care.tablet.config import TabletConfig
+from .apps.config import AppsConfig
 from .integrations.mqtt.config import MqttConfig
 from .calls.config import CallsConfig
 from .autonomy.config import AutonomyConfig
@@ -375,6 +376,7 @@ class Config(Section):
     tablet: TabletConfig = TabletConfig()
     calls: CallsConfig = CallsConfig()
     autonomy: AutonomyConfig = AutonomyConfig()
+    apps: AppsConfig = AppsConfig()
     mapping: MappingConfig | None = MappingConfig()
     mqtt: MqttConfig | None = None
 

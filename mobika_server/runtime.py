@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .auth import Role, TokenStore, load_tokens
+from .calls.lease import ControlLease
 from .clock import Clock, VirtualTimeLoop
 from .component import Component, Core, TaskFactory
 from .components import COMPONENTS
@@ -41,6 +42,7 @@ from .localization.ekf import EkfLocalizer
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
+from .scopes import TASK_SCOPES, Scope
 from .mapping.active import save_active, start_map
 from .mapping.grid import OccupancyGrid
 from .mapping.map_io import load_map
@@ -125,7 +127,9 @@ class Robot(TaskCommands):
         self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
         self.components: dict[str, Component] = {}
         self._task_types: dict[str, TaskFactory] = {}
+        self.task_scopes: dict[str, Scope] = dict(TASK_SCOPES)  # the scope submitting a task of each type needs
         self.submit_checks: list[Callable[[Any], None]] = []
+        self.lease = ControlLease()  # one driver at a time: staff > emergency flow > guest calls > apps
         self.grid: OccupancyGrid | None = None
         self.map_path = cfg.resolve(cfg.map.file)
         self.map_state: dict[str, Any] = {"configured": str(self.map_path), "activated": None, "fallback": None}
@@ -259,13 +263,14 @@ class Robot(TaskCommands):
             except (TimeoutError, Exception) as err:  # noqa: BLE001 - shutdown must go on
                 log.error("closing component %s failed: %s", name, err)
 
-    def register_task_type(self, task_type: str, factory: TaskFactory) -> None:
-        if task_type in self._task_types or task_type in ("navigate", "approach"):
+    def register_task_type(self, task_type: str, factory: TaskFactory, scope: Scope = Scope.TASKS_WRITE) -> None:
+        if task_type in self._task_types or task_type in TASK_SCOPES:
             raise ValueError(f"task type {task_type!r} is registered already")
         self._task_types[task_type] = factory
+        self.task_scopes[task_type] = scope
 
-    def ws_topics(self) -> dict[str, frozenset[Any]]:
-        """Event-driven WebSocket topics of the running components, with the roles that may subscribe."""
+    def ws_topics(self) -> dict[str, Scope]:
+        """Event-driven WebSocket topics of the running components, with the scope a subscriber needs."""
         return {t: roles for c in self.components.values() for t, roles in c.topics.items()}
 
     def _device_runner(self, dev: Any) -> Callable[[], Any]:

@@ -11,7 +11,8 @@ from conftest import write_sim_config
 from fastapi import APIRouter
 from pydantic import Field
 
-from mobika_server.api.deps import Operator, Viewer, component
+from mobika_server.api.deps import allow, component
+from mobika_server.scopes import Scope
 from mobika_server.api.schemas import Strict
 from mobika_server.auth import Role
 from mobika_server.component import Component
@@ -51,12 +52,12 @@ GreeterDep = Annotated["Greeter", component("greeter")]
 
 
 @router.post("", status_code=201)
-async def add(body: GreetBody, greeter: GreeterDep, _: Operator) -> dict[str, Any]:
+async def add(body: GreetBody, greeter: GreeterDep, _: Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]) -> dict[str, Any]:
     return await greeter.add(body.text)
 
 
 @router.get("")
-async def list_all(greeter: GreeterDep, _: Viewer) -> list[dict[str, Any]]:
+async def list_all(greeter: GreeterDep, _: Annotated[Role, allow(Scope.ROBOT_READ)]) -> list[dict[str, Any]]:
     return await greeter.all()
 
 
@@ -65,7 +66,7 @@ class Greeter(Component):
 
     name = "greeter"
     routers = (router,)
-    topics: ClassVar = {"greetings": frozenset({Role.OPERATOR})}
+    topics: ClassVar = {"greetings": Scope.DIAGNOSTICS_READ}
     migrations = (
         "CREATE TABLE greetings (id INTEGER PRIMARY KEY, text TEXT NOT NULL);",
         "ALTER TABLE greetings ADD COLUMN at REAL NOT NULL DEFAULT 0;",
@@ -127,7 +128,7 @@ def test_components_start_in_order_serve_routes_and_run_their_task_types(tmp_pat
         task = h.robot.submit_task(Task("spin", {"seconds": 1.0}))
         await h.sleep(2.0)
         assert h.robot.tasks.get(task.id).state is TaskState.SUCCEEDED
-        assert h.robot.ws_topics() == {"greetings": frozenset({Role.OPERATOR})}
+        assert h.robot.ws_topics() == {"greetings": Scope.DIAGNOSTICS_READ}
         return EVENTS[:]
 
     started = run_app(cfg, scenario, components=(Greeter, Second))

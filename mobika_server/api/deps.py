@@ -1,4 +1,4 @@
-"""Dependencies of the routers: the robot owned by the app's lifespan, and role checks on bearer tokens."""
+"""Dependencies of the routers: the robot owned by the app's lifespan, and scope checks on bearer tokens."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from ..auth import Role
+from ..scopes import MOTION, Principal, Scope, role_principal
 
 if TYPE_CHECKING:  # components import these dependencies while the runtime imports the component registry
     from ..runtime import Robot
@@ -25,15 +26,32 @@ async def get_robot(request: Request) -> Robot:
 RobotDep = Annotated[Any, Depends(get_robot)]
 
 
-async def get_role(
-    robot: RobotDep, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
-) -> Role:
+def principal_for(robot: Any, token: str) -> Principal | None:
+    """Who holds ``token``: a role, device or staff token as its role's scopes, an app token as its app's scopes."""
+    role = robot.tokens.role_of(token) if token else None
+    if role is None:
+        return None
+    app = robot.tokens.app_of(token)
+    return role_principal(role) if app is None else Principal(Role.APP, app.scopes, app.id, app.name)
+
+
+async def get_principal(
+    request: Request, robot: RobotDep, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
+) -> Principal:
     if creds is None or not creds.credentials:
         raise HTTPException(401, "missing bearer token", headers={"WWW-Authenticate": "Bearer"})
-    role = robot.tokens.role_of(creds.credentials)
-    if role is None:
+    principal = principal_for(robot, creds.credentials)
+    if principal is None:
         raise HTTPException(401, "unknown token", headers={"WWW-Authenticate": "Bearer"})
-    return role
+    request.state.principal = principal
+    return principal
+
+
+PrincipalDep = Annotated[Principal, Depends(get_principal)]
+
+
+async def get_role(principal: PrincipalDep) -> Role:
+    return principal.role
 
 
 RoleDep = Annotated[Role, Depends(get_role)]
@@ -57,23 +75,52 @@ def actor(request: Request, role: Role, named: str | None = None) -> str:
     return staff_name(request) or named or role.value
 
 
-def require(*roles: Role):
-    """A dependency that admits only the given roles (403 otherwise)."""
+def operation(request: Request) -> str:
+    """The operation a request is: its method and route template ("DELETE /api/v1/tasks/{task_id}")."""
+    route = request.scope.get("route")
+    return f"{request.method} {getattr(route, 'path', None) or request.url.path}"
 
-    allowed = frozenset(roles)
 
-    async def check(role: RoleDep) -> Role:
-        if role not in allowed:
-            names = ", ".join(sorted(r.value for r in allowed))
-            raise HTTPException(403, f"role '{role.value}' may not do this (allowed: {names})")
-        return role
+def allow(*scopes: Scope):
+    """A dependency admitting a token holding any of ``scopes`` (403 otherwise); it gives the caller's role.
 
+    A motion scope used by an app needs the control lease too (409 while staff, the emergency flow or a guest's call
+    holds it); used by staff or the tablet, it takes the lease from an app. An app's every use is audited.
+    """
+
+    wanted = frozenset(scopes)
+    names = ", ".join(sorted(wanted))
+
+    async def check(request: Request, robot: RobotDep, principal: PrincipalDep) -> Role:
+        granted = wanted & principal.scopes
+        apps = robot.components.get("apps") if principal.app is not None else None
+        if not granted:
+            if apps is not None:
+                apps.audit(principal, operation(request), "refused")
+            raise HTTPException(403, f"{principal.who()} may not do this (needs scope: {names})")
+        if granted <= MOTION:
+            if apps is not None:
+                apps.claim_motion(principal, operation(request))
+            elif principal.app is None:
+                robot.lease.drop_rank("app")
+        if apps is not None:
+            apps.audit(principal, operation(request), "allowed")
+        return principal.role
+
+    check.scopes = wanted  # type: ignore[attr-defined]  # what declared_scopes finds on a route
     return Depends(check)
 
 
-Viewer = Annotated[Role, require(Role.OPERATOR, Role.TABLET, Role.APP)]
-Driver = Annotated[Role, require(Role.OPERATOR, Role.TABLET)]
-Operator = Annotated[Role, require(Role.OPERATOR)]
+def declared_scopes(dependant: Any) -> frozenset[Scope] | None:
+    """The scopes a route's ``allow`` dependency admits (None: the route takes any token, or none)."""
+    found = getattr(dependant.call, "scopes", None)
+    if found is not None:
+        return found
+    for sub in dependant.dependencies:
+        found = declared_scopes(sub)
+        if found is not None:
+            return found
+    return None
 
 
 def component(name: str):

@@ -13,6 +13,7 @@ from ..auth import Role
 from ..component import Component, Core
 from ..errors import BatteryCritical, InvalidRequest, MobikaError
 from ..messages import Pose2D
+from ..scopes import Scope
 from ..tasks.model import Task, TaskState
 from . import store
 from .battery_plan import DOCKING, BatteryPlan, PlanInputs, trip_allows, trip_need
@@ -38,7 +39,7 @@ class NotFound(MobikaError):
 class AutonomyComponent(Component):
     name = "autonomy"
     routers = (router,)
-    topics: ClassVar = {TOPIC: frozenset({Role.OPERATOR})}
+    topics: ClassVar = {TOPIC: Scope.PLAN_WRITE}
     migrations = store.MIGRATIONS
     cfg: AutonomyConfig
 

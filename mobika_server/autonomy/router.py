@@ -7,12 +7,18 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, HTTPException, Query
 from pydantic import Field
 
-from ..api.deps import Driver, Operator, Viewer, component
+from ..api.deps import allow, component
 from ..api.schemas import Strict
 from ..errors import MobikaError
 from .model import JobBody
+from ..auth import Role
+from ..scopes import Scope
 
 router = APIRouter(tags=["autonomy"])
+PlanRead = Annotated[Role, allow(Scope.PLAN_READ)]
+PlanWrite = Annotated[Role, allow(Scope.PLAN_WRITE)]
+RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
+TasksWrite = Annotated[Role, allow(Scope.TASKS_WRITE)]
 AutonomyDep = Annotated[Any, component("autonomy")]
 
 
@@ -25,12 +31,12 @@ class AutonomyTask(Strict):
 
 
 @router.get("/autonomy")
-async def status(autonomy: AutonomyDep, _: Viewer) -> dict[str, Any]:
+async def status(autonomy: AutonomyDep, _: RobotRead) -> dict[str, Any]:
     return autonomy.status()
 
 
 @router.post("/autonomy/tasks", status_code=201)
-async def submit(body: AutonomyTask, autonomy: AutonomyDep, _: Driver) -> dict[str, Any]:
+async def submit(body: AutonomyTask, autonomy: AutonomyDep, _: TasksWrite) -> dict[str, Any]:
     params: dict[str, Any] = {}
     if body.type == "patrol":
         params = {"locations": body.locations or [], "look_around": body.look_around}
@@ -38,17 +44,17 @@ async def submit(body: AutonomyTask, autonomy: AutonomyDep, _: Driver) -> dict[s
 
 
 @router.get("/plan/jobs")
-async def jobs(autonomy: AutonomyDep, _: Viewer) -> list[dict[str, Any]]:
+async def jobs(autonomy: AutonomyDep, _: PlanRead) -> list[dict[str, Any]]:
     return autonomy.jobs()
 
 
 @router.post("/plan/jobs", status_code=201)
-async def create_job(body: JobBody, autonomy: AutonomyDep, _: Operator) -> dict[str, Any]:
+async def create_job(body: JobBody, autonomy: AutonomyDep, _: PlanWrite) -> dict[str, Any]:
     return await autonomy.create_job(body)
 
 
 @router.delete("/plan/jobs/{job_id}", status_code=204)
-async def delete_job(job_id: str, autonomy: AutonomyDep, _: Operator) -> None:
+async def delete_job(job_id: str, autonomy: AutonomyDep, _: PlanWrite) -> None:
     try:
         await autonomy.delete_job(job_id)
     except MobikaError as err:
@@ -57,7 +63,7 @@ async def delete_job(job_id: str, autonomy: AutonomyDep, _: Operator) -> None:
 
 @router.get("/plan/today")
 async def today(
-    autonomy: AutonomyDep, _: Viewer,
+    autonomy: AutonomyDep, _: PlanRead,
     date: Annotated[str | None, Query(description="a local date YYYY-MM-DD; default today")] = None,
 ) -> dict[str, Any]:
     return autonomy.today(date)

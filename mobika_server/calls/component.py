@@ -17,10 +17,10 @@ from ..component import Component, Core
 from ..config_base import Section
 from ..errors import Conflict, InvalidRequest
 from ..care.reminders.store import iso
+from ..scopes import Scope
 from . import store
 from .guests import GuestDenied, check_pin, check_usable, new_link, public_view, visit_window
 from .hours import check_hours, local_time
-from .lease import ControlLease
 from .machine import FINAL, LIVE, Call, CallState, CallStateError, Timeouts
 from .model import MAX_VALID, CallBody, GuestLinkBody
 from .router import router
@@ -43,7 +43,7 @@ class CallsComponent(Component):
 
     name = "calls"
     routers = (router,)
-    topics = {TOPIC: frozenset({Role.OPERATOR, Role.TABLET})}
+    topics = {TOPIC: Scope.CALLS_READ}
     migrations = store.MIGRATIONS
     ws_ops = ("call",)
 
@@ -53,7 +53,7 @@ class CallsComponent(Component):
         self.finished: dict[str, Call] = {}  # the last calls that ended, for a clear 409 to a late message
         self.links: dict[str, dict[str, Any]] = {}
         self.lines = Lines()
-        self.lease = ControlLease()
+        self.lease = core.lease
         self.timeouts = Timeouts(cfg.ring_timeout, cfg.connect_timeout, cfg.reconnect_timeout)
         self.stats = {"calls": 0, "drive": 0, "drive_refused": 0, "relayed": 0, "preempted": 0}
         self.guest_tasks: dict[str, str] = {}  # a guest's call → the task its last "go" started

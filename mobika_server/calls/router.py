@@ -7,16 +7,19 @@ from typing import Annotated, Any, TypeVar
 
 from fastapi import APIRouter, HTTPException, Request, Response
 
-from ..api.deps import Operator, RobotDep, bearer_token, component, require
+from ..api.deps import RobotDep, allow, bearer_token, component
 from ..auth import Role
+from ..scopes import Scope
 from .guests import GuestDenied
 from .model import CallBody, EndBody, GuestAxisBody, GuestGoBody, GuestLinkBody
 
 router = APIRouter(tags=["calls"])
+CallsAnswer = Annotated[Role, allow(Scope.CALLS_ANSWER)]
+CallsCreate = Annotated[Role, allow(Scope.CALLS_CREATE)]
+CallsGuest = Annotated[Role, allow(Scope.CALLS_GUEST)]
+CallsRead = Annotated[Role, allow(Scope.CALLS_READ)]
+GuestsAdmin = Annotated[Role, allow(Scope.GUESTS_ADMIN)]
 CallsDep = Annotated[Any, component("calls")]
-Party = Annotated[Role, require(Role.OPERATOR, Role.TABLET, Role.GUEST)]
-Staff = Annotated[Role, require(Role.OPERATOR, Role.TABLET)]
-Guest = Annotated[Role, require(Role.GUEST)]
 T = TypeVar("T")
 
 
@@ -40,81 +43,81 @@ def _now(fn: Any, *args: Any) -> Any:
 
 @router.post("/calls", status_code=201, summary="Place a call: staff to the robot, the resident to staff or a "
              "guest, a guest to the robot")
-async def place(body: CallBody, request: Request, calls: CallsDep, role: Party) -> dict[str, Any]:
+async def place(body: CallBody, request: Request, calls: CallsDep, role: CallsCreate) -> dict[str, Any]:
     return await _denied(calls.place(body, role, _device(request)))
 
 
 @router.get("/calls", summary="The call log, newest first, each with its transitions (who, when, why)")
-async def list_calls(calls: CallsDep, _: Staff) -> list[dict[str, Any]]:
+async def list_calls(calls: CallsDep, _: CallsRead) -> list[dict[str, Any]]:
     return await calls.list()
 
 
 @router.get("/calls/contacts", summary="Whom the tablet can call: the nurse, the resident's guests online now")
-async def contacts(calls: CallsDep, _: Staff, resident_id: str | None = None) -> list[dict[str, Any]]:
+async def contacts(calls: CallsDep, _: CallsRead, resident_id: str | None = None) -> list[dict[str, Any]]:
     return calls.contacts(resident_id)
 
 
 @router.get("/calls/{call_id}")
-async def get_call(call_id: str, calls: CallsDep, _: Staff) -> dict[str, Any]:
+async def get_call(call_id: str, calls: CallsDep, _: CallsRead) -> dict[str, Any]:
     return await calls.get(call_id)
 
 
 @router.post("/calls/{call_id}/accept", summary="Accept a ringing call (its callee's side)")
-async def accept(call_id: str, request: Request, calls: CallsDep, role: Party) -> dict[str, Any]:
+async def accept(call_id: str, request: Request, calls: CallsDep, role: CallsAnswer) -> dict[str, Any]:
     return await _denied(calls.answer(call_id, True, role, _device(request)))
 
 
 @router.post("/calls/{call_id}/decline", summary="Decline a ringing call (its callee's side)")
-async def decline(call_id: str, request: Request, calls: CallsDep, role: Party) -> dict[str, Any]:
+async def decline(call_id: str, request: Request, calls: CallsDep, role: CallsAnswer) -> dict[str, Any]:
     return await _denied(calls.answer(call_id, False, role, _device(request)))
 
 
 @router.post("/calls/{call_id}/hangup", summary="End a call (either party; staff may end any)")
 async def hang_up(
-    call_id: str, request: Request, calls: CallsDep, role: Party, body: EndBody | None = None
+    call_id: str, request: Request, calls: CallsDep, role: CallsAnswer, body: EndBody | None = None
 ) -> dict[str, Any]:
     return await _denied(calls.hang_up(call_id, role, _device(request), body.reason if body else ""))
 
 
 @router.post("/guests", status_code=201, summary="Make a guest link for a resident; the token is shown once")
-async def create_link(body: GuestLinkBody, request: Request, calls: CallsDep, _: Operator) -> dict[str, Any]:
+async def create_link(body: GuestLinkBody, request: Request, calls: CallsDep, _: GuestsAdmin) -> dict[str, Any]:
     return await calls.create_link(body, str(request.base_url))
 
 
 @router.get("/guests", summary="Guest links (without PINs and tokens)")
-async def list_links(calls: CallsDep, _: Operator, resident_id: str | None = None) -> list[dict[str, Any]]:
+async def list_links(calls: CallsDep, _: GuestsAdmin, resident_id: str | None = None) -> list[dict[str, Any]]:
     return calls.all_links(resident_id)
 
 
 @router.delete("/guests/{link_id}", summary="Revoke a guest link: its token gets 401, its call ends")
-async def revoke(link_id: str, calls: CallsDep, _: Operator) -> dict[str, Any]:
+async def revoke(link_id: str, calls: CallsDep, _: GuestsAdmin) -> dict[str, Any]:
     return await calls.revoke(link_id)
 
 
 @router.get("/guests/{link_id}/uses", summary="Every use of a guest link")
-async def uses(link_id: str, calls: CallsDep, _: Operator) -> list[dict[str, Any]]:
+async def uses(link_id: str, calls: CallsDep, _: GuestsAdmin) -> list[dict[str, Any]]:
     return await calls.uses(link_id)
 
 
 @router.get("/guest", summary="A guest's own link: name, window, permissions (401 revoked, 403 expired)")
-async def own_link(request: Request, calls: CallsDep, _: Guest) -> dict[str, Any]:
+async def own_link(request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
     return calls.guest_view(_now(calls.guest_link, _device(request)))
 
 
 @router.post("/guest/go", summary="During a connected call: send the robot to one of the link's locations")
-async def go(body: GuestGoBody, request: Request, calls: CallsDep, _: Guest) -> dict[str, Any]:
+async def go(body: GuestGoBody, request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
     link = _now(calls.guest_link, _device(request))
     return await _denied(calls.go(link, body.location))
 
 
 @router.put("/guest/axis", summary="During a connected call: move the tablet to a preset, if the link allows it")
-async def axis(body: GuestAxisBody, request: Request, calls: CallsDep, _: Guest) -> dict[str, Any]:
+async def axis(body: GuestAxisBody, request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
     link = _now(calls.guest_link, _device(request))
     return await _denied(calls.axis(link, body.preset))
 
 
 @router.get("/guest/map", summary="The map for the guest's page: size [cells], resolution [m], origin")
-async def guest_map(request: Request, robot: RobotDep, calls: CallsDep, _: Guest) -> dict[str, Any]:
+async def guest_map(request: Request, robot: RobotDep, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
     _now(calls.guest_link, _device(request))
     g = robot.grid
     return {"width": g.width, "height": g.height, "resolution": g.resolution,
@@ -122,11 +125,11 @@ async def guest_map(request: Request, robot: RobotDep, calls: CallsDep, _: Guest
 
 
 @router.get("/guest/map.png", summary="The map as a PNG, north (+y) up", response_class=Response)
-async def guest_map_png(request: Request, robot: RobotDep, calls: CallsDep, _: Guest) -> Response:
+async def guest_map_png(request: Request, robot: RobotDep, calls: CallsDep, _: CallsGuest) -> Response:
     _now(calls.guest_link, _device(request))
     return Response(robot.map_png(), media_type="image/png", headers={"Cache-Control": "private, max-age=60"})
 
 
 @router.get("/guest/where", summary="During a connected call: the robot's pose [m, rad] and its task, for the map")
-async def where(request: Request, calls: CallsDep, _: Guest) -> dict[str, Any]:
+async def where(request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
     return await _denied(calls.where(_now(calls.guest_link, _device(request))))

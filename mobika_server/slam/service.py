@@ -14,7 +14,6 @@ from typing import Any, ClassVar
 import numpy as np
 from mcap.exceptions import McapError
 
-from ..auth import Role
 from ..component import Component, Core
 from ..errors import MobikaError
 from ..hardware.interfaces import TOPIC_DEPTH, TOPIC_ODOM, TOPIC_SCAN
@@ -22,6 +21,7 @@ from ..mapping.grid import OccupancyGrid
 from ..mapping.map_io import save_map
 from ..messages import DepthFrame, LaserScan, Odometry, Pose2D
 from ..perception.virtual_scan import pointcloud_to_laserscan
+from ..scopes import Scope
 from ..store.db import utc_now
 from ..store.files import private_dir
 from .builder import BuildResult, build_map
@@ -49,7 +49,7 @@ class MappingComponent(Component):
     """States: idle → recording (MCAP + live map) → building (offline pipeline) → idle with a built map."""
 
     name = "mapping"
-    topics: ClassVar = {TOPIC_MAPPING: frozenset({Role.OPERATOR, Role.TABLET, Role.APP})}
+    topics: ClassVar = {TOPIC_MAPPING: Scope.MAP_READ}
 
     def __init__(self, core: Core, cfg: MappingConfig) -> None:
         super().__init__(core, cfg)

@@ -1,13 +1,16 @@
 """The approach planner's cost field (paper Fig. 3 b–f): every candidate cell with each cost term."""
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from fastapi import APIRouter, Query
 
-from ..deps import RobotDep, Viewer
+from ..deps import RobotDep, allow
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(prefix="/approach", tags=["approach"])
+PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]
 
 
 def _list(a: np.ndarray, digits: int) -> list[float | None]:
@@ -17,7 +20,7 @@ def _list(a: np.ndarray, digits: int) -> list[float | None]:
 @router.get("/plan", summary="Candidate cells around a tracked person with c_cm, c_path, c_dist, c_angle, c_vis, total")
 async def get_plan(
     robot: RobotDep,
-    _: Viewer,
+    _: PersonsRead,
     person_id: str = Query(..., min_length=1, max_length=64),
     mode: Literal["auto", "front", "sides"] = Query("auto"),
 ) -> dict[str, Any]:

@@ -22,6 +22,9 @@ class LoginBody(Strict):
 
 @router.get("/whoami", summary="The role of the presented token, and the staff member's name for a staff login")
 async def whoami(request: Request, robot: RobotDep, role: RoleDep) -> dict[str, Any]:
+    app = robot.tokens.app_of(bearer_token(request))
+    if app is not None:  # an app token: which app, and what it may do
+        return {"role": role.value, "session": False, "app": app.id, "name": app.name, "scopes": sorted(app.scopes)}
     session = robot.tokens.staff_of(bearer_token(request))
     if session is None:
         return {"role": role.value, "session": False}
@@ -55,5 +58,7 @@ async def logout(request: Request, robot: RobotDep, _: RoleDep) -> dict[str, Any
 
 @router.post("/ws-ticket", summary="A short-lived, one-shot ticket: /api/v1/ws?ticket=...")
 async def ws_ticket(request: Request, robot: RobotDep, role: RoleDep) -> dict[str, Any]:
-    ticket = robot.tokens.issue_ticket(role, device=robot.tokens.device_of(bearer_token(request)))
+    token = bearer_token(request)
+    app = robot.tokens.app_of(token)
+    ticket = robot.tokens.issue_ticket(role, device=robot.tokens.device_of(token), app=None if app is None else app.id)
     return {"ticket": ticket, "expires_in": robot.tokens.ticket_ttl, "role": role.value}

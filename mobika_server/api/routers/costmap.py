@@ -1,19 +1,22 @@
 """The costmaps as the planner and controller see them: metadata and transparent PNG overlays."""
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Response
 
 from ...mapping.png import render_costmap_png
-from ..deps import RobotDep, Viewer
+from ..deps import RobotDep, allow
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(prefix="/costmap", tags=["map"])
+MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 
 Layer = Literal["global", "local"]
 
 
 @router.get("", summary="Costmap metadata (global: the whole map; local: the rolling window around the robot)")
-async def get_costmap(robot: RobotDep, _: Viewer, layer: Layer = Query("global")) -> dict[str, Any]:
+async def get_costmap(robot: RobotDep, _: MapRead, layer: Layer = Query("global")) -> dict[str, Any]:
     cm = robot.costmap.global_costmap() if layer == "global" else robot.costmap.local_costmap(robot.pose())
     return {
         "layer": layer,
@@ -27,7 +30,7 @@ async def get_costmap(robot: RobotDep, _: Viewer, layer: Layer = Query("global")
 
 
 @router.get(".png", summary="The costmap as a transparent overlay, north up", response_class=Response)
-async def get_costmap_png(robot: RobotDep, _: Viewer, layer: Layer = Query("global")) -> Response:
+async def get_costmap_png(robot: RobotDep, _: MapRead, layer: Layer = Query("global")) -> Response:
     cm = robot.costmap.global_costmap() if layer == "global" else robot.costmap.local_costmap(robot.pose())
     origin = f"{cm.origin[0]:.4f},{cm.origin[1]:.4f}"
     return Response(

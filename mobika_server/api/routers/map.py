@@ -1,16 +1,19 @@
 """The static map: metadata and a PNG for the dashboard."""
 
-from typing import Any
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Response
 
-from ..deps import RobotDep, Viewer
+from ..deps import RobotDep, allow
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(tags=["map"])
+MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 
 
 @router.get("/map", summary="Map metadata: size [cells], resolution [m], origin, extent")
-async def get_map(robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def get_map(robot: RobotDep, _: MapRead) -> dict[str, Any]:
     g = robot.grid
     x0, y0, x1, y1 = g.extent()
     return {
@@ -25,5 +28,5 @@ async def get_map(robot: RobotDep, _: Viewer) -> dict[str, Any]:
 
 
 @router.get("/map.png", summary="The map as a PNG, north (+y) up", response_class=Response)
-async def get_map_png(robot: RobotDep, _: Viewer) -> Response:
+async def get_map_png(robot: RobotDep, _: MapRead) -> Response:
     return Response(robot.map_png(), media_type="image/png", headers={"Cache-Control": "private, max-age=60"})

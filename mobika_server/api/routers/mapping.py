@@ -15,10 +15,14 @@ from ...mapping.png import render_map_png
 from ...messages import Pose2D
 from ...slam.recording import RecordingError
 from ...slam.service import NAME_RE, MappingBusy, MappingComponent
-from ..deps import Operator, RobotDep, Viewer, component
+from ..deps import RobotDep, allow, component
 from ..schemas import PoseBody, Strict
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(tags=["mapping"])
+MapRead = Annotated[Role, allow(Scope.MAP_READ)]
+MapWrite = Annotated[Role, allow(Scope.MAP_WRITE)]
 Mapping = Annotated[MappingComponent, component("mapping")]
 XY = Annotated[list[float], Field(min_length=2, max_length=2)]
 
@@ -49,12 +53,12 @@ def _conflict(err: Exception) -> HTTPException:
 
 @router.get("/mapping", summary="Mapping state: recording counts, live map progress, build progress, built maps, "
             "recordings interrupted by a crash (what is usable in them)")
-async def status(mapping: Mapping, _: Viewer) -> dict[str, Any]:
+async def status(mapping: Mapping, _: MapRead) -> dict[str, Any]:
     return mapping.status()
 
 
 @router.post("/mapping/start", summary="Start recording scans, odometry and virtual scans to MCAP; map live")
-async def start(mapping: Mapping, _: Operator, body: StartBody | None = None) -> dict[str, Any]:
+async def start(mapping: Mapping, _: MapWrite, body: StartBody | None = None) -> dict[str, Any]:
     try:
         return await mapping.start_recording(body.name if body else None, overwrite=bool(body and body.overwrite))
     except (MappingBusy, RecordingError) as err:
@@ -62,7 +66,7 @@ async def start(mapping: Mapping, _: Operator, body: StartBody | None = None) ->
 
 
 @router.post("/mapping/stop", summary="Stop recording; build the map from the recording (default)")
-async def stop(mapping: Mapping, _: Operator, body: StopBody | None = None) -> dict[str, Any]:
+async def stop(mapping: Mapping, _: MapWrite, body: StopBody | None = None) -> dict[str, Any]:
     try:
         return await mapping.stop_recording(body.build if body else True)
     except MappingBusy as err:
@@ -70,7 +74,7 @@ async def stop(mapping: Mapping, _: Operator, body: StopBody | None = None) -> d
 
 
 @router.get("/mapping/live", summary="The live map's geometry and the robot's pose in it")
-async def live(mapping: Mapping, _: Viewer) -> dict[str, Any]:
+async def live(mapping: Mapping, _: MapRead) -> dict[str, Any]:
     got = mapping.live_grid()
     if got is None:
         raise HTTPException(404, "no live map: start mapping and drive")
@@ -81,7 +85,7 @@ async def live(mapping: Mapping, _: Viewer) -> dict[str, Any]:
 
 
 @router.get("/mapping/live.png", summary="The live map as a PNG, north up", response_class=Response)
-async def live_png(mapping: Mapping, _: Viewer) -> Response:
+async def live_png(mapping: Mapping, _: MapRead) -> Response:
     got = mapping.live_grid()
     if got is None:
         raise HTTPException(404, "no live map: start mapping and drive")
@@ -90,7 +94,7 @@ async def live_png(mapping: Mapping, _: Viewer) -> Response:
 
 
 @router.get("/mapping/maps/{name}.png", summary="A built map as a PNG", response_class=Response)
-async def map_png(name: str, mapping: Mapping, _: Viewer) -> Response:
+async def map_png(name: str, mapping: Mapping, _: MapRead) -> Response:
     from ...mapping.map_io import load_map
 
     try:
@@ -101,7 +105,7 @@ async def map_png(name: str, mapping: Mapping, _: Viewer) -> Response:
 
 
 @router.post("/mapping/activate", summary="Make a built map the active one (localization restarts on it)")
-async def activate(body: ActivateBody, robot: RobotDep, mapping: Mapping, _: Operator) -> dict[str, Any]:
+async def activate(body: ActivateBody, robot: RobotDep, mapping: Mapping, _: MapWrite) -> dict[str, Any]:
     try:
         path = mapping.map_path(body.map)
     except KeyError as err:
@@ -117,7 +121,7 @@ async def activate(body: ActivateBody, robot: RobotDep, mapping: Mapping, _: Ope
 
 
 @router.get("/mapping/keepout", summary="Keep-out zones and virtual walls of the active map")
-async def get_keepout(robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def get_keepout(robot: RobotDep, _: MapRead) -> dict[str, Any]:
     try:
         zones, _mask = await asyncio.to_thread(load_keepout, robot.map_path, robot.grid, robot.cfg.data_dir())
     except MapError as err:
@@ -126,7 +130,7 @@ async def get_keepout(robot: RobotDep, _: Viewer) -> dict[str, Any]:
 
 
 @router.put("/mapping/keepout", summary="Replace the keep-out zones (lethal in the costmap), saved as a Nav2 keepout mask")
-async def put_keepout(body: KeepOutBody, robot: RobotDep, _: Operator) -> dict[str, Any]:
+async def put_keepout(body: KeepOutBody, robot: RobotDep, _: MapWrite) -> dict[str, Any]:
     for kind, shapes in (("zones", body.zones), ("walls", body.walls)):
         for i, shape in enumerate(shapes):
             for k, (x, y) in enumerate(shape):

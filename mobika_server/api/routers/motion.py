@@ -1,15 +1,20 @@
 """Teleop, the latched e-stop and the tablet axis."""
 
-from typing import Any
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Request
 from fastapi.exceptions import RequestValidationError
 
 from ...auth import Role
-from ..deps import Driver, RobotDep, staff_name
+from ...scopes import Scope
+from ..deps import RobotDep, allow, staff_name
 from ..schemas import AxisRequest, ReleaseRequest, StopRequest, TeleopRequest
 
 router = APIRouter(tags=["motion"])
+AxisMove = Annotated[Role, allow(Scope.AXIS_MOVE)]
+DriveTeleop = Annotated[Role, allow(Scope.DRIVE_TELEOP)]
+EstopRelease = Annotated[Role, allow(Scope.ESTOP_RELEASE)]
+EstopTrigger = Annotated[Role, allow(Scope.ESTOP_TRIGGER)]
 
 
 def _out_of_range(field: str, value: float, lo: float, hi: float, unit: str) -> RequestValidationError:
@@ -19,7 +24,7 @@ def _out_of_range(field: str, value: float, lo: float, hi: float, unit: str) -> 
 
 
 @router.post("/teleop", summary="Drive for the next 0.5 s (deadman); repeat to keep moving")
-async def teleop(body: TeleopRequest, robot: RobotDep, _: Driver) -> dict[str, Any]:
+async def teleop(body: TeleopRequest, robot: RobotDep, _: DriveTeleop) -> dict[str, Any]:
     r = robot.cfg.robot
     if abs(body.linear) > r.max_linear:
         raise _out_of_range("linear", body.linear, -r.max_linear, r.max_linear, "m/s")
@@ -46,7 +51,7 @@ def _who(request: Request, role: Role, name: str | None) -> str:
 @router.post(
     "/stop", summary="Latch the emergency stop (motors to zero at once); it is stored and survives restarts",
 )
-async def stop(request: Request, robot: RobotDep, role: Driver, body: StopRequest | None = None) -> dict[str, Any]:
+async def stop(request: Request, robot: RobotDep, role: EstopTrigger, body: StopRequest | None = None) -> dict[str, Any]:
     who = _who(request, role, body.by if body else None)
     stored = await robot.estop((body.reason if body else "api") or "api", who)
     latch = robot.latch.last
@@ -55,14 +60,14 @@ async def stop(request: Request, robot: RobotDep, role: Driver, body: StopReques
 
 @router.post("/stop/release", summary="Release the latched emergency stop")
 async def release(
-    request: Request, robot: RobotDep, role: Driver, body: ReleaseRequest | None = None
+    request: Request, robot: RobotDep, role: EstopRelease, body: ReleaseRequest | None = None
 ) -> dict[str, Any]:
     stored = await robot.release_estop(_who(request, role, body.by if body else None))
     return {"estop": False, "by": robot.latch.last.by, "stored": stored}
 
 
 @router.put("/axis", summary="Move the tablet to a height [m] or a posture preset")
-async def put_axis(body: AxisRequest, robot: RobotDep, _: Driver) -> dict[str, Any]:
+async def put_axis(body: AxisRequest, robot: RobotDep, _: AxisMove) -> dict[str, Any]:
     ax = robot.cfg.axis
     if body.preset is not None:
         height = getattr(ax.presets, body.preset)
@@ -75,6 +80,6 @@ async def put_axis(body: AxisRequest, robot: RobotDep, _: Driver) -> dict[str, A
 
 
 @router.post("/axis/home", summary="Home the tablet axis against its lower limit switch")
-async def home_axis(robot: RobotDep, _: Driver) -> dict[str, Any]:
+async def home_axis(robot: RobotDep, _: AxisMove) -> dict[str, Any]:
     await robot.home_axis()
     return {"homing": True}

@@ -1,23 +1,25 @@
 """Persons: the external detector posts batches; everyone else reads the tracks."""
 
-from typing import Any
+from typing import Annotated, Any
 
 from fastapi import APIRouter
 
 from ...auth import Role
-from ..deps import RobotDep, Viewer, require
+from ...scopes import Scope
+from ..deps import RobotDep, allow
 from ..schemas import PersonsBatch
 
 router = APIRouter(prefix="/persons", tags=["persons"])
-Detector = require(Role.DETECTOR, Role.OPERATOR)
+PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]
+PersonsReport = allow(Scope.PERSONS_REPORT)
 
 
-@router.post("", summary="A batch of detected persons (map or base_link frame, UNIX-time stamp)", dependencies=[Detector])
+@router.post("", summary="A batch of detected persons (map or base_link frame, UNIX-time stamp)", dependencies=[PersonsReport])
 async def post_persons(body: PersonsBatch, robot: RobotDep) -> dict[str, Any]:
     accepted = robot.persons.ingest(body)
     return {"accepted": accepted, "tracks": len(robot.persons.tracks())}
 
 
 @router.get("", summary="Tracked persons (id, pose, posture, confidence, first/last seen)")
-async def get_persons(robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def get_persons(robot: RobotDep, _: PersonsRead) -> dict[str, Any]:
     return {"persons": robot.persons.tracks(), "timeout_s": robot.cfg.persons.timeout}

@@ -4,20 +4,24 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 
-from ..deps import Operator, RobotDep, Viewer
+from ..deps import RobotDep, allow
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(tags=["status"])
+DiagnosticsRead = Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]
+RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
 
 
 @router.get("/status", summary="Pose, velocity, battery, axis, bumper, e-stop and mode")
-async def get_status(robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def get_status(robot: RobotDep, _: RobotRead) -> dict[str, Any]:
     return robot.status()
 
 
 @router.get("/diagnostics", summary="Tasks, devices, loop lag and message counts")
 async def get_diagnostics(
     robot: RobotDep,
-    _: Operator,
+    _: DiagnosticsRead,
     request: Request,
     lag_window: Annotated[float | None, Query(gt=0, le=60, description="[s] loop lag over the last seconds only")] = None,
 ) -> dict[str, Any]:

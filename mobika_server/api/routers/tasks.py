@@ -7,8 +7,10 @@ from pydantic import Field
 
 from ...care.services.model import DrinksRoundRequest, GuideRequest, TransportRequest
 from ...errors import InvalidRequest
-from ..deps import Driver, RobotDep, Viewer, actor
+from ..deps import RobotDep, actor, allow
 from ..schemas import ApproachRequest, NavigateRequest
+from ...auth import Role
+from ...scopes import Scope
 
 AnyTask = Annotated[
     NavigateRequest | ApproachRequest | GuideRequest | TransportRequest | DrinksRoundRequest,
@@ -16,12 +18,18 @@ AnyTask = Annotated[
 ]
 
 router = APIRouter(prefix="/tasks", tags=["tasks"])
+RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
+TasksWrite = Annotated[Role, allow(Scope.TASKS_WRITE)]
 
 
 @router.post("", status_code=201, summary="Start a task: navigate, approach a person, guide, transport, drinks round")
 async def create_task(
-    request: Request, body: AnyTask, robot: RobotDep, role: Driver, response: Response
+    request: Request, body: AnyTask, robot: RobotDep, role: TasksWrite, response: Response
 ) -> dict[str, Any]:
+    needed = robot.task_scopes.get(body.type, Scope.TASKS_WRITE)
+    if needed not in request.state.principal.scopes:
+        raise HTTPException(403, f"{request.state.principal.who()} may not start {body.type!r} tasks (needs scope: "
+                                 f"{needed})")
     by = actor(request, role)  # the staff member's name for a staff login, else the role
     if isinstance(body, ApproachRequest):
         task = robot.submit_approach(body.person_id, body.mode, body.preferred_distance, body.priority, by)
@@ -38,12 +46,12 @@ async def create_task(
 
 
 @router.get("", summary="Tasks, newest first")
-async def list_tasks(robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def list_tasks(robot: RobotDep, _: RobotRead) -> dict[str, Any]:
     return {"tasks": [t.as_dict() for t in robot.tasks.list()]}
 
 
 @router.get("/{task_id}", summary="One task")
-async def get_task(task_id: str, robot: RobotDep, _: Viewer) -> dict[str, Any]:
+async def get_task(task_id: str, robot: RobotDep, _: RobotRead) -> dict[str, Any]:
     task = robot.tasks.get(task_id)
     if task is None:
         raise HTTPException(404, f"no task {task_id!r}")
@@ -51,7 +59,7 @@ async def get_task(task_id: str, robot: RobotDep, _: Viewer) -> dict[str, Any]:
 
 
 @router.delete("/{task_id}", summary="Cancel a queued or running task")
-async def cancel_task(task_id: str, robot: RobotDep, _: Driver) -> dict[str, Any]:
+async def cancel_task(task_id: str, robot: RobotDep, _: TasksWrite) -> dict[str, Any]:
     task = robot.tasks.get(task_id)
     if task is None:
         raise HTTPException(404, f"no task {task_id!r}")

@@ -15,6 +15,8 @@ from ...auth import Role
 from ...hardware.interfaces import TOPIC_SCAN
 from ...errors import InvalidRequest
 from ...runtime import Robot
+from ...scopes import Principal, Scope, role_principal
+from ..deps import principal_for
 from ..schemas import PersonsBatch
 from ..streams import state_delta
 
@@ -22,31 +24,43 @@ router = APIRouter(tags=["stream"])
 
 TOPICS = {"state": 5.0, "scan": 10.0, "persons": 5.0, "events": 0.0}
 TOPIC_EVENTS = "events"
-VIEW_ROLES = {Role.OPERATOR, Role.TABLET, Role.APP}
-PUBLISH_ROLES = {Role.DETECTOR, Role.OPERATOR}
+TOPIC_SCOPES = {"state": Scope.ROBOT_READ, "scan": Scope.MAP_READ, "persons": Scope.PERSONS_READ,
+                "events": Scope.ROBOT_READ}
 CLOSE_UNAUTHORIZED, CLOSE_FORBIDDEN, CLOSE_STALE, CLOSE_BUSY = 4401, 4403, 4408, 4429
 CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_TOO_BIG = 1003, 1007, 1009  # RFC 6455 section 7.4.1
 MAX_MESSAGE_CHARS = 65536
 
 
-def _authenticate(robot: Robot, ws: WebSocket) -> tuple[Role | None, str | None]:
-    """The client's role and paired device id (None for a role token)."""
+def _authenticate(robot: Robot, ws: WebSocket) -> tuple[Principal | None, str | None]:
+    """The client (role and scopes) and its paired device id (None for a role token)."""
     ticket = ws.query_params.get("ticket")
     if ticket:
         entry = robot.tokens.redeem_ticket_entry(ticket)
-        return (None, None) if entry is None else (entry.role, entry.device)
+        if entry is None:
+            return None, None
+        app = None if entry.app is None else robot.tokens.app_of_id(entry.app)
+        if entry.app is not None and app is None:  # revoked between the ticket and the stream
+            return None, None
+        principal = role_principal(entry.role) if app is None else Principal(Role.APP, app.scopes, app.id, app.name)
+        return principal, entry.device
     header = ws.headers.get("authorization", "")
     if header.lower().startswith("bearer "):
         token = header[7:].strip()
-        return robot.tokens.role_of(token), robot.tokens.device_of(token)
+        return principal_for(robot, token), robot.tokens.device_of(token)
     return None, None
+
+
+def topic_scopes(robot: Robot) -> dict[str, Scope]:
+    """Every topic a client may subscribe to, with the scope it needs."""
+    return {**TOPIC_SCOPES, **robot.ws_topics()}
 
 
 class Session:
     """One client: its subscriptions, each a sender task at the client's rate."""
 
-    def __init__(self, robot: Robot, ws: WebSocket, role: Role, device: str | None = None) -> None:
-        self.robot, self.ws, self.role, self.device = robot, ws, role, device
+    def __init__(self, robot: Robot, ws: WebSocket, principal: Principal, device: str | None = None) -> None:
+        self.robot, self.ws, self.principal, self.device = robot, ws, principal, device
+        self.role = principal.role
         self.senders: dict[str, asyncio.Task[None]] = {}
         self.lock = asyncio.Lock()
         self.beating = False  # the client heartbeats: it is pinged, and closed when silent for stale_after
@@ -147,6 +161,9 @@ class Session:
         await self.send({"type": "ack", "accepted": accepted})
 
     async def handle(self, msg: Any) -> None:
+        if self.principal.app is not None and self.robot.tokens.app_of_id(self.principal.app) is None:
+            await self.ws.close(CLOSE_UNAUTHORIZED, "this app's token is revoked")
+            return
         if isinstance(msg, dict) and msg.get("op") in ("ping", "pong"):
             await self.heartbeat(msg)
             return
@@ -154,23 +171,25 @@ class Session:
         if owner is not None:  # a component's op (a call's signalling): the component authorises it
             await owner.ws_message(self, msg)
             return
-        if isinstance(msg, dict) and msg.get("op") == "persons" and self.role in PUBLISH_ROLES:
+        scopes = self.principal.scopes
+        if isinstance(msg, dict) and msg.get("op") == "persons" and Scope.PERSONS_REPORT in scopes:
             await self.publish_persons(msg)
             return
-        if self.role not in VIEW_ROLES:
-            await self.send({"type": "error", "message": f"role '{self.role.value}' may only send {{\"op\": \"persons\"}}"})
+        if not scopes & set(topic_scopes(self.robot).values()):
+            await self.send({"type": "error", "message": f"{self.principal.who()} may only send {{\"op\": \"persons\"}}"})
             return
         if not isinstance(msg, dict) or msg.get("op") not in ("subscribe", "unsubscribe"):
             await self.send({"type": "error", "message": "expected {\"op\": \"subscribe\"|\"unsubscribe\", \"topic\": ...}"})
             return
         topic = msg.get("topic")
         extra = self.robot.ws_topics()
-        if topic not in TOPICS and topic not in extra:
-            known = ", ".join([*TOPICS, *extra])
+        needs = topic_scopes(self.robot)
+        if topic not in needs:
+            known = ", ".join(needs)
             await self.send({"type": "error", "message": f"topic: unknown topic {topic!r} (known: {known})"})
             return
-        if topic in extra and self.role not in extra[topic]:
-            await self.send({"type": "error", "message": f"topic: role '{self.role.value}' may not subscribe to {topic!r}"})
+        if needs[topic] not in scopes:
+            await self.send({"type": "error", "message": f"topic: {self.principal.who()} may not subscribe to {topic!r}"})
             return
         if msg["op"] == "unsubscribe":
             self.unsubscribe(topic)
@@ -200,10 +219,11 @@ async def stream(ws: WebSocket) -> None:
     if robot is None:
         await ws.close(1013, "robot not running")
         return
-    role, device = _authenticate(robot, ws)
-    if role is None:
+    principal, device = _authenticate(robot, ws)
+    if principal is None:
         await ws.close(CLOSE_UNAUTHORIZED, "missing, unknown or used token/ticket")
         return
+    role = principal.role
     quota = getattr(robot.cfg.websocket.quotas, role.value)
     if quota == 0:
         await ws.close(CLOSE_FORBIDDEN, f"not allowed: the {role.value} role has no stream ([websocket.quotas])")
@@ -211,16 +231,16 @@ async def stream(ws: WebSocket) -> None:
     if robot.ws_clients[role] >= quota:
         await ws.close(CLOSE_BUSY, f"too many {role.value} clients ({quota})")
         return
-    session = Session(robot, ws, role, device)
+    session = Session(robot, ws, principal, device)
     robot.ws_clients[role] += 1
     tablet = robot.components.get("tablet") if role is Role.TABLET else None
     kiosk = device or role.value
     if tablet is not None:
         tablet.kiosk_connected(kiosk)
     try:
-        topics = {**TOPICS, **{t: 0.0 for t, roles in robot.ws_topics().items() if role in roles}}
-        await session.send({"type": "hello", "role": role.value, "topics": topics if role in VIEW_ROLES else {}})
-        if role in VIEW_ROLES:
+        topics = {t: TOPICS.get(t, 0.0) for t, scope in topic_scopes(robot).items() if scope in principal.scopes}
+        await session.send({"type": "hello", "role": role.value, "topics": topics})
+        if Scope.ROBOT_READ in principal.scopes:
             session.subscribe("state", TOPICS["state"])
         while True:
             silence = robot.cfg.websocket.stale_after if session.beating else None

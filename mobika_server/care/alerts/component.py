@@ -9,10 +9,10 @@ import math
 from dataclasses import replace
 from typing import Any, ClassVar
 
-from ...auth import Role
 from ...component import Component
 from ...errors import InvalidRequest
 from ...integrations.webhooks.queries import WebhookQueries
+from ...scopes import Scope
 from ...wording.say import Say, Words, in_every_language
 from . import store
 from .conditions import HealthWatch, from_restart
@@ -88,7 +88,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
 
     name = "alerts"
     routers = (router, webhooks_router)
-    topics: ClassVar = {TOPIC: frozenset({Role.OPERATOR, Role.TABLET})}
+    topics: ClassVar = {TOPIC: Scope.ALERTS_READ}
     migrations = store.MIGRATIONS
     cfg: AlertsConfig
 

@@ -12,6 +12,7 @@ from ...auth import Role
 from ...component import Component, Core
 from ...errors import Conflict, InvalidRequest, MobikaError
 from ...messages import Pose2D
+from ...scopes import Scope
 from ...tasks.model import Reason, Task, TaskState
 from ...wording.reasons import cannot_drive
 from ...wording.say import Places, Say, Where, Who, Words, say
@@ -39,7 +40,7 @@ class EmergenciesComponent(Component):
 
     name = "emergencies"
     routers = (router,)
-    topics: ClassVar = {TOPIC: frozenset({Role.OPERATOR, Role.TABLET, Role.APP})}
+    topics: ClassVar = {TOPIC: Scope.EMERGENCIES_READ}
     migrations = store.MIGRATIONS
     cfg: EmergenciesConfig
 

@@ -6,13 +6,17 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Request, Response
 
-from ...api.deps import Driver, Operator, Viewer, actor, component, require
+from ...api.deps import actor, allow, component
 from ...auth import Role
+from ...scopes import Scope
 from .model import AnswerBody, EmergencyBody
 
 router = APIRouter(prefix="/emergencies", tags=["emergencies"])
+EmergenciesAnswer = Annotated[Role, allow(Scope.EMERGENCIES_ANSWER)]
+EmergenciesManage = Annotated[Role, allow(Scope.EMERGENCIES_MANAGE)]
+EmergenciesRead = Annotated[Role, allow(Scope.EMERGENCIES_READ)]
+EmergenciesReport = Annotated[Role, allow(Scope.EMERGENCIES_REPORT)]
 EmergenciesDep = Annotated[Any, component("emergencies")]
-Reporter = Annotated[Role, require(Role.SENSOR, Role.DETECTOR, Role.TABLET, Role.OPERATOR)]
 
 
 async def _call(coro: Any) -> Any:
@@ -28,7 +32,7 @@ async def _call(coro: Any) -> Any:
     "", status_code=201, summary="Report an emergency (201 new; 200 when merged into an open one)",
     responses={200: {"description": "a report of an open emergency's event: merged into it, which is returned"}},
 )
-async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: Reporter, response: Response) -> dict[str, Any]:
+async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: EmergenciesReport, response: Response) -> dict[str, Any]:
     emergency, created = await emergencies.report(body, role)
     if not created:
         response.status_code = 200
@@ -37,26 +41,26 @@ async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: Reporte
 
 @router.get("")
 async def list_emergencies(
-    emergencies: EmergenciesDep, _: Viewer, state: Literal["open", "closed"] | None = None
+    emergencies: EmergenciesDep, _: EmergenciesRead, state: Literal["open", "closed"] | None = None
 ) -> list[dict[str, Any]]:
     return await emergencies.list(state)
 
 
 @router.get("/{eid}")
-async def get_emergency(eid: str, emergencies: EmergenciesDep, _: Viewer) -> dict[str, Any]:
+async def get_emergency(eid: str, emergencies: EmergenciesDep, _: EmergenciesRead) -> dict[str, Any]:
     return await _call(emergencies.get(eid))
 
 
 @router.post("/{eid}/answer", summary="The resident's answer on the tablet (409 when no question is open)")
-async def answer(eid: str, body: AnswerBody, emergencies: EmergenciesDep, role: Driver) -> dict[str, Any]:
+async def answer(eid: str, body: AnswerBody, emergencies: EmergenciesDep, role: EmergenciesAnswer) -> dict[str, Any]:
     return await _call(emergencies.answer(eid, body.answer, role.value))
 
 
 @router.post("/{eid}/on_site", summary="Staff are with the person: the robot returns")
-async def on_site(request: Request, eid: str, emergencies: EmergenciesDep, role: Operator) -> dict[str, Any]:
+async def on_site(request: Request, eid: str, emergencies: EmergenciesDep, role: EmergenciesManage) -> dict[str, Any]:
     return await _call(emergencies.on_site(eid, actor(request, role)))
 
 
 @router.post("/{eid}/resolve")
-async def resolve(request: Request, eid: str, emergencies: EmergenciesDep, role: Operator) -> dict[str, Any]:
+async def resolve(request: Request, eid: str, emergencies: EmergenciesDep, role: EmergenciesManage) -> dict[str, Any]:
     return await _call(emergencies.resolve(eid, actor(request, role)))

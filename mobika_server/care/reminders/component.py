@@ -11,11 +11,11 @@ from datetime import datetime
 from typing import Any, ClassVar
 from zoneinfo import ZoneInfo
 
-from ...auth import Role
 from ...component import Component, Core
 from ...config_base import Section
 from ...errors import BatteryCritical, Conflict, EstopLatched, InvalidRequest, MobikaError
 from ...isolated import call_isolated
+from ...scopes import Scope
 from ...store.db import utc_now
 from ...tasks.model import STUCK_REASONS, Reason, Task, TaskState
 from ...wording.reasons import cannot_drive
@@ -50,7 +50,7 @@ class Reminders(Component):
 
     name = "reminders"
     routers = (router,)
-    topics: ClassVar = {"reminders": frozenset({Role.OPERATOR, Role.TABLET})}
+    topics: ClassVar = {"reminders": Scope.REMINDERS_ANSWER}
     migrations = MIGRATIONS
 
     def __init__(self, core: Core, cfg: Section) -> None:

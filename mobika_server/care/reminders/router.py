@@ -7,12 +7,17 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query, Request
 
-from ...api.deps import Driver, Operator, Viewer, actor, component
+from ...api.deps import actor, allow, component
 from ...api.params import RowId
 from ...errors import InvalidRequest
 from .model import NotFound, ReminderBody, SnoozeBody, State
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(prefix="/reminders", tags=["reminders"])
+RemindersAnswer = Annotated[Role, allow(Scope.REMINDERS_ANSWER)]
+RemindersRead = Annotated[Role, allow(Scope.REMINDERS_READ)]
+RemindersWrite = Annotated[Role, allow(Scope.REMINDERS_WRITE)]
 RemindersDep = Annotated[Any, component("reminders")]
 
 
@@ -36,13 +41,13 @@ async def _call(coro: Any) -> Any:
 
 
 @router.get("")
-async def list_reminders(reminders: RemindersDep, _: Viewer, resident: str | None = None) -> list[dict[str, Any]]:
+async def list_reminders(reminders: RemindersDep, _: RemindersRead, resident: str | None = None) -> list[dict[str, Any]]:
     return reminders.list(resident)
 
 
 @router.post("", status_code=201)
 async def create_reminder(
-    request: Request, body: ReminderBody, reminders: RemindersDep, role: Operator
+    request: Request, body: ReminderBody, reminders: RemindersDep, role: RemindersWrite
 ) -> dict[str, Any]:
     return await reminders.create(body, by=actor(request, role))
 
@@ -50,7 +55,7 @@ async def create_reminder(
 @router.get("/occurrences")
 async def list_occurrences(
     reminders: RemindersDep,
-    _: Viewer,
+    _: RemindersRead,
     from_: Annotated[str | None, Query(alias="from", description="ISO 8601 with offset: due at or after")] = None,
     to: Annotated[str | None, Query(description="ISO 8601 with offset: due before")] = None,
     resident: str | None = None,
@@ -64,7 +69,7 @@ OccurrenceId = Annotated[RowId, Path(description="the occurrence's id")]
 
 
 @router.get("/occurrences/{oid}")
-async def get_occurrence(oid: OccurrenceId, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
+async def get_occurrence(oid: OccurrenceId, reminders: RemindersDep, _: RemindersRead) -> dict[str, Any]:
     return await _call(reminders.occurrence(oid))
 
 
@@ -74,7 +79,7 @@ async def answer_occurrence(
     oid: OccurrenceId,
     action: Literal["confirm", "snooze", "decline"],
     reminders: RemindersDep,
-    role: Driver,
+    role: RemindersAnswer,
     body: SnoozeBody | None = None,
 ) -> dict[str, Any]:
     if action != "snooze" and body is not None and body.seconds is not None:
@@ -87,7 +92,7 @@ async def answer_occurrence(
 async def import_calendar(
     request: Request,
     reminders: RemindersDep,
-    role: Operator,
+    role: RemindersWrite,
     resident: Annotated[str, Query(description="the resident the calendar belongs to")],
     kind: Literal["appointment", "medication", "drink", "custom"] = "appointment",
     days: Annotated[float, Query(gt=0, le=366, description="[days] how far ahead recurrences are expanded")] = 90.0,
@@ -107,30 +112,30 @@ PreviewDays = Annotated[int, Query(ge=1, le=366, description="days ahead to list
 
 @router.post("/preview", summary="The occurrences a reminder not saved yet would have (the form's preview)")
 async def preview_body(
-    body: ReminderBody, reminders: RemindersDep, _: Operator, days: PreviewDays = 14
+    body: ReminderBody, reminders: RemindersDep, _: RemindersWrite, days: PreviewDays = 14
 ) -> dict[str, Any]:
     return await _call(_sync(reminders.preview_body, body, days))
 
 
 @router.get("/{rid}/preview", summary="The coming occurrences as the scheduler will make them (DST included)")
-async def preview_reminder(rid: str, reminders: RemindersDep, _: Viewer, days: PreviewDays = 14) -> dict[str, Any]:
+async def preview_reminder(rid: str, reminders: RemindersDep, _: RemindersRead, days: PreviewDays = 14) -> dict[str, Any]:
     return await _call(_sync(reminders.preview, rid, days))
 
 
 @router.get("/{rid}")
-async def get_reminder(rid: str, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
+async def get_reminder(rid: str, reminders: RemindersDep, _: RemindersRead) -> dict[str, Any]:
     return await _call(_sync(reminders.get, rid))
 
 
 @router.put("/{rid}")
 async def put_reminder(
-    request: Request, rid: str, body: ReminderBody, reminders: RemindersDep, role: Operator
+    request: Request, rid: str, body: ReminderBody, reminders: RemindersDep, role: RemindersWrite
 ) -> dict[str, Any]:
     return await _call(reminders.replace(rid, body, actor(request, role)))
 
 
 @router.delete("/{rid}", status_code=204)
-async def delete_reminder(request: Request, rid: str, reminders: RemindersDep, role: Operator) -> None:
+async def delete_reminder(request: Request, rid: str, reminders: RemindersDep, role: RemindersWrite) -> None:
     await _call(reminders.delete(rid, by=actor(request, role)))
 
 

@@ -9,10 +9,10 @@ import uuid
 from collections.abc import Callable
 from typing import Any, ClassVar
 
-from ...auth import Role
 from ...component import Component
 from ...config_base import Section
 from ...errors import Conflict, InvalidRequest
+from ...scopes import Scope
 from ...store.db import utc_now
 from . import photos
 from .model import ResidentBody
@@ -41,7 +41,7 @@ class Residents(Component):
 
     name = "residents"
     routers = (router,)
-    topics: ClassVar = {"residents": frozenset({Role.OPERATOR, Role.TABLET})}  # {"event": "saved"|"deleted", ...}
+    topics: ClassVar = {"residents": Scope.RESIDENTS_READ}  # {"event": "saved"|"deleted", ...}
     migrations = MIGRATIONS
 
     def __init__(self, core: Any, cfg: Section) -> None:

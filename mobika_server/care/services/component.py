@@ -8,10 +8,10 @@ from typing import Any, ClassVar
 
 from pydantic import ValidationError
 
-from ...auth import Role
 from ...component import Component, Core
 from ...errors import Conflict, InvalidRequest, MobikaError
 from ...messages import Pose2D
+from ...scopes import Scope
 from ...store.db import utc_now
 from ...tasks.manager import Behaviour
 from ...tasks.model import Reason, Task, TaskState
@@ -37,7 +37,7 @@ class ServicesComponent(Component):
 
     name = "services"
     routers = (router,)
-    topics: ClassVar = {TOPIC: frozenset({Role.OPERATOR, Role.TABLET})}
+    topics: ClassVar = {TOPIC: Scope.SERVICES_REQUEST}
     migrations = store.MIGRATIONS
     cfg: ServicesConfig
 

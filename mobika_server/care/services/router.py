@@ -6,28 +6,32 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 
-from ...api.deps import Driver, Viewer, actor, component
+from ...api.deps import actor, allow, component
 from .model import AnswerBody, TakeMeBody
+from ...auth import Role
+from ...scopes import Scope
 
 router = APIRouter(prefix="/services", tags=["services"])
+ServicesRead = Annotated[Role, allow(Scope.SERVICES_READ)]
+ServicesRequest = Annotated[Role, allow(Scope.SERVICES_REQUEST)]
 ServicesDep = Annotated[Any, component("services")]
 
 
 @router.post("/take-me", status_code=201, summary="Guide the person at the robot to a destination (the kiosk)")
-async def take_me(body: TakeMeBody, services: ServicesDep, _: Driver) -> dict[str, Any]:
+async def take_me(body: TakeMeBody, services: ServicesDep, _: ServicesRequest) -> dict[str, Any]:
     return (await services.take_me(body.to)).as_dict()
 
 
 @router.post("/tasks/{task_id}/answer", summary="Answer a transport's or drinks round's question")
 async def answer(
-    task_id: str, body: AnswerBody, services: ServicesDep, role: Driver, request: Request
+    task_id: str, body: AnswerBody, services: ServicesDep, role: ServicesRequest, request: Request
 ) -> dict[str, Any]:
     return await services.answer(task_id, body.answer, actor(request, role))
 
 
 @router.get("/history", summary="Guides, transports and drinks offered, newest first")
 async def history(
-    services: ServicesDep, _: Viewer, resident: Annotated[str | None, Query(max_length=64)] = None,
+    services: ServicesDep, _: ServicesRead, resident: Annotated[str | None, Query(max_length=64)] = None,
     limit: Annotated[int, Query(ge=1, le=2000)] = 200,
 ) -> list[dict[str, Any]]:
     return await services.history(resident, limit)

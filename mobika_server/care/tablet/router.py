@@ -8,21 +8,26 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import JSONResponse
 
-from ...api.deps import Driver, Operator, RobotDep, bearer_token, component, require
+from ...api.deps import RobotDep, allow, bearer_token, component
 from ...api.hosts import kiosk_base, this_lan_address
 from ...auth import Role
 from ...errors import InvalidRequest
+from ...scopes import Scope
 from ..reminders.model import NotFound
 from .model import ActivityBody, CodeRequest, RedeemBody, SeenBody
 from .pairing import BadCode, RateLimited
 
 router = APIRouter(tags=["tablet"])
+TabletDisplay = Annotated[Role, allow(Scope.TABLET_DISPLAY)]
+TabletHome = Annotated[Role, allow(Scope.TABLET_HOME)]
+TabletKiosk = Annotated[Role, allow(Scope.TABLET_KIOSK)]
+TabletsAdmin = Annotated[Role, allow(Scope.TABLETS_ADMIN)]
 TabletDep = Annotated[Any, component("tablet")]
 
 
 @router.post("/pairing/codes", status_code=201, summary="A six-digit pairing code and its QR code (operator)")
 async def create_code(
-    request: Request, tablet: TabletDep, _: Operator, body: CodeRequest | None = None
+    request: Request, tablet: TabletDep, _: TabletsAdmin, body: CodeRequest | None = None
 ) -> dict[str, Any]:
     label = "tablet" if body is None else body.label
     base = kiosk_base(request.scope.get("server"), request.app.state.listen_host, this_lan_address())
@@ -54,24 +59,24 @@ async def redeem(request: Request, body: RedeemBody, tablet: TabletDep) -> Any:
 
 
 @router.get("/pairing/tablets", summary="Paired tablets (operator)")
-async def list_tablets(tablet: TabletDep, _: Operator) -> list[dict[str, Any]]:
+async def list_tablets(tablet: TabletDep, _: TabletsAdmin) -> list[dict[str, Any]]:
     return tablet.tablets()
 
 
 @router.delete("/pairing/tablets/{device_id}", status_code=204, summary="Revoke a paired tablet's token (operator)")
-async def revoke_tablet(device_id: str, tablet: TabletDep, _: Operator) -> None:
+async def revoke_tablet(device_id: str, tablet: TabletDep, _: TabletsAdmin) -> None:
     if tablet.revoke(device_id) is None:
         raise HTTPException(404, f"no paired tablet {device_id!r}")
 
 
 @router.get("/tablet/home", summary="What the kiosk's home screen shows: resident, next appointment, battery, buttons")
-async def home(tablet: TabletDep, _: Driver) -> dict[str, Any]:
+async def home(tablet: TabletDep, _: TabletHome) -> dict[str, Any]:
     return await tablet.home()
 
 
 @router.post("/tablet/seen", summary="The kiosk shows a reminder: only now does it count as shown (tablet)")
 async def seen(
-    request: Request, body: SeenBody, tablet: TabletDep, robot: RobotDep, _: Annotated[Role, require(Role.TABLET)]
+    request: Request, body: SeenBody, tablet: TabletDep, robot: RobotDep, _: TabletKiosk
 ) -> dict[str, Any]:
     if "reminders" not in robot.components:
         raise HTTPException(503, "the reminders service is not running")
@@ -82,14 +87,14 @@ async def seen(
 
 
 @router.post("/tablet/activities", status_code=201, summary="Store a game's result in the activation log")
-async def post_activity(body: ActivityBody, tablet: TabletDep, role: Driver) -> dict[str, Any]:
+async def post_activity(body: ActivityBody, tablet: TabletDep, role: TabletDisplay) -> dict[str, Any]:
     return await tablet.record_activity(body, role.value)
 
 
 @router.get("/tablet/activities", summary="The activation log, newest first (operator)")
 async def get_activities(
     tablet: TabletDep,
-    _: Operator,
+    _: TabletsAdmin,
     resident: Annotated[str | None, Query(max_length=64, description="one resident; '' for games with nobody known")] = None,
     since: Annotated[str | None, Query(max_length=40, description="ISO 8601 with offset: played at or after")] = None,
 ) -> list[dict[str, Any]]:
