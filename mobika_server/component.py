@@ -27,7 +27,8 @@ class Component:
 
     Subclasses set ``name`` (the config section, also the key in ``Core.component``), and optionally ``routers``
     (included under ``/api/v1``, each route declaring its scope with ``api.deps.allow``), ``topics`` (event-driven
-    WebSocket topics it publishes, with the scope a subscriber needs) and ``migrations`` (SQL scripts applied once each, in order, versioned per component).
+    WebSocket topics it publishes, with the scope a subscriber needs) and ``migrations`` (SQL scripts applied once
+    each, in order, versioned per component).
     """
 
     name: ClassVar[str]

@@ -52,7 +52,9 @@ GreeterDep = Annotated["Greeter", component("greeter")]
 
 
 @router.post("", status_code=201)
-async def add(body: GreetBody, greeter: GreeterDep, _: Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]) -> dict[str, Any]:
+async def add(
+    body: GreetBody, greeter: GreeterDep, _: Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]
+) -> dict[str, Any]:
     return await greeter.add(body.text)
 
 

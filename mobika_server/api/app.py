@@ -22,6 +22,7 @@ from .errors import install_error_handlers
 from .guard import RequestGuard
 from .hosts import HostCheck
 from .lane import SlowLane
+from . import operations
 from .openapi import install_openapi
 from .routers import (
     approach,
@@ -119,6 +120,7 @@ def create_app(
     app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
 
     install_openapi(app)
+    operations.install(app)
     if (STATIC_DIR / "tablet").is_dir():  # the resident's kiosk (before the dashboard: its files are in static/)
         app.mount("/tablet", StaticFiles(directory=STATIC_DIR / "tablet", html=True), name="tablet")
     if (STATIC_DIR / "ward").is_dir():  # the staff's first screen (it imports shared modules from /dashboard/js)

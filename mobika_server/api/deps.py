@@ -9,6 +9,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from ..auth import Role
 from ..scopes import MOTION, Principal, Scope, role_principal
+from .operations import operation_name
 
 if TYPE_CHECKING:  # components import these dependencies while the runtime imports the component registry
     from ..runtime import Robot
@@ -75,12 +76,6 @@ def actor(request: Request, role: Role, named: str | None = None) -> str:
     return staff_name(request) or named or role.value
 
 
-def operation(request: Request) -> str:
-    """The operation a request is: its method and route template ("DELETE /api/v1/tasks/{task_id}")."""
-    route = request.scope.get("route")
-    return f"{request.method} {getattr(route, 'path', None) or request.url.path}"
-
-
 def allow(*scopes: Scope):
     """A dependency admitting a token holding any of ``scopes`` (403 otherwise); it gives the caller's role.
 
@@ -96,31 +91,19 @@ def allow(*scopes: Scope):
         apps = robot.components.get("apps") if principal.app is not None else None
         if not granted:
             if apps is not None:
-                apps.audit(principal, operation(request), "refused")
+                apps.audit(principal, operation_name(request), "refused")
             raise HTTPException(403, f"{principal.who()} may not do this (needs scope: {names})")
         if granted <= MOTION:
             if apps is not None:
-                apps.claim_motion(principal, operation(request))
+                apps.claim_motion(principal, operation_name(request))
             elif principal.app is None:
                 robot.lease.drop_rank("app")
         if apps is not None:
-            apps.audit(principal, operation(request), "allowed")
+            apps.audit(principal, operation_name(request), "allowed")
         return principal.role
 
-    check.scopes = wanted  # type: ignore[attr-defined]  # what declared_scopes finds on a route
+    check.scopes = wanted  # type: ignore[attr-defined]  # what operations.declared_scopes finds on a route
     return Depends(check)
-
-
-def declared_scopes(dependant: Any) -> frozenset[Scope] | None:
-    """The scopes a route's ``allow`` dependency admits (None: the route takes any token, or none)."""
-    found = getattr(dependant.call, "scopes", None)
-    if found is not None:
-        return found
-    for sub in dependant.dependencies:
-        found = declared_scopes(sub)
-        if found is not None:
-            return found
-    return None
 
 
 def component(name: str):

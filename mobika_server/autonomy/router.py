@@ -9,10 +9,10 @@ from pydantic import Field
 
 from ..api.deps import allow, component
 from ..api.schemas import Strict
-from ..errors import MobikaError
-from .model import JobBody
 from ..auth import Role
+from ..errors import MobikaError
 from ..scopes import Scope
+from .model import JobBody
 
 router = APIRouter(tags=["autonomy"])
 PlanRead = Annotated[Role, allow(Scope.PLAN_READ)]

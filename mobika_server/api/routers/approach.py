@@ -5,9 +5,9 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from fastapi import APIRouter, Query
 
-from ..deps import RobotDep, allow
 from ...auth import Role
 from ...scopes import Scope
+from ..deps import RobotDep, allow
 
 router = APIRouter(prefix="/approach", tags=["approach"])
 PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]

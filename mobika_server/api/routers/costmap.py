@@ -4,10 +4,10 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Response
 
-from ...mapping.png import render_costmap_png
-from ..deps import RobotDep, allow
 from ...auth import Role
+from ...mapping.png import render_costmap_png
 from ...scopes import Scope
+from ..deps import RobotDep, allow
 
 router = APIRouter(prefix="/costmap", tags=["map"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]

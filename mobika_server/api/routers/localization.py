@@ -4,11 +4,11 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter
 
+from ...auth import Role
 from ...messages import Pose2D
+from ...scopes import Scope
 from ..deps import RobotDep, allow
 from ..schemas import PoseBody
-from ...auth import Role
-from ...scopes import Scope
 
 router = APIRouter(prefix="/localization", tags=["localization"])
 LocalizationWrite = Annotated[Role, allow(Scope.LOCALIZATION_WRITE)]

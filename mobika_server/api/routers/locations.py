@@ -4,10 +4,10 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path
 
-from ..deps import RobotDep, allow
-from ..schemas import LOCATION_NAME, LocationBody
 from ...auth import Role
 from ...scopes import Scope
+from ..deps import RobotDep, allow
+from ..schemas import LOCATION_NAME, LocationBody
 
 router = APIRouter(prefix="/locations", tags=["locations"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]

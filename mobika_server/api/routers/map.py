@@ -4,9 +4,9 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Response
 
-from ..deps import RobotDep, allow
 from ...auth import Role
 from ...scopes import Scope
+from ..deps import RobotDep, allow
 
 router = APIRouter(tags=["map"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]

@@ -9,16 +9,16 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Response
 from pydantic import Field
 
+from ...auth import Role
 from ...errors import InvalidRequest, MapError
 from ...mapping.keepout import KeepOut, load_keepout, save_keepout
 from ...mapping.png import render_map_png
 from ...messages import Pose2D
+from ...scopes import Scope
 from ...slam.recording import RecordingError
 from ...slam.service import NAME_RE, MappingBusy, MappingComponent
 from ..deps import RobotDep, allow, component
 from ..schemas import PoseBody, Strict
-from ...auth import Role
-from ...scopes import Scope
 
 router = APIRouter(tags=["mapping"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]

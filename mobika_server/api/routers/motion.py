@@ -51,7 +51,9 @@ def _who(request: Request, role: Role, name: str | None) -> str:
 @router.post(
     "/stop", summary="Latch the emergency stop (motors to zero at once); it is stored and survives restarts",
 )
-async def stop(request: Request, robot: RobotDep, role: EstopTrigger, body: StopRequest | None = None) -> dict[str, Any]:
+async def stop(
+    request: Request, robot: RobotDep, role: EstopTrigger, body: StopRequest | None = None
+) -> dict[str, Any]:
     who = _who(request, role, body.by if body else None)
     stored = await robot.estop((body.reason if body else "api") or "api", who)
     latch = robot.latch.last

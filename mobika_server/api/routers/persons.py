@@ -14,7 +14,8 @@ PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]
 PersonsReport = allow(Scope.PERSONS_REPORT)
 
 
-@router.post("", summary="A batch of detected persons (map or base_link frame, UNIX-time stamp)", dependencies=[PersonsReport])
+@router.post("", summary="A batch of detected persons (map or base_link frame, UNIX-time stamp)",
+             dependencies=[PersonsReport])
 async def post_persons(body: PersonsBatch, robot: RobotDep) -> dict[str, Any]:
     accepted = robot.persons.ingest(body)
     return {"accepted": accepted, "tracks": len(robot.persons.tracks())}

@@ -4,9 +4,9 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException
 
-from ..deps import RobotDep, allow
 from ...auth import Role
 from ...scopes import Scope
+from ..deps import RobotDep, allow
 
 router = APIRouter(prefix="/sim", tags=["simulation"])
 SimTruth = Annotated[Role, allow(Scope.SIM_TRUTH)]

@@ -4,9 +4,9 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 
-from ..deps import RobotDep, allow
 from ...auth import Role
 from ...scopes import Scope
+from ..deps import RobotDep, allow
 
 router = APIRouter(tags=["status"])
 DiagnosticsRead = Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]

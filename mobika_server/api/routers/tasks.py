@@ -5,12 +5,12 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Request, Response
 from pydantic import Field
 
+from ...auth import Role
 from ...care.services.model import DrinksRoundRequest, GuideRequest, TransportRequest
 from ...errors import InvalidRequest
+from ...scopes import Scope
 from ..deps import RobotDep, actor, allow
 from ..schemas import ApproachRequest, NavigateRequest
-from ...auth import Role
-from ...scopes import Scope
 
 AnyTask = Annotated[
     NavigateRequest | ApproachRequest | GuideRequest | TransportRequest | DrinksRoundRequest,

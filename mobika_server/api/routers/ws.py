@@ -12,8 +12,8 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
 from ...auth import Role
-from ...hardware.interfaces import TOPIC_SCAN
 from ...errors import InvalidRequest
+from ...hardware.interfaces import TOPIC_SCAN
 from ...runtime import Robot
 from ...scopes import Principal, Scope, role_principal
 from ..deps import principal_for
@@ -176,7 +176,8 @@ class Session:
             await self.publish_persons(msg)
             return
         if not scopes & set(topic_scopes(self.robot).values()):
-            await self.send({"type": "error", "message": f"{self.principal.who()} may only send {{\"op\": \"persons\"}}"})
+            await self.send({"type": "error",
+                             "message": f"{self.principal.who()} may only send {{\"op\": \"persons\"}}"})
             return
         if not isinstance(msg, dict) or msg.get("op") not in ("subscribe", "unsubscribe"):
             await self.send({"type": "error", "message": "expected {\"op\": \"subscribe\"|\"unsubscribe\", \"topic\": ...}"})
@@ -189,7 +190,8 @@ class Session:
             await self.send({"type": "error", "message": f"topic: unknown topic {topic!r} (known: {known})"})
             return
         if needs[topic] not in scopes:
-            await self.send({"type": "error", "message": f"topic: {self.principal.who()} may not subscribe to {topic!r}"})
+            await self.send({"type": "error",
+                             "message": f"topic: {self.principal.who()} may not subscribe to {topic!r}"})
             return
         if msg["op"] == "unsubscribe":
             self.unsubscribe(topic)

@@ -32,7 +32,9 @@ async def _call(coro: Any) -> Any:
     "", status_code=201, summary="Report an emergency (201 new; 200 when merged into an open one)",
     responses={200: {"description": "a report of an open emergency's event: merged into it, which is returned"}},
 )
-async def report(body: EmergencyBody, emergencies: EmergenciesDep, role: EmergenciesReport, response: Response) -> dict[str, Any]:
+async def report(
+    body: EmergencyBody, emergencies: EmergenciesDep, role: EmergenciesReport, response: Response
+) -> dict[str, Any]:
     emergency, created = await emergencies.report(body, role)
     if not created:
         response.status_code = 200

@@ -9,10 +9,10 @@ from fastapi import APIRouter, HTTPException, Path, Query, Request
 
 from ...api.deps import actor, allow, component
 from ...api.params import RowId
-from ...errors import InvalidRequest
-from .model import NotFound, ReminderBody, SnoozeBody, State
 from ...auth import Role
+from ...errors import InvalidRequest
 from ...scopes import Scope
+from .model import NotFound, ReminderBody, SnoozeBody, State
 
 router = APIRouter(prefix="/reminders", tags=["reminders"])
 RemindersAnswer = Annotated[Role, allow(Scope.REMINDERS_ANSWER)]
@@ -41,7 +41,9 @@ async def _call(coro: Any) -> Any:
 
 
 @router.get("")
-async def list_reminders(reminders: RemindersDep, _: RemindersRead, resident: str | None = None) -> list[dict[str, Any]]:
+async def list_reminders(
+    reminders: RemindersDep, _: RemindersRead, resident: str | None = None
+) -> list[dict[str, Any]]:
     return reminders.list(resident)
 
 
@@ -118,7 +120,9 @@ async def preview_body(
 
 
 @router.get("/{rid}/preview", summary="The coming occurrences as the scheduler will make them (DST included)")
-async def preview_reminder(rid: str, reminders: RemindersDep, _: RemindersRead, days: PreviewDays = 14) -> dict[str, Any]:
+async def preview_reminder(
+    rid: str, reminders: RemindersDep, _: RemindersRead, days: PreviewDays = 14
+) -> dict[str, Any]:
     return await _call(_sync(reminders.preview, rid, days))
 
 

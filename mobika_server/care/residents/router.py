@@ -53,7 +53,9 @@ async def get_resident(
 
 
 @router.put("/{resident_id}")
-async def put_resident(resident_id: str, body: ResidentBody, residents: ResidentsDep, _: ResidentsWrite) -> dict[str, Any]:
+async def put_resident(
+    resident_id: str, body: ResidentBody, residents: ResidentsDep, _: ResidentsWrite
+) -> dict[str, Any]:
     _one(residents, resident_id)
     return await residents.replace(resident_id, body)
 

@@ -7,9 +7,9 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request
 
 from ...api.deps import actor, allow, component
-from .model import AnswerBody, TakeMeBody
 from ...auth import Role
 from ...scopes import Scope
+from .model import AnswerBody, TakeMeBody
 
 router = APIRouter(prefix="/services", tags=["services"])
 ServicesRead = Annotated[Role, allow(Scope.SERVICES_READ)]
