@@ -1,5 +1,6 @@
 """The scope matrix: every REST operation and WebSocket topic names its scope; an app token holding one scope is let
-through exactly the operations of that scope; each role is let through exactly what it was before scopes existed."""
+through exactly the operations of that scope, over REST and JSON-RPC alike; each role is let through exactly what it
+was before scopes existed."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from conftest import TEST_DATA, TOKENS, write_sim_config
 from mobika_server.api.app import create_app
 from mobika_server.api.operations import collect
 from mobika_server.api.routers import ws
+from mobika_server.api.rpc.session import RpcEndpoint
 from mobika_server.auth import Role
 from mobika_server.config import load_config
 from mobika_server.scopes import APP_SCOPES, STAFF_ONLY, Principal, Scope, role_principal
@@ -29,6 +31,7 @@ OLD_TOPICS = {
     "alerts": {"operator", "tablet"}, "calls": {"operator", "tablet"}, "reminders": {"operator", "tablet"},
     "services": {"operator", "tablet"}, "residents": {"operator", "tablet"}, "autonomy": {"operator"},
 }
+NEW_TOPICS = {"apps": {"operator", "tablet", "app"}}  # apps' own events (JSON-RPC emit), as robot:read
 REFUSED = re.compile(r"may not do this \(needs scope")
 
 
@@ -60,14 +63,17 @@ async def _refused(h: Harness, op: str, token: str) -> bool:
     return refused
 
 
-async def _topic_refusals(robot: Any, principal: Principal) -> set[str]:
+async def _topic_refusals(robot_app: Any, principal: Principal) -> set[str]:
     """The topics a client holding ``principal`` is refused, asked through the stream's own session code."""
     sent: list[dict[str, Any]] = []
 
     class Socket:  # the session's only use of its socket here: sending text
+        app = robot_app
+
         async def send_text(self, text: str) -> None:
             sent.append(json.loads(text))
 
+    robot = robot_app.state.robot
     session = ws.Session(robot, Socket(), principal)  # type: ignore[arg-type]
     refused = set()
     for topic in ws.topic_scopes(robot):
@@ -79,12 +85,31 @@ async def _topic_refusals(robot: Any, principal: Principal) -> set[str]:
     return refused
 
 
+async def _rpc_refused(app: Any, method: Any, principal: Principal) -> bool:
+    """Whether the JSON-RPC method of an operation refuses ``principal`` for want of a scope (the stream's endpoint,
+    called as a stream of that principal would)."""
+
+    class Stream:
+        def __init__(self) -> None:
+            self.principal = principal
+
+        async def send(self, obj: dict[str, Any]) -> None:
+            raise AssertionError(f"nothing is sent for one call: {obj}")
+
+    params = {name: "0123456789ab" for name in method.path_params}
+    answer = await RpcEndpoint(app, Stream()).one({"jsonrpc": "2.0", "method": method.name, "params": params, "id": 1})
+    error = answer.get("error")
+    assert error is None or error["code"] != -32603, (method.name, error)
+    return error is not None and error["code"] == -32003 and REFUSED.search(error["message"]) is not None
+
+
 def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_ones(tmp_path):
     cfg = load_config(write_sim_config(tmp_path))
     ops = {op: s for op, s in operations().items() if op not in OPEN | ANY_TOKEN}
 
     async def scenario(h: Harness) -> dict[str, Any]:
-        out: dict[str, Any] = {"apps": {}, "roles": {}, "app_topics": {}, "role_topics": {}}
+        out: dict[str, Any] = {"apps": {}, "roles": {}, "app_topics": {}, "role_topics": {}, "rpc_apps": {},
+                               "rpc_roles": {}}
         tokens = {}
         for scope in sorted(APP_SCOPES):
             r = await h.post("/api/v1/apps", {"name": f"only {scope}", "scopes": [scope]})
@@ -94,16 +119,24 @@ def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_
             out["apps"][scope] = {op for op in ops if not await _refused(h, op, token)}
         for role in ("app", "tablet", "detector", "sensor", "operator"):
             out["roles"][role] = {op for op in ops if not await _refused(h, op, TOKENS[role])}
+        methods = {m.op.name: m for m in h.app.state.rpc_methods.values()}
         for scope, (_, app) in tokens.items():
-            refused = await _topic_refusals(h.robot, Principal(Role.APP, frozenset({Scope(scope)}), app["id"], "x"))
+            principal = Principal(Role.APP, frozenset({Scope(scope)}), app["id"], app["name"])
+            out["rpc_apps"][scope] = {op for op in ops if not await _rpc_refused(h.app, methods[op], principal)}
+        for role in ("app", "tablet", "detector", "sensor", "operator"):
+            principal = role_principal(Role(role))
+            out["rpc_roles"][role] = {op for op in ops if not await _rpc_refused(h.app, methods[op], principal)}
+        for scope, (_, app) in tokens.items():
+            refused = await _topic_refusals(h.app, Principal(Role.APP, frozenset({Scope(scope)}), app["id"], "x"))
             out["app_topics"][scope] = set(ws.topic_scopes(h.robot)) - refused
         for role in ("app", "tablet", "detector", "sensor", "operator"):
-            refused = await _topic_refusals(h.robot, role_principal(Role(role)))
+            refused = await _topic_refusals(h.app, role_principal(Role(role)))
             out["role_topics"][role] = set(ws.topic_scopes(h.robot)) - refused
         out["topics"] = ws.topic_scopes(h.robot)
         return out
 
     out = run_app(cfg, scenario)
+    assert out["rpc_apps"] == out["apps"] and out["rpc_roles"] == out["roles"]  # both transports alike
     for scope, allowed in out["apps"].items():
         assert allowed == {op for op, s in ops.items() if Scope(scope) in s}, scope
         assert allowed, f"{scope} allows no operation"
@@ -112,11 +145,11 @@ def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_
         new_ops = {op for op in ops if op not in OLD_ROLES}  # the apps' own routes: staff only
         assert allowed - new_ops == old, (role, sorted(allowed ^ old))
         assert allowed & new_ops == (new_ops if role == "operator" else set()), role
-    assert set(out["topics"]) == set(OLD_TOPICS)
+    assert set(out["topics"]) == set(OLD_TOPICS) | set(NEW_TOPICS)
     for scope, allowed in out["app_topics"].items():
         assert allowed == {t for t, s in out["topics"].items() if s == scope}, scope
     for role, allowed in out["role_topics"].items():
-        assert allowed == {t for t, roles in OLD_TOPICS.items() if role in roles}, role
+        assert allowed == {t for t, roles in {**OLD_TOPICS, **NEW_TOPICS}.items() if role in roles}, role
 
 
 def test_staff_only_scopes_are_refused_to_apps_with_the_field_named(tmp_path):

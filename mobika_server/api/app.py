@@ -24,6 +24,7 @@ from .hosts import HostCheck
 from .lane import SlowLane
 from . import operations
 from .openapi import install_openapi
+from .rpc import setup as rpc_setup
 from .routers import (
     approach,
     auth,
@@ -121,6 +122,7 @@ def create_app(
 
     install_openapi(app)
     operations.install(app)
+    rpc_setup.install(app)
     if (STATIC_DIR / "tablet").is_dir():  # the resident's kiosk (before the dashboard: its files are in static/)
         app.mount("/tablet", StaticFiles(directory=STATIC_DIR / "tablet", html=True), name="tablet")
     if (STATIC_DIR / "ward").is_dir():  # the staff's first screen (it imports shared modules from /dashboard/js)

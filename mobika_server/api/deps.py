@@ -10,6 +10,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from ..auth import Role
 from ..scopes import MOTION, Principal, Scope, role_principal
 from .operations import operation_name
+from .rpc.inprocess import PRINCIPAL_KEY
 
 if TYPE_CHECKING:  # components import these dependencies while the runtime imports the component registry
     from ..runtime import Robot
@@ -39,6 +40,10 @@ def principal_for(robot: Any, token: str) -> Principal | None:
 async def get_principal(
     request: Request, robot: RobotDep, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 ) -> Principal:
+    injected = request.scope.get(PRINCIPAL_KEY)  # a JSON-RPC call of an authenticated stream, in-process
+    if isinstance(injected, Principal):
+        request.state.principal = injected
+        return injected
     if creds is None or not creds.credentials:
         raise HTTPException(401, "missing bearer token", headers={"WWW-Authenticate": "Bearer"})
     principal = principal_for(robot, creds.credentials)

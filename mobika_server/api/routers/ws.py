@@ -17,15 +17,17 @@ from ...hardware.interfaces import TOPIC_SCAN
 from ...runtime import Robot
 from ...scopes import Principal, Scope, role_principal
 from ..deps import principal_for
+from ..rpc.session import RpcEndpoint
 from ..schemas import PersonsBatch
 from ..streams import state_delta
 
 router = APIRouter(tags=["stream"])
 
-TOPICS = {"state": 5.0, "scan": 10.0, "persons": 5.0, "events": 0.0}
+TOPICS = {"state": 5.0, "scan": 10.0, "persons": 5.0, "events": 0.0, "apps": 0.0}
 TOPIC_EVENTS = "events"
+TOPIC_APPS = "apps"  # apps' own events (JSON-RPC emit), each shown only to subscribers holding its scope
 TOPIC_SCOPES = {"state": Scope.ROBOT_READ, "scan": Scope.MAP_READ, "persons": Scope.PERSONS_READ,
-                "events": Scope.ROBOT_READ}
+                "events": Scope.ROBOT_READ, "apps": Scope.ROBOT_READ}
 CLOSE_UNAUTHORIZED, CLOSE_FORBIDDEN, CLOSE_STALE, CLOSE_BUSY = 4401, 4403, 4408, 4429
 CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_TOO_BIG = 1003, 1007, 1009  # RFC 6455 section 7.4.1
 MAX_MESSAGE_CHARS = 65536
@@ -61,6 +63,9 @@ class Session:
     def __init__(self, robot: Robot, ws: WebSocket, principal: Principal, device: str | None = None) -> None:
         self.robot, self.ws, self.principal, self.device = robot, ws, principal, device
         self.role = principal.role
+        self.rpc = RpcEndpoint(ws.app, self)
+        self.rpc_used = False  # the client speaks JSON-RPC: malformed JSON is answered -32700, not closed
+        self.rpc_topics: set[str] = set()  # topics subscribed with JSON-RPC: delivered as notifications
         self.senders: dict[str, asyncio.Task[None]] = {}
         self.lock = asyncio.Lock()
         self.beating = False  # the client heartbeats: it is pinged, and closed when silent for stale_after
@@ -136,14 +141,38 @@ class Session:
             await asyncio.sleep(1.0 / rate)
 
     async def _events(self, topic: str) -> None:
-        """An event-driven topic: every message, in order (``events``, or a component's topic)."""
+        """An event-driven topic: every message, in order (``events``, ``apps`` or a component's topic); as JSON-RPC
+        notifications when subscribed with JSON-RPC."""
         sub = self.robot.hub.subscribe(topic, maxsize=256)
         kind = "event" if topic == TOPIC_EVENTS else topic
         try:
             while True:
-                await self.send({"type": kind, "data": await sub.get()})
+                data = await sub.get()
+                if topic == TOPIC_APPS and data.get("scope") not in self.principal.scopes:
+                    continue
+                if topic in self.rpc_topics:
+                    await self.send({"jsonrpc": "2.0", "method": "event", "params": {"topic": topic, "data": data}})
+                else:
+                    await self.send({"type": kind, "data": data})
         finally:
             sub.close()
+
+    async def rpc_subscription(self, topic: Any, on: bool) -> str | None:
+        """Subscribe to (or leave) an event-driven topic for JSON-RPC notifications; why not, or None."""
+        needs = topic_scopes(self.robot)
+        if topic not in needs:
+            return f"params.topic: unknown topic {topic!r} (known: {', '.join(needs)})"
+        if needs[topic] not in self.principal.scopes:
+            return f"topic: {self.principal.who()} may not subscribe to {topic!r}"
+        if TOPICS.get(topic, 0.0) > 0.0:
+            return f"params.topic: {topic!r} streams at a rate: subscribe with {{\"op\": \"subscribe\"}}"
+        if on:
+            self.rpc_topics.add(topic)
+            self.subscribe(topic, 0.0)
+        else:
+            self.rpc_topics.discard(topic)
+            self.unsubscribe(topic)
+        return None
 
     async def publish_persons(self, msg: dict[str, Any]) -> None:
         """A detector's batch over the stream: the same checks as POST /persons; answered with ack or error."""
@@ -163,6 +192,10 @@ class Session:
     async def handle(self, msg: Any) -> None:
         if self.principal.app is not None and self.robot.tokens.app_of_id(self.principal.app) is None:
             await self.ws.close(CLOSE_UNAUTHORIZED, "this app's token is revoked")
+            return
+        if isinstance(msg, list) or (isinstance(msg, dict) and "jsonrpc" in msg):
+            self.rpc_used = True
+            await self.rpc.handle(msg)
             return
         if isinstance(msg, dict) and msg.get("op") in ("ping", "pong"):
             await self.heartbeat(msg)
@@ -198,7 +231,7 @@ class Session:
             await self.send({"type": "unsubscribed", "topic": topic})
             return
         rate = msg.get("rate", TOPICS.get(topic, 0.0))
-        if topic == TOPIC_EVENTS or topic in extra:
+        if TOPICS.get(topic, 0.0) == 0.0 or topic in extra:
             self.subscribe(topic, 0.0)
             await self.send({"type": "subscribed", "topic": topic})
             return
@@ -266,6 +299,9 @@ async def stream(ws: WebSocket) -> None:
             try:
                 msg = json.loads(text)
             except (ValueError, RecursionError) as err:
+                if session.rpc_used:  # a JSON-RPC client is answered as the specification says
+                    await session.rpc.parse_error(type(err).__name__)
+                    continue
                 await ws.close(CLOSE_INVALID, f"malformed JSON: {type(err).__name__}")
                 break
             await session.handle(msg)
@@ -274,6 +310,7 @@ async def stream(ws: WebSocket) -> None:
     finally:
         robot.ws_clients[role] -= 1
         session.close()
+        ws.app.state.rpc_hub.gone(session)
         for comp in robot.components.values():
             comp.ws_closed(session)
         if tablet is not None:
