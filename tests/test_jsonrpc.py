@@ -186,3 +186,20 @@ def test_rpc_discover_describes_every_rest_operation_with_its_scopes(daemon):
     assert [p["name"] for p in methods["tasks.get_task"]["params"]] == ["task_id"]
     assert {"rpc.discover", "identify", "subscribe", "emit", "rpc.register"} <= set(methods)
     assert TOKENS["tablet"] not in str(doc)
+
+
+def test_a_revoked_apps_stream_is_closed_at_its_next_message(daemon):
+    r = httpx.post(daemon.base + "/api/v1/apps", json={"name": "Short-lived", "scopes": ["robot:read"]},
+                   headers=auth("operator"))
+    token, app_id = r.json()["token"], r.json()["app"]["id"]
+
+    async def main() -> tuple[Any, int | None]:
+        async with JsonRpcClient(_url(daemon), _bearer(token)) as c:
+            before = await c.call("status.get_status")
+            httpx.delete(f"{daemon.base}/api/v1/apps/{app_id}", headers=auth("operator"))
+            await c.notify("status.get_status")
+            await asyncio.wait_for(c.ws.wait_closed(), 10)
+            return before, c.ws.close_code
+
+    before, code = asyncio.run(main())
+    assert "pose" in before and code == 4401

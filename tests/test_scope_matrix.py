@@ -16,6 +16,7 @@ from mobika_server.api.app import create_app
 from mobika_server.api.operations import collect
 from mobika_server.api.routers import ws
 from mobika_server.api.rpc.session import RpcEndpoint
+from mobika_server.api.rpc.setup import methods as rpc_methods
 from mobika_server.auth import Role
 from mobika_server.config import load_config
 from mobika_server.scopes import APP_SCOPES, STAFF_ONLY, Principal, Scope, role_principal
@@ -119,7 +120,7 @@ def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_
             out["apps"][scope] = {op for op in ops if not await _refused(h, op, token)}
         for role in ("app", "tablet", "detector", "sensor", "operator"):
             out["roles"][role] = {op for op in ops if not await _refused(h, op, TOKENS[role])}
-        methods = {m.op.name: m for m in h.app.state.rpc_methods.values()}
+        methods = {m.op.name: m for m in rpc_methods(h.app).values()}
         for scope, (_, app) in tokens.items():
             principal = Principal(Role.APP, frozenset({Scope(scope)}), app["id"], app["name"])
             out["rpc_apps"][scope] = {op for op in ops if not await _rpc_refused(h.app, methods[op], principal)}

@@ -22,7 +22,6 @@ from .errors import install_error_handlers
 from .guard import RequestGuard
 from .hosts import HostCheck
 from .lane import SlowLane
-from . import operations
 from .openapi import install_openapi
 from .rpc import setup as rpc_setup
 from .routers import (
@@ -121,8 +120,6 @@ def create_app(
     app.mount(DOCS_ASSETS_URL, StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
 
     install_openapi(app)
-    operations.install(app)
-    rpc_setup.install(app)
     if (STATIC_DIR / "tablet").is_dir():  # the resident's kiosk (before the dashboard: its files are in static/)
         app.mount("/tablet", StaticFiles(directory=STATIC_DIR / "tablet", html=True), name="tablet")
     if (STATIC_DIR / "ward").is_dir():  # the staff's first screen (it imports shared modules from /dashboard/js)
@@ -131,4 +128,5 @@ def create_app(
         app.mount("/call", StaticFiles(directory=STATIC_DIR / "call", html=True), name="call")
     if STATIC_DIR.is_dir():
         app.mount("/dashboard", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
+    rpc_setup.install(app)
     return app

@@ -47,15 +47,19 @@ def collect(app: FastAPI) -> list[Operation]:
     return out
 
 
-def install(app: FastAPI) -> None:
-    """Index the operations on ``app.state`` (by route, for ``operation_name``)."""
-    ops = collect(app)
-    app.state.operations = ops
-    app.state.route_paths = {id(op.route): op.path for op in ops}
+def index(app: FastAPI) -> list[Operation]:
+    """The app's operations, collected on first use (building every route's context at start-up cost seconds that
+    routing would spend lazily) and kept on ``app.state``."""
+    ops = getattr(app.state, "operations", None)
+    if ops is None:
+        ops = collect(app)
+        app.state.operations = ops
+        app.state.route_paths = {id(op.route): op.path for op in ops}
+    return ops
 
 
 def operation_name(request: Request) -> str:
-    """The operation a request is: "DELETE /api/v1/tasks/{task_id}" (its URL path if the app has no index)."""
+    """The operation a request is: "DELETE /api/v1/tasks/{task_id}" (its URL path for a route not indexed)."""
+    index(request.app)
     route = request.scope.get("route")
-    paths = getattr(request.app.state, "route_paths", {})
-    return f"{request.method} {paths.get(id(route)) or request.url.path}"
+    return f"{request.method} {request.app.state.route_paths.get(id(route)) or request.url.path}"

@@ -4,7 +4,7 @@ and the control lease an app needs for a motion scope."""
 from __future__ import annotations
 
 import logging
-from typing import Any, ClassVar
+from typing import Any
 
 from ..care.reminders.store import iso
 from ..component import Component, Core
@@ -27,7 +27,6 @@ class AppsComponent(Component):
     name = "apps"
     routers = (router,)
     migrations = store.MIGRATIONS
-    public_paths: ClassVar = ()
 
     def __init__(self, core: Core, cfg: Section) -> None:
         super().__init__(core, cfg)

@@ -33,23 +33,24 @@ CLOSE_UNSUPPORTED, CLOSE_INVALID, CLOSE_TOO_BIG = 1003, 1007, 1009  # RFC 6455 s
 MAX_MESSAGE_CHARS = 65536
 
 
-def _authenticate(robot: Robot, ws: WebSocket) -> tuple[Principal | None, str | None]:
-    """The client (role and scopes) and its paired device id (None for a role token)."""
+def _authenticate(robot: Robot, ws: WebSocket) -> tuple[Principal | None, str | None, str | None]:
+    """The client (role and scopes), its paired device id (None for a role token) and its bearer token (None for a
+    ticket): JSON-RPC calls carry the token, so a staff login's name and a tablet's device count as over HTTP."""
     ticket = ws.query_params.get("ticket")
     if ticket:
         entry = robot.tokens.redeem_ticket_entry(ticket)
         if entry is None:
-            return None, None
+            return None, None, None
         app = None if entry.app is None else robot.tokens.app_of_id(entry.app)
         if entry.app is not None and app is None:  # revoked between the ticket and the stream
-            return None, None
+            return None, None, None
         principal = role_principal(entry.role) if app is None else Principal(Role.APP, app.scopes, app.id, app.name)
-        return principal, entry.device
+        return principal, entry.device, None
     header = ws.headers.get("authorization", "")
     if header.lower().startswith("bearer "):
         token = header[7:].strip()
-        return principal_for(robot, token), robot.tokens.device_of(token)
-    return None, None
+        return principal_for(robot, token), robot.tokens.device_of(token), token
+    return None, None, None
 
 
 def topic_scopes(robot: Robot) -> dict[str, Scope]:
@@ -60,8 +61,10 @@ def topic_scopes(robot: Robot) -> dict[str, Scope]:
 class Session:
     """One client: its subscriptions, each a sender task at the client's rate."""
 
-    def __init__(self, robot: Robot, ws: WebSocket, principal: Principal, device: str | None = None) -> None:
-        self.robot, self.ws, self.principal, self.device = robot, ws, principal, device
+    def __init__(
+        self, robot: Robot, ws: WebSocket, principal: Principal, device: str | None = None, token: str | None = None
+    ) -> None:
+        self.robot, self.ws, self.principal, self.device, self.token = robot, ws, principal, device, token
         self.role = principal.role
         self.rpc = RpcEndpoint(ws.app, self)
         self.rpc_used = False  # the client speaks JSON-RPC: malformed JSON is answered -32700, not closed
@@ -254,7 +257,7 @@ async def stream(ws: WebSocket) -> None:
     if robot is None:
         await ws.close(1013, "robot not running")
         return
-    principal, device = _authenticate(robot, ws)
+    principal, device, token = _authenticate(robot, ws)
     if principal is None:
         await ws.close(CLOSE_UNAUTHORIZED, "missing, unknown or used token/ticket")
         return
@@ -266,7 +269,7 @@ async def stream(ws: WebSocket) -> None:
     if robot.ws_clients[role] >= quota:
         await ws.close(CLOSE_BUSY, f"too many {role.value} clients ({quota})")
         return
-    session = Session(robot, ws, principal, device)
+    session = Session(robot, ws, principal, device, token)
     robot.ws_clients[role] += 1
     tablet = robot.components.get("tablet") if role is Role.TABLET else None
     kiosk = device or role.value

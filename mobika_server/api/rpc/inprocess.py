@@ -26,13 +26,16 @@ def handler_stack(app: FastAPI) -> ASGIApp:
 
 async def call(
     app: FastAPI, stack: ASGIApp, method: str, path: str, query: dict[str, Any], body: Any, principal: Principal,
-    has_body: bool,
+    has_body: bool, token: str | None = None,
 ) -> tuple[int, Any]:
-    """(HTTP status, decoded answer): JSON as data, no content as None, anything else as {content_type, base64}."""
+    """(HTTP status, decoded answer): JSON as data, no content as None, anything else as {content_type, base64}.
+    ``token``: the stream's bearer token, for what the handlers read of it (a staff login's name, a device)."""
     raw = json.dumps(body, allow_nan=False).encode("utf-8") if has_body else b""
     headers = [(b"host", b"localhost"), (b"content-length", str(len(raw)).encode())]
     if has_body:
         headers.append((b"content-type", b"application/json"))
+    if token:
+        headers.append((b"authorization", f"Bearer {token}".encode()))
     scope = {
         "type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method, "scheme": "http",
         "path": path, "raw_path": path.encode("utf-8"), "root_path": "", "headers": headers,

@@ -8,7 +8,7 @@ import logging
 from typing import Any
 
 from ...scopes import Scope
-from . import inprocess
+from . import inprocess, setup
 from .hub import METHOD_NAME, AppMethod
 from .registry import Method
 
@@ -104,7 +104,7 @@ class RpcEndpoint:
         params = params or {}
         if name in STREAM_METHODS:
             return await self._stream_method(name, params)
-        method = self.app.state.rpc_methods.get(name)
+        method = setup.methods(self.app).get(name)
         if method is not None:
             return await self._rest(method, params)
         app_method = self.hub.methods.get(name)
@@ -124,7 +124,7 @@ class RpcEndpoint:
         try:
             status, data = await inprocess.call(
                 self.app, self.app.state.rpc_stack, method.op.method, path, query, params.get("body"),
-                self.session.principal, method.has_body and "body" in params,
+                self.session.principal, method.has_body and "body" in params, getattr(self.session, "token", None),
             )
         except ValueError as err:  # the body holds NaN or infinity: not JSON
             raise RpcError(INVALID_PARAMS, f"params.body: {err}") from err
@@ -212,7 +212,7 @@ class RpcEndpoint:
 
     def _taken_prefixes(self) -> set[str]:
         return {"rpc", "identify", "subscribe", "unsubscribe", "emit"} | {
-            n.split(".")[0] for n in self.app.state.rpc_methods}
+            n.split(".")[0] for n in setup.methods(self.app)}
 
 
 def _text(params: dict[str, Any], key: str, limit: int) -> str:

@@ -10,8 +10,10 @@ from pydantic import Field, TypeAdapter, ValidationError
 from ...api.schemas import LOCATION_NAME, Strict
 from ...auth import Role
 from ...errors import Conflict, DeviceError, InvalidRequest, MobikaError, StoreError
+from ...scopes import ROLE_SCOPES, Scope
 
-DRIVERS = frozenset({Role.OPERATOR, Role.TABLET})  # as POST /tasks, POST /stop and POST /stop/release
+# the scope each command needs, as its REST operation (POST /tasks, POST /stop, POST /stop/release)
+NEEDS = {"go_to": Scope.TASKS_WRITE, "stop": Scope.ESTOP_TRIGGER, "release": Scope.ESTOP_RELEASE}
 MAX_PAYLOAD = 4096  # [bytes] a command is a small JSON object
 
 
@@ -78,9 +80,10 @@ def parse(payload: bytes) -> GoTo | Stop | Release:
 
 
 def authorise(cmd: GoTo | Stop | Release, role: Role, allow_release: bool) -> None:
-    """CommandRefused('forbidden') unless the bridge's role may give ``cmd`` (and release is allowed over MQTT)."""
-    if role not in DRIVERS:
-        names = ", ".join(sorted(r.value for r in DRIVERS))
-        raise CommandRefused("forbidden", f"role '{role.value}' may not do this (allowed: {names})")
+    """CommandRefused('forbidden') unless the bridge's role holds the command's scope (and release is allowed over
+    MQTT)."""
+    needed = NEEDS[cmd.command]
+    if needed not in ROLE_SCOPES[role]:
+        raise CommandRefused("forbidden", f"role '{role.value}' may not do this (needs scope: {needed})")
     if isinstance(cmd, Release) and not allow_release:
         raise CommandRefused("forbidden", "release is not allowed over MQTT ([mqtt] allow_release = false)")
