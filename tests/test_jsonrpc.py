@@ -137,7 +137,8 @@ def test_subscriptions_identify_app_methods_and_app_events_filtered_by_scope(dae
             await b.call("subscribe", {"topic": "apps"})
             await op.call("subscribe", {"topic": "apps"})
             await op.call("subscribe", {"topic": "events"})
-            out["bad_scope"] = await _error(m.call("emit", {"event": "mood.secret", "data": {}, "scope": "alerts:read"}))
+            secret = {"event": "mood.secret", "data": {}, "scope": "alerts:read"}
+            out["bad_scope"] = await _error(m.call("emit", secret))
             await m.call("emit", {"event": "mood.private", "data": {"anna": "sad"}, "scope": "reminders:read"})
             await m.call("emit", {"event": "mood.recorded", "data": {"count": 3}})
             out["board_first"] = await b.notification()
