@@ -23,6 +23,7 @@ from .guard import RequestGuard
 from .hosts import HostCheck
 from .lane import SlowLane
 from .openapi import install_openapi
+from .rpc import setup as rpc_setup
 from .routers import (
     approach,
     auth,
@@ -127,4 +128,5 @@ def create_app(
         app.mount("/call", StaticFiles(directory=STATIC_DIR / "call", html=True), name="call")
     if STATIC_DIR.is_dir():
         app.mount("/dashboard", StaticFiles(directory=STATIC_DIR, html=True), name="dashboard")
+    rpc_setup.install(app)
     return app
