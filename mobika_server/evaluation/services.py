@@ -22,6 +22,7 @@ from ..sim.followers import FollowerProfile, SimFollower, takes
 from ..sim.world import SimPerson
 from .cameras import CARE_HOME_CAMERAS, detector_toml
 from .care import PI2, ROBOT_PLACES, WORLDS
+from .doors import Door, passages
 
 DT = 0.1  # [s] the followers' step
 PROFILES = (  # (name, profile): brisk, average, with a walker, one who turns off into a room and comes back
@@ -46,6 +47,7 @@ class Site:
     emergency_at: str
     cameras: tuple = ()
     detector: str = "camera"
+    doors: tuple[Door, ...] = ()  # the doors and narrow halls whose passages the report counts
 
 
 CARE_HOME = Site(
@@ -61,6 +63,9 @@ CARE_HOME = Site(
      "dora": ("room_3", (11.2, 8.0, 0.0)), "emil": ("room_1", (4.8, 1.75, math.pi)),
      "frieda": ("room_2", (11.6, 1.3, PI2))},
     "home", "room_3", CARE_HOME_CAMERAS,
+    doors=(Door("lounge door", (3.95, 4.5), (5.45, 4.5)), Door("dining door", (9.95, 4.5), (11.25, 4.5)),
+           Door("room_1 door", (1.95, 6.1), (3.05, 6.1)), Door("room_2 door", (6.95, 6.1), (8.05, 6.1)),
+           Door("room_3 door", (11.95, 6.1), (13.05, 6.1))),
 )
 FLAT = Site(
     "flat", {"living": (2.5, 3.5, 0.0), "bedroom": (7.5, 3.5, math.pi), "station": (3.2, 1.5, 0.0)},
@@ -72,6 +77,7 @@ FLAT = Site(
     ),
     {"anna": ("bedroom", (8.5, 2.6, PI2)), "bernd": ("living", (1.1, 2.6, 0.0))},
     "station", "bedroom", (), "omniscient",
+    doors=(Door("south door", (5.0, 2.95), (5.0, 4.05)), Door("north door", (5.0, 5.25), (5.0, 6.35))),
 )
 SITES = {"care_home": CARE_HOME, "flat": FLAT}
 
@@ -201,7 +207,7 @@ def _guide(
     collisions0 = home.run.sim.collisions
     task = home.comp.submit(GuideRequest(type="guide", resident=rid, to=to))
     follower = SimFollower(pid, profile, home.seed, key=f"guide {i}")
-    behaviour, gaps, robot_v, person_v, told = None, [], [], [], False
+    behaviour, gaps, robot_v, person_v, told, track = None, [], [], [], False, []
     t0, led_at, last, reported = home.robot.now(), None, None, False
     while not task.state.final and home.robot.now() - t0 < timeout:
         behaviour = behaviour or home.comp.behaviour(task.id)
@@ -211,6 +217,8 @@ def _guide(
             led_at = led_at if led_at is not None else home.robot.now()
             follower.step(home.world, (truth.x, truth.y), home.robot.now(), DT)
             me = next((p for p in home.world.persons if p.id == pid), None)
+            if behaviour.phase == "lead":
+                track.append((home.robot.now(), truth.x, truth.y, *((me.x, me.y) if me else (None, None))))
             if me is not None and behaviour.phase == "lead":
                 gaps.append(math.hypot(me.x - truth.x, me.y - truth.y))
                 if last is not None:
@@ -240,6 +248,7 @@ def _guide(
         "lost": behaviour.pace.lost_count if behaviour else 0, "refound": behaviour.pace.refound if behaviour else 0,
         "waits": behaviour.pace.waits if behaviour else 0, "turned_off": follower.turned_off,
         "paused_s": round(follower.paused, 1), "collisions": home.run.sim.collisions - collisions0, "told": told,
+        "doors": passages(track, list(site.doors)),
     }
 
 
@@ -328,6 +337,8 @@ def summary(s: dict[str, Any]) -> dict[str, Any]:
     g, tr, pre = s["guides"], s["transports"], s["preempted"]
     ratios = [r["robot_speed"] / r["pace"] for r in g if r["robot_speed"]]
     ok = [r for r in tr if r["state"] == "succeeded"]
+    doors = [d for r in g for d in r["doors"]]
+    through = [d for d in doors if d["follower_through"] is not None]
     return {
         "site": s["site"], "detector": s["detector"],
         "guides": len(g), "guides_succeeded": sum(1 for r in g if r["state"] == "succeeded"),
@@ -338,6 +349,10 @@ def summary(s: dict[str, Any]) -> dict[str, Any]:
                               for lab in sorted({r["follower"] for r in g})},
         "lost": sum(r["lost"] for r in g), "refound": sum(r["refound"] for r in g),
         "turned_off": sum(r["turned_off"] for r in g), "resident_left_alerts": s["resident_left_alerts"],
+        "door_passages": len(doors), "doors_robot_first": sum(1 for d in doors if d["robot_first"]),
+        "doors_follower_through": len(through),
+        "doors_robot_beyond_m": _pct([d["robot_beyond_m"] for d in through], 50),
+        "doors_stood_in_door_s": round(sum(d["stood_in_door_s"] for d in doors), 1),
         "collisions": sum(r["collisions"] for r in g) + sum(r["collisions"] for r in pre),
         "guide_time_p50_s": _pct([r["seconds"] for r in g if r["state"] == "succeeded"], 50),
         "transports": len(tr), "transports_succeeded": len(ok),
@@ -373,6 +388,10 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
              "<= 1 (waits for them; cruise 0.4 m/s)"),
             *[(f"{n}:   {lab}", v, "") for lab, v in s["speed_by_follower"].items()],
             (f"{n}: lost / re-found (turned off)", f"{s['lost']} / {s['refound']} ({s['turned_off']})", ""),
+            (f"{n}: door passages: robot first / follower through after it", f"{s['door_passages']}: "
+             f"{s['doors_robot_first']} / {s['doors_follower_through']}", "robot first, waits beyond"),
+            (f"{n}:   robot beyond the door as they came through (p50), stood in a door",
+             f"{s['doors_robot_beyond_m']} m, {s['doors_stood_in_door_s']} s", "beyond, 0 s"),
             (f"{n}: 'resident left' alerts", str(s["resident_left_alerts"]), "1 per follower gone for good"),
             (f"{n}: collisions", str(s["collisions"]), "0"),
             (f"{n}: guide time p50", f"{s['guide_time_p50_s']} s", ""),
