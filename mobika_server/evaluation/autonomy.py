@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 from zoneinfo import ZoneInfo
 
+from ..autonomy.component import PAUSED
 from ..autonomy.dock_shape import dock_error, docked_pose
 from ..care.reminders.model import ReminderBody
 from ..care.residents.model import ResidentCreate
@@ -63,15 +64,19 @@ class Scenario:
         ("dora", "Simvastatin", (19, 0), None),
     )
     start_soc: float = 0.4
+    low_round: tuple[int, int] | None = None  # an early round that starts just above low: it runs low, docks, resumes
+    resume: float = 0.8  # [battery] resume_percentage
     seed: int = 1
     idle_power_w: float = 30.0  # [W] a battery that lasts half a day standing, so the plan must charge
     motion_power_w: float = 60.0
 
 
-# The tests' and the quick run's day: 23:55-01:10, visits every 6 minutes, a round at 00:30 finding Anna on the
-# floor and an afternoon-style check at 00:55 for Bernd (so both falls and all ten dockings fit in 75 minutes).
+# The quick run's day: 23:35-01:10. First the low stretch: the evening round at 23:35 starts at 20.4 % and runs
+# below low (20 %) on its way, is paused, the robot docks, charges to 25 % (resume_percentage, low for a short day:
+# 80 % would take over two hours) and resumes what is left of the round. Then visits every 6 minutes, a round at
+# 00:30 finding Anna on the floor and an afternoon-style check at 00:55 for Bernd (both falls, ten dockings).
 SHORT = Scenario(
-    day=datetime(2026, 12, 17), start=(23, 55), hours=1.25,
+    day=datetime(2026, 12, 17), start=(23, 35), hours=95 / 60, start_soc=0.204, low_round=(23, 35), resume=0.25,
     visits=tuple(((0 if m < 60 else 1) if i else 23, m % 60 if i else 57) for i, m in enumerate(range(0, 60, 6))),
     rounds="FREQ=DAILY;BYHOUR=0;BYMINUTE=30", rounds_start=(0, 30), checks="FREQ=DAILY;BYHOUR=0;BYMINUTE=55",
     falls=(Fall((0, 20), "resident_anna", 3.5, 8.6, 0.0), Fall((0, 45), "resident_bernd", 1.6, 2.6, 0.0)),
@@ -114,6 +119,8 @@ rate = 2.0
 rate = 10.0
 [map]
 file = "{WORLDS / 'care_home.yaml'}"
+[battery]
+resume_percentage = {sc.resume}
 [tablet]
 require_kiosk = false
 [autonomy]
@@ -139,6 +146,10 @@ class _Watch:
     falls: list[dict[str, Any]] = field(default_factory=list)
     dock_from: tuple[float, float] | None = None
     seen_dock: str | None = None
+    lows: list[dict[str, Any]] = field(default_factory=list)  # each descent below low: when, at what charge
+    need_charge: bool = False
+    charge_docks: set[str] = field(default_factory=set)  # dock tasks the battery plan submitted
+    paused: dict[tuple[str, float], str] = field(default_factory=dict)  # runs paused for charging: (job, due) → name
 
 
 def _setup(run: LockstepRunner, sc: Scenario, t0: datetime) -> None:
@@ -173,6 +184,9 @@ def _setup(run: LockstepRunner, sc: Scenario, t0: datetime) -> None:
 
     jobs = [("night round", {"type": "patrol", "locations": ROUND, "look_around": True},
              _local(sc, sc.rounds_start), sc.rounds)]
+    if sc.low_round:
+        jobs.append(("evening round", {"type": "patrol", "locations": ROUND, "look_around": True},
+                     _local(sc, sc.low_round), None))
     if sc.checks:
         jobs.append(("afternoon check", {"type": "patrol", "locations": ["lounge", "room_2"], "look_around": True},
                      t0, sc.checks))
@@ -192,6 +206,16 @@ def _tick(run: LockstepRunner, sc: Scenario, w: _Watch, falls: list[tuple[float,
     active = robot.tasks.active
     if active is not None and active.type == "dock" and w.seen_dock != active.id:
         w.seen_dock, w.dock_from = active.id, (sim.truth().x, sim.truth().y)
+        if active.params.get("by") == "battery plan" and active.priority == robot.cfg.autonomy.dock.priority:
+            w.charge_docks.add(active.id)
+    if comp.plan.need_charge and not w.need_charge:
+        w.lows.append({"at": datetime.fromtimestamp(now, ZONE).strftime("%H:%M"),
+                       "percentage": round(sim.battery().percentage, 4),
+                       "during": None if active is None else active.type})
+    w.need_charge = comp.plan.need_charge
+    for run in comp.day.runs.values():
+        if run.state == "paused" and (run.reason or "").startswith(PAUSED):
+            w.paused.setdefault((run.job_id, run.due), run.name)
     while len(w.dockings) < len(comp.dockings):
         d = comp.dockings[len(w.dockings)]
         along, lateral, heading = dock_error(sim.truth(), sim.world.docks[0].pose)
@@ -200,6 +224,7 @@ def _tick(run: LockstepRunner, sc: Scenario, w: _Watch, falls: list[tuple[float,
             "tries": d["tries"], "reason": d["reason"], "charging": bool(sim.battery().charging),
             "along_cm": round(along * 100, 1), "lateral_cm": round(lateral * 100, 1),
             "heading_deg": round(math.degrees(heading), 1), "at": datetime.fromtimestamp(now, ZONE).strftime("%H:%M"),
+            "for_charge": d["task"] in w.charge_docks,
         })
     for at, f in list(falls):
         if now >= at:
@@ -238,10 +263,11 @@ def run(sc: Scenario = Scenario()) -> dict[str, Any]:
                 runner.advance(5.0)
                 _tick(runner, sc, w, falls, t0.timestamp())
                 if runner.robot.now() >= next_note:  # progress on stderr: a day takes a while
-                    next_note += 1800.0
+                    next_note += 600.0
                     local = datetime.fromtimestamp(runner.robot.epoch_now(), ZONE).strftime("%H:%M")
-                    print(f"{local}: {len(w.dockings)} dockings, battery {runner.sim.battery().percentage * 100:.0f} %, "
-                          f"{time.time() - wall0:.0f} s wall", file=sys.stderr, flush=True)
+                    print(f"{local}: {len(w.dockings)} dockings, battery {runner.sim.battery().percentage * 100:.1f} %, "
+                          f"{len(w.lows)} low, {len(w.paused)} paused for charging, {time.time() - wall0:.0f} s wall",
+                          file=sys.stderr, flush=True)
             return _result(runner, sc, w, t0, time.time() - wall0)
         finally:
             runner.close()
@@ -271,6 +297,7 @@ def _result(runner: LockstepRunner, sc: Scenario, w: _Watch, t0: datetime, wall:
         "plan": runs,
         "plan_summary": {s: sum(1 for r in runs if r["state"] == s) for s in sorted({r["state"] for r in runs})},
         "plan_without_reason": [r for r in runs if r["state"] in ("skipped", "failed") and not r["reason"]],
+        "low_path": low_path(w.lows, w.dockings, w.paused, runs),
         "falls": w.falls,
         "reminders": [{"title": o.get("title"), "state": o.get("state")} for o in occ],
         "collisions": runner.sim.collisions,
@@ -280,8 +307,20 @@ def _result(runner: LockstepRunner, sc: Scenario, w: _Watch, t0: datetime, wall:
     }
 
 
+def low_path(lows: list[dict[str, Any]], dockings: list[dict[str, Any]], paused: dict[tuple[str, float], str],
+             runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The low → dock → resume path: descents below low, dockings the battery plan made for them (and how many
+    charged), runs paused for charging and how many of those ran to the end afterwards."""
+    charge = [d for d in dockings if d.get("for_charge")]
+    state = {(r["job_id"], r["due"]): r["state"] for r in runs}
+    resumed = [name for key, name in paused.items() if state.get(key) == "ran"]
+    return {"low_events": len(lows), "lows": lows, "docked_for_charge": sum(d["state"] == "succeeded" for d in charge),
+            "charged": sum(d["state"] == "succeeded" and d["charging"] for d in charge),
+            "paused_runs": len(paused), "resumed_runs": len(resumed), "resumed": resumed}
+
+
 def rows(r: dict[str, Any]) -> list[tuple[str, str, str]]:
-    d, b, p = r["docking_summary"], r["battery"], r["plan_summary"]
+    d, b, p, lp = r["docking_summary"], r["battery"], r["plan_summary"], r["low_path"]
     found = [f for f in r["falls"] if f["found"]]
     return [
         ("dockings succeeded / tried", f"{d['succeeded']} / {d['tries']} ({d['retries']} retries)", "all"),
@@ -292,6 +331,11 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("battery minimum", f"{b['min_percentage'] * 100:.1f} %", f"> {b['critical'] * 100:.0f} % (critical)"),
         ("planned runs by state", ", ".join(f"{k} {v}" for k, v in p.items()), "ran, or skipped with a reason"),
         ("skipped/failed without a reason", str(len(r["plan_without_reason"])), "0"),
+        ("low events (at, charge, during)", f"{lp['low_events']}: " + "; ".join(
+            f"{e['at']} {e['percentage'] * 100:.1f} % {e['during']}" for e in lp["lows"]), ""),
+        ("docked for charge / charging", f"{lp['docked_for_charge']} / {lp['charged']}", "one per low event"),
+        ("runs paused for charging / resumed and ran", f"{lp['paused_runs']} / {lp['resumed_runs']} "
+         f"({', '.join(lp['resumed']) or 'none'})", "all resumed"),
         ("falls found (by)", "; ".join(f"{f['person']} {f['at']} → {f['found']} ({f['found_by']})" for f in found)
          or "none", f"{len(r['falls'])} of {len(r['falls'])}"),
         ("reminders", ", ".join(f"{o['title']}: {o['state']}" for o in r["reminders"]), ""),
