@@ -19,7 +19,7 @@ def test_the_report_counts_low_events_charge_dockings_and_resumed_runs() -> None
 
 
 def test_the_short_day_starts_just_above_low_with_a_round_and_a_reachable_resume() -> None:
-    assert SHORT.low_round == SHORT.start and 0.2 < SHORT.start_soc < 0.21 and 0.2 < SHORT.resume <= 0.3
+    assert SHORT.low_round > SHORT.start and 0.2 < SHORT.start_soc < 0.21 and 0.2 < SHORT.resume <= 0.3
 
 
 def test_the_rows_show_the_low_path() -> None:

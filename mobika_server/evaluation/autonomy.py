@@ -71,12 +71,12 @@ class Scenario:
     motion_power_w: float = 60.0
 
 
-# The quick run's day: 23:35-01:10. First the low stretch: the evening round at 23:35 starts at 20.4 % and runs
+# The quick run's day: 23:35-01:10. First the low stretch: the evening round at 23:36 starts at 20.3 % and runs
 # below low (20 %) on its way, is paused, the robot docks, charges to 25 % (resume_percentage, low for a short day:
 # 80 % would take over two hours) and resumes what is left of the round. Then visits every 6 minutes, a round at
 # 00:30 finding Anna on the floor and an afternoon-style check at 00:55 for Bernd (both falls, ten dockings).
 SHORT = Scenario(
-    day=datetime(2026, 12, 17), start=(23, 35), hours=95 / 60, start_soc=0.204, low_round=(23, 35), resume=0.25,
+    day=datetime(2026, 12, 17), start=(23, 35), hours=95 / 60, start_soc=0.204, low_round=(23, 36), resume=0.25,
     visits=tuple(((0 if m < 60 else 1) if i else 23, m % 60 if i else 57) for i, m in enumerate(range(0, 60, 6))),
     rounds="FREQ=DAILY;BYHOUR=0;BYMINUTE=30", rounds_start=(0, 30), checks="FREQ=DAILY;BYHOUR=0;BYMINUTE=55",
     falls=(Fall((0, 20), "resident_anna", 3.5, 8.6, 0.0), Fall((0, 45), "resident_bernd", 1.6, 2.6, 0.0)),
