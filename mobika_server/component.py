@@ -183,9 +183,10 @@ class Core:
     def task(self, task_id: str) -> Task | None:
         return self._robot.tasks.get(task_id)
 
-    def navigate_behaviour(self, goal: Pose2D) -> Behaviour:
-        """The navigate behaviour to a goal pose, to compose into a component's own behaviour."""
-        return self._robot.nav.behaviour(goal)
+    def navigate_behaviour(self, goal: Pose2D, cruise: float | None = None) -> Behaviour:
+        """The navigate behaviour to a goal pose, to compose into a component's own behaviour; ``cruise`` [m/s]
+        overrides the controller's desired_linear (e.g. a guide leading a brisk walker)."""
+        return self._robot.nav.behaviour(goal, cruise=cruise)
 
     def approach_behaviour(self, person_id: str, mode: str, preferred_distance: float | None) -> Behaviour:
         """The paper's approach to a tracked person (tablet to their posture on arrival)."""

@@ -27,7 +27,7 @@ def walk(ctl: GuideController, gap: float, speed: float, seconds: float, dt: flo
 def test_speed_matches_the_follower_and_holds_the_gap_in_the_band():
     near, far = GuideController(CFG), GuideController(CFG)
     p_near = walk(near, 1.05, 0.4, 10.0)
-    p_far = walk(far, 1.75, 0.4, 10.0)
+    p_far = walk(far, 1.6, 0.4, 10.0)
     assert near.speed == pytest.approx(0.4, abs=0.02)  # the follower's speed, estimated from sightings
     assert p_near.mode == LEAD and p_near.speed > 0.4  # close behind: draw ahead
     assert p_far.mode == LEAD and 0.0 < p_far.speed < 0.4  # dropping back: ease off
@@ -92,3 +92,32 @@ def test_config_gap_band_must_be_ordered():
         GuideConfig(gap_min=1.8, gap_max=1.5)
     with pytest.raises(ValidationError):
         GuideConfig(max_speed=2.0)
+
+
+def test_a_follower_who_kept_up_keeps_their_pace_through_a_turn_on_the_spot():
+    """They walked at 0.45 m/s, then stood 2 s while the robot turned: the robot sets off at their pace again,
+    not at their standing speed; once they fall back past the band's middle only their current speed counts."""
+    cfg = CFG.model_copy(update={"gain": 0.6})  # a gentle gain, so the pace shown is what sets the speed
+    held, fresh = GuideController(cfg), GuideController(cfg.model_copy(update={"pace_memory": 0.0}))
+    for ctl in (held, fresh):
+        walk(ctl, 1.2, 0.45, 8.0)
+        x = ctl.last.x
+        for i in range(1, 5):  # the robot turns on the spot, the follower stands 1.2 m behind
+            t = ctl.last.t + 0.5
+            pace = ctl.update(t, (x + 1.2, 0.0, math.pi), Seen(x, 0.0, t))
+    assert held.speed < 0.3 and fresh.speed == held.speed  # their speed estimate dropped while they stood
+    assert pace.speed == pytest.approx(fresh.speed + cfg.gain * 0.2) and pace.speed < 0.4  # fresh: from standing
+    t = held.last.t + 0.5
+    again = held.update(t, (x + 1.2, 0.0, math.pi), Seen(x, 0.0, t))
+    assert again.speed == pytest.approx(min(held.held_pace(t) + cfg.gain * 0.2, cfg.max_speed)) and again.speed > 0.45
+    t += 0.5
+    behind = held.update(t, (x + 1.7, 0.0, math.pi), Seen(x, 0.0, t))  # fell back: the held pace does not count
+    assert behind.speed == pytest.approx(max(held.speed + cfg.gain * (held.middle - 1.7), 0.0), abs=1e-6)
+
+
+def test_the_held_pace_is_forgotten_after_pace_memory_and_never_exceeds_max_speed():
+    ctl = GuideController(CFG)
+    walk(ctl, 1.2, 0.45, 8.0)
+    t = ctl.last.t
+    assert 0.4 < ctl.held_pace(t) <= 0.46 and ctl.held_pace(t + CFG.pace_memory + 0.1) == 0.0
+    assert walk(ctl, 1.0, 0.45, 4.0).speed <= CFG.max_speed

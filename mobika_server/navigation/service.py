@@ -89,11 +89,14 @@ class NavigationService:
         return done
 
     def behaviour(
-        self, goal: Pose2D, xy_tolerance: float | None = None, yaw_tolerance_deg: float | None = None
+        self, goal: Pose2D, xy_tolerance: float | None = None, yaw_tolerance_deg: float | None = None,
+        cruise: float | None = None,
     ) -> NavigateBehaviour:
-        """A navigate behaviour to ``goal``; the tolerances [m, deg] override the controller's (e.g. the approach's)."""
+        """A navigate behaviour to ``goal``; the tolerances [m, deg] and the cruise [m/s] override the controller's
+        (e.g. the approach's tolerances, a guide's cruise)."""
         nav, cfg = self.nav_cfg, self.controller_cfg
-        tight = {"xy_goal_tolerance": xy_tolerance, "yaw_goal_tolerance_deg": yaw_tolerance_deg}
+        tight = {"xy_goal_tolerance": xy_tolerance, "yaw_goal_tolerance_deg": yaw_tolerance_deg,
+                 "desired_linear": cruise}
         tight = {k: v for k, v in tight.items() if v is not None}
         if tight:
             cfg = cfg.model_copy(update=tight)

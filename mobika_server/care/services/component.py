@@ -167,7 +167,11 @@ class ServicesComponent(Component):
             return ctx.costmap.global_costmap().cost_at(pose.x, pose.y) >= self.cfg.guide.narrow_cost
 
         dest = (p["to"], self.core.locations()[p["to"]])
-        return GuideBehaviour(self.cfg.guide, dest, pid, find, self.core.navigate_behaviour, sight, narrow, say)
+        cruise = self.cfg.guide.cruise
+        if cruise is not None:
+            cruise = min(cruise, self.core.cfg.robot.max_linear)
+        return GuideBehaviour(self.cfg.guide, dest, pid, find, lambda goal: self.core.navigate_behaviour(goal, cruise),
+                              sight, narrow, say)
 
     def _finder(self, rid: str | None, pid: str | None = None) -> Behaviour:
         """Search a resident's room and usual places and approach them the paper's way (a reminder's search)."""

@@ -16,12 +16,25 @@ class GuideConfig(Section):
     min_speed: float = Field(
         0.05, ge=0.0, le=0.3, description="[m/s] crawl speed through a door or narrow hall (it does not wait inside)"
     )
-    gain: float = Field(0.6, gt=0.0, le=5.0, description="[1/s] speed added per metre the gap is below its middle")
+    gain: float = Field(
+        1.5, gt=0.0, le=5.0, description="[1/s] speed added per metre the gap is below its middle (1.5: a follower "
+        "held back at 1.2 m lets the robot go 0.3 m/s faster than they walk now, so it reaches their pace quickly)"
+    )
     speed_window: float = Field(
         1.5, ge=0.2, le=10, description="[s] the follower's speed is their displacement over this long"
     )
     speed_smoothing: float = Field(
         0.2, gt=0.0, le=1.0, description="weight of a new observation in the person's speed estimate (EMA)"
+    )
+    pace_memory: float = Field(
+        10.0, ge=0, le=60, description="[s] the fastest the follower walked this long ago still counts as their pace "
+        "while they keep up (gap at most the band's middle): a turn on the spot, where they stand too, does not make "
+        "the robot start again from their standing speed; 0: only their current speed counts"
+    )
+    cruise: float | None = Field(
+        0.5, gt=0.05, le=1.5, description="[m/s] navigation's cruise while leading (where the path is clear; the "
+        "pace cap and navigation's slowdowns near walls and on curves still apply), at most [robot] max_linear; "
+        "unset: navigation's [controller] desired_linear"
     )
     lost_grace: float = Field(
         3.0, ge=0.5, le=30, description="[s] the person unseen this long counts as lost: the robot stops and turns "

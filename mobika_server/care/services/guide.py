@@ -55,6 +55,7 @@ class GuideController:
         self._lost_since: float | None = None
         self._asked_at = -math.inf
         self._history: list[Seen] = []
+        self._paces: list[tuple[float, float]] = []  # (t, speed estimate) over the last pace_memory
 
     @property
     def middle(self) -> float:
@@ -84,7 +85,8 @@ class GuideController:
             if narrow:
                 return Pace(LEAD, self.cfg.min_speed, say=say, gap=gap)
             return Pace(WAIT, 0.0, say=say, gap=gap)
-        want = self.speed + self.cfg.gain * (self.middle - gap)
+        base = self.speed if gap > self.middle else max(self.speed, self.held_pace(t))
+        want = base + self.cfg.gain * (self.middle - gap)
         floor = self.cfg.min_speed if narrow else 0.0
         return Pace(LEAD, min(max(want, floor), self.cfg.max_speed), say=say, gap=gap)
 
@@ -99,6 +101,11 @@ class GuideController:
         v = math.hypot(seen.x - first.x, seen.y - first.y) / dt
         a = self.cfg.speed_smoothing
         self.speed = (1.0 - a) * self.speed + a * min(v, 2.0 * self.cfg.max_speed)
+        self._paces = [p for p in self._paces if seen.t - p[0] <= self.cfg.pace_memory] + [(seen.t, self.speed)]
+
+    def held_pace(self, t: float) -> float:
+        """[m/s] the fastest the follower's speed estimate was over the last ``pace_memory`` (their pace as shown)."""
+        return max((v for at, v in self._paces if t - at <= self.cfg.pace_memory), default=0.0)
 
     def _unseen(self, t: float, robot: tuple[float, float, float], narrow: bool) -> Pace:
         if narrow:
@@ -106,7 +113,7 @@ class GuideController:
         if self._lost_since is None:
             self._lost_since = t
             self.lost_count += 1
-            self.speed, self._history = 0.0, []
+            self.speed, self._history, self._paces = 0.0, [], []
         if t - self._lost_since >= self.cfg.lost_timeout:
             self.mode = LOST
             return Pace(LOST)
