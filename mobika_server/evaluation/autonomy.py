@@ -265,8 +265,9 @@ def run(sc: Scenario = Scenario()) -> dict[str, Any]:
                 if runner.robot.now() >= next_note:  # progress on stderr: a day takes a while
                     next_note += 600.0
                     local = datetime.fromtimestamp(runner.robot.epoch_now(), ZONE).strftime("%H:%M")
-                    print(f"{local}: {len(w.dockings)} dockings, battery {runner.sim.battery().percentage * 100:.1f} %, "
-                          f"{len(w.lows)} low, {len(w.paused)} paused for charging, {time.time() - wall0:.0f} s wall",
+                    pct = runner.sim.battery().percentage * 100
+                    print(f"{local}: {len(w.dockings)} dockings, battery {pct:.1f} %, {len(w.lows)} low, "
+                          f"{len(w.paused)} paused for charging, {time.time() - wall0:.0f} s wall",
                           file=sys.stderr, flush=True)
             return _result(runner, sc, w, t0, time.time() - wall0)
         finally:
