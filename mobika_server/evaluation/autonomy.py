@@ -213,9 +213,9 @@ def _tick(run: LockstepRunner, sc: Scenario, w: _Watch, falls: list[tuple[float,
                        "percentage": round(sim.battery().percentage, 4),
                        "during": None if active is None else active.type})
     w.need_charge = comp.plan.need_charge
-    for run in comp.day.runs.values():
-        if run.state == "paused" and (run.reason or "").startswith(PAUSED):
-            w.paused.setdefault((run.job_id, run.due), run.name)
+    for r in comp.day.runs.values():
+        if r.state == "paused" and (r.reason or "").startswith(PAUSED):
+            w.paused.setdefault((r.job_id, r.due), r.name)
     while len(w.dockings) < len(comp.dockings):
         d = comp.dockings[len(w.dockings)]
         along, lateral, heading = dock_error(sim.truth(), sim.world.docks[0].pose)
