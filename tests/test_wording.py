@@ -86,3 +86,10 @@ def test_the_homes_language_and_zone_are_checked_where_they_are_defined() -> Non
         AlertsConfig(language="fr")
     with pytest.raises(ValidationError, match="unknown IANA time zone 'Mars/Base'"):
         AlertsConfig(timezone="Mars/Base")
+
+
+def test_every_alert_kind_has_a_title() -> None:
+    from mobika_server.care.alerts.model import Kind
+    from mobika_server.wording.phrases import PHRASES
+
+    assert [k.value for k in Kind if f"kind.{k.value}" not in PHRASES] == []  # resident_left crashed the guide's alert

@@ -17,6 +17,7 @@ PHRASES: dict[str, dict[str, str]] = {
     "kind.reminder_declined": {"en": "Reminder declined", "de": "Erinnerung abgelehnt"},
     "kind.reminder_undeliverable": {"en": "Reminder cannot be brought", "de": "Erinnerung kann nicht gebracht werden"},
     "kind.resident_not_found": {"en": "Resident not found", "de": "Bewohner nicht gefunden"},
+    "kind.resident_left": {"en": "Resident left on the way", "de": "Bewohner unterwegs zurückgeblieben"},
     "kind.robot_stuck": {"en": "Robot stuck", "de": "Roboter steckt fest"},
     "kind.localization_lost": {"en": "Robot lost its position", "de": "Roboter kennt seine Position nicht"},
     "kind.battery_critical": {"en": "Battery critical", "de": "Akku kritisch"},
