@@ -80,3 +80,14 @@ def test_the_api_plans_a_round_runs_it_and_lists_today(tmp_path: Path) -> None:
     assert run["local"] == "23:00" and run["name"] == "night round" and run["state"] == "ran", run
     assert viewer.status_code == 200
     assert not math.isnan(run["due"])
+
+
+def test_a_paused_run_keeps_what_paused_it_while_it_waits() -> None:
+    from mobika_server.autonomy.dayplan import paused_reason
+
+    busy = "the robot is busy with a emergency task (priority 200)"
+    assert paused_reason("preempted (by task 3f2a)", busy) == f"preempted (by task 3f2a); {busy}"
+    assert paused_reason("paused for charging", "charging (21 %, resumes at 25 %)") == (
+        "paused for charging; charging (21 %, resumes at 25 %)")
+    again = paused_reason(paused_reason("preempted (by task 3f2a)", busy), "charging (21 %, resumes at 25 %)")
+    assert again == "preempted (by task 3f2a); charging (21 %, resumes at 25 %)"  # not 'paused for charging'

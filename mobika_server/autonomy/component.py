@@ -17,7 +17,7 @@ from ..tasks.model import Task, TaskState
 from . import store
 from .battery_plan import DOCKING, BatteryPlan, PlanInputs, trip_allows, trip_need
 from .config import AutonomyConfig
-from .dayplan import DayPlan, Job, Run, decide
+from .dayplan import DayPlan, Job, Run, decide, paused_reason
 from .dock_shape import DEFAULT_SHAPE, compose, dock_error
 from .dock_task import DockBehaviour, UndockBehaviour, contact
 from .model import JobBody
@@ -281,7 +281,7 @@ class AutonomyComponent(Component):
                 active = self.core.active_task()
             elif verdict == "skip" or run.reason != why:
                 run.state = "skipped" if verdict == "skip" else ("paused" if run.state == "paused" else "waiting")
-                run.reason = why if verdict == "skip" or run.state != "paused" else f"{PAUSED}; {why}"
+                run.reason = why if verdict == "skip" or run.state != "paused" else paused_reason(run.reason, why)
                 await self._save(run, now)
 
     async def _start_run(self, run: Run, job: Job, now: float) -> None:

@@ -60,6 +60,13 @@ def decide(run: Run, t: float, window: float, hold: str | None, busy: tuple[str,
     return "start", None
 
 
+def paused_reason(reason: str | None, why: str) -> str:
+    """A paused run's reason while it waits: what paused it (charging, or the task that preempted it), kept in
+    front of why it waits now (``"preempted (by task 3f2a); the robot is busy with a emergency task (…)"``)."""
+    cause = (reason or "paused").split("; ")[0]
+    return f"{cause}; {why}"
+
+
 class DayPlan:
     """Jobs by id and their runs by (job, due); ``due(t)`` brings runs whose time has come."""
 
