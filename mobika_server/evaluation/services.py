@@ -385,7 +385,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
             (f"{n}: gap to the person p50 / p95 / max", f"{s['gap_p50_m']} / {s['gap_p95_m']} / {s['gap_max_m']} m",
              "band 1.0-1.8 m"),
             (f"{n}: robot mean speed / follower's walking pace", f"{s['speed_ratio_mean']}",
-             "<= 1 (waits for them; cruise 0.4 m/s)"),
+             "<= 1 (waits for them; cruise 0.5 m/s)"),
             *[(f"{n}:   {lab}", v, "") for lab, v in s["speed_by_follower"].items()],
             (f"{n}: lost / re-found (turned off)", f"{s['lost']} / {s['refound']} ({s['turned_off']})", ""),
             (f"{n}: door passages: robot first / follower through after it", f"{s['door_passages']}: "
