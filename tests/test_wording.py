@@ -130,3 +130,10 @@ def test_german_sentences_read_as_german_staff_write_them() -> None:
     assert render(say("note.raised", at=At(T, day=True)), "en", SCENE) == "Raised on 2026-12-23 at 20:45"
     for key, texts in PHRASES.items():
         assert "/" not in texts["de"], (key, texts["de"])  # no "Auftrag/Aufträge"
+
+
+def test_every_alert_kind_has_a_title() -> None:
+    from mobika_server.care.alerts.model import Kind
+    from mobika_server.wording.phrases import PHRASES
+
+    assert [k.value for k in Kind if f"kind.{k.value}" not in PHRASES] == []  # resident_left crashed the guide's alert

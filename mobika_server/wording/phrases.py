@@ -19,6 +19,7 @@ PHRASES: dict[str, dict[str, str]] = {
         "en": "Reminder cannot be brought", "de": "Erinnerung kann nicht überbracht werden",
     },
     "kind.resident_not_found": {"en": "Resident not found", "de": "Bewohner nicht gefunden"},
+    "kind.resident_left": {"en": "Resident left on the way", "de": "Bewohner unterwegs zurückgeblieben"},
     "kind.robot_stuck": {"en": "Robot stuck", "de": "Roboter steckt fest"},
     "kind.localization_lost": {"en": "Robot lost its position", "de": "Roboter weiß nicht, wo er ist"},
     "kind.battery_critical": {"en": "Battery critical", "de": "Akku kritisch"},
