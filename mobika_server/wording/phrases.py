@@ -123,6 +123,8 @@ PHRASES: dict[str, dict[str, str]] = {
         "en": "the robot could not bring it.", "de": "der Roboter konnte die Erinnerung nicht überbringen.",
     },
     "rem.missed": {"en": "missed: its time window has passed.", "de": "verpasst, das Zeitfenster ist vorbei."},
+    "rem.given": {"en": "given by {by} at {at}", "de": "gegeben von {by} um {at}"},
+    "rem.given_day": {"en": "given by {by} on {at}", "de": "gegeben von {by} am {at}"},
     # the robot
     "robot.stuck": {
         "en": "The robot is stuck ({place}) and has given up; please free it.",

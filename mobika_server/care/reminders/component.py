@@ -21,6 +21,7 @@ from ...tasks.model import STUCK_REASONS, Reason, Task, TaskState
 from ...wording.reasons import cannot_drive
 from ...wording.say import At, Say, Who, say
 from .delivery import NOT_FOUND, UNANSWERED, DeliveryBehaviour, DeliveryPlan
+from .given import record_given
 from .ics import PRELOAD, parse_calendar
 from .model import ANSWER_STATE, ANSWERABLE, OPEN, NotFound, ReminderBody, State
 from .router import router
@@ -261,8 +262,11 @@ class Reminders(Component):
         hist = await self.core.store.call(histories, [oid])
         return occ.view(hist.get(oid, []))
 
-    async def answer(self, oid: int, action: str, by: str, seconds: float | None = None, note: str = "") -> dict[str, Any]:
-        """The resident (tablet) or staff answered: confirm, snooze or decline."""
+    async def answer(
+        self, oid: int, action: str, by: str, seconds: float | None = None, note: str = "", at: str | None = None
+    ) -> dict[str, Any]:
+        """The resident (tablet) or staff answered: confirm, snooze or decline; or staff gave the dose ("given" at
+        ``at``, default now: confirmed, the history names them and the time)."""
         async with self._lock:
             occ = self._open.get(oid) or await self.core.store.call(get_occurrence, oid)
             if occ is None:
@@ -270,6 +274,10 @@ class Reminders(Component):
             if occ.state not in ANSWERABLE[action]:
                 raise Conflict(f"occurrence {oid} is {occ.state.value}: it cannot be answered with {action!r}")
             t = self.core.epoch_now()
+            answered, texts = t, None
+            if action == "given":  # 409 before it is due, 422 naming `at` for a time in the future
+                zone = (self.residents.find(occ.resident_id) or {}).get("timezone") or "UTC"
+                answered, note, texts = record_given(oid, occ.due, at, t, by, zone)
             behaviour = self._behaviours.get(oid)
             self._awaiting.pop(oid, None)  # answered on the kiosk: it was seen, whatever became of the ack
             occ.state = ANSWER_STATE[action]
@@ -278,8 +286,8 @@ class Reminders(Component):
                 detail = f"again at {iso(t + wait)}"
                 await self._save(occ, t, by, (note + "; " if note else "") + detail, next_at=t + wait)
             else:
-                occ.answered_at = t
-                await self._save(occ, t, by, note)
+                occ.answered_at = answered
+                await self._save(occ, t, by, note, texts=texts)
             if behaviour is not None:
                 behaviour.answer(action)
             self.core.publish("reminders", {"event": "hide", "occurrence_id": oid, "state": occ.state.value})
@@ -303,12 +311,16 @@ class Reminders(Component):
         if severity != "none":
             await self._alert(occ, t, "reminder_declined", f"declined on the {by}", say("rem.declined"), severity)
 
-    async def _save(self, occ: Occurrence, t: float, by: str, detail: str, next_at: float | None = None) -> None:
-        """Write the occurrence's new state and its history line; only then is it acted on."""
+    async def _save(
+        self, occ: Occurrence, t: float, by: str, detail: str, next_at: float | None = None,
+        texts: dict[str, str] | None = None,
+    ) -> None:
+        """Write the occurrence's new state and its history line (``texts``: its words for people); only then is it
+        acted on."""
         occ.updated_at = t
         if next_at is not None:
             occ.next_at = next_at
-        await self.core.store.call(save_state, occ, by, detail)
+        await self.core.store.call(save_state, occ, by, detail, texts)
         self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
         if occ.state in OPEN:
             self._open[occ.id] = occ

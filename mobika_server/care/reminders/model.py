@@ -36,8 +36,12 @@ ANSWERABLE = {
     "confirm": (State.SCHEDULED, State.DELIVERING, State.SHOWN, State.SNOOZED, State.ESCALATED, State.MISSED),
     "snooze": (State.DELIVERING, State.SHOWN),
     "decline": (State.DELIVERING, State.SHOWN, State.SNOOZED, State.ESCALATED),
+    # staff gave the dose themselves: any open or escalated occurrence that is due (a future one is refused)
+    "given": (State.SCHEDULED, State.DELIVERING, State.SHOWN, State.SNOOZED, State.ESCALATED, State.MISSED),
 }
-ANSWER_STATE = {"confirm": State.CONFIRMED, "snooze": State.SNOOZED, "decline": State.DECLINED}
+ANSWER_STATE = {
+    "confirm": State.CONFIRMED, "snooze": State.SNOOZED, "decline": State.DECLINED, "given": State.CONFIRMED,
+}
 
 
 class ScheduleBody(Strict):
@@ -73,3 +77,15 @@ class ReminderBody(Strict):
 
 class SnoozeBody(Strict):
     seconds: float | None = Field(None, ge=60, le=7200, description="[s] ask again after this (default [reminders] snooze)")
+
+
+class GivenBody(Strict):
+    at: str | None = Field(
+        None, max_length=40,
+        description="when it was given: hh:mm today or 2026-12-24T08:40 on the resident's wall clock, or ISO 8601 with"
+        " an offset; default now; never in the future",
+    )
+    by: str | None = Field(
+        None, min_length=1, max_length=80,
+        description="who gave it, for a device token (a staff login is named by its account)",
+    )

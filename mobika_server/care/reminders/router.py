@@ -7,10 +7,10 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, HTTPException, Path, Query, Request
 
-from ...api.deps import Driver, Operator, Viewer, actor, component
+from ...api.deps import Driver, Operator, Viewer, actor, component, staff_name
 from ...api.params import RowId
 from ...errors import InvalidRequest
-from .model import NotFound, ReminderBody, SnoozeBody, State
+from .model import GivenBody, NotFound, ReminderBody, SnoozeBody, State
 
 router = APIRouter(prefix="/reminders", tags=["reminders"])
 RemindersDep = Annotated[Any, component("reminders")]
@@ -66,6 +66,18 @@ OccurrenceId = Annotated[RowId, Path(description="the occurrence's id")]
 @router.get("/occurrences/{oid}")
 async def get_occurrence(oid: OccurrenceId, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
     return await _call(reminders.occurrence(oid))
+
+
+@router.post("/occurrences/{oid}/given", summary="Staff gave the dose themselves (recorded as confirmed, by name)")
+async def given_occurrence(
+    request: Request, oid: OccurrenceId, reminders: RemindersDep, role: Operator, body: GivenBody | None = None
+) -> dict[str, Any]:
+    """Any open or escalated occurrence that is due (409 for a future one); ``at`` defaults to now."""
+    body = body or GivenBody()
+    by = staff_name(request) or body.by
+    if by is None:
+        raise InvalidRequest("by", "who gave it? A device token has no name: sign in as staff or give 'by'")
+    return await _call(reminders.answer(oid, "given", by, at=body.at))
 
 
 @router.post("/occurrences/{oid}/{action}")

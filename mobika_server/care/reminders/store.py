@@ -55,6 +55,8 @@ MIGRATIONS = (
     """,
     # who last created, changed or deleted it: the staff member's name (or the role of a token)
     "ALTER TABLE reminders ADD COLUMN changed_by TEXT;",
+    # a history line's words for people in every language ({"en": …, "de": …}), e.g. "given by Schwester Maria"
+    "ALTER TABLE occurrence_history ADD COLUMN texts TEXT;",
 )
 
 OCC_COLUMNS = (
@@ -163,7 +165,9 @@ def insert_occurrences(
                 row = c.execute("SELECT id FROM occurrences WHERE reminder_id = ? AND due = ?", (rid, due)).fetchone()
                 oid = row[0]
                 c.execute(
-                    "INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')", (oid, at, State.SCHEDULED.value)
+                    "INSERT INTO occurrence_history (occurrence_id, at, state, by, detail)"
+                    " VALUES (?, ?, ?, 'scheduler', '')",
+                    (oid, at, State.SCHEDULED.value),
                 )
                 out.append(Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at))
         for rid, cursor in cursors.items():
@@ -171,7 +175,10 @@ def insert_occurrences(
     return out
 
 
-def save_state(c: sqlite3.Connection, occ: Occurrence, by: str, detail: str) -> None:
+def save_state(
+    c: sqlite3.Connection, occ: Occurrence, by: str, detail: str, texts: dict[str, str] | None = None
+) -> None:
+    """The occurrence's state and its history line (``texts``: that line's words for people, by language)."""
     with c:
         c.execute(
             "UPDATE occurrences SET state = ?, next_at = ?, attempts = ?, asks = ?, alert_id = ?, shown_at = ?,"
@@ -180,7 +187,9 @@ def save_state(c: sqlite3.Connection, occ: Occurrence, by: str, detail: str) -> 
              occ.updated_at, occ.id),
         )
         c.execute(
-            "INSERT INTO occurrence_history VALUES (?, ?, ?, ?, ?)", (occ.id, occ.updated_at, occ.state.value, by, detail)
+            "INSERT INTO occurrence_history (occurrence_id, at, state, by, detail, texts) VALUES (?, ?, ?, ?, ?, ?)",
+            (occ.id, occ.updated_at, occ.state.value, by, detail,
+             None if texts is None else json.dumps(texts, ensure_ascii=False)),
         )
 
 
@@ -211,10 +220,13 @@ def histories(c: sqlite3.Connection, ids: list[int]) -> dict[int, list[dict[str,
         chunk = ids[i:i + 500]
         marks = ",".join("?" * len(chunk))
         rows = c.execute(
-            f"SELECT occurrence_id, at, state, by, detail FROM occurrence_history WHERE occurrence_id IN ({marks})"
-            " ORDER BY rowid",
+            "SELECT occurrence_id, at, state, by, detail, texts FROM occurrence_history"
+            f" WHERE occurrence_id IN ({marks}) ORDER BY rowid",
             chunk,
         ).fetchall()
-        for oid, at, state, by, detail in rows:
-            out.setdefault(oid, []).append({"at": iso(at), "state": state, "by": by, "detail": detail})
+        for oid, at, state, by, detail, texts in rows:
+            entry = {"at": iso(at), "state": state, "by": by, "detail": detail}
+            if texts is not None:
+                entry["texts"] = json.loads(texts)
+            out.setdefault(oid, []).append(entry)
     return out
