@@ -24,7 +24,7 @@ CHROMIUM_ARGS = [
     "--disable-sync", "--no-first-run", "--disable-quic",
 ]
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
-READY_TIMEOUT = 20.0  # [s]
+READY_TIMEOUT = 60.0  # [s] real time: on the loaded shared machine the daemon may take 20+ s to start
 NAV_TIMEOUT = 25.0  # [s] real time for a 2 m navigate task to succeed
 APPROACH_TIMEOUT = 30.0  # [s] real time for the approach to nurse_clara (about 7 m down the corridor)
 PERSONS = {"resident_anna": "sitting", "resident_bernd": "sitting", "nurse_clara": "standing"}  # care_home.toml

@@ -55,6 +55,11 @@ export default {
   last_seen: 'zuletzt gesehen {time}',
   never_seen: 'seit dem Start des Roboters nicht gesehen',
   history: 'Verlauf',
+  given: 'Gegeben…',
+  given_label: 'Eintragen, dass das Personal {title} gegeben hat',
+  given_at: 'Gegeben um (hh:mm)',
+  given_record: 'Als gegeben eintragen',
+  given_cancel: 'Abbrechen',
   by: 'von {name}',
   actor: {
     robot: 'dem Roboter', tablet: 'dem Tablet', operator: 'Personal (Geräte-Token)', restart: 'einem Neustart',

@@ -55,6 +55,11 @@ export default {
   last_seen: 'last seen {time}',
   never_seen: 'not seen since the robot started',
   history: 'History',
+  given: 'Given…',
+  given_label: 'Record that staff gave {title}',
+  given_at: 'Given at (hh:mm)',
+  given_record: 'Record as given',
+  given_cancel: 'Cancel',
   by: 'by {name}',
   actor: {
     robot: 'the robot', tablet: 'the tablet', operator: 'staff (device token)', restart: 'a restart', app: 'an app',

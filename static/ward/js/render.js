@@ -1,6 +1,7 @@
 // The ward view's DOM: one item per alert or emergency (resident, room large, place by name, local time, buttons),
 // today's reminders per resident with their history, the tablets and the robot. Text comes from the string table.
 
+import { canGive, givenForm, noteOf } from './given.js';
 import { clock, fill, placeLabel, placeOf } from './model.js';
 
 export function el(tag, cls, text) {
@@ -64,9 +65,10 @@ export function attentionItem(item, ctx) {
   return li;
 }
 
-/** A resident's reminders of today: time, title, state, and the history in a disclosure. */
+/** A resident's reminders of today: time, title, state, what staff noted ("given by …"), the history in a
+ * disclosure; for nurses "Given…" on a dose that is due and not answered (``ctx.giving``: the one being recorded). */
 export function residentDay(resident, occurrences, ctx) {
-  const { t } = ctx;
+  const { t, lang, canAct, giving } = ctx;
   const zone = resident ? resident.timezone : undefined;
   const box = el('article', 'resident-day');
   box.dataset.resident = resident ? resident.id : '';
@@ -78,7 +80,15 @@ export function residentDay(resident, occurrences, ctx) {
     const line = el('p', 'occ-line');
     line.append(el('span', 'occ-time', clock(Date.parse(o.due) / 1000, zone, t.locale)),
       el('span', 'occ-title', o.title), el('span', `occ-state state-${o.state}`, t.state[o.state] || o.state));
+    if (canAct && canGive(o, Date.now() / 1000) && giving !== o.id) {
+      const give = button(t.given, 'given', o.id, 'secondary');
+      give.setAttribute('aria-label', fill(t.given_label, { title: o.title }));
+      line.append(give);
+    }
     li.append(line);
+    const note = noteOf(o, lang);
+    if (note) li.append(el('p', 'occ-note', note));
+    if (giving === o.id) li.append(givenForm(o, zone, t));
     if (o.history && o.history.length) {
       const details = el('details', 'occ-history');
       details.append(el('summary', null, t.history));

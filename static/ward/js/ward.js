@@ -13,6 +13,7 @@ import { forgetToken, storeToken, storedToken, tokenFromFragment } from '/dashbo
 import de from '../i18n/de.js';
 import en from '../i18n/en.js';
 import { attentionOrder, fill, nearestPlace, placeLabel, splitAttention, todayByResident } from './model.js';
+import { givenBody } from './given.js';
 import { attentionItem, planItem, residentDay, tabletItem } from './render.js';
 
 const $ = (id) => document.getElementById(id);
@@ -59,6 +60,9 @@ class Ward {
     $('release').addEventListener('click', () => this.act(() => this.call('POST', '/stop/release', {})));
     $('attention-list').addEventListener('click', (ev) => this.clicked(ev));
     $('acked-list').addEventListener('click', (ev) => this.clicked(ev));
+    $('reminders-list').addEventListener('click', (ev) => this.givenClicked(ev));
+    $('reminders-list').addEventListener('submit', (ev) => this.recordGiven(ev));
+    this.giving = null; // the occurrence whose "given" form is open: the list is not redrawn under it
   }
 
   async call(method, path, body) {
@@ -75,6 +79,7 @@ class Ward {
     if (!res.ok) {
       const err = new Error((data.error && data.error.message) || `${res.status}`);
       err.status = res.status;
+      err.details = (data.error && data.error.details) || [];
       throw err;
     }
     return data;
@@ -241,7 +246,7 @@ class Ward {
 
   render() {
     const residents = new Map(this.data.residents.map((r) => [r.id, r]));
-    const ctx = { t, lang, residents, locations: this.data.locations, canAct: this.canAct };
+    const ctx = { t, lang, residents, locations: this.data.locations, canAct: this.canAct, giving: this.giving };
     const items = this.items();
     const { open, acknowledged } = splitAttention(items);
     $('attention-list').replaceChildren(...open.map((i) => attentionItem(i, ctx)));
@@ -262,7 +267,9 @@ class Ward {
     }
     const days = todayByResident(this.data.occurrences, this.data.residents, Date.now() / 1000);
     const order = this.data.residents.filter((r) => days.has(r.id));
-    $('reminders-list').replaceChildren(...order.map((r) => residentDay(r, days.get(r.id), ctx)));
+    if (!this.giving || !$('reminders-list').querySelector('.given-form')) {
+      $('reminders-list').replaceChildren(...order.map((r) => residentDay(r, days.get(r.id), ctx)));
+    }
     $('reminders-empty').hidden = order.length > 0;
     const runs = (this.data.plan && this.data.plan.runs) || [];
     $('plan-list').replaceChildren(...runs.map((run) => planItem(run, ctx)));
@@ -322,6 +329,36 @@ class Ward {
       : `/alerts/${encodeURIComponent(id)}/${action}`;
     b.disabled = true;
     await this.act(() => this.call('POST', path, {}));
+  }
+
+  /** "Given…" opens the form under that dose (one at a time); Cancel closes it. */
+  givenClicked(ev) {
+    const b = ev.target.closest('button[data-action]');
+    if (!b || !['given', 'given-cancel'].includes(b.dataset.action)) return;
+    this.giving = b.dataset.action === 'given' ? Number(b.dataset.id) : null;
+    $('reminders-list').replaceChildren(); // drawn afresh with the form (or without it)
+    this.render();
+    if (this.giving !== null) $('reminders-list').querySelector('.given-form input').focus();
+  }
+
+  /** POST …/given with the time (when changed); the API's error next to the time field, else the list redrawn. */
+  async recordGiven(ev) {
+    ev.preventDefault();
+    const form = ev.target;
+    const error = form.querySelector('.form-error');
+    const input = form.querySelector('input[name="at"]');
+    error.textContent = '';
+    input.removeAttribute('aria-invalid');
+    try {
+      await this.call('POST', `/reminders/occurrences/${form.dataset.occurrence}/given`, givenBody(form));
+    } catch (err) {
+      error.textContent = fill(t.action_failed, { message: err.message });
+      if (err.details.some((d) => d.field === 'at')) input.setAttribute('aria-invalid', 'true');
+      return;
+    }
+    this.giving = null;
+    $('reminders-list').replaceChildren();
+    await Promise.all([this.slow(), this.fast()]); // its alert is resolved: the list above changes too
   }
 
   async act(fn) {
