@@ -26,6 +26,10 @@ class RemindersConfig(Section):
     horizon: float = Field(
         86400.0, ge=600, le=7 * 86400, description="[s] occurrences are stored (as 'scheduled') this far ahead"
     )
+    expand_batch: int = Field(
+        200, ge=1, le=10000, description="reminders expanded into occurrences per store transaction (a batch runs "
+        "in the store's thread; the loop goes on between batches)"
+    )
     priority: int = Field(
         40, ge=0, le=100, description="task priority of a delivery: below the default 50, so an emergency preempts it"
     )

@@ -37,7 +37,7 @@ async def _call(coro: Any) -> Any:
 
 @router.get("")
 async def list_reminders(reminders: RemindersDep, _: Viewer, resident: str | None = None) -> list[dict[str, Any]]:
-    return reminders.list(resident)
+    return await reminders.list(resident)
 
 
 @router.post("", status_code=201)
@@ -114,12 +114,12 @@ async def preview_body(
 
 @router.get("/{rid}/preview", summary="The coming occurrences as the scheduler will make them (DST included)")
 async def preview_reminder(rid: str, reminders: RemindersDep, _: Viewer, days: PreviewDays = 14) -> dict[str, Any]:
-    return await _call(_sync(reminders.preview, rid, days))
+    return await _call(reminders.preview(rid, days))
 
 
 @router.get("/{rid}")
 async def get_reminder(rid: str, reminders: RemindersDep, _: Viewer) -> dict[str, Any]:
-    return await _call(_sync(reminders.get, rid))
+    return await _call(reminders.get(rid))
 
 
 @router.put("/{rid}")

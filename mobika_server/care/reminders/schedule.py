@@ -74,8 +74,9 @@ def zone(name: str, field: str = "schedule.timezone") -> ZoneInfo:
         raise InvalidRequest(field, f"unknown IANA time zone {name!r}") from err
 
 
-def parse_schedule(start: str, timezone: str, rule: str | None) -> Recurrence:
-    """Validate a schedule; InvalidRequest (422) names ``schedule.start``, ``schedule.timezone`` or ``schedule.rrule``."""
+def parse_schedule(start: str, timezone: str, rule: str | None, check: bool = True) -> Recurrence:
+    """Validate a schedule; InvalidRequest (422) names ``schedule.start``, ``schedule.timezone`` or ``schedule.rrule``.
+    ``check``: refuse a rule that never fires (False for one stored after that check)."""
     tz = zone(timezone)
     try:
         local = datetime.fromisoformat(start)
@@ -101,7 +102,8 @@ def parse_schedule(start: str, timezone: str, rule: str | None) -> Recurrence:
         raise InvalidRequest("schedule.rrule", f"not a valid RFC 5545 RRULE {rule!r}: {err}") from err
     if not isinstance(parsed, rrule):
         raise InvalidRequest("schedule.rrule", f"not a single RRULE: {rule!r}")
-    _fires(parsed, parts, begin, rule)
+    if check:
+        _fires(parsed, parts, begin, rule)
     return Recurrence(begin, parsed, _period_days(parts))
 
 

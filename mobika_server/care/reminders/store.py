@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -55,7 +56,19 @@ MIGRATIONS = (
     """,
     # who last created, changed or deleted it: the staff member's name (or the role of a token)
     "ALTER TABLE reminders ADD COLUMN changed_by TEXT;",
+    # lazy recurrence state: a reminder's first occurrence after its cursor (NULL: not worked out yet, e.g. stored
+    # by an older version; +inf: none), so start-up reads no rule; and the indexes the list queries use
+    """
+    ALTER TABLE reminders ADD COLUMN next_due REAL;
+    CREATE INDEX reminders_next_due ON reminders (next_due) WHERE deleted_at IS NULL;
+    CREATE INDEX reminders_resident ON reminders (resident_id) WHERE deleted_at IS NULL;
+    DROP INDEX occurrences_state;
+    CREATE INDEX occurrences_state_due ON occurrences (state, due);
+    CREATE INDEX occurrences_resident_due ON occurrences (resident_id, due);
+    CREATE INDEX occurrences_waiting ON occurrences (next_at) WHERE state IN ('scheduled', 'snoozed');
+    """,
 )
+WAITING = "state IN ('scheduled', 'snoozed')"  # stored, not being acted on: the scheduler looks at them at next_at
 
 OCC_COLUMNS = (
     "id, reminder_id, resident_id, kind, title, due, state, next_at, attempts, asks, alert_id, shown_at, "
@@ -64,8 +77,8 @@ OCC_COLUMNS = (
 
 
 def iso(t: float | None) -> str | None:
-    """UNIX time [s] as UTC ISO 8601 with a Z."""
-    if t is None:
+    """UNIX time [s] as UTC ISO 8601 with a Z (None for None and for +inf, "never")."""
+    if t is None or t == math.inf:
         return None
     return datetime.fromtimestamp(t, UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
 
@@ -131,57 +144,92 @@ def insert_reminder(
         )
 
 
-def load_open(c: sqlite3.Connection) -> list[Occurrence]:
-    marks = ",".join("?" * 4)
-    opened = (State.SCHEDULED, State.DELIVERING, State.SHOWN, State.SNOOZED)
-    rows = c.execute(f"SELECT {OCC_COLUMNS} FROM occurrences WHERE state IN ({marks}) ORDER BY due", opened)
+def active(c: sqlite3.Connection) -> list[Occurrence]:
+    """Occurrences a delivery was under way for (delivering, shown): a restart finds them here."""
+    rows = c.execute(f"SELECT {OCC_COLUMNS} FROM occurrences WHERE state IN ('delivering', 'shown') ORDER BY due")
     return [Occurrence.from_row(r) for r in rows.fetchall()]
 
 
-def insert_occurrences(
-    c: sqlite3.Connection, items: list[tuple[str, str, str, str, float]], cursors: dict[str, float], at: float
-) -> list[Occurrence]:
-    """Store new occurrences (reminder, resident, kind, title, due) as scheduled and move the reminders' cursors.
+def _not_held(held: list[int]) -> str:
+    """SQL excluding the occurrences the scheduler holds already (ids from the component, never from a request)."""
+    return f" AND id NOT IN ({','.join(str(int(i)) for i in held)})" if held else ""
 
-    One transaction: after a crash either both the rows and the cursor are there or neither (UNIQUE keeps a
-    re-expanded occurrence from being stored twice). An occurrence an edit of its reminder canceled comes back,
-    scheduled afresh with the new title, when the edited reminder is due at the same time again (else the edit
-    would drop that dose: the row's (reminder, due) is taken).
-    """
-    out = []
+
+def due_waiting(c: sqlite3.Connection, t: float, limit: int, held: list[int]) -> list[Occurrence]:
+    """Waiting occurrences (scheduled, snoozed) not ``held`` whose time to be looked at came by ``t``, earliest
+    first."""
+    rows = c.execute(
+        f"SELECT {OCC_COLUMNS} FROM occurrences WHERE {WAITING} AND next_at <= ?{_not_held(held)}"
+        " ORDER BY next_at LIMIT ?",
+        (t, limit),
+    )
+    return [Occurrence.from_row(r) for r in rows.fetchall()]
+
+
+def first_waiting(c: sqlite3.Connection, held: list[int]) -> float | None:
+    """When the scheduler must next look at a waiting occurrence not ``held`` [UNIX s], or None."""
+    return c.execute(f"SELECT MIN(next_at) FROM occurrences WHERE {WAITING}{_not_held(held)}").fetchone()[0]
+
+
+def cancel_waiting(
+    c: sqlite3.Connection, rid: str, after: float | None, skip: list[int], at: float, by: str, why: str
+) -> list[Occurrence]:
+    """Cancel a reminder's waiting occurrences (only the scheduled ones due after ``after`` unless it is None) that
+    are not in ``skip`` (those the scheduler holds); their history says ``why``; returns them as canceled."""
+    where, args = f"reminder_id = ? AND {WAITING}", [rid]
+    if after is not None:
+        where, args = "reminder_id = ? AND state = 'scheduled' AND due > ?", [rid, after]
+    held = set(skip)
     with c:
-        for rid, resident, kind, title, due in items:
-            cur = c.execute(
-                "INSERT INTO occurrences (reminder_id, resident_id, kind, title, due, state, next_at, updated_at)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (reminder_id, due) DO UPDATE SET"
-                " resident_id = excluded.resident_id, kind = excluded.kind, title = excluded.title,"
-                " state = excluded.state, next_at = excluded.next_at, updated_at = excluded.updated_at, attempts = 0,"
-                " asks = 0, alert_id = NULL, shown_at = NULL, answered_at = NULL WHERE occurrences.state = 'canceled'",
-                (rid, resident, kind, title, due, State.SCHEDULED.value, due, at),
-            )
-            if cur.rowcount:
-                row = c.execute("SELECT id FROM occurrences WHERE reminder_id = ? AND due = ?", (rid, due)).fetchone()
-                oid = row[0]
-                c.execute(
-                    "INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')", (oid, at, State.SCHEDULED.value)
-                )
-                out.append(Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at))
-        for rid, cursor in cursors.items():
-            c.execute("UPDATE reminders SET cursor = MAX(cursor, ?) WHERE id = ?", (cursor, rid))
+        rows = [r for r in c.execute(f"SELECT {OCC_COLUMNS} FROM occurrences WHERE {where}", args) if r[0] not in held]
+        out = []
+        for row in rows:
+            occ = Occurrence.from_row(row)
+            occ.state, occ.updated_at = State.CANCELED, at
+            _write(c, occ, by, why)
+            out.append(occ)
     return out
+
+
+def insert_occurrence(
+    c: sqlite3.Connection, rid: str, resident: str, kind: str, title: str, due: float, at: float
+) -> Occurrence | None:
+    """Store one new occurrence as scheduled (inside the caller's transaction); None if it is stored already.
+
+    UNIQUE keeps a re-expanded occurrence from being stored twice. An occurrence an edit of its reminder canceled
+    comes back, scheduled afresh with the new title, when the edited reminder is due at the same time again (else
+    the edit would drop that dose: the row's (reminder, due) is taken).
+    """
+    cur = c.execute(
+        "INSERT INTO occurrences (reminder_id, resident_id, kind, title, due, state, next_at, updated_at)"
+        " VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (reminder_id, due) DO UPDATE SET"
+        " resident_id = excluded.resident_id, kind = excluded.kind, title = excluded.title,"
+        " state = excluded.state, next_at = excluded.next_at, updated_at = excluded.updated_at, attempts = 0,"
+        " asks = 0, alert_id = NULL, shown_at = NULL, answered_at = NULL WHERE occurrences.state = 'canceled'",
+        (rid, resident, kind, title, due, State.SCHEDULED.value, due, at),
+    )
+    if not cur.rowcount:
+        return None
+    oid = c.execute("SELECT id FROM occurrences WHERE reminder_id = ? AND due = ?", (rid, due)).fetchone()[0]
+    c.execute("INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')", (oid, at, State.SCHEDULED.value))
+    return Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at)
 
 
 def save_state(c: sqlite3.Connection, occ: Occurrence, by: str, detail: str) -> None:
     with c:
-        c.execute(
-            "UPDATE occurrences SET state = ?, next_at = ?, attempts = ?, asks = ?, alert_id = ?, shown_at = ?,"
-            " answered_at = ?, updated_at = ? WHERE id = ?",
-            (occ.state.value, occ.next_at, occ.attempts, occ.asks, occ.alert_id, occ.shown_at, occ.answered_at,
-             occ.updated_at, occ.id),
-        )
-        c.execute(
-            "INSERT INTO occurrence_history VALUES (?, ?, ?, ?, ?)", (occ.id, occ.updated_at, occ.state.value, by, detail)
-        )
+        _write(c, occ, by, detail)
+
+
+def _write(c: sqlite3.Connection, occ: Occurrence, by: str, detail: str) -> None:
+    c.execute(
+        "UPDATE occurrences SET state = ?, next_at = ?, attempts = ?, asks = ?, alert_id = ?, shown_at = ?,"
+        " answered_at = ?, updated_at = ? WHERE id = ?",
+        (occ.state.value, occ.next_at, occ.attempts, occ.asks, occ.alert_id, occ.shown_at, occ.answered_at,
+         occ.updated_at, occ.id),
+    )
+    c.execute(
+        "INSERT INTO occurrence_history VALUES (?, ?, ?, ?, ?)", (occ.id, occ.updated_at, occ.state.value, by, detail)
+    )
 
 
 def get_occurrence(c: sqlite3.Connection, oid: int) -> Occurrence | None:
