@@ -15,6 +15,7 @@ from typing import Any
 
 from ..errors import StoreError
 from ..messages import Pose2D
+from .batch import Batcher
 from .files import BACKUPS, backup_path, private_dir, private_file, rotate_backup
 
 log = logging.getLogger(__name__)
@@ -102,17 +103,26 @@ class Store:
         self.init = init
         self._conn: sqlite3.Connection | None = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="store")
+        self._batcher = Batcher(self._run, self._db, self._error)
+
+    def _error(self, err: sqlite3.Error) -> StoreError:
+        return StoreError(f"{self.path}: {err}")
 
     async def _run(self, fn: Any, *args: Any) -> Any:
         loop = asyncio.get_running_loop()
         try:
             return await loop.run_in_executor(self._pool, fn, *args)
         except sqlite3.Error as err:
-            raise StoreError(f"{self.path}: {err}") from err
+            raise self._error(err) from err
 
     async def call(self, fn: Any, *args: Any) -> Any:
         """Run ``fn(conn, *args)`` in the store's thread (a component's own queries); sqlite errors become StoreError."""
         return await self._run(lambda: fn(self._db(), *args))
+
+    async def batch(self, fn: Any, *args: Any) -> Any:
+        """As :meth:`call`, run together with the other batched calls made meanwhile, in one transaction (see
+        :class:`~mobika_server.store.batch.Batcher`); for ``fn`` that do not manage transactions themselves."""
+        return await self._batcher.call(fn, *args)
 
     def _migrate(self, name: str, scripts: Sequence[str]) -> int:
         conn = self._db()

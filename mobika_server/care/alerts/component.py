@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import heapq
 import logging
 import math
 from dataclasses import replace
@@ -103,6 +104,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
         self.senders = build_senders(cfg.targets, core, FACTORIES, cfg.language)
         self.health = HealthWatch(cfg.fault_after, cfg.clear_after, cfg.battery_critical, cfg.battery_clear)
         self._open: dict[int, list[float]] = {}  # open alert id -> [created [s], steps sent]
+        self._due: list[tuple[float, int, int]] = []  # heap of (next step due [s], alert id, steps sent then)
         self._lock = asyncio.Lock()
         self._wake = asyncio.Event()
         self._inflight: set[asyncio.Task[None]] = set()
@@ -113,6 +115,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
     async def start(self) -> None:
         for alert, sent in await self.core.store.call(store.open_alerts):
             self._open[alert["id"]] = [alert["created"], sent]
+            self._schedule(alert["id"])
         for alert in await self.core.store.call(store.list_alerts, ["open", "acknowledged"], [], None, 10_000):
             if alert["source"] == "robot" and self.health.watches(alert["dedupe_key"]):
                 self.health.seed(alert["dedupe_key"])
@@ -174,6 +177,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             alert = result["alert"]
             if result["new"]:
                 self._open[alert["id"]] = [alert["created"], 0]
+                self._schedule(alert["id"])
         if result["new"]:
             log.warning("alert %d raised: %s %s: %s", alert["id"], alert["severity"], alert["kind"], message)
             self.core.publish(TOPIC, {"event": "raised", "alert": alert})
@@ -245,22 +249,33 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
         return await self.core.store.call(store.list_alerts, states, kinds, since, self.cfg.list_limit)
 
     # ---- the ladder ------------------------------------------------------------------------------
+    def _schedule(self, alert_id: int) -> None:
+        """Put the open alert's next step into the heap of due times (entries left by earlier steps are skipped)."""
+        progress = self._open.get(alert_id)
+        due = None if progress is None else self.ladder.next_due(*progress)
+        if due is not None:
+            heapq.heappush(self._due, (due, alert_id, int(progress[1])))
+
+    def _pop_due(self, now: float) -> list[tuple[int, StepDue]]:
+        """Every step due by ``now``, over all open alerts, from the heap (O(log n) each, not a scan of all)."""
+        out = []
+        while self._due and self._due[0][0] <= now:
+            _, alert_id, sent = heapq.heappop(self._due)
+            progress = self._open.get(alert_id)
+            if progress is not None and progress[1] == sent:
+                out += [(alert_id, step) for step in self.ladder.due(progress[0], sent, now)]
+        return out
+
     async def _run_ladder(self) -> None:
         while True:
             self._wake.clear()
             now = self.core.epoch_now()
-            wait: float | None = None
-            for alert_id in list(self._open):
-                progress = self._open.get(alert_id)
-                if progress is None:
-                    continue
-                for step in self.ladder.due(progress[0], progress[1], now):
-                    await self._send_step(alert_id, step, now)
-                progress = self._open.get(alert_id)
-                due = None if progress is None else self.ladder.next_due(*progress)
-                if due is not None:
-                    wait = due - now if wait is None else min(wait, due - now)
-            await self._sleep_or_wake(wait)
+            due = self._pop_due(now)
+            if due:
+                await self._send_steps(due, now)
+            wait = None if not self._due else self._due[0][0] - self.core.epoch_now()
+            if not due:
+                await self._sleep_or_wake(wait)
 
     async def _sleep_or_wake(self, seconds: float | None) -> None:
         woken = asyncio.ensure_future(self._wake.wait())
@@ -273,37 +288,48 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             for w in waits:
                 w.cancel()
 
-    async def _send_step(self, alert_id: int, step: StepDue, now: float) -> None:
-        """Record the step and its deliveries in one transaction (so no step is sent twice), then deliver."""
-        names = self.cfg.ladder[step.step].targets
+    async def _send_steps(self, due: list[tuple[int, StepDue]], now: float) -> None:
+        """Record the steps due, over every alert, and their deliveries in one transaction (so no step is sent
+        twice), then deliver them all at once: none waits for another's."""
         async with self._lock:
-            if alert_id not in self._open or self._closing:
+            due = [(alert_id, step) for alert_id, step in due if alert_id in self._open]
+            if self._closing or not due:
                 return
-            targets = [(name, self.senders[name].type) for name in names]
-            _, ids = await self.core.store.call(
-                store.insert_step, alert_id, step.n, step.step, step.repeat, step.due, now, targets
-            )
-            self._open[alert_id][1] = step.n + 1
-            self.steps_sent += 1
-        log.info("alert %d: escalation step %d (repeat %d) to %s", alert_id, step.step, step.repeat, ", ".join(names))
-        for delivery_id in ids:
-            delivery = await self.core.store.call(store.get_delivery, delivery_id)
-            self._launch(delivery)
+            rows = [(alert_id, s.n, s.step, s.repeat, s.due, now,
+                     [(name, self.senders[name].type) for name in self.cfg.ladder[s.step].targets])
+                    for alert_id, s in due]
+            sent = await self.core.store.call(store.insert_steps, rows)
+            for alert_id, step in due:
+                if alert_id in self._open:
+                    self._open[alert_id][1] = step.n + 1
+                    self._schedule(alert_id)
+            self.steps_sent += len(due)
+        for alert, step, deliveries in sent:
+            log.info("alert %d: escalation step %d (repeat %d) to %s", alert["id"], step["step"], step["repeat"],
+                     ", ".join(step["targets"]))
+            for delivery in deliveries:
+                self._launch(delivery, alert, step)
 
-    def _launch(self, delivery: dict[str, Any]) -> None:
+    def _launch(
+        self, delivery: dict[str, Any], alert: dict[str, Any] | None = None, step: dict[str, Any] | None = None
+    ) -> None:
+        """Deliver in a task of its own; ``alert`` and ``step`` as just stored (else they are read first)."""
         sender = self.senders.get(delivery["target"])
         if sender is None or self._closing:
             return
-        task = asyncio.ensure_future(self._deliver(sender, delivery))
+        task = asyncio.ensure_future(self._deliver(sender, delivery, alert, step))
         self._inflight.add(task)
         task.add_done_callback(self._inflight.discard)
 
-    async def _deliver(self, sender: Sender, delivery: dict[str, Any]) -> None:
+    async def _deliver(
+        self, sender: Sender, delivery: dict[str, Any], alert: dict[str, Any] | None, step: dict[str, Any] | None
+    ) -> None:
         def read(conn: Any) -> tuple[Any, Any]:
             steps = store.steps_of(conn, delivery["alert_id"])
             return store.get_alert(conn, delivery["alert_id"]), next((s for s in steps if s["id"] == delivery["step_id"]), None)
 
-        alert, step = await self.core.store.call(read)
+        if alert is None:
+            alert, step = await self.core.store.batch(read)
         try:
             await sender.deliver(delivery, alert, step or {})
         except asyncio.CancelledError:

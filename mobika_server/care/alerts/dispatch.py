@@ -33,7 +33,8 @@ class Sender:
         await self.record(delivery["id"], state="pending", next_attempt=None, detail="replay requested")
 
     async def record(self, delivery_id: int, **fields: Any) -> None:
-        await self.core.store.call(store.update_delivery, delivery_id, {"updated": self.core.epoch_now(), **fields})
+        """Write what became of a delivery (batched with the other deliveries' writes: one transaction for many)."""
+        await self.core.store.batch(store.update_delivery, delivery_id, {"updated": self.core.epoch_now(), **fields})
 
     def diagnostics(self) -> dict[str, Any]:
         return {"type": self.type}

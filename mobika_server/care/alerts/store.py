@@ -181,29 +181,37 @@ def open_alerts(conn: sqlite3.Connection) -> list[tuple[dict[str, Any], int]]:
     return [(alert_view(r[:-1]), r[-1]) for r in rows]
 
 
-def insert_step(
-    conn: sqlite3.Connection, alert_id: int, n: int, step: int, repeat: int, due: float, sent: float,
-    targets: list[tuple[str, str]],
-) -> tuple[int, list[int]]:
-    """Record a ladder step and one pending delivery per (target, type), in one transaction; UNIQUE(alert, n)."""
+def insert_steps(
+    conn: sqlite3.Connection, steps: list[tuple[int, int, int, int, float, float, list[tuple[str, str]]]],
+) -> list[tuple[dict[str, Any], dict[str, Any], list[dict[str, Any]]]]:
+    """Record ladder steps (alert, n, step, repeat, due, sent, [(target, type)]) and one pending delivery per target,
+    all in one transaction (UNIQUE(alert, n): no step twice); returns (alert, step, deliveries) of each, as the
+    senders need them."""
+    out = []
     conn.execute("BEGIN IMMEDIATE")
     try:
-        step_id = conn.execute(
-            "INSERT INTO alert_steps(alert_id, n, step, repeat, due, sent, targets) VALUES (?, ?, ?, ?, ?, ?, ?)",
-            (alert_id, n, step, repeat, due, sent, json.dumps([t for t, _ in targets])),
-        ).lastrowid
-        ids = [
-            conn.execute(
-                "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated) VALUES (?, ?, ?, ?, ?, ?)",
-                (alert_id, step_id, target, kind, sent, sent),
+        for alert_id, n, step, repeat, due, sent, targets in steps:
+            names = [t for t, _ in targets]
+            step_id = conn.execute(
+                "INSERT INTO alert_steps(alert_id, n, step, repeat, due, sent, targets) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (alert_id, n, step, repeat, due, sent, json.dumps(names)),
             ).lastrowid
-            for target, kind in targets
-        ]
+            ids = [
+                conn.execute(
+                    "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    (alert_id, step_id, target, kind, sent, sent),
+                ).lastrowid
+                for target, kind in targets
+            ]
+            view = {"id": step_id, "n": n, "step": step, "repeat": repeat, "due_at": iso(due), "sent_at": iso(sent),
+                    "targets": names}
+            out.append((get_alert(conn, alert_id), view, [get_delivery(conn, i) for i in ids]))
         conn.execute("COMMIT")
     except BaseException:
         conn.execute("ROLLBACK")
         raise
-    return step_id, ids
+    return out
 
 
 def insert_notices(conn: sqlite3.Connection, alert_id: int, event: str, at: float) -> list[int]:

@@ -6,7 +6,7 @@ import asyncio
 import logging
 from typing import Any
 
-from ...errors import BatteryCritical, EstopLatched, MobikaError
+from ...errors import BatteryCritical, Conflict, EstopLatched, MobikaError
 from ...tasks.model import STUCK_REASONS, Reason, Task, TaskState
 from ...wording.reasons import cannot_drive
 from ...wording.say import At, say

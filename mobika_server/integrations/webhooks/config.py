@@ -36,6 +36,10 @@ class WebhookTarget(Section):
     backoff_factor: float = Field(4.0, ge=1.0, le=10, description="each further wait is this many times longer")
     backoff_max: float = Field(3600.0, ge=1, le=86400, description="[s] longest wait between two attempts")
     jitter: float = Field(0.1, ge=0, le=0.5, description="relative random spread of each wait")
+    concurrency: int = Field(
+        8, ge=1, le=64, description="requests in flight to this endpoint at most (worker threads, each with its own "
+        "keep-alive connection): many alerts escalating at once are not sent one after another"
+    )
 
     @field_validator("url")
     @classmethod

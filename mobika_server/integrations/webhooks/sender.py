@@ -6,6 +6,7 @@ import asyncio
 import json
 import logging
 import random
+import threading
 import time
 import uuid
 from collections import deque
@@ -45,27 +46,40 @@ def payload(
 
 
 class WebhookSender(Sender):
-    """One endpoint; requests run in its own worker thread, so the loop never waits on the network."""
+    """One endpoint; requests run in its own worker threads (``concurrency`` of them, each with its own client and
+    keep-alive connection), so the loop never waits on the network and no delivery waits behind another's."""
 
     type = "webhook"
 
     def __init__(self, name: str, cfg: WebhookTarget, core: Any) -> None:
         super().__init__(name, core)
         self.cfg = cfg
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"webhook-{name}")
-        self._client: httpx.Client | None = None
+        self._pool = ThreadPoolExecutor(max_workers=cfg.concurrency, thread_name_prefix=f"webhook-{name}")
+        self._local = threading.local()
+        self._clients: list[httpx.Client] = []
+        self._open = False
         self._rng = random.Random()
         self.latencies: deque[float] = deque(maxlen=200)  # [s] of the last answered requests
         self.counts = {"delivered": 0, "failed": 0, "attempts": 0}
 
     async def start(self) -> None:
-        self._client = httpx.Client(
-            timeout=self.cfg.timeout, follow_redirects=False, headers={"user-agent": f"mobika-server/{__version__}"}
-        )
+        self._open = True
+
+    def _client(self) -> httpx.Client:
+        """The worker thread's own client (made on its first request)."""
+        client = getattr(self._local, "client", None)
+        if client is None:
+            client = httpx.Client(
+                timeout=self.cfg.timeout, follow_redirects=False, headers={"user-agent": f"mobika-server/{__version__}"}
+            )
+            self._local.client = client
+            self._clients.append(client)
+        return client
 
     async def close(self) -> None:
-        client, self._client = self._client, None
-        if client is not None:
+        self._open = False
+        clients, self._clients = self._clients, []
+        for client in clients:
             self._pool.submit(client.close)
         self._pool.shutdown(wait=False, cancel_futures=False)
 
@@ -79,14 +93,16 @@ class WebhookSender(Sender):
     def _post(self, body: bytes, hdrs: dict[str, str]) -> tuple[int | None, str | None, str | None, float, str | None]:
         """(status, response text, error, latency [s], Retry-After) of one POST, in the worker thread."""
         t0 = time.perf_counter()
+        if not self._open:
+            return None, None, "the sender is closed", 0.0, None
         try:
-            r = self._client.post(self.cfg.url, content=body, headers=hdrs)
+            r = self._client().post(self.cfg.url, content=body, headers=hdrs)
         except httpx.HTTPError as err:
             return None, None, redact_urls_in(f"{type(err).__name__}: {err}")[:500], time.perf_counter() - t0, None
         return r.status_code, r.text[:MAX_RESPONSE], None, time.perf_counter() - t0, r.headers.get("retry-after")
 
     async def _disabled(self) -> dict[str, Any] | None:
-        return (await self.core.store.call(store.disabled_endpoints)).get(self.name)
+        return (await self.core.store.batch(store.disabled_endpoints)).get(self.name)
 
     async def replay(self, delivery: dict[str, Any]) -> None:
         """Queue the same message (same webhook-id and body) again, with a fresh round of attempts."""
@@ -96,7 +112,7 @@ class WebhookSender(Sender):
         await self.record(delivery["id"], state="pending", attempts=0, next_attempt=None, detail="replay requested")
 
     async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
-        d = await self.core.store.call(store.delivery_row, delivery["id"])
+        d = await self.core.store.batch(store.delivery_row, delivery["id"])
         if d["msg_id"] is None:  # first time: fix the message id and the bytes, so retries and replays send the same
             d["msg_id"] = f"msg_{uuid.uuid4().hex}"
             d["payload"] = payload(alert, step, store.iso(self.core.epoch_now()), d["event"], self.language).decode()
@@ -117,7 +133,7 @@ class WebhookSender(Sender):
             attempts += 1
             now = self.core.epoch_now()
             self.counts["attempts"] += 1
-            await self.core.store.call(store.add_attempt, d["id"], now, status, text, error, round(latency, 6))
+            await self.core.store.batch(store.add_attempt, d["id"], now, status, text, error, round(latency, 6))
             result = outcome(status)
             if status is not None:
                 self.latencies.append(latency)
