@@ -9,7 +9,14 @@
    (tests/apiharness.py run_app, lockstep virtual time): every step's sent time minus its due time (must be 0),
    steps sent, and the wall time it took (the simulator's physics and sensors dominate it).
 
-Usage: .venv/bin/python bench/alerts_bench.py [--alerts 50] [--open 50]
+3. Escalation lateness with a webhook target, real time: --many alerts raised one after another on a ladder of
+   dashboard at 0 s and the webhook at 10 s; a receiver in a process of its own (so it takes no time from the
+   robot's) notes when each step arrives. Lateness = arrival - (created + 10 s) [ms], p50/p99/max, for ours
+   ([alerts.targets.hook] concurrency = 8, store writes batched), the same with concurrency = 1 (one request after
+   another, as before), and a direct implementation in the same run: bare httpx POSTs from 8 threads at the same
+   due times (no store, no signing) — what the network and the receiver alone cost.
+
+Usage: .venv/bin/python bench/alerts_bench.py [--alerts 50] [--open 50] [--many 1000]
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import base64
+import json
 import logging
 import statistics
 import sys
@@ -84,7 +92,7 @@ def webhook_latency(n: int) -> None:
     )
     cfg = load_config(light_config(tmp, extra))
 
-    async def main() -> list[float]:
+    async def main() -> tuple[list[float], float]:
         robot = Robot(cfg, environ=TOKEN_ENV)
         await robot.start()
         alerts, out = robot.components["alerts"], []
@@ -145,14 +153,143 @@ def escalation_timing(n: int) -> None:
           f"wall time {wall:.1f} s")
 
 
+RECEIVER = """
+import json, sys, threading, time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+class H(BaseHTTPRequestHandler):
+    protocol_version = "HTTP/1.1"
+    def do_POST(self):
+        body = json.loads(self.rfile.read(int(self.headers.get("content-length", "0"))))
+        t = time.time()
+        step = (body.get("data") or {}).get("step") or {}
+        with LOCK:
+            sys.stdout.write(f"{body['data']['alert']['id']} {step.get('n', -1)} {t!r}\\n")
+            sys.stdout.flush()
+        self.send_response(204)
+        self.send_header("content-length", "0")
+        self.end_headers()
+    def log_message(self, *a):
+        pass
+LOCK = threading.Lock()
+ThreadingHTTPServer.request_queue_size = 128  # the default 5 drops connects made at once: a SYN resent after 1 s
+s = ThreadingHTTPServer(("127.0.0.1", 0), H)
+print(s.server_address[1], flush=True)
+s.serve_forever()
+"""
+
+
+class ProcessReceiver:
+    """The webhook receiver in a child process: (alert id, step n, arrival UNIX time) per request."""
+
+    def __init__(self) -> None:
+        import subprocess
+
+        self.proc = subprocess.Popen([sys.executable, "-c", RECEIVER], stdout=subprocess.PIPE, text=True)
+        self.url = f"http://127.0.0.1:{int(self.proc.stdout.readline())}/hook"
+        self.arrived: list[tuple[int, int, float]] = []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            aid, n, t = line.split()
+            self.arrived.append((int(aid), int(n), float(t)))
+
+    def close(self) -> None:
+        self.proc.terminate()
+        self.proc.wait(5)
+
+
+def lateness_robot(n: int, concurrency: int, after: float = 10.0) -> tuple[list[float], float]:
+    """Lateness of each alert's webhook step [s], and the time it took to raise them all [s]."""
+    rx = ProcessReceiver()
+    tmp = Path(tempfile.mkdtemp(prefix="alerts-bench-"))
+    extra = (
+        f'[alerts]\nrepeat_max = 0\nladder = [{{after = 0, targets = ["dashboard"]}}, {{after = {after}, '
+        f'targets = ["hook"]}}]\n[alerts.targets.hook]\ntype = "webhook"\nurl = "{rx.url}"\nsecret = "{SECRET}"\n'
+        f"concurrency = {concurrency}\n"
+    )
+    cfg = load_config(light_config(tmp, extra))
+
+    async def main() -> tuple[list[float], float]:
+        robot = Robot(cfg, environ=TOKEN_ENV)
+        await robot.start()
+        alerts = robot.components["alerts"]
+        offset = time.time() - robot.epoch_now()
+        due = {}
+        try:
+            for i in range(n):
+                a = await alerts.raise_alert("help", "warning", f"bench {i}")
+                due[a["id"]] = a["created"] + offset + after
+            t_end = time.time() + after + 60.0
+            while sum(1 for _, k, _ in rx.arrived if k == 1) < n and time.time() < t_end:
+                await asyncio.sleep(0.05)
+        finally:
+            await robot.stop()
+        spread = max(due.values()) - min(due.values())
+        return [t - due[aid] for aid, k, t in rx.arrived if k == 1 and aid in due], spread
+
+    try:
+        return asyncio.run(main())
+    finally:
+        rx.close()
+
+
+def lateness_bare(n: int, spread: float, threads: int = 8) -> list[float]:
+    """The direct peer: n POSTs due ``spread`` s apart in all, sent at their due times from a pool of threads."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rx = ProcessReceiver()
+    local = threading.local()
+
+    def post(i: int) -> None:
+        client = getattr(local, "c", None) or httpx.Client(timeout=15.0)
+        local.c = client
+        body = json.dumps({"type": "alert.escalated", "data": {"alert": {"id": i}, "step": {"n": 1}}}).encode()
+        client.post(rx.url, content=body, headers={"content-type": "application/json"})
+
+    t0 = time.time() + 1.0
+    due = {i: t0 + spread * i / n for i in range(n)}
+    with ThreadPoolExecutor(threads) as pool:
+        for i in range(n):
+            time.sleep(max(0.0, due[i] - time.time()))
+            pool.submit(post, i)
+    t_end = time.time() + 30
+    while len(rx.arrived) < n and time.time() < t_end:
+        time.sleep(0.05)
+    rx.close()
+    return [t - due[aid] for aid, _, t in rx.arrived]
+
+
+def escalation_lateness(n: int) -> None:
+    ms = 1000.0
+
+    def line(name: str, late: list[float]) -> str:
+        if not late:
+            return f"{name}: nothing arrived"
+        return (f"{name}: {len(late)}/{n} arrived, late p50 {statistics.median(late) * ms:.1f} ms, "
+                f"p99 {pct(late, 0.99) * ms:.1f} ms, max {max(late) * ms:.1f} ms")
+
+    ours, spread = lateness_robot(n, 8)
+    print(f"{n} alerts raised in {spread:.2f} s, each escalating to the webhook 10 s after it was raised")
+    print(line("ours (concurrency 8, batched writes)", ours))
+    print(line("the same, concurrency 1 (one request after another)", lateness_robot(n, 1)[0]))
+    print(line("peer: bare POSTs at the same due times from 8 threads, no store", lateness_bare(n, spread)))
+
+
 def main() -> None:
     logging.basicConfig(level=logging.ERROR)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--alerts", type=int, default=50)
     ap.add_argument("--open", type=int, default=50)
+    ap.add_argument("--many", type=int, default=1000, help="alerts escalating to a webhook at about the same time")
+    ap.add_argument("--only", choices=("latency", "timing", "lateness"), help="run one part")
     args = ap.parse_args()
-    webhook_latency(args.alerts)
-    escalation_timing(args.open)
+    if args.only in (None, "latency"):
+        webhook_latency(args.alerts)
+    if args.only in (None, "timing"):
+        escalation_timing(args.open)
+    if args.only in (None, "lateness"):
+        escalation_lateness(args.many)
 
 
 if __name__ == "__main__":

@@ -149,12 +149,13 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
         await robot.start()
         startup = time.perf_counter() - t0
         comp = robot.components.get("reminders")
-        while comp is not None and comp._next_expand is not None and comp._next_expand <= time.time() + comp.cfg.horizon:
+        horizon = comp.cfg.horizon if comp is not None else 0.0
+        while comp is not None and comp._next_expand is not None and comp._next_expand <= time.time() + horizon:
             await asyncio.sleep(0.1)
         expanded = time.perf_counter() - t0
         await asyncio.sleep(seconds)
-        out = {"startup": startup, "own": own["start"], "expanded": expanded, "stall": probe.worst, "rss": rss_mib(), "rss0": rss0,
-               "stored": 0}
+        out = {"startup": startup, "own": own["start"], "expanded": expanded, "stall": probe.worst, "rss": rss_mib(),
+               "rss0": rss0, "stored": 0}
         probe.stop()
         await robot.stop()
         return out
@@ -234,8 +235,8 @@ def main() -> None:
     print(f"empty robot:          start-up {base['startup']:.2f} s, RSS {base['rss']:.0f} MiB, "
           f"longest stall {base['stall'] * ms:.1f} ms")
     for name, r in (("ours, first start", first), ("ours, restart", again)):
-        print(f"{name + ':':<21} start-up {r['startup']:.2f} s (+{r['startup'] - base['startup']:.2f}; reminders.start() "
-              f"{r['own'] * ms:.1f} ms), all within "
+        print(f"{name + ':':<21} start-up {r['startup']:.2f} s (+{r['startup'] - base['startup']:.2f}; "
+              f"reminders.start() {r['own'] * ms:.1f} ms), all within "
               f"the horizon stored after {r['expanded']:.1f} s ({r['stored']} occurrences), RSS {r['rss']:.0f} MiB "
               f"(+{r['rss'] - base['rss']:.0f}), longest stall {r['stall'] * ms:.1f} ms")
     print(f"peer (previous start): {peer['startup']:.2f} s on the loop (its stall {peer['stall'] * ms:.0f} ms), "

@@ -290,6 +290,12 @@ def add_attempt(
     )
 
 
+def record_attempt(conn: sqlite3.Connection, attempt: tuple[Any, ...], fields: dict[str, Any]) -> None:
+    """An attempt (delivery id, at, status, response, error, latency) and the delivery's new fields, together."""
+    add_attempt(conn, *attempt)
+    update_delivery(conn, attempt[0], fields)
+
+
 def attempts_of(conn: sqlite3.Connection, delivery_id: int) -> list[dict[str, Any]]:
     rows = conn.execute(
         "SELECT at, status, response, error, latency FROM webhook_attempts WHERE delivery_id = ? ORDER BY id",

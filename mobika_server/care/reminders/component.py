@@ -28,7 +28,16 @@ from .model import ANSWER_STATE, ANSWERABLE, OPEN, NotFound, ReminderBody, State
 from .recovery import recover
 from .router import router
 from .schedule import Recurrence, parse_schedule, preview
-from .store import MIGRATIONS, Occurrence, get_occurrence, histories, insert_reminder, iso, query_occurrences, save_state
+from .store import (
+    MIGRATIONS,
+    Occurrence,
+    get_occurrence,
+    histories,
+    insert_reminder,
+    iso,
+    query_occurrences,
+    save_state,
+)
 
 log = logging.getLogger(__name__)
 

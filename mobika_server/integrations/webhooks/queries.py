@@ -48,5 +48,6 @@ class WebhookQueries:
         if name not in self._webhook_names():
             raise AlertNotFound(f"no webhook target named {name!r}")
         await self.core.store.call(store.enable_endpoint, name)
+        self.senders[name].disabled = None
         return next(e for e in await self.webhook_endpoints() if e["name"] == name)
 

@@ -64,6 +64,7 @@ class WebhookSender(Sender):
 
     async def start(self) -> None:
         self._open = True
+        self.disabled = (await self.core.store.call(store.disabled_endpoints)).get(self.name)
 
     def _client(self) -> httpx.Client:
         """The worker thread's own client (made on its first request)."""
@@ -102,7 +103,12 @@ class WebhookSender(Sender):
         return r.status_code, r.text[:MAX_RESPONSE], None, time.perf_counter() - t0, r.headers.get("retry-after")
 
     async def _disabled(self) -> dict[str, Any] | None:
-        return (await self.core.store.batch(store.disabled_endpoints)).get(self.name)
+        return self.disabled
+
+    async def _attempted(self, attempt: tuple[Any, ...], **fields: Any) -> None:
+        """Store an attempt with its response and what it made of the delivery: one batched write."""
+        fields["updated"] = self.core.epoch_now()
+        await self.core.store.batch(store.record_attempt, attempt, fields)
 
     async def replay(self, delivery: dict[str, Any]) -> None:
         """Queue the same message (same webhook-id and body) again, with a fresh round of attempts."""
@@ -112,7 +118,11 @@ class WebhookSender(Sender):
         await self.record(delivery["id"], state="pending", attempts=0, next_attempt=None, detail="replay requested")
 
     async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
-        d = await self.core.store.batch(store.delivery_row, delivery["id"])
+        fresh = delivery.get("msg_id") is None and delivery.get("attempts") == 0 and delivery.get("state") == "pending"
+        if fresh:  # just stored by the ladder: nothing to read back
+            d = {**delivery, "next_attempt": None}
+        else:
+            d = await self.core.store.batch(store.delivery_row, delivery["id"])
         if d["msg_id"] is None:  # first time: fix the message id and the bytes, so retries and replays send the same
             d["msg_id"] = f"msg_{uuid.uuid4().hex}"
             d["payload"] = payload(alert, step, store.iso(self.core.epoch_now()), d["event"], self.language).decode()
@@ -133,30 +143,35 @@ class WebhookSender(Sender):
             attempts += 1
             now = self.core.epoch_now()
             self.counts["attempts"] += 1
-            await self.core.store.batch(store.add_attempt, d["id"], now, status, text, error, round(latency, 6))
+            attempt = (d["id"], now, status, text, error, round(latency, 6))
             result = outcome(status)
             if status is not None:
                 self.latencies.append(latency)
             if result == DELIVERED:
                 self.counts["delivered"] += 1
-                await self.record(d["id"], state="delivered", attempts=attempts, next_attempt=None, detail=f"HTTP {status}")
+                await self._attempted(attempt, state="delivered", attempts=attempts, next_attempt=None,
+                                      detail=f"HTTP {status}")
                 return
             what = error or f"HTTP {status}"
             if result == GONE:
                 reason = f"HTTP 410 Gone from {redact_url(self.cfg.url)}"
                 await self.core.store.call(store.disable_endpoint, self.name, now, reason)
+                self.disabled = {"disabled_at": store.iso(now), "reason": reason}
                 log.warning("webhook %s: %s: endpoint disabled", self.name, reason)
                 self.counts["failed"] += 1
-                await self.record(d["id"], state="failed", attempts=attempts, next_attempt=None, detail=f"{reason}: endpoint disabled")
+                await self._attempted(attempt, state="failed", attempts=attempts, next_attempt=None,
+                                      detail=f"{reason}: endpoint disabled")
                 return
             if attempts >= self.cfg.attempts:
                 self.counts["failed"] += 1
-                await self.record(d["id"], state="failed", attempts=attempts, next_attempt=None, detail=f"gave up after {attempts} attempts: {what}")
+                await self._attempted(attempt, state="failed", attempts=attempts, next_attempt=None,
+                                      detail=f"gave up after {attempts} attempts: {what}")
                 return
             c = self.cfg
             wait = backoff(attempts, c.backoff_initial, c.backoff_factor, c.backoff_max, self._rng.random(), c.jitter)
             asked = retry_after(after, time.time())
             if asked is not None:
                 wait = min(c.backoff_max, max(wait, asked))
-            await self.record(d["id"], attempts=attempts, next_attempt=now + wait, detail=f"{what}; retry in {wait:.1f} s")
+            await self._attempted(attempt, attempts=attempts, next_attempt=now + wait,
+                                  detail=f"{what}; retry in {wait:.1f} s")
             await self.core.sleep(wait)
