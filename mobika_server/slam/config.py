@@ -96,4 +96,12 @@ class MappingConfig(Section):
         256 * 1024, ge=4096, le=64 * 1024 * 1024, description="[bytes] a recording's chunk is also flushed when "
         "it holds this much (before compression)"
     )
+    recordings_keep_days: float = Field(
+        30.0, ge=0, le=3650, description="[days] a recording not written for longer is deleted (they show the home "
+        "and where its residents went); 0: kept however old"
+    )
+    recordings_max_bytes: int = Field(
+        20 * 1024**3, ge=0, le=16 * 1024**4, description="[bytes] all recordings together take this at most: "
+        "the oldest are deleted beyond it (never the one being written); 0: no cap"
+    )
     slam: SlamConfig = SlamConfig()

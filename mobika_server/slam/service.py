@@ -29,10 +29,12 @@ from .config import MappingConfig
 from .mcap_scan import is_finished, scan_file
 from .online import OnlineMapper
 from .recording import McapRecorder, RecordingError, read_recording
+from .retention import prune_recordings
 from .se2 import between, compose
 
 log = logging.getLogger(__name__)
 TOPIC_MAPPING = "mapping"
+PRUNE_EVERY = 3600.0  # [s] between two passes of the recordings' retention
 STOP_TIMEOUT = 5.0  # [s] for the recording to finish its file
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 
@@ -81,6 +83,7 @@ class MappingComponent(Component):
         self.core.spawn("mapping.online", self._online_job)
         self.core.spawn("mapping.build", self._build_job)
         self.core.spawn("mapping.odom", self._odom_job)
+        self.core.spawn("mapping.prune", self._prune_job)
         self._find_interrupted()
         if self.interrupted:
             self.core.spawn("mapping.inspect", self._inspect_job, restart=False)
@@ -119,6 +122,23 @@ class MappingComponent(Component):
             if key in self.interrupted:
                 self.core.publish("events", {"kind": "recording_interrupted", "time": utc_now(), **entry})
         self._publish()
+
+    async def _prune_job(self) -> None:
+        """At start and then hourly: recordings past [mapping] recordings_keep_days or recordings_max_bytes go."""
+        loop = asyncio.get_running_loop()
+        while True:
+            keep = {Path(p).resolve() for p, e in self.interrupted.items() if e["state"] == "checking"}
+            if self.recorder is not None:
+                keep.add(self.recorder.path.resolve())
+            age, size = self.cfg.recordings_keep_days * 86400.0, self.cfg.recordings_max_bytes
+            gone = await loop.run_in_executor(
+                self._io, prune_recordings, self.recordings_dir, time.time(), age or None, size or None, keep
+            )
+            for path in gone:
+                self.interrupted.pop(str(path), None)
+                log.info("recording %s deleted (retention: [mapping] recordings_keep_days, recordings_max_bytes)",
+                         path.name)
+            await self.core.sleep(PRUNE_EVERY)
 
     # ---- recording -------------------------------------------------------------------------------
 

@@ -22,6 +22,7 @@ from .dispatch import TOPIC, Sender, SenderFactory, build_senders
 from .errors import AlertNotFound
 from .ladder import Ladder, StepDue
 from .model import Kind, Severity, State, next_state
+from .retention import prune_deliveries
 from .robot_alerts import RobotAlerts
 from .words import alert_texts, scene_for
 from .router import router, webhooks_router
@@ -29,6 +30,7 @@ from .router import router, webhooks_router
 log = logging.getLogger(__name__)
 
 MAX_MESSAGE = 500
+PRUNE_EVERY = 3600.0  # [s] between two passes of the deliveries' retention
 
 
 def _webhook(name: str, cfg: Any, core: Any) -> Sender:
@@ -130,6 +132,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
         self.core.spawn("alerts.ladder", self._run_ladder)
         self.core.spawn("alerts.events", self._watch_events)
         self.core.spawn("alerts.health", self._watch_health)
+        self.core.spawn("alerts.prune", self._prune)
         restart = from_restart(self.core.start_report(), bool(self.core.status().get("estop")))
         if restart is not None:
             pose = self.core.pose()
@@ -151,6 +154,18 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             "open": len(self._open), "steps_sent": self.steps_sent, "deliveries_in_flight": len(self._inflight),
             "targets": {name: s.diagnostics() for name, s in self.senders.items()},
         }
+
+    async def _prune(self) -> None:
+        """At start and then hourly: finished deliveries older than [alerts] delivery_retention go, a chunk at a
+        time (the store's thread serves the others between chunks)."""
+        while True:
+            before = self.core.epoch_now() - self.cfg.delivery_retention * 86400.0
+            total = 0
+            while (n := await self.core.store.call(prune_deliveries, before)) > 0:
+                total += n
+            if total:
+                log.info("%d finished deliveries older than %g days deleted", total, self.cfg.delivery_retention)
+            await self.core.sleep(PRUNE_EVERY)
 
     # ---- the interface other components use ------------------------------------------------------
     async def raise_alert(

@@ -41,6 +41,10 @@ class AlertsConfig(Section):
     fault_after: float = Field(5.0, ge=0, le=600, description="[s] a device in error this long raises a device fault")
     clear_after: float = Field(10.0, ge=0, le=3600, description="[s] a condition gone this long resolves its alert")
     watch_interval: float = Field(1.0, ge=0.1, le=60, description="[s] period of the battery and device checks")
+    delivery_retention: float = Field(
+        90.0, ge=1, le=3650, description="[days] a finished delivery (delivered, failed, skipped) and its webhook "
+        "attempts are deleted this long after their last update; alerts and their steps stay"
+    )
     list_limit: int = Field(200, ge=1, le=10000, description="most alerts GET /alerts returns")
     language: Literal["en", "de"] = Field(
         "en", description="the home's language: what e-mail, webhook text and pager messages say"

@@ -62,6 +62,18 @@ MIGRATIONS = (
     "ALTER TABLE alert_deliveries ADD COLUMN event TEXT NOT NULL DEFAULT 'escalated';",
     # the words for people, {lang: {"title": .., "body": ..}} (mobika_server.wording); NULL for older alerts
     "ALTER TABLE alerts ADD COLUMN texts TEXT;",
+    # a year of alerts: every list query and every per-alert read searches an index (EXPLAIN QUERY PLAN: no SCAN)
+    """
+    DROP INDEX alerts_state;
+    CREATE INDEX alerts_state_id ON alerts(state, id);
+    CREATE INDEX alerts_kind_id ON alerts(kind, id);
+    CREATE INDEX alerts_created ON alerts(created);
+    CREATE INDEX alert_deliveries_alert ON alert_deliveries(alert_id);
+    CREATE INDEX alert_deliveries_type ON alert_deliveries(type, id);
+    CREATE INDEX alert_deliveries_target ON alert_deliveries(target, id);
+    CREATE INDEX alert_deliveries_updated ON alert_deliveries(updated);
+    CREATE INDEX webhook_attempts_delivery ON webhook_attempts(delivery_id);
+    """,
 )
 
 ALERT_COLUMNS = (
@@ -162,9 +174,9 @@ def list_alerts(
     if kinds:
         where.append(f"kind IN ({','.join('?' * len(kinds))})")
         args += kinds
-    if since is not None:
-        where.append("created >= ?")
-        args.append(since)
+    if since is not None:  # the id bound (implied by the first) lets SQLite search from there, not scan all
+        where.append("created >= ? AND id >= (SELECT MIN(id) FROM alerts WHERE created >= ?)")
+        args += [since, since]
     sql = f"SELECT {ALERT_COLUMNS} FROM alerts"
     if where:
         sql += " WHERE " + " AND ".join(where)
