@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
+import time
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from typing import Any
 
 from .model import State
@@ -80,7 +80,7 @@ def iso(t: float | None) -> str | None:
     """UNIX time [s] as UTC ISO 8601 with a Z (None for None and for +inf, "never")."""
     if t is None or t == math.inf:
         return None
-    return datetime.fromtimestamp(t, UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))  # as datetime's isoformat, in half the time
 
 
 @dataclass
@@ -159,7 +159,8 @@ def due_waiting(c: sqlite3.Connection, t: float, limit: int, held: list[int]) ->
     """Waiting occurrences (scheduled, snoozed) not ``held`` whose time to be looked at came by ``t``, earliest
     first."""
     rows = c.execute(
-        f"SELECT {OCC_COLUMNS} FROM occurrences WHERE {WAITING} AND next_at <= ?{_not_held(held)}"
+        f"SELECT {OCC_COLUMNS} FROM occurrences INDEXED BY occurrences_waiting WHERE {WAITING} AND next_at <= ?"
+        f"{_not_held(held)}"
         " ORDER BY next_at LIMIT ?",
         (t, limit),
     )
@@ -168,7 +169,9 @@ def due_waiting(c: sqlite3.Connection, t: float, limit: int, held: list[int]) ->
 
 def first_waiting(c: sqlite3.Connection, held: list[int]) -> float | None:
     """When the scheduler must next look at a waiting occurrence not ``held`` [UNIX s], or None."""
-    return c.execute(f"SELECT MIN(next_at) FROM occurrences WHERE {WAITING}{_not_held(held)}").fetchone()[0]
+    return c.execute(
+        f"SELECT MIN(next_at) FROM occurrences INDEXED BY occurrences_waiting WHERE {WAITING}{_not_held(held)}"
+    ).fetchone()[0]
 
 
 def cancel_waiting(
