@@ -92,7 +92,8 @@ class Reminders(Due, Handover, Escalation, Component):
             await self.core.sleep(self.cfg.tick)
 
     def diagnostics(self) -> dict[str, Any]:
-        return {"reminders": self._count, "open_occurrences": len(self._open), "next_expansion": iso(self._next_expand),
+        expand = None if self._next_expand is None or self._next_expand < 0 else self._next_expand
+        return {"reminders": self._count, "open_occurrences": len(self._open), "next_expansion": iso(expand),
                 "next_waiting": iso(self._next_waiting), **self.stats}
 
     # ---- reminders -------------------------------------------------------------------------------
@@ -179,9 +180,9 @@ class Reminders(Due, Handover, Escalation, Component):
         now, at = utc_now(), self.core.epoch_now()
         async with self._expanding:
             await self.core.store.call(rows.update, rid, body.resident_id, json.dumps(body.model_dump()), at, now, by)
-            self._reminders.pop(rid, None)
+            if rid in self._reminders:  # its occurrences being acted on go on with the edited reminder
+                self._reminders.update(await self.core.store.call(rows.many, [rid], self._zones()))
             await self._cancel_open(rid, "the reminder was changed", by, after=at)
-            await self._hold_reminders({o.reminder_id for o in self._open.values()})
         await self._expand(rid)
         await self.step()
         return await self.get(rid)

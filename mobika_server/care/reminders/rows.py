@@ -42,11 +42,12 @@ def many(c: sqlite3.Connection, rids: list[str], zones: dict[str, str]) -> dict[
 
 
 def listed(c: sqlite3.Connection, resident: str | None, zones: dict[str, str], now: float) -> list[dict[str, Any]]:
-    """Every reminder (of ``resident``), by id, each with its next due time after ``now``."""
+    """Every reminder (of ``resident``) in the order they were created, each with its next due time after
+    ``now``."""
     where, args = "deleted_at IS NULL", [now]
     if resident is not None:
         where, args = where + " AND resident_id = ?", [now, resident]
-    rows = c.execute(f"SELECT {COLUMNS}, {NEXT} FROM reminders WHERE {where} ORDER BY id", args)
+    rows = c.execute(f"SELECT {COLUMNS}, {NEXT} FROM reminders WHERE {where} ORDER BY rowid", args)
     return [{**record(r, zones), "next_due": iso(r[8])} for r in rows.fetchall()]
 
 
