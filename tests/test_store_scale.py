@@ -162,3 +162,10 @@ def test_expansion_stores_a_day_ahead_moves_the_stored_next_due_and_keeps_the_wa
     assert [o.reminder_id for o in waiting] == ["once", "daily"]
     assert rem_store.due_waiting(conn, before_dst + DAY, 10, [waiting[0].id]) == waiting[1:]
     assert rem_store.first_waiting(conn, [waiting[0].id]) == waiting[1].due
+    canceled = rem_store.cancel_waiting(conn, "daily", before_dst, [], before_dst, "operator", "the reminder was changed")
+    assert sorted(o.id for o in canceled) == sorted(o.id for o in occs if o.reminder_id == "daily")
+    body = json.loads(conn.execute("SELECT body FROM reminders WHERE id = 'daily'").fetchone()[0])
+    rows.update(conn, "daily", "anna", json.dumps({**body, "title": "edited"}), before_dst, "now", "operator")
+    back, _ = expand_due(conn, before_dst + 2 * DAY, 200, {"anna": "Europe/Berlin"}, before_dst)
+    assert sorted((o.id, o.title, o.state.value) for o in back) == sorted(
+        (o.id, "edited", "scheduled") for o in canceled)  # the same doses, scheduled afresh with the new title

@@ -208,12 +208,14 @@ def insert_occurrence(
         " VALUES (?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT (reminder_id, due) DO UPDATE SET"
         " resident_id = excluded.resident_id, kind = excluded.kind, title = excluded.title,"
         " state = excluded.state, next_at = excluded.next_at, updated_at = excluded.updated_at, attempts = 0,"
-        " asks = 0, alert_id = NULL, shown_at = NULL, answered_at = NULL WHERE occurrences.state = 'canceled'",
+        " asks = 0, alert_id = NULL, shown_at = NULL, answered_at = NULL WHERE occurrences.state = 'canceled'"
+        " RETURNING id",
         (rid, resident, kind, title, due, State.SCHEDULED.value, due, at),
     )
-    if not cur.rowcount:
+    row = cur.fetchone()
+    if row is None:
         return None
-    oid = c.execute("SELECT id FROM occurrences WHERE reminder_id = ? AND due = ?", (rid, due)).fetchone()[0]
+    oid = row[0]
     c.execute("INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')", (oid, at, State.SCHEDULED.value))
     return Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at)
 
