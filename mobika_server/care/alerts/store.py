@@ -62,6 +62,18 @@ MIGRATIONS = (
     "ALTER TABLE alert_deliveries ADD COLUMN event TEXT NOT NULL DEFAULT 'escalated';",
     # the words for people, {lang: {"title": .., "body": ..}} (mobika_server.wording); NULL for older alerts
     "ALTER TABLE alerts ADD COLUMN texts TEXT;",
+    # a year of alerts: every list query and every per-alert read searches an index (EXPLAIN QUERY PLAN: no SCAN)
+    """
+    DROP INDEX alerts_state;
+    CREATE INDEX alerts_state_id ON alerts(state, id);
+    CREATE INDEX alerts_kind_id ON alerts(kind, id);
+    CREATE INDEX alerts_created ON alerts(created);
+    CREATE INDEX alert_deliveries_alert ON alert_deliveries(alert_id);
+    CREATE INDEX alert_deliveries_type ON alert_deliveries(type, id);
+    CREATE INDEX alert_deliveries_target ON alert_deliveries(target, id);
+    CREATE INDEX alert_deliveries_updated ON alert_deliveries(updated);
+    CREATE INDEX webhook_attempts_delivery ON webhook_attempts(delivery_id);
+    """,
 )
 
 ALERT_COLUMNS = (
@@ -162,9 +174,9 @@ def list_alerts(
     if kinds:
         where.append(f"kind IN ({','.join('?' * len(kinds))})")
         args += kinds
-    if since is not None:
-        where.append("created >= ?")
-        args.append(since)
+    if since is not None:  # the id bound (implied by the first) lets SQLite search from there, not scan all
+        where.append("created >= ? AND id >= (SELECT MIN(id) FROM alerts WHERE created >= ?)")
+        args += [since, since]
     sql = f"SELECT {ALERT_COLUMNS} FROM alerts"
     if where:
         sql += " WHERE " + " AND ".join(where)
@@ -181,29 +193,37 @@ def open_alerts(conn: sqlite3.Connection) -> list[tuple[dict[str, Any], int]]:
     return [(alert_view(r[:-1]), r[-1]) for r in rows]
 
 
-def insert_step(
-    conn: sqlite3.Connection, alert_id: int, n: int, step: int, repeat: int, due: float, sent: float,
-    targets: list[tuple[str, str]],
-) -> tuple[int, list[int]]:
-    """Record a ladder step and one pending delivery per (target, type), in one transaction; UNIQUE(alert, n)."""
+def insert_steps(
+    conn: sqlite3.Connection, steps: list[tuple[int, int, int, int, float, float, list[tuple[str, str]]]],
+) -> list[tuple[dict[str, Any], dict[str, Any], list[dict[str, Any]]]]:
+    """Record ladder steps (alert, n, step, repeat, due, sent, [(target, type)]) and one pending delivery per target,
+    all in one transaction (UNIQUE(alert, n): no step twice); returns (alert, step, deliveries) of each, as the
+    senders need them."""
+    out = []
     conn.execute("BEGIN IMMEDIATE")
     try:
-        step_id = conn.execute(
-            "INSERT INTO alert_steps(alert_id, n, step, repeat, due, sent, targets) VALUES (?, ?, ?, ?, ?, ?, ?)",
-            (alert_id, n, step, repeat, due, sent, json.dumps([t for t, _ in targets])),
-        ).lastrowid
-        ids = [
-            conn.execute(
-                "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated) VALUES (?, ?, ?, ?, ?, ?)",
-                (alert_id, step_id, target, kind, sent, sent),
+        for alert_id, n, step, repeat, due, sent, targets in steps:
+            names = [t for t, _ in targets]
+            step_id = conn.execute(
+                "INSERT INTO alert_steps(alert_id, n, step, repeat, due, sent, targets) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (alert_id, n, step, repeat, due, sent, json.dumps(names)),
             ).lastrowid
-            for target, kind in targets
-        ]
+            ids = [
+                conn.execute(
+                    "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    (alert_id, step_id, target, kind, sent, sent),
+                ).lastrowid
+                for target, kind in targets
+            ]
+            view = {"id": step_id, "n": n, "step": step, "repeat": repeat, "due_at": iso(due), "sent_at": iso(sent),
+                    "targets": names}
+            out.append((get_alert(conn, alert_id), view, [get_delivery(conn, i) for i in ids]))
         conn.execute("COMMIT")
     except BaseException:
         conn.execute("ROLLBACK")
         raise
-    return step_id, ids
+    return out
 
 
 def insert_notices(conn: sqlite3.Connection, alert_id: int, event: str, at: float) -> list[int]:
@@ -280,6 +300,12 @@ def add_attempt(
         "INSERT INTO webhook_attempts(delivery_id, at, status, response, error, latency) VALUES (?, ?, ?, ?, ?, ?)",
         (delivery_id, at, status, response, error, latency),
     )
+
+
+def record_attempt(conn: sqlite3.Connection, attempt: tuple[Any, ...], fields: dict[str, Any]) -> None:
+    """An attempt (delivery id, at, status, response, error, latency) and the delivery's new fields, together."""
+    add_attempt(conn, *attempt)
+    update_delivery(conn, attempt[0], fields)
 
 
 def attempts_of(conn: sqlite3.Connection, delivery_id: int) -> list[dict[str, Any]]:

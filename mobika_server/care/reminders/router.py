@@ -44,7 +44,7 @@ async def _call(coro: Any) -> Any:
 async def list_reminders(
     reminders: RemindersDep, _: RemindersRead, resident: str | None = None
 ) -> list[dict[str, Any]]:
-    return reminders.list(resident)
+    return await reminders.list(resident)
 
 
 @router.post("", status_code=201)
@@ -135,12 +135,12 @@ async def preview_body(
 async def preview_reminder(
     rid: str, reminders: RemindersDep, _: RemindersRead, days: PreviewDays = 14
 ) -> dict[str, Any]:
-    return await _call(_sync(reminders.preview, rid, days))
+    return await _call(reminders.preview(rid, days))
 
 
 @router.get("/{rid}")
 async def get_reminder(rid: str, reminders: RemindersDep, _: RemindersRead) -> dict[str, Any]:
-    return await _call(_sync(reminders.get, rid))
+    return await _call(reminders.get(rid))
 
 
 @router.put("/{rid}")
