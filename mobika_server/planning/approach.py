@@ -131,9 +131,10 @@ class ApproachConfig(Section):
         "tolerance"
     )
     goal_clearance: float = Field(
-        0.05, ge=0, le=0.5, description="[m] a goal cell's centre lies at least the robot's radius plus this from "
+        0.0, ge=0, le=0.5, description="[m] a goal cell's centre lies at least the robot's radius plus this from "
         "the edge of every static map obstacle cell (the costmap's inflation measures to cell centres, so a cell "
-        "it calls free can be 0.23 m from a pillar's edge: a 0.25 m robot turning there touched it)"
+        "it calls free can be 0.226 m from a pillar's edge: a 0.25 m robot standing there touches it); 0.03 or "
+        "more moved the lab's sofa approaches to r_max, beyond it with the detector's noise"
     )
     fallback_r_max: float = Field(
         1.3, ge=0, le=5.0, description="[m] when no cell of the search area is reachable and sees the person (a "
