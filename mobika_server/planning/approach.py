@@ -301,8 +301,8 @@ def plan_approach(
     task uses it only once the search area has failed for a moment).
 
     Cells nearer than cfg.detector_near + detector_margin to a standing or sitting person's reported position (the
-    robot's camera would not see them from there) and cells whose centre lies within ``clearance`` [m] (the robot's radius plus
-    cfg.goal_clearance) of a ``walls`` cell's edge (else a lethal cell's) are dropped like occupied ones.
+    robot's camera would not see them from there) and cells whose centre lies within ``clearance`` [m] (the robot's
+    radius plus cfg.goal_clearance) of a ``walls`` cell's edge (else a lethal cell's) are dropped like occupied ones.
 
     ``body_posture`` is the person's own posture when the search area is another's (a mode), else ``posture``.
     ``preferred_distance`` [m] is the person's own r_pref (else cfg.preferred_distance). ``wavefront`` is the
@@ -330,8 +330,8 @@ def plan_approach(
         behind = math.pi if posture == "lying" else math.radians(cfg.fallback_max_bearing_deg)
         around = Sectors(geo.center, geo.reference, geo.means, math.pi, behind)
         relaxed = _plan(
-            costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, around, cfg.fallback_r_max,
-            drop,
+            costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, around,
+            cfg.fallback_r_max, drop,
         )
         if relaxed.goal is not None:
             return replace(relaxed, relaxed=True)
