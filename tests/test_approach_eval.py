@@ -7,6 +7,9 @@ from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
 
 LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation measures with
+# [m] the camera model's 1-sigma position noise at the approach's range (0.03 m + 0.01 m per metre): the robot turns
+# to face where it sees the person, the evaluation measures the facing against where they are
+DETECTION = 0.04
 
 
 ROUNDS = 1
@@ -29,7 +32,8 @@ def test_every_lab_approach_succeeds_without_collision_within_distance_and_secto
             assert f["orientation_deg"] <= half + slack, f
         else:
             assert side_lo - slack <= f["orientation_deg"] <= side_hi + slack, f
-        assert f["facing_error_deg"] <= s["yaw_goal_tolerance_deg"] + slack, f
+        seen = math.degrees(math.asin(min(1.0, (tol + DETECTION) / f["distance_m"])))
+        assert f["facing_error_deg"] <= s["yaw_goal_tolerance_deg"] + seen, f
         assert f["goal_error_m"] <= tol, f
     for mode in ("front", "sides"):
         assert s["modes"][mode]["recomputes_per_s"] >= 10.0
