@@ -239,7 +239,12 @@ def test_a_reminder_shown_when_the_daemon_stopped_is_asked_again_after_the_resta
 
     async def after(h: Harness) -> dict:
         shown = h.robot.hub.subscribe("reminders", 64)
-        again = await wait_state(h, cut["id"], {"shown"}, 300)
+        again = cut
+        for _ in range(300):  # shown again: after the restart's own entries (the store still says 'shown' at first)
+            again = (await h.get(f"/api/v1/reminders/occurrences/{cut['id']}")).json()
+            if again["state"] == "shown" and len(again["history"]) > len(cut["history"]):
+                break
+            await h.sleep(1.0)
         events = []
         while not shown.queue.empty():
             events.append(shown.queue.get_nowait())
