@@ -297,7 +297,7 @@ class GrblEmulator(PtyEmulator):
             self.alarm = True
             self._say(f"ALARM:{self.homing_fail}")
             self._welcome()  # GRBL resets itself after a failed homing cycle
-        elif self.homing:
+        elif self.homing and self.homing_fail is None:  # a failing cycle never completes, however slow the ticks
             st = self.sim.axis_state()
             if st.homed and not st.moving:
                 self.homing, self.alarm = False, False
