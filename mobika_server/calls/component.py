@@ -10,8 +10,6 @@ import secrets
 import time
 from typing import Any
 
-import segno
-
 from ..auth import Role
 from ..component import Component, Core
 from ..config_base import Section
@@ -19,10 +17,11 @@ from ..errors import Conflict, InvalidRequest
 from ..care.reminders.store import iso
 from ..scopes import Scope
 from . import store
-from .guests import GuestConflict, GuestDenied, check_pin, check_usable, new_link, public_view, visit_window
-from .hours import check_hours, local_time
+from .guests import GuestConflict, GuestDenied, check_pin, check_usable
+from .hours import local_time
+from .links import GuestLinks, call_length, public_guest
 from .machine import FINAL, LIVE, Call, CallState, CallStateError, Timeouts
-from .model import MAX_VALID, CallBody, GuestLinkBody
+from .model import CallBody
 from .router import router
 from .signalling import Lines, send, send_all
 from .turn import ice_servers
@@ -51,8 +50,8 @@ class CallsComponent(Component):
         super().__init__(core, cfg)
         self.calls: dict[str, Call] = {}  # calls not final
         self.finished: dict[str, Call] = {}  # the last calls that ended, for a clear 409 to a late message
-        self.links: dict[str, dict[str, Any]] = {}
         self.lines = Lines()
+        self.guests = GuestLinks(core, cfg, self.lines)
         self.lease = core.lease
         self.timeouts = Timeouts(cfg.ring_timeout, cfg.connect_timeout, cfg.reconnect_timeout)
         self.stats = {"calls": 0, "drive": 0, "drive_refused": 0, "relayed": 0, "preempted": 0}
@@ -66,8 +65,7 @@ class CallsComponent(Component):
 
     async def start(self) -> None:
         t = self.core.epoch_now()
-        for link in await self.core.store.call(store.load_links):
-            self.links[link["id"]] = link
+        await self.guests.load()
         for call_id in await self.core.store.call(store.unfinished_calls, tuple(s.value for s in FINAL)):
             row = (await self.core.store.call(store.query_calls, 1, call_id))[0]
             row["state"] = CallState.FAILED.value
@@ -165,10 +163,10 @@ class CallsComponent(Component):
             if body.kind is not None or body.pin is not None:
                 raise InvalidRequest("kind", "the tablet calls with to = staff or guest")
             if body.to == "guest":
-                link = self._link_for_call(body.link)
-                call = self._new("resident", "remote", self._guest_remote(link), t, f"tablet:{device or '-'}",
+                link = self.guests.to_call(body.link)
+                call = self._new("resident", "remote", self.guests.remote(link), t, f"tablet:{device or '-'}",
                                  resident_id=link["resident_id"], permissions=dict(link["permissions"]),
-                                 max_length=self._call_length(link, t))
+                                 max_length=call_length(link, t))
             elif body.to == "staff":
                 call = self._new("resident", "remote", {"type": "staff", "name": "the nurse"}, t,
                                  f"tablet:{device or '-'}", resident_id=body.resident_id,
@@ -177,13 +175,13 @@ class CallsComponent(Component):
             else:
                 raise InvalidRequest("to", "whom the resident calls: staff or guest")
         else:
-            link = self.guest_link(device)
-            zone = (link.get("hours") or {}).get("timezone") or self._zone(link["resident_id"])
+            link = self.guests.of_device(device)
+            zone = (link.get("hours") or {}).get("timezone") or self.guests.zone(link["resident_id"])
             check_usable(link, t, when=lambda x: local_time(x, zone))
             if body.model_fields_set - {"pin", "name"}:
                 raise InvalidRequest("kind", "a guest calls the robot: give only the link's pin")
             if not await asyncio.to_thread(check_pin, link, body.pin):  # PBKDF2: off the event loop
-                await self._log_use(link, "wrong_pin", {})
+                await self.guests.log_use(link, "wrong_pin", {})
                 await self.core.store.call(store.save_link, link)
                 raise GuestDenied(403, "wrong PIN" if body.pin else "this link needs its PIN",
                                   "wrong_pin" if body.pin else "pin_needed")
@@ -191,33 +189,14 @@ class CallsComponent(Component):
                 raise GuestConflict("the robot is needed for an emergency now: please try again later", "emergency")
             link["uses"] += 1
             await self.core.store.call(store.save_link, link)
-            call = self._new("guest", "robot", self._guest_remote(link), t, f"guest:{link['id']}",
+            call = self._new("guest", "robot", self.guests.remote(link), t, f"guest:{link['id']}",
                              resident_id=link["resident_id"], permissions=dict(link["permissions"]),
-                             max_length=self._call_length(link, t))
-            await self._log_use(link, "call", {"call": call.id})
+                             max_length=call_length(link, t))
+            await self.guests.log_use(link, "call", {"call": call.id})
         await self._changed(call, call.transitions[-1])
         if call.auto_accept:
             await self._changed(call, call.accept(self.core.epoch_now(), "auto-accept"))
         return self.view(call)
-
-    def _guest_remote(self, link: dict[str, Any]) -> dict[str, Any]:
-        """A guest as the other side of a call: name, link and the photo of the resident's contact they are."""
-        remote = {"type": "guest", "name": link["name"], "link": link["id"]}
-        photo = self._contact(link["resident_id"], link.get("contact") or link["name"]).get("photo")
-        if photo:
-            remote["photo"] = f"/api/v1/residents/{link['resident_id']}/photos/{photo}"
-        return remote
-
-    def _contact(self, resident_id: str, name: str) -> dict[str, Any]:
-        if not self.core.has_component("residents"):
-            return {}
-        resident = self.core.component("residents").find(resident_id) or {}
-        return next((c for c in resident.get("contacts", ()) if c["name"] == name), {})
-
-    def _call_length(self, link: dict[str, Any], t: float) -> float:
-        """A guest's call lasts the link's call length, and not beyond the end of the visiting window."""
-        end, _ = visit_window(link, t)
-        return max(1.0, min(link["call_length"], end - t)) if end is not None else link["call_length"]
 
     def _new(self, kind: str, callee: str, remote: dict[str, Any], t: float, by: str, **kw: Any) -> Call:
         if self.calls and kind != "emergency":
@@ -249,7 +228,7 @@ class CallsComponent(Component):
         if role is Role.OPERATOR and remote["type"] == "staff":
             return "remote"
         if role is Role.GUEST and remote["type"] == "guest":
-            link = self.links.get(remote["link"])
+            link = self.guests.links.get(remote["link"])
             if link is not None and link["device_id"] == device and link.get("revoked_t") is None:
                 return "remote"
         if role is Role.OPERATOR:
@@ -277,7 +256,7 @@ class CallsComponent(Component):
         kind = msg.get("kind")
         try:
             if kind == "listen":
-                link = self.guest_link(session.device) if session.role is Role.GUEST else None
+                link = self.guests.of_device(session.device) if session.role is Role.GUEST else None
                 if link is None:
                     raise GuestDenied(403, "only a guest's page listens for calls")
                 self.lines.listen(link["id"], session)
@@ -288,7 +267,7 @@ class CallsComponent(Component):
             if party == "staff":
                 raise GuestDenied(403, f"not a party of call {call.id}")
             if session.role is Role.GUEST:
-                check_usable(self.links[call.remote["link"]], self.core.epoch_now(), uses=False)
+                check_usable(self.guests.links[call.remote["link"]], self.core.epoch_now(), uses=False)
             await self._signal(call, party, session, kind, msg)
         except (InvalidRequest, CallStateError, GuestDenied, Conflict) as err:
             reason = {"reason": err.reason} if isinstance(err, (GuestDenied, GuestConflict)) else {}
@@ -396,7 +375,7 @@ class CallsComponent(Component):
         task = await self.core.navigate_to(location, GUEST_TASK_PRIORITY)
         task.params["call_id"] = call.id
         self.guest_tasks = {**dict(list(self.guest_tasks.items())[-99:]), call.id: task.id}
-        await self._log_use(link, "go", {"call": call.id, "location": location, "task": task.id})
+        await self.guests.log_use(link, "go", {"call": call.id, "location": location, "task": task.id})
         return task.as_dict()
 
     async def axis(self, link: dict[str, Any], preset: str) -> dict[str, Any]:
@@ -404,7 +383,7 @@ class CallsComponent(Component):
         if not link["permissions"]["tablet_height"]:
             raise GuestDenied(403, "this link may not move the tablet", "no_tablet")
         target = await self.core.move_axis(preset)
-        await self._log_use(link, "axis", {"call": call.id, "preset": preset})
+        await self.guests.log_use(link, "axis", {"call": call.id, "preset": preset})
         return {"target": target, "preset": preset}
 
     async def where(self, link: dict[str, Any]) -> dict[str, Any]:
@@ -458,130 +437,14 @@ class CallsComponent(Component):
                                       "tablet_height": True})
         await self._changed(call, call.transitions[-1])
 
-    # ---- guest links -----------------------------------------------------------------------------
-    async def create_link(self, body: GuestLinkBody, base_url: str) -> dict[str, Any]:
-        t = self.core.epoch_now()
-        if self.core.has_component("residents") and self.core.component("residents").find(body.resident_id) is None:
-            raise InvalidRequest("resident_id", f"no resident {body.resident_id!r}")
-        known = self.core.locations()
-        for name in body.permissions.locations:
-            if name not in known:
-                raise InvalidRequest("permissions.locations", f"unknown location {name!r}")
-        if body.call_length > self.cfg.max_length:
-            raise InvalidRequest("call_length", f"at most [calls] max_length = {self.cfg.max_length:g} s")
-        if body.hours is None and body.valid_for > MAX_VALID:
-            raise InvalidRequest("valid_for", f"at most {MAX_VALID:g} s (24 h) without visiting hours")
-        if body.contact is not None and not self._contact(body.resident_id, body.contact):
-            raise InvalidRequest("contact", f"{body.resident_id} has no contact {body.contact!r}")
-        hours = None if body.hours is None else check_hours(body.hours.model_dump(), self._zone(body.resident_id))
-        start = body.start()
-        if start is not None and not t - 3600 <= start <= t + 30 * 86400:
-            raise InvalidRequest("valid_from", "within the next 30 days")
-        open_links = [lk for lk in self.links.values() if lk.get("revoked_t") is None and lk["valid_until"] > t]
-        if len(open_links) >= self.cfg.max_guest_links:
-            raise Conflict(f"{len(open_links)} guest links are open ([calls] max_guest_links): revoke one first")
-        device, token = self.core.tokens.add_device(Role.GUEST, f"guest {body.name}", iso(t))
-        fields = {**body.model_dump(), "valid_from": start, "hours": hours}
-        link = await asyncio.to_thread(new_link, fields, device.id, t)
-        self.links[link["id"]] = link
-        await self.core.store.call(store.save_link, link)
-        await self._log_use(link, "created", {})
-        url = f"{base_url.rstrip('/')}/call/#token={token}"
-        qr = segno.make(url, error="m").svg_data_uri(scale=5, border=2, dark="#000", light="#fff",
-                                                     title=f"Call link for {body.name}")
-        return {**self.link_view(link), "token": token, "url": url, "qr_svg": qr}
-
-    def _zone(self, resident_id: str) -> str:
-        """The resident's IANA zone, in which their visiting hours run."""
-        resident = self.core.component("residents").find(resident_id) if self.core.has_component("residents") else None
-        return (resident or {}).get("timezone", "Europe/Berlin")
-
-    def link_view(self, link: dict[str, Any]) -> dict[str, Any]:
-        view = public_view(link)
-        t = self.core.epoch_now()
-        return {**view, "valid_from": iso(link["valid_from"]), "valid_until": iso(link["valid_until"]),
-                "created": iso(link["created_t"]), "revoked": iso(link.get("revoked_t")),
-                "active": link.get("revoked_t") is None and link["valid_from"] <= t < link["valid_until"],
-                "online": self.lines.online(link["id"]), **visit_view(link, t)}
-
-    def guest_view(self, link: dict[str, Any]) -> dict[str, Any]:
-        """A guest's own link, with the allowed locations' poses [m, rad] for the map."""
-        known = self.core.locations()
-        places = {n: {"x": known[n].x, "y": known[n].y, "theta": known[n].theta}
-                  for n in link["permissions"]["locations"] if n in known}
-        return {**public_guest(link), **visit_view(link, self.core.epoch_now()), "locations": places}
-
-    def all_links(self, resident_id: str | None) -> list[dict[str, Any]]:
-        return [self.link_view(lk) for lk in self.links.values() if resident_id in (None, lk["resident_id"])]
 
     async def revoke(self, link_id: str) -> dict[str, Any]:
-        link = self.links.get(link_id)
-        if link is None:
-            raise InvalidRequest("link", f"no guest link {link_id!r}")
-        if link.get("revoked_t") is None:
-            link["revoked_t"] = self.core.epoch_now()
-            self.core.tokens.revoke_device(link["device_id"])
-            await self.core.store.call(store.save_link, link)
-            await self._log_use(link, "revoked", {})
+        """Revoke a guest link: its token gets 401 and its call ends."""
+        link, now = await self.guests.revoke(link_id)
+        if now:
             for call in [c for c in self.calls.values() if c.remote.get("link") == link_id]:
                 await self._changed(call, call.hang_up(self.core.epoch_now(), "staff", "the guest link was revoked"))
-        return self.link_view(link)
-
-    async def uses(self, link_id: str) -> list[dict[str, Any]]:
-        if link_id not in self.links:
-            raise InvalidRequest("link", f"no guest link {link_id!r}")
-        return [{**u, "t": iso(u["t"])} for u in await self.core.store.call(store.uses_of, link_id)]
-
-    def guest_link(self, device: str | None) -> dict[str, Any]:
-        """The link a guest token belongs to, usable now (GuestDenied 401/403 otherwise)."""
-        link = next((lk for lk in self.links.values() if lk["device_id"] == device), None)
-        if link is None:
-            raise GuestDenied(401, "unknown guest link", "unknown")
-        check_usable(link, self.core.epoch_now(), uses=False)
-        return link
-
-    def _link_for_call(self, link_id: str | None) -> dict[str, Any]:
-        link = self.links.get(link_id or "")
-        if link is None:
-            raise InvalidRequest("link", f"no guest link {link_id!r}")
-        t = self.core.epoch_now()
-        try:
-            check_usable(link, t, uses=False)
-            if t < link["valid_from"] or visit_window(link, t)[0] is None:
-                raise GuestDenied(403, f"{link['name']}'s visiting hours are not now")
-        except GuestDenied as err:
-            raise InvalidRequest("link", str(err)) from err
-        if not self.lines.online(link["id"]):
-            raise Conflict(f"{link['name']} does not have the call page open now")
-        return link
-
-    async def _log_use(self, link: dict[str, Any], event: str, detail: dict[str, Any]) -> None:
-        await self.core.store.call(store.log_use, link["id"], self.core.epoch_now(), event, detail)
-
-    def contacts(self, resident_id: str | None) -> list[dict[str, Any]]:
-        """Whom the resident can call from the tablet: the nurse, and their guests whose call page is open."""
-        out: list[dict[str, Any]] = [{"to": "staff", "name": "the nurse"}]
-        t = self.core.epoch_now()
-        for lk in self.links.values():
-            usable = lk.get("revoked_t") is None and lk["valid_from"] <= t and visit_window(lk, t)[0] is not None
-            if usable and self.lines.online(lk["id"]) and resident_id in (None, lk["resident_id"]):
-                out.append({"to": "guest", "link": lk["id"], "name": lk["name"], **self._guest_remote(lk)})
-        return out
-
-
-def public_guest(link: dict[str, Any]) -> dict[str, Any]:
-    """What a guest's own page is told of its link."""
-    return {"id": link["id"], "name": link["name"], "valid_until": iso(link["valid_until"]),
-            "call_length": link["call_length"], "pin": link["pin_hash"] is not None,
-            "permissions": link["permissions"], "notes": link["notes"]}
-
-
-def visit_view(link: dict[str, Any], t: float) -> dict[str, Any]:
-    """The visiting hours as the pages show them: open now and until when, or when the next window opens."""
-    end, nxt = visit_window(link, t)
-    hours = link.get("hours")
-    return {"hours": None if hours is None else {k: hours[k] for k in ("start", "rrule", "duration", "timezone")},
-            "open_now": end is not None and t >= link["valid_from"], "open_until": iso(end), "next_open": iso(nxt)}
+        return self.guests.view(link)
 
 
 def _finite(v: Any) -> bool:

@@ -63,7 +63,7 @@ async def list_calls(calls: CallsDep, _: CallsRead) -> list[dict[str, Any]]:
 
 @router.get("/calls/contacts", summary="Whom the tablet can call: the nurse, the resident's guests online now")
 async def contacts(calls: CallsDep, _: CallsRead, resident_id: str | None = None) -> list[dict[str, Any]]:
-    return calls.contacts(resident_id)
+    return calls.guests.contacts(resident_id)
 
 
 @router.get("/calls/{call_id}")
@@ -90,12 +90,12 @@ async def hang_up(
 
 @router.post("/guests", status_code=201, summary="Make a guest link for a resident; the token is shown once")
 async def create_link(body: GuestLinkBody, request: Request, calls: CallsDep, _: GuestsAdmin) -> dict[str, Any]:
-    return await calls.create_link(body, str(request.base_url))
+    return await calls.guests.create(body, str(request.base_url))
 
 
 @router.get("/guests", summary="Guest links (without PINs and tokens)")
 async def list_links(calls: CallsDep, _: GuestsAdmin, resident_id: str | None = None) -> list[dict[str, Any]]:
-    return calls.all_links(resident_id)
+    return calls.guests.all(resident_id)
 
 
 @router.delete("/guests/{link_id}", summary="Revoke a guest link: its token gets 401, its call ends")
@@ -105,29 +105,29 @@ async def revoke(link_id: str, calls: CallsDep, _: GuestsAdmin) -> dict[str, Any
 
 @router.get("/guests/{link_id}/uses", summary="Every use of a guest link")
 async def uses(link_id: str, calls: CallsDep, _: GuestsAdmin) -> list[dict[str, Any]]:
-    return await calls.uses(link_id)
+    return await calls.guests.uses(link_id)
 
 
 @router.get("/guest", summary="A guest's own link: name, window, permissions (401 revoked, 403 expired)")
 async def own_link(request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
-    return calls.guest_view(_now(calls.guest_link, _device(request)))
+    return calls.guests.guest_view(_now(calls.guests.of_device, _device(request)))
 
 
 @router.post("/guest/go", summary="During a connected call: send the robot to one of the link's locations")
 async def go(body: GuestGoBody, request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
-    link = _now(calls.guest_link, _device(request))
+    link = _now(calls.guests.of_device, _device(request))
     return await _denied(calls.go(link, body.location))
 
 
 @router.put("/guest/axis", summary="During a connected call: move the tablet to a preset, if the link allows it")
 async def axis(body: GuestAxisBody, request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
-    link = _now(calls.guest_link, _device(request))
+    link = _now(calls.guests.of_device, _device(request))
     return await _denied(calls.axis(link, body.preset))
 
 
 @router.get("/guest/map", summary="The map for the guest's page: size [cells], resolution [m], origin")
 async def guest_map(request: Request, robot: RobotDep, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
-    _now(calls.guest_link, _device(request))
+    _now(calls.guests.of_device, _device(request))
     g = robot.grid
     return {"width": g.width, "height": g.height, "resolution": g.resolution,
             "origin": {"x": g.origin[0], "y": g.origin[1], "theta": g.origin[2]}, "png": "/api/v1/guest/map.png"}
@@ -135,10 +135,10 @@ async def guest_map(request: Request, robot: RobotDep, calls: CallsDep, _: Calls
 
 @router.get("/guest/map.png", summary="The map as a PNG, north (+y) up", response_class=Response)
 async def guest_map_png(request: Request, robot: RobotDep, calls: CallsDep, _: CallsGuest) -> Response:
-    _now(calls.guest_link, _device(request))
+    _now(calls.guests.of_device, _device(request))
     return Response(robot.map_png(), media_type="image/png", headers={"Cache-Control": "private, max-age=60"})
 
 
 @router.get("/guest/where", summary="During a connected call: the robot's pose [m, rad] and its task, for the map")
 async def where(request: Request, calls: CallsDep, _: CallsGuest) -> dict[str, Any]:
-    return await _denied(calls.where(_now(calls.guest_link, _device(request))))
+    return await _denied(calls.where(_now(calls.guests.of_device, _device(request))))
