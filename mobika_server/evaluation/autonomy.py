@@ -6,7 +6,7 @@ import math
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -16,12 +16,10 @@ from ..autonomy.component import PAUSED
 from ..autonomy.dock_shape import dock_error, docked_pose
 from ..care.reminders.model import ReminderBody
 from ..care.residents.model import ResidentCreate
-from ..config import PACKAGE_ROOT, load_config
 from ..lockstep import LockstepRunner
-from .cameras import detector_toml
+from .care import CARE_HOME, day_config
 
 ZONE = ZoneInfo("Europe/Berlin")
-WORLDS = PACKAGE_ROOT / "config" / "worlds"
 PI2 = math.pi / 2
 PLACES = {  # ten named places the robot is sent to between dockings (free spots all over the home)
     "room_1": (2.5, 7.3, PI2), "room_2": (7.5, 7.3, PI2), "room_3": (12.5, 7.3, PI2),
@@ -92,34 +90,14 @@ def _local(sc: Scenario, hm: tuple[int, int]) -> datetime:
 
 
 def _config(data_dir: Path, sc: Scenario) -> Any:
+    """The care home's day with the simulated battery and dock, the robot's camera alone as the detector."""
     beds = "\n".join(f'[[emergencies.beds]]\nname = "{n}"\nx_min = {a}\ny_min = {b}\nx_max = {c}\ny_max = {d}'
                      for n, a, b, c, d in BEDS)
-    text = f"""
-[server]
-data_dir = "{data_dir}"
-control_rate = 10.0
-[auth]
-generate = false
-[lidar]
-rate = 2.0
-[camera]
-rate = 1.0
-[sim]
-world = "{WORLDS / 'care_home.toml'}"
-seed = {sc.seed}
-physics_rate = 20.0
-battery_start = {sc.start_soc}
+    sim_extra = f"""battery_start = {sc.start_soc}
 idle_power_w = {sc.idle_power_w}
 motion_power_w = {sc.motion_power_w}
-start = {{ x = 7.5, y = 5.3, theta_deg = 180.0 }}
-[sim.detector]
-rate = 2.0
-{detector_toml("camera")}
-[approach_task]
-rate = 10.0
-[map]
-file = "{WORLDS / 'care_home.yaml'}"
-[battery]
+start = {{ x = 7.5, y = 5.3, theta_deg = 180.0 }}"""
+    extra = f"""[battery]
 resume_percentage = {sc.resume}
 [tablet]
 require_kiosk = false
@@ -132,11 +110,9 @@ detect_falls = true
 lying_time = 10.0
 answer_timeout = 20.0
 confirm_timeout = 15.0
-{beds}
-"""
-    path = data_dir / "autonomy.toml"
-    path.write_text(text, encoding="utf-8")
-    return load_config(path)
+{beds}"""
+    return day_config(data_dir, sc.seed, "autonomy", sim_extra=sim_extra, extra=extra,
+                      home=replace(CARE_HOME, cameras=()))
 
 
 @dataclass

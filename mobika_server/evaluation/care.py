@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 from zoneinfo import ZoneInfo
 
 import numpy as np
@@ -150,9 +150,20 @@ def epoch(t_day: float) -> float:
     return local.timestamp()
 
 
+class DayWorld(Protocol):
+    """What a day's configuration needs of a world: its files and the detector's fixed cameras."""
+
+    @property
+    def world(self) -> Path: ...
+    @property
+    def map(self) -> Path: ...
+    @property
+    def cameras(self) -> tuple[Any, ...]: ...
+
+
 def day_config(
     data_dir: Path, seed: int, name: str, sim_extra: str = "", extra: str = "", detector: str = "camera",
-    home: Home | None = None,
+    home: DayWorld | None = None,
 ) -> Any:
     """The home (the care home if None) at rates a day can run at: lidar 2 Hz, depth 1 Hz, control 10 Hz
     (navigation still sound), written to ``data_dir/name.toml`` with ``sim_extra`` lines in [sim] and ``extra``

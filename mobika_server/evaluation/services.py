@@ -15,13 +15,12 @@ from ..auth import Role
 from ..care.emergencies.model import EmergencyBody
 from ..care.residents.model import ResidentCreate
 from ..care.services.model import DrinksRoundRequest, GuideRequest, TransportRequest
-from ..config import load_config
 from ..lockstep import LockstepRunner
 from ..messages import Pose2D
 from ..sim.followers import FollowerProfile, SimFollower, takes
 from ..sim.world import SimPerson
 from .cameras import CARE_HOME_CAMERAS, detector_toml
-from .care import PI2, ROBOT_PLACES, WORLDS
+from .care import PI2, ROBOT_PLACES, WORLDS, day_config
 from .doors import Door, passages
 
 DT = 0.1  # [s] the followers' step
@@ -48,6 +47,14 @@ class Site:
     cameras: tuple = ()
     detector: str = "camera"
     doors: tuple[Door, ...] = ()  # the doors and narrow halls whose passages the report counts
+
+    @property
+    def world(self) -> Path:
+        return WORLDS / f"{self.name}.toml"
+
+    @property
+    def map(self) -> Path:
+        return WORLDS / f"{self.name}.yaml"
 
 
 CARE_HOME = Site(
@@ -98,38 +105,9 @@ SMALL = Scenario(sites=("flat",), guides=2, transports=1, preempted=1)  # the te
 
 
 def _config(data_dir: Path, site: Site, seed: int) -> Any:
-    world = WORLDS / f"{site.name}.toml"
-    text = f"""
-[server]
-data_dir = "{data_dir}"
-control_rate = 10.0
-[auth]
-generate = false
-[lidar]
-rate = 2.0
-[camera]
-rate = 1.0
-[sim]
-world = "{world}"
-seed = {seed}
-physics_rate = 20.0
-idle_power_w = 1.0
-motion_power_w = 5.0
-[sim.detector]
-rate = 2.0
-{detector_toml(site.detector, site.cameras)}
-[approach_task]
-rate = 10.0
-[map]
-file = "{world.with_suffix('.yaml')}"
-[tablet]
-require_kiosk = false
-[services.transport]
-return_to = "{site.pickup}"
-"""
-    path = data_dir / "services.toml"
-    path.write_text(text, encoding="utf-8")
-    return load_config(path)
+    extra = f'[tablet]\nrequire_kiosk = false\n[services.transport]\nreturn_to = "{site.pickup}"'
+    return day_config(data_dir, seed, "services", sim_extra="idle_power_w = 1.0\nmotion_power_w = 5.0",
+                      extra=extra, detector=site.detector, home=site)
 
 
 @dataclass
