@@ -307,6 +307,16 @@ class SimConfig(Section):
 
 class MapConfig(Section):
     file: str = Field("worlds/care_home.yaml", description="map_server YAML, relative to the config file")
+    name: str | None = Field(
+        None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+        description="the configured map's name in GET /status (map.name) as fleet managers see it; default: the map "
+        "file's name without .yaml (an activated built map is always named by its file)",
+    )
+    level: str = Field(
+        "L1", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+        description="the building level (floor) the robot's maps cover, as Open-RMF's building map names it (status "
+        "map.level)",
+    )
 
 
 class StoreConfig(Section):

@@ -32,6 +32,12 @@ class MapCommands:
             self._map_png = render_map_png(self.grid)
         return self._map_png
 
+    def map_identity(self) -> dict[str, str]:
+        """The active map's name and the building level it covers (GET /status ``map``, for fleet managers)."""
+        configured = self.cfg.resolve(self.cfg.map.file)
+        name = self.cfg.map.name if self.cfg.map.name and Path(self.map_path).resolve() == configured.resolve() else None
+        return {"name": name or Path(self.map_path).stem, "level": self.cfg.map.level}
+
     async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
         (restarted at ``pose`` [new map]), the costmap (with the map's stored keep-out mask) and the

@@ -54,6 +54,7 @@ class StatusViews:
             **self.latch.view(),
             "mode": "stopping" if self._stopping else self.gate.mode,
             "localization": self._localization_status(),
+            "map": self.map_identity(),
             "footprint": {"radius": self.cfg.robot.radius},
             "task": self._task_status(),
         }

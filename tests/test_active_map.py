@@ -101,3 +101,18 @@ def test_an_unusable_activated_map_falls_back_to_the_configured_one(tmp_path: Pa
             assert robot.localization.quality == "ok", damage  # the simulated robot starts where the world puts it
         finally:
             run.close()
+
+
+def test_the_status_names_the_map_and_its_level_and_an_activated_map_by_its_file(tmp_path: Path) -> None:
+    cfg = load_config(write_sim_config(tmp_path, extra='name = "ground_floor"\nlevel = "L0"\n'))
+    built = _built(cfg)
+    run = _start(cfg)
+    try:
+        before = run.robot.status()["map"]
+        p = run.sim.truth()
+        run.run(run.robot.activate_map(built, Pose2D(p.x, p.y, p.theta)))
+        after = run.robot.status()["map"]
+    finally:
+        run.close()
+    assert before == {"name": "ground_floor", "level": "L0"}
+    assert after == {"name": "home", "level": "L0"}

@@ -21,6 +21,7 @@ def test_status_has_the_documented_shape(sim_config: Config) -> None:
     assert s["axis"]["homed"] is True or s["axis"]["moving"] is True
     assert s["bumper"] is False and s["estop"] is False and s["mode"] == "idle"
     assert s["simulated"] is True
+    assert s["map"] == {"name": "care_home", "level": "L1"}  # [map] name defaults to the file's, level to L1
 
 
 def test_teleop_moves_the_robot_and_the_deadman_stops_it(sim_config: Config) -> None:
