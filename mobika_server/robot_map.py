@@ -35,8 +35,9 @@ class MapCommands:
     def map_identity(self) -> dict[str, str]:
         """The active map's name and the building level it covers (GET /status ``map``, for fleet managers)."""
         configured = self.cfg.resolve(self.cfg.map.file)
-        name = self.cfg.map.name if self.cfg.map.name and Path(self.map_path).resolve() == configured.resolve() else None
-        return {"name": name or Path(self.map_path).stem, "level": self.cfg.map.level}
+        on_configured = Path(self.map_path).resolve() == configured.resolve()
+        name = self.cfg.map.name if on_configured and self.cfg.map.name else Path(self.map_path).stem
+        return {"name": name, "level": self.cfg.map.level}
 
     async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization
