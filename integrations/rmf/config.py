@@ -3,15 +3,16 @@ robots with their base URL and token, and each RMF map's level and frame transfo
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Annotated, Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import FleetConfigError
-from .transform import IDENTITY, Similarity, estimate
+from .transform import IDENTITY, Similarity, estimate, mean_squared_error
 
 Name = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 XY = Annotated[list[float], Field(min_length=2, max_length=2)]
@@ -48,11 +49,17 @@ class RobotEntry(Strict):
 class References(Strict):
     rmf: list[XY] = Field(..., min_length=2, description="[m] points in RMF's map (the building map)")
     robot: list[XY] = Field(..., min_length=2, description="[m] the same points in the robot's map")
+    max_error: float = Field(0.1, gt=0.0, le=5.0, description="[m] RMS misfit of the points allowed")
 
     @model_validator(mode="after")
-    def _pairs(self) -> References:
+    def _fits(self) -> References:
         if len(self.rmf) != len(self.robot):
             raise ValueError(f"rmf has {len(self.rmf)} points, robot {len(self.robot)}: they are pairs")
+        tf = estimate(self.rmf, self.robot)
+        rms = math.sqrt(mean_squared_error(tf, self.rmf, self.robot))
+        if rms > self.max_error:
+            raise ValueError(f"the points fit no rotation, scale and shift: RMS misfit {rms:.2f} m > max_error "
+                             f"{self.max_error} m (mirrored axes, or a pair swapped?)")
         return self
 
 
@@ -74,16 +81,6 @@ class FleetConfig(Strict):
     robots: dict[Name, RobotEntry] = Field(..., min_length=1)
     maps: dict[Name, MapEntry] = Field(..., min_length=1, description="keyed by RMF's map (level) name")
 
-    @field_validator("maps")
-    @classmethod
-    def _transforms(cls, maps: dict[str, MapEntry]) -> dict[str, MapEntry]:
-        for name, entry in maps.items():
-            try:
-                entry.transform()
-            except ValueError as err:
-                raise ValueError(f"{name}.reference_coordinates: {err}") from err
-        return maps
-
 
 def _field(loc: tuple[Any, ...]) -> str:
     return ".".join(str(p) for p in loc)
@@ -97,7 +94,8 @@ def parse_fleet_config(data: Any) -> FleetConfig:
         return FleetConfig.model_validate(data["mobika"])
     except ValidationError as err:
         e = err.errors()[0]
-        raise FleetConfigError(f"mobika.{_field(e['loc'])}: {e['msg']}") from err
+        message = e["msg"].removeprefix("Value error, ")
+        raise FleetConfigError(f"mobika.{_field(e['loc'])}: {message}") from err
 
 
 def load_fleet_config(path: str | os.PathLike[str]) -> FleetConfig:
