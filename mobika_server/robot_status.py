@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from datetime import UTC, datetime
 from typing import Any
 
 from .hardware.interfaces import TOPIC_BATTERY, TOPIC_BUMPER, TOPIC_ODOM
@@ -23,7 +24,7 @@ class StatusViews:
         ax_cfg = self.cfg.axis
         return {
             "stamp": round(self.now(), 4),
-            "time": utc_now(),
+            "time": self.clock_iso(),
             "simulated": self.simulated,
             "pose": {"x": float(pose.x), "y": float(pose.y), "theta": float(pose.theta)},
             "velocity": {
@@ -58,6 +59,11 @@ class StatusViews:
             "footprint": {"radius": self.cfg.robot.radius},
             "task": self._task_status(),
         }
+
+    def clock_iso(self) -> str:
+        """The robot's wall clock, UTC ISO-8601 to the millisecond: the clock reminders and the day plan run on
+        (the host's in real time; scaled or virtual in simulation)."""
+        return datetime.fromtimestamp(self.epoch_now(), UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
     def _localization_status(self) -> dict[str, Any]:
         d = self.localization.diagnostics()

@@ -24,6 +24,16 @@ def test_status_has_the_documented_shape(sim_config: Config) -> None:
     assert s["map"] == {"name": "care_home", "level": "L1"}  # [map] name defaults to the file's, level to L1
 
 
+def test_the_status_time_is_the_robot_clock_the_reminders_run_on(sim_config: Config) -> None:
+    epoch = 1792907990.0  # 2026-10-25T05:59:50Z
+
+    async def scenario(h: Harness) -> str:
+        await h.sleep(3.0)
+        return (await h.status())["time"]
+
+    assert run_app(sim_config, scenario, epoch=epoch).startswith("2026-10-25T05:59:5")
+
+
 def test_teleop_moves_the_robot_and_the_deadman_stops_it(sim_config: Config) -> None:
     async def scenario(h: Harness) -> tuple:
         await h.sleep(0.5)
