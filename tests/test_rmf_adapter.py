@@ -11,7 +11,8 @@ from typing import Any
 
 import httpx
 from apiharness import Harness, run_app
-from conftest import TOKENS, write_sim_config
+from conftest import write_sim_config
+from test_residents import ANNA, add_places
 
 from integrations.rmf.client import RobotClient
 from integrations.rmf.config import parse_fleet_config
@@ -25,6 +26,7 @@ from mobika_server.config import load_config
 TF = Similarity(math.pi / 2, 1.0, (10.0, -2.0))  # RMF -> robot, as the building map's frame differs
 CORNERS = [(0.0, 0.0), (20.0, 0.0), (20.0, 10.0), (0.0, 10.0)]  # robot map [m]
 EAST = (3.5, 5.3, 0.0)  # 2 m down the corridor the robot starts in, facing along it
+ADAPTER_SCOPES = ["robot:read", "tasks:write", "reminders:read", "reminders:write"]  # as the README registers it
 
 
 class Activity:
@@ -81,11 +83,11 @@ class FakeRmf:
         self.replans += 1
 
 
-def fleet_config() -> Any:
+def fleet_config(token: str) -> Any:
     rmf = [list(TF.to_rmf(x, y)[:2]) for x, y in CORNERS]
     return parse_fleet_config({"mobika": {
         "update_period": 0.5,
-        "robots": {"mobika_1": {"base_url": "http://localhost", "token": TOKENS["tablet"],
+        "robots": {"mobika_1": {"base_url": "http://localhost", "token": token,
                                 "charger_dock": "charger_1"}},
         "maps": {"L1": {"robot_map": "care_home",
                         "reference_coordinates": {"rmf": rmf, "robot": [list(p) for p in CORNERS]}}},
@@ -98,9 +100,13 @@ def rmf_destination(x: float, y: float, theta: float, dock: str | None = None) -
 
 
 async def start(h: Harness, rmf: FakeRmf) -> MobikaRobot:
-    """The adapter's robot over the app itself (ASGI), added to the fake fleet by its first update."""
-    client = RobotClient("http://localhost", TOKENS["tablet"], transport=httpx.ASGITransport(app=h.app))
-    robot = build_robots(fleet_config(), {"mobika_1": client})["mobika_1"]
+    """The adapter's robot over the app itself (ASGI) with an app token of the README's scopes, added to the fake
+    fleet by its first update."""
+    r = await h.post("/api/v1/apps", {"name": "Open-RMF fleet adapter", "scopes": ADAPTER_SCOPES})
+    assert r.status_code == 201, r.text
+    token = r.json()["token"]
+    client = RobotClient("http://localhost", token, transport=httpx.ASGITransport(app=h.app))
+    robot = build_robots(fleet_config(token), {"mobika_1": client})["mobika_1"]
     await h.sleep(1.0)
     await step_fleet([robot], rmf.add_robot)
     assert robot.handle is rmf
@@ -261,3 +267,62 @@ def test_the_charger_dock_docks_and_a_preempting_task_is_waited_for_then_resubmi
     assert nav_ex.finished_calls == 1 and rmf.errors == [], rmf.errors
     assert math.hypot(out["truth"]["x"] - EAST[0], out["truth"]["y"] - EAST[1]) < 0.3
     assert any("preempted" in i for i in rmf.infos), rmf.infos
+
+
+def test_care_actions_transport_and_a_reminder_finish_once_when_done_and_bad_ones_are_refused(tmp_path) -> None:
+    cfg = load_config(write_sim_config(tmp_path, extra="[reminders]\nlook_around_speed = 1.5"))
+    rmf, carry, remind, unknown_field, nobody = FakeRmf(), Execution(), Execution(), Execution(), Execution()
+
+    async def answer_when_asked(h: Harness, robot: MobikaRobot, task_id: str) -> bool:
+        r = await h.post(f"/api/v1/services/tasks/{task_id}/answer", {"answer": "loaded"}, role="tablet")
+        return r.status_code == 200
+
+    async def scenario(h: Harness) -> dict:
+        await add_places(h)
+        for name, (x, y) in (("kitchen", EAST[:2]), ("hall", (8.0, 5.3))):
+            assert (await h.put(f"/api/v1/locations/{name}", {"x": x, "y": y, "theta": 0.0})).status_code == 200
+        assert (await h.post("/api/v1/residents", ANNA)).status_code == 201
+        robot = await start(h, rmf)
+        await robot.execute_action("transport", {"from": "kitchen", "to": "hall", "item": "tea",
+                                                 "needs_confirmation": False}, carry)
+        transport = robot.command.task_id
+        loaded = False
+        for _ in range(240):
+            loaded = loaded or await answer_when_asked(h, robot, transport)
+            if carry.finished_calls:
+                break
+            await until(h, robot, rmf, lambda: False, virtual=0.5)
+        out: dict[str, Any] = {"loaded": loaded, "transport": (await h.get(f"/api/v1/tasks/{transport}")).json()}
+        await robot.execute_action("reminder", {"resident_id": "anna", "title": "Water", "when": "now"}, unknown_field)
+        await robot.execute_action("reminder", {"resident_id": "nobody", "title": "Water"}, nobody)
+        await robot.execute_action("reminder", {"resident_id": "anna", "title": "Water", "text": "A glass of water"},
+                                   remind)
+        _, rid = robot.command.reminder
+
+        async def occurrence() -> dict:
+            found = (await h.get("/api/v1/reminders/occurrences?resident=anna")).json()
+            return next((o for o in found if o["reminder_id"] == rid), {})
+
+        for _ in range(600):
+            if (await occurrence()).get("state") not in (None, "scheduled", "delivering"):
+                break
+            await until(h, robot, rmf, lambda: False, virtual=0.5)
+        out["shown"] = await occurrence()
+        out["finished_while_shown"] = remind.finished_calls
+        r = await h.post(f"/api/v1/reminders/occurrences/{out['shown']['id']}/confirm", role="tablet")
+        assert r.status_code == 200, r.text
+        await until(h, robot, rmf, lambda: remind.finished_calls, virtual=5.0)
+        await until(h, robot, rmf, lambda: False, virtual=2.0)
+        out["tasks"] = (await h.get("/api/v1/tasks")).json()["tasks"]
+        return out
+
+    out = run_app(cfg, scenario)
+    assert out["loaded"] and out["transport"]["state"] == "succeeded", out["transport"]
+    assert carry.finished_calls == 1
+    assert unknown_field.finished_calls == nobody.finished_calls == 1
+    assert any("reminder: unknown field 'when'" in e for e in rmf.errors), rmf.errors
+    assert any("reminder refused: resident_id" in e for e in rmf.errors), rmf.errors
+    assert out["shown"]["state"] == "shown" and out["finished_while_shown"] == 0, (out["shown"], rmf.errors)
+    assert remind.finished_calls == 1
+    assert [t["state"] for t in out["tasks"] if t["type"] == "reminder"] == ["succeeded"]
+    assert len(rmf.errors) == 2, rmf.errors

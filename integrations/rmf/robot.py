@@ -7,6 +7,7 @@ import asyncio
 import math
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
+from datetime import datetime, timedelta
 from typing import Any
 
 from .client import RobotClient
@@ -20,6 +21,7 @@ ACTIONS = CARE_ACTIONS | DOCK_ACTIONS | {"reminder"}
 MOTION = frozenset({"navigate", "dock", "undock"})  # commands that end where RMF's plan expects the robot
 OPEN_OCCURRENCE = frozenset({"scheduled", "delivering", "shown", "snoozed"})  # a reminder the robot still acts on
 REMINDER_FIELDS = frozenset({"resident_id", "title", "text", "kind", "needs_confirmation"})
+REMINDER_LEAD = 2.0  # [s] a reminder action's start after the robot's clock read just before
 Submit = Callable[[], Awaitable[dict[str, Any]]]
 
 
@@ -35,6 +37,14 @@ class Command:
     preempted: bool = False
     done: bool = False
     path: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+
+
+def _soon(robot_time: str) -> str:
+    """A reminder's start "now": the robot's clock (status ``time``, UTC) plus REMINDER_LEAD, to the next whole
+    second (a one-off start already past is not delivered)."""
+    t = datetime.fromisoformat(robot_time.replace("Z", "+00:00")) + timedelta(seconds=REMINDER_LEAD)
+    t = t.replace(microsecond=0) + timedelta(seconds=1 if t.microsecond else 0)
+    return t.strftime("%Y-%m-%dT%H:%M:%S")
 
 
 def _path_with_yaw(points: list[tuple[float, float, float]], yaw: float) -> list[list[float]]:
@@ -288,9 +298,8 @@ class MobikaRobot:
             self._finish(cmd, f"{self.name}: reminder: unknown field {sorted(extra)[0]!r}")
             return
         try:
-            now = (await self.client.status())["time"][:19]  # the robot's UTC clock, to the second
             body = {"kind": "custom", **description,
-                    "schedule": {"start": now, "timezone": "UTC"}}
+                    "schedule": {"start": _soon((await self.client.status())["time"]), "timezone": "UTC"}}
             reminder = await self.client.create_reminder(body)
         except RobotApiError as err:
             self._finish(cmd, f"{self.name}: reminder refused: {err.message}")
