@@ -2,7 +2,8 @@
 records the calls; RMF's frame is the robot's turned by 90° and shifted (the similarity from reference points).
 Navigate moves the simulated robot and finishes once; stop cancels; the charger dock docks; an e-stop fails the
 command and puts RMF's status to error; a refused command and an unknown action report; a preempting task of the
-robot's own is waited for and the command resubmitted; status carries map, pose and battery."""
+robot's own is waited for and the command resubmitted; a transport and a reminder action finish once done; status
+carries map, pose and battery. The adapter uses an app token with the scopes the README registers."""
 
 from __future__ import annotations
 
@@ -40,13 +41,14 @@ class Execution:
     def __init__(self) -> None:
         self.identifier = Activity()
         self.finished_calls = 0
+        self.stopped = False  # RMF dropped the command on its side
         self.schedules: list[tuple[str, list[list[float]], float]] = []
 
     def finished(self) -> None:
         self.finished_calls += 1
 
     def okay(self) -> bool:
-        return self.finished_calls == 0
+        return self.finished_calls == 0 and not self.stopped
 
     def override_schedule(self, map: str, path: list[list[float]], hold: float = 0.0) -> None:
         self.schedules.append((map, [list(p) for p in path], hold))
@@ -174,7 +176,7 @@ def test_navigate_moves_the_robot_and_finishes_once_and_the_state_carries_map_po
 
 def test_stop_cancels_the_robot_task_without_finishing_and_an_unknown_action_or_refusal_reports(tmp_path) -> None:
     cfg = load_config(write_sim_config(tmp_path))
-    rmf, ex, bad, wall, unknown = FakeRmf(), Execution(), Execution(), Execution(), Execution()
+    rmf, ex, dropped, bad, wall, unknown = FakeRmf(), Execution(), Execution(), Execution(), Execution(), Execution()
 
     async def scenario(h: Harness) -> dict:
         robot = await start(h, rmf)
@@ -185,6 +187,11 @@ def test_stop_cancels_the_robot_task_without_finishing_and_an_unknown_action_or_
         await robot.stop(ex.identifier)
         await until(h, robot, rmf, lambda: False, virtual=2.0)
         out = {"task": (await h.get(f"/api/v1/tasks/{task_id}")).json(), "status": await h.status()}
+        await robot.navigate(rmf_destination(*EAST), dropped)
+        dropped_id = robot.command.task_id
+        dropped.stopped = True
+        await until(h, robot, rmf, lambda: robot.command is None, virtual=2.0)
+        out["dropped"] = (await h.get(f"/api/v1/tasks/{dropped_id}")).json()
         await robot.execute_action("transport", {"from": "kitchen", "to": "attic", "item": "tea"}, bad)
         await robot.navigate(Destination("L1", *TF.to_rmf(-5.0, -5.0)), wall)  # off the map
         await robot.execute_action("dance", {}, unknown)
@@ -194,12 +201,13 @@ def test_stop_cancels_the_robot_task_without_finishing_and_an_unknown_action_or_
     out = run_app(cfg, scenario)
     assert out["task"]["state"] == "canceled" and out["task"]["reason"] == "canceled by request", out["task"]
     assert ex.finished_calls == 0  # RMF asked for the stop: no finished()
+    assert out["dropped"]["state"] == "canceled" and dropped.finished_calls == 0, out["dropped"]
     assert abs(out["status"]["velocity"]["linear"]) < 0.01
     assert bad.finished_calls == wall.finished_calls == unknown.finished_calls == 1
     assert any("transport refused: " in e and "attic" in e for e in rmf.errors), rmf.errors
     assert any("navigate refused" in e and "goal" in e for e in rmf.errors), rmf.errors
     assert any("unknown action 'dance'" in e for e in rmf.errors), rmf.errors
-    assert [t["state"] for t in out["tasks"]] == ["canceled"]  # nothing else reached the robot
+    assert [t["state"] for t in out["tasks"]] == ["canceled", "canceled"]  # nothing else reached the robot
 
 
 def test_an_estop_fails_the_command_once_and_sets_the_error_status_until_released(tmp_path) -> None:
@@ -270,7 +278,8 @@ def test_the_charger_dock_docks_and_a_preempting_task_is_waited_for_then_resubmi
 
 
 def test_care_actions_transport_and_a_reminder_finish_once_when_done_and_bad_ones_are_refused(tmp_path) -> None:
-    cfg = load_config(write_sim_config(tmp_path, extra="[reminders]\nlook_around_speed = 1.5"))
+    fast = "[reminders]\nlook_around_speed = 1.5\n[services.transport]\nreask_interval = 5.0\n"  # shown 5 s: handed over
+    cfg = load_config(write_sim_config(tmp_path, extra=fast))
     rmf, carry, remind, unknown_field, nobody = FakeRmf(), Execution(), Execution(), Execution(), Execution()
 
     async def answer_when_asked(h: Harness, robot: MobikaRobot, task_id: str) -> bool:

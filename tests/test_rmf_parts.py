@@ -66,6 +66,8 @@ def test_the_example_config_loads_and_its_tokens_come_from_the_environment() -> 
     (_config(reference_coordinates={"rmf": [[3, 3], [3, 3]], "robot": [[0, 0], [1, 0]]}),
      "mobika.maps.L1.reference_coordinates: the rmf points all coincide"),
     (_config(level="first floor"), "mobika.maps.L1.level"),
+    ({"mobika": {"robots": {"m": {"base_url": "http://x", "token": "tab token"}}, "maps": {"L1": {}}}},
+     "mobika.robots.m.token"),
     ({"mobika": {"robots": {"m": {"base_url": "ftp://x"}}, "maps": {"L1": {}}}}, "mobika.robots.m.base_url"),
     ({"mobika": {"robots": {"m": {"base_url": "http://x", "token": "abcdefgh", "token_env": "T"}}, "maps": {"L1": {}}}},
      "mobika.robots.m: give exactly one of token and token_env"),

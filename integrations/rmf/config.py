@@ -25,8 +25,10 @@ class Strict(BaseModel):
 class RobotEntry(Strict):
     base_url: str = Field(
         ..., pattern=r"^https?://", max_length=300, description="the robot's API, e.g. http://mobika-1:8080")
-    token: str | None = Field(None, min_length=8, max_length=200, description="a tablet-role token (it drives)")
-    token_env: str | None = Field(None, min_length=1, max_length=100, description="or: the variable that holds it")
+    token: str | None = Field(None, min_length=8, max_length=200, pattern=r"^[\x21-\x7e]+$",
+                              description="the robot's app token for the adapter (README: Several robots)")
+    token_env: str | None = Field(None, min_length=1, max_length=100, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$",
+                                  description="or: the environment variable that holds it")
     charger_dock: str | None = Field(
         None, max_length=64, description="the nav graph's dock name of this robot's charger: a navigate there docks")
 

@@ -132,6 +132,9 @@ class MobikaRobot:
         cmd = self.command
         if cmd is None:
             return None
+        if not cmd.execution.okay():  # RMF dropped the command on its side: the robot's task goes too
+            await self._replace()
+            return None
         if cmd.reminder is not None:
             return await self._follow_reminder(cmd)
         if cmd.preempted:
