@@ -278,7 +278,8 @@ def test_the_charger_dock_docks_and_a_preempting_task_is_waited_for_then_resubmi
 
 
 def test_care_actions_transport_and_a_reminder_finish_once_when_done_and_bad_ones_are_refused(tmp_path) -> None:
-    fast = "[reminders]\nlook_around_speed = 1.5\n[services.transport]\nreask_interval = 5.0\n"  # shown 5 s: handed over
+    # a resident searched for is looked for turning fast; a transport's item shown for 5 s is handed over
+    fast = "[reminders]\nlook_around_speed = 1.5\n[services.transport]\nreask_interval = 5.0\n"
     cfg = load_config(write_sim_config(tmp_path, extra=fast))
     rmf, carry, remind, unknown_field, nobody = FakeRmf(), Execution(), Execution(), Execution(), Execution()
 

@@ -1,17 +1,22 @@
 """The fleet adapter's pure parts: the similarity fitted to reference points, the fleet config's checks naming the
-field, and which RMF map a robot's level is."""
+field, which RMF map a robot's level is, and the ROS binding's conversions (with a stand-in of rmf_easy)."""
 
 from __future__ import annotations
 
+import asyncio
 import math
 import random
+import threading
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from integrations.rmf.config import load_fleet_config, parse_fleet_config
 from integrations.rmf.errors import FleetConfigError
 from integrations.rmf.frames import Frames, UnknownMap
+from integrations.rmf.interface import Destination, RobotState
+from integrations.rmf.ros import EasyHandle, callbacks_for, destination_of
 from integrations.rmf.transform import Similarity, estimate, mean_squared_error
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "integrations" / "rmf" / "fleet.example.yaml"
@@ -100,3 +105,46 @@ def test_a_robot_level_maps_to_its_rmf_map_and_a_wrong_map_or_level_is_named() -
         frames.for_level("L2", "care_home")
     with pytest.raises(UnknownMap, match="RMF map 'L3' is not in the fleet config's maps"):
         frames.for_rmf("L3")
+
+
+def test_the_ros_binding_converts_rmf_objects_and_runs_callbacks_on_the_adapters_loop() -> None:
+    easy = SimpleNamespace(RobotState=lambda m, p, soc: ("RobotState", m, p, soc),
+                           RobotCallbacks=lambda nav, stop, act: SimpleNamespace(navigate=nav, stop=stop, act=act))
+    more = SimpleNamespace(calls=[])
+    more.override_status = lambda s: more.calls.append(("status", s))
+    more.log_error = lambda t: more.calls.append(("error", t))
+    handle = SimpleNamespace(updates=[], more=lambda: more)
+    handle.update = lambda state, activity: handle.updates.append((state, activity))
+    wrapped = EasyHandle(handle, easy)
+    wrapped.update(RobotState("L1", (1.0, 2.0, 0.5), 0.8), None)
+    wrapped.override_status("error")
+    wrapped.log_error("e-stop")
+    assert handle.updates == [(("RobotState", "L1", [1.0, 2.0, 0.5], 0.8), None)]
+    assert more.calls == [("status", "error"), ("error", "e-stop")]
+    rmf_dest = SimpleNamespace(map="L1", position=[3.0, 4.0, -1.0], dock="", speed_limit=None)
+    assert destination_of(rmf_dest) == Destination("L1", 3.0, 4.0, -1.0, None, None)
+
+    class Robot:
+        def __init__(self) -> None:
+            self.seen: list[tuple] = []
+
+        async def navigate(self, destination, execution) -> None:
+            self.seen.append(("navigate", destination, execution))
+
+        async def stop(self, activity) -> None:
+            self.seen.append(("stop", activity))
+
+    loop = asyncio.new_event_loop()
+    thread = threading.Thread(target=loop.run_forever, daemon=True)
+    thread.start()
+    try:
+        robot = Robot()
+        callbacks = callbacks_for(robot, loop, easy)
+        callbacks.navigate(rmf_dest, "ex-1")  # as RMF calls it, from its own thread
+        callbacks.stop("act-1")
+        asyncio.run_coroutine_threadsafe(asyncio.sleep(0), loop).result(timeout=5)
+    finally:
+        loop.call_soon_threadsafe(loop.stop)
+        thread.join(timeout=5)
+        loop.close()
+    assert robot.seen == [("navigate", Destination("L1", 3.0, 4.0, -1.0, None, None), "ex-1"), ("stop", "act-1")]

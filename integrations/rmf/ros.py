@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import concurrent.futures
 import logging
 import threading
 from collections.abc import Coroutine, Sequence
@@ -19,6 +20,12 @@ from .interface import ActivityIdentifier, Destination, RobotState
 from .robot import MobikaRobot
 
 log = logging.getLogger(__name__)
+
+
+def _report(future: concurrent.futures.Future[None]) -> None:
+    """A callback's coroutine that raised: logged (RMF's thread has long returned)."""
+    if not future.cancelled() and future.exception() is not None:
+        log.error("an RMF callback failed", exc_info=future.exception())
 
 
 class EasyHandle:
@@ -52,7 +59,7 @@ def destination_of(d: Any) -> Destination:
 def callbacks_for(robot: MobikaRobot, loop: asyncio.AbstractEventLoop, rmf_easy: Any) -> Any:
     """RobotCallbacks running the robot's coroutines on the adapter's event loop (RMF calls from its threads)."""
     def run(coro: Coroutine[Any, Any, None]) -> None:
-        asyncio.run_coroutine_threadsafe(coro, loop)
+        asyncio.run_coroutine_threadsafe(coro, loop).add_done_callback(_report)
 
     return rmf_easy.RobotCallbacks(
         lambda destination, execution: run(robot.navigate(destination_of(destination), execution)),
@@ -64,6 +71,7 @@ def callbacks_for(robot: MobikaRobot, loop: asyncio.AbstractEventLoop, rmf_easy:
 def main(argv: Sequence[str] | None = None) -> None:
     import rclpy  # ROS 2: only here
     import rclpy.node
+    import rclpy.parameter
     import rmf_adapter
     import rmf_adapter.easy_full_control as rmf_easy
     from rmf_adapter import Adapter
@@ -105,7 +113,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                                         callbacks_for(robots[name], loop, rmf_easy))
         return EasyHandle(handle, rmf_easy)
 
-    asyncio.run_coroutine_threadsafe(run_fleet(robots, add_robot, cfg.update_period), loop)
+    asyncio.run_coroutine_threadsafe(run_fleet(robots, add_robot, cfg.update_period), loop).add_done_callback(_report)
     try:
         rclpy.spin(node)
     finally:
