@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import ctypes
 import logging
 import math
 import os
@@ -86,10 +87,10 @@ def hold_the_gil(seconds: float) -> tuple[float, float]:
     costs = []
     for _ in range(3):  # the least of three: a loaded machine only ever makes a run longer
         t = time.perf_counter()
-        pattern.match("a" * 20 + "b")
+        pattern.match("a" * 14 + "b")  # a few ms: a longer probe is itself a stall the watchdog stops the drive for
         costs.append(time.perf_counter() - t)
-    cost = max(min(costs), 1e-3)  # [s] at n = 20; each further "a" doubles it
-    n = 20 + max(1, round(math.log2(seconds / cost)))
+    cost = max(min(costs), 1e-5)  # [s] at n = 14; each further "a" doubles it
+    n = 14 + max(1, round(math.log2(seconds / cost)))
     start = time.monotonic()
     pattern.match("a" * n + "b")
     return start, time.monotonic()
@@ -336,6 +337,55 @@ asyncio.run(main())
 """
 
 
+async def keep_driving(robot: Robot) -> None:
+    """Teleop forward, well within the deadman, until cancelled."""
+    while True:
+        robot.teleop(0.2, 0.0)
+        await asyncio.sleep(0.05)
+
+
+def board_commands(log: bytes) -> list[tuple[float, bytes]]:
+    """The BOARD's log as (time the board had the whole command, the command), in order."""
+    commands, pending = [], b""
+    for line in log.decode().splitlines():
+        t, data = line.split()
+        pending += bytes.fromhex(data)
+        *whole, pending = pending.split(b"\r")
+        commands += [(float(t), c) for c in whole if c]
+    return commands
+
+
+def read_line(fd: int) -> bytes:
+    """One line from ``fd``, byte by byte (a buffered reader would keep what follows it from the raw reads)."""
+    line = b""
+    while not line.endswith(b"\n"):
+        line += os.read(fd, 1)
+    return line
+
+
+def hold_the_gil_until_stopped(log_fd: int, log: bytearray, after: float, timeout: float) -> tuple[float, float]:
+    """Keep the GIL from the moment this is called until the BOARD logged a zero motor command, and ``after`` s more.
+
+    Nothing here lets go of the GIL: the switch interval is longer than the hold, the board's log (non-blocking) is
+    read through ctypes.PyDLL (its calls keep the GIL) and time.monotonic() keeps it too. What the board logged
+    before and meanwhile is appended to ``log``. Ends after ``timeout`` s at most, stopped or not.
+    """
+    read = ctypes.PyDLL(None).read
+    chunk = ctypes.create_string_buffer(4096)
+    zero = encode_motor_speeds(0, 0).rstrip(b"\r")
+    start = time.monotonic()
+    stopped_at = math.inf
+    while time.monotonic() < min(start + timeout, stopped_at + after):
+        n = read(log_fd, chunk, len(chunk))
+        if n > 0:
+            log += chunk.raw[:n]
+            if stopped_at == math.inf and b"\n" in log:
+                complete = bytes(log[: log.rindex(b"\n") + 1])
+                if any(at > start and c == zero for at, c in board_commands(complete)):
+                    stopped_at = time.monotonic()
+    return start, time.monotonic()
+
+
 def test_the_daemon_holding_its_gil_gets_its_arduino_drive_stopped_by_the_watchdog(tmp_path: Path):
     board_dir = tmp_path / "board"
     board_dir.mkdir()
@@ -343,8 +393,10 @@ def test_the_daemon_holding_its_gil_gets_its_arduino_drive_stopped_by_the_watchd
     board = subprocess.Popen(
         [sys.executable, "-c", BOARD, str(write_sim_config(board_dir))], stdout=subprocess.PIPE, env=env
     )
+    log_fd, log = board.stdout.fileno(), bytearray()
     try:
-        port = board.stdout.readline().decode().strip()
+        port = read_line(log_fd).decode().strip()
+        os.set_blocking(log_fd, False)
         extra = f'\n[drive]\nbackend = "ros_arduino_bridge"\nport = "{port}"\n\n[arduino]\nreset_wait = 0.05\n'
         cfg = load_config(write_sim_config(tmp_path, extra=extra))
 
@@ -358,8 +410,15 @@ def test_the_daemon_holding_its_gil_gets_its_arduino_drive_stopped_by_the_watchd
                     if robot.diagnostics()["watchdog"]["running"] and robot.backends.drive.ticks != (0, 0):
                         break
                 assert robot.backends.drive.ticks != (0, 0)
+                driving = asyncio.create_task(keep_driving(robot))  # up to the freeze: the deadman stops nothing
                 await asyncio.sleep(0.2)
-                start, released = await asyncio.to_thread(hold_the_gil, 3.0)
+                interval = sys.getswitchinterval()
+                sys.setswitchinterval(60.0)  # set before the hold: a thread already waiting keeps its interval
+                try:
+                    start, released = await asyncio.to_thread(hold_the_gil_until_stopped, log_fd, log, 0.5, 20.0)
+                finally:
+                    sys.setswitchinterval(interval)
+                driving.cancel()
                 for _ in range(50):  # the driver recovers from the frozen seconds (a reconnect at worst)
                     await asyncio.sleep(0.1)
                     if robot.backends.drive.status == "ok":
@@ -371,27 +430,19 @@ def test_the_daemon_holding_its_gil_gets_its_arduino_drive_stopped_by_the_watchd
         start, released, watchdog, status = asyncio.run(main())
     finally:
         board.kill()
-        out = board.communicate(timeout=10)[0].decode()
-    commands, pending = [], b""  # (time the board had the whole command, the command), in order
-    for line in out.splitlines()[1:]:
-        t, data = line.split()
-        pending += bytes.fromhex(data)
-        *whole, pending = pending.split(b"\r")
-        commands += [(float(t), c) for c in whole if c]
+        os.set_blocking(log_fd, True)
+        log += board.communicate(timeout=10)[0]
+    commands = board_commands(bytes(log))
     zero = encode_motor_speeds(0, 0).rstrip(b"\r")
-
-    def motor_at(t: float) -> tuple[float, bytes] | None:
-        """The last motor command the board had by ``t`` (odometry reads and the like do not change the motors)."""
-        motors = [(at, c) for at, c in commands if at <= t and c.startswith(b"m ")]
-        return motors[-1] if motors else None
-
-    assert released - start > 1.5
-    # While the daemon is frozen only the watchdog can write to the port: the motors are at zero well before the
-    # daemon's worker lets go of the GIL, and nothing drives from then until it does. How soon after the freeze
-    # the stop comes is bench/watchdog_bench.py's figure (0.26-0.30 s), not a test's: a loaded machine delays it.
-    stopped = motor_at(released - 0.5)
-    assert stopped is not None and stopped[1] == zero
-    assert motor_at(released - 0.05) == stopped
-    assert watchdog["longest_stall"] >= 1.5
+    motors = [(at, c) for at, c in commands if c.startswith(b"m ")]  # odometry reads and the like move nothing
+    # While the daemon is frozen only the watchdog can write to the port: the board was driving when the freeze
+    # began, got the zero while the daemon's worker held the GIL, and nothing drove from then until it let go.
+    # How soon after the freeze the stop comes (and how long the watchdog saw the stall last) is
+    # bench/watchdog_bench.py's figure (0.26-0.30 s), not a test's: a loaded machine delays it.
+    before = [c for at, c in motors if at <= start]
+    assert before and before[-1] != zero
+    frozen = [c for at, c in motors if start < at <= released]
+    assert zero in frozen, "the board got no stop while the daemon was frozen"
+    assert set(frozen[frozen.index(zero) :]) == {zero}
     assert watchdog["stalls"] >= 1 and watchdog["port"] == port and watchdog["zero_errors"] == 0
     assert status == "ok"
