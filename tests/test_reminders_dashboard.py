@@ -98,6 +98,11 @@ def test_state_changes_are_pushed_to_the_open_page_over_its_one_websocket_withou
         wait_for(page, server, "document.querySelectorAll('#resident-list tr').length === 3")
         assert "Carla Roth" in page.locator("#care-list").text_content()
         page.wait_for_timeout(11_000)  # longer than the 10 s the card used to poll at
+        for _ in range(300):  # and the tablet card's 15 s poll (of the tablets and their log) has been once
+            if any("/api/v1/pairing/tablets" in u for u in requests[loaded:]):
+                break
+            page.wait_for_timeout(100)
+        assert any("/api/v1/pairing/tablets" in u for u in requests[loaded:])
         later = [u for u in requests[loaded:] if any(f"/api/v1/{p}" in u for p in ("reminders", "residents", "auth"))]
         assert not later, later  # nothing fetched (nor a new socket's ticket): both changes came over the socket
         assert [u.split("?")[0].split("/api")[1] for u in sockets] == ["/v1/ws"]  # one WebSocket for every card

@@ -20,6 +20,7 @@ function options(select, items) {
 
 class ServicesPanel {
   constructor() {
+    this.running = false;
     this.timer = null;
     this.residents = [];
     for (const [id, build] of [['guide-form', () => this.guideBody()], ['transport-form', () => this.transportBody()],
@@ -60,13 +61,15 @@ class ServicesPanel {
   }
 
   async start() {
-    if (this.timer) return;
+    if (this.running) return; // every class change of the body calls this, also while whoami is on its way
+    this.running = true;
     let role = null;
     try {
       role = (await request('GET', '/auth/whoami')).role;
     } catch {
       role = null;
     }
+    if (!this.running) return;
     $('services-card').hidden = role !== 'operator';
     if (role !== 'operator') return;
     this.unfollow = followTopic('residents', (d) => this.onResident(d), () => this.loadResidents()); // pushed, not polled
@@ -75,6 +78,7 @@ class ServicesPanel {
   }
 
   stop() {
+    this.running = false;
     clearInterval(this.timer);
     this.timer = null;
     if (this.unfollow) this.unfollow();

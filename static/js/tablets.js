@@ -1,8 +1,11 @@
 // The dashboard's tablet card (operators): "Pair a tablet" shows a six-digit code and its QR code (drawn by the
 // server), the paired tablets with a Revoke button, and the activation log of the kiosk's games per resident.
-// Self-contained like care.js: it starts when the dashboard signs in and stops when it signs out.
+// Self-contained like care.js: it starts when the dashboard signs in and stops when it signs out. The tablets and
+// the log are polled (a tablet's presence has no topic); the residents' names come over the WebSocket topic
+// "residents", loaded after every (re)connect, so the poll fetches no /residents.
 
 import { storedToken } from './session.js';
+import { follow as followTopic } from './stream.js';
 
 const $ = (id) => document.getElementById(id);
 const REFRESH = 15000; // [ms]
@@ -35,30 +38,42 @@ function when(iso) {
 
 class TabletPanel {
   constructor() {
+    this.running = false;
     this.timer = null;
+    this.unfollow = null;
+    this.names = new Map(); // resident id -> name
+    this.shown = null; // the last [tablets, log], drawn again when a name changes
     this.expiry = null;
     $('pair-button').addEventListener('click', () => this.pair());
     $('tablet-list').addEventListener('click', (ev) => this.onRevoke(ev));
   }
 
   async start() {
-    if (this.timer) return;
+    if (this.running) return; // every class change of the body calls this, also while whoami is on its way
+    this.running = true;
     let role = null;
     try {
       role = (await call('GET', '/auth/whoami')).role;
     } catch {
       role = null;
     }
+    if (!this.running) return;
     $('tablet-card').hidden = role !== 'operator';
     if (role !== 'operator') return;
+    this.unfollow = followTopic('residents', (d) => this.onResident(d), () => this.loadNames());
     this.refresh();
     this.timer = setInterval(() => this.refresh(), REFRESH);
   }
 
   stop() {
+    this.running = false;
+    if (this.unfollow) this.unfollow();
+    this.unfollow = null;
     clearInterval(this.timer);
     clearInterval(this.expiry);
     this.timer = null;
+    this.names = new Map();
+    this.shown = null;
     $('pair-box').hidden = true;
     $('tablet-list').replaceChildren();
     $('activity-list').replaceChildren();
@@ -90,18 +105,35 @@ class TabletPanel {
     }
   }
 
+  async loadNames() {
+    try {
+      const residents = await call('GET', '/residents');
+      if (!this.running) return;
+      this.names = new Map(residents.map((r) => [r.id, r.name]));
+      if (this.shown) this.render(...this.shown);
+    } catch {
+      // signed out meanwhile: start() loads them again
+    }
+  }
+
+  onResident(data) {
+    if (data.event === 'deleted') this.names.delete(data.id);
+    else this.names.set(data.resident.id, data.resident.name);
+    if (this.shown) this.render(...this.shown);
+  }
+
   async refresh() {
     try {
-      const [tablets, log, residents] = await Promise.all([
-        call('GET', '/pairing/tablets'), call('GET', '/tablet/activities'), call('GET', '/residents'),
-      ]);
-      this.render(tablets, log, new Map(residents.map((r) => [r.id, r.name])));
+      const [tablets, log] = await Promise.all([call('GET', '/pairing/tablets'), call('GET', '/tablet/activities')]);
+      if (this.running) this.render(tablets, log);
     } catch (err) {
       $('tablet-state').textContent = `Tablets unavailable: ${err.message}`;
     }
   }
 
-  render(tablets, log, names) {
+  render(tablets, log) {
+    this.shown = [tablets, log];
+    const names = this.names;
     $('tablet-list').replaceChildren(...tablets.map((tab) => {
       const li = el('li', 'tablet-item');
       const presence = el('span', `tablet-presence ${tab.online ? 'tablet-online' : 'tablet-offline'}`,
