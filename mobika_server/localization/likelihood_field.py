@@ -41,10 +41,11 @@ class LikelihoodField:
         u = (xy[..., 0] - self.origin[0]) / self.resolution - 0.5  # [cells] from the centre of column 0
         v = (xy[..., 1] - self.origin[1]) / self.resolution - 0.5  # [cells] from the centre of row 0
         inside = (u >= 0.0) & (u <= self.width - 1) & (v >= 0.0) & (v <= self.height - 1)
-        c0 = np.clip(np.floor(u), 0, self.width - 2).astype(np.intp)
-        r0 = np.clip(np.floor(v), 0, self.height - 2).astype(np.intp)
-        fu = np.clip(u - c0, 0.0, 1.0)
-        fv = np.clip(v - r0, 0.0, 1.0)
+        mn, mx = np.minimum, np.maximum  # np.clip's Python wrapper costs more than the clipping, at every scan
+        c0 = mn(mx(np.floor(u), 0), self.width - 2).astype(np.intp)
+        r0 = mn(mx(np.floor(v), 0), self.height - 2).astype(np.intp)
+        fu = mn(mx(u - c0, 0.0), 1.0)
+        fv = mn(mx(v - r0, 0.0), 1.0)
         return r0 * self.width + c0, fu, fv, inside
 
     def lookup(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -52,13 +52,15 @@ def bresenham_cells(
     dist = np.hypot(dx, dy)
     scale = np.minimum(1.0, max_cells / np.where(dist > 0.0, dist, 1.0))
     end = np.minimum(da, (scale * da).astype(np.int64))
-    i = np.arange(int(end.max(initial=0)) + 1)[None, :]
-    keep = i <= end[:, None]
-    minor = ((da // 2)[:, None] + i * db[:, None]) // np.maximum(da, 1)[:, None]
-    sx, sy = np.sign(dx)[:, None], np.sign(dy)[:, None]
-    cols = x0 + np.where(xdom[:, None], i * sx, minor * sx)
-    rows = y0 + np.where(xdom[:, None], minor * sy, i * sy)
-    return rows[keep], cols[keep]
+    counts = end + 1
+    ray = np.repeat(np.arange(counts.size), counts)  # only the kept steps, ray by ray (no padded ray x step grid)
+    i = np.arange(ray.size) - (np.cumsum(counts) - counts)[ray]
+    # the floor of a quotient of integers below 2**26 is exact in float64, and float division is the faster
+    minor = np.floor(((da // 2)[ray] + i * db[ray]) / np.maximum(da, 1)[ray]).astype(np.int64)
+    xd = xdom[ray]
+    cols = x0 + np.where(xd, i, minor) * np.sign(dx)[ray]
+    rows = y0 + np.where(xd, minor, i) * np.sign(dy)[ray]
+    return rows, cols
 
 
 class LayeredCostmap:

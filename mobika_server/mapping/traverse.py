@@ -24,7 +24,8 @@ class Traversal:
         inside = self.valid & (self.rows >= 0) & (self.rows < h) & (self.cols >= 0) & (self.cols < w)
         if counted is not None:
             inside &= counted
-        hit = mask[np.clip(self.rows, 0, h - 1), np.clip(self.cols, 0, w - 1)] & inside
+        rows = np.minimum(np.maximum(self.rows, 0), h - 1)  # np.clip's Python wrapper costs more than the clipping
+        hit = mask[rows, np.minimum(np.maximum(self.cols, 0), w - 1)] & inside
         return hit.any(axis=1)
 
 
@@ -60,7 +61,7 @@ def _crossings(
     line = fa0[:, None] + np.where(step > 0, k, 1 - k)  # the grid line crossed
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(valid, (line - a0[:, None]) / da[:, None], 1.0)
-    t = np.clip(np.nan_to_num(t, nan=1.0), 0.0, 1.0)
+    t = np.fmax(np.fmin(t, 1.0), 0.0)  # fmin: nan -> 1
     cell_a = (fa0[:, None] + step * k).astype(np.int64)
     cell_b = np.floor(b0[:, None] + t * db[:, None]).astype(np.int64)
     return cell_a, cell_b, t, valid

@@ -66,8 +66,8 @@ def line_of_sight(
         fc = (feet[0] - origin[0]) / resolution - 0.5
         fr = (feet[1] - origin[1]) / resolution - 0.5
         counted &= np.hypot(sr - fr, sc - fc) > cfg.view_feet_radius / resolution
-    ir = np.clip(np.floor(sr + 0.5).astype(np.int64) - r0, 0, window.shape[0] - 1)
-    ic = np.clip(np.floor(sc + 0.5).astype(np.int64) - c0, 0, window.shape[1] - 1)
+    ir = np.minimum(np.maximum(np.floor(sr + 0.5).astype(np.int64) - r0, 0), window.shape[0] - 1)  # not np.clip:
+    ic = np.minimum(np.maximum(np.floor(sc + 0.5).astype(np.int64) - c0, 0), window.shape[1] - 1)  # its wrapper costs
     blocked = (window[ir, ic] & counted).any(axis=1)
     if walls is not None:
         wall = np.asarray(walls[r0:r1, c0:c1], dtype=bool) & window

@@ -32,7 +32,7 @@ def prism_distance(ps: PrismSet, x: float, y: float) -> float:
         return 0.0
     ex, ey = -n[..., 1], n[..., 0]
     with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.clip((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0)
+        u = np.minimum(np.maximum((px * ex + py * ey) / (ex * ex + ey * ey), 0.0), 1.0)  # np.clip's wrapper costs more
     return float(np.sqrt(((px - u * ex) ** 2 + (py - u * ey) ** 2).min()))
 
 

@@ -99,7 +99,7 @@ def _first_crossing_hits(
     first = np.where(s > 0, np.floor(g) + 1.0, np.floor(g))
     t0 = (first - g) / u[idx]
     dt = 1.0 / np.abs(u[idx])
-    k = np.clip(np.nan_to_num(np.ceil((skip[idx] - t0) / dt), nan=0.0), 0.0, 2**40).astype(np.intp)
+    k = np.fmin(np.fmax(np.ceil((skip[idx] - t0) / dt), 0.0), 2.0**40).astype(np.intp)  # fmax: nan -> 0
     cell0 = first.astype(np.intp) + np.where(s > 0, 0, -1)
     ua = u_across[idx]
     lim = np.minimum(limit[idx], out[idx])
