@@ -15,7 +15,8 @@ from mobika_server.staff import UserStore
 
 SCREENS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 ZONE = "Europe/Berlin"
-DUE_WAIT = 150.0  # [s] real time: the dose falls due within a minute; the loaded machine may be slow to notice
+DUE_WAIT = 150.0  # [s] real time: the dose falls due within seconds; the loaded machine may be slow to notice
+LEAD = 15.0  # [s] real time from now to the doses' start (to the second): the reminders are stored long before
 
 
 def _post(server: str, path: str, body: dict) -> dict:
@@ -37,8 +38,8 @@ def test_a_nurse_records_on_the_ward_that_she_gave_a_dose_in_english_and_german(
     assert r.status_code == 200, r.text
     _post(server, "/residents", {"id": "anna", "name": "Anna Schmidt", "room": "Room_1", "timezone": ZONE})
     _post(server, "/stop", {"reason": "ward test"})  # the robot cannot bring the doses: they stay due
-    start = (datetime.now().astimezone() + timedelta(minutes=1)).replace(second=0, microsecond=0)
-    local = start.astimezone(ZoneInfo(ZONE)).strftime("%Y-%m-%dT%H:%M")
+    start = (datetime.now().astimezone() + timedelta(seconds=LEAD)).replace(microsecond=0)  # not the next minute
+    local = start.astimezone(ZoneInfo(ZONE)).strftime("%Y-%m-%dT%H:%M:%S")
     for title in ("Blood pressure", "Blutdruck"):
         _post(server, "/reminders", {"resident_id": "anna", "kind": "medication", "title": title,
                                      "schedule": {"start": local}})
@@ -46,6 +47,7 @@ def test_a_nurse_records_on_the_ward_that_she_gave_a_dose_in_english_and_german(
     while any(not o["alert_id"] for o in _occurrences(server)) and time.monotonic() < deadline:
         time.sleep(1.0)  # due and undeliverable: the alert is raised the moment it falls due
     occs = {o["title"]: o for o in _occurrences(server)}
+    assert set(occs) == {"Blood pressure", "Blutdruck"}, occs  # both stored before they were due
     assert all(o["state"] == "scheduled" and o["alert_id"] for o in occs.values()), occs
     for lang, title, words in (("en", "Blood pressure", "given by Schwester Maria at "),
                                ("de", "Blutdruck", "gegeben von Schwester Maria um ")):
