@@ -81,7 +81,8 @@ def test_a_reminder_counts_as_shown_only_when_the_kiosk_acknowledges_it_and_unac
         await add_places(h)
         await h.post("/api/v1/residents", ANNA)
         await h.post("/api/v1/reminders", reminder())
-        await h.post("/api/v1/reminders", reminder(title="Water", kind="drink", schedule={"start": "2026-10-25T07:04"}))
+        # the first is shown and confirmed by 07:01:12 (seed 1): the second falls due 48 s later, not 168 s of standing
+        await h.post("/api/v1/reminders", reminder(title="Water", kind="drink", schedule={"start": "2026-10-25T07:02"}))
         first, second = (await h.get("/api/v1/reminders/occurrences?resident=anna")).json()[:2]
         shown = await show_events(h, sub, first["id"], 300)
         before_ack = (await h.get(f"/api/v1/reminders/occurrences/{first['id']}")).json()
