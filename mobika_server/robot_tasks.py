@@ -11,9 +11,9 @@ from .geometry import wrap_angle
 from .hardware.interfaces import TOPIC_BATTERY
 from .mapping.costmap_grid import INSCRIBED, LETHAL
 from .messages import Pose2D
-from .planning.approach import plan_approach
+from .planning.approach import ApproachConfig, plan_approach
 from .store.db import utc_now
-from .tasks.approach import ApproachBehaviour, search_posture
+from .tasks.approach import ApproachBehaviour, approach_config, search_posture
 from .tasks.manager import Behaviour
 from .tasks.model import STUCK_REASONS, Task, TaskState
 
@@ -48,8 +48,14 @@ class TaskCommands:
         """The approach to a tracked person (paper IV), with the tablet to their posture on arrival."""
         return ApproachBehaviour(
             person_id, mode, preferred, self.persons.tracker, self.epoch_now,
-            self.nav.behaviour, self.cfg.approach, self.cfg.approach_task, self._on_arrival,
+            self.nav.behaviour, self._approach_cfg(), self.cfg.approach_task, self._on_arrival,
         )
+
+    def _approach_cfg(self) -> ApproachConfig:
+        """[approach] with its detector_near resolved (tasks.approach.approach_config), made once."""
+        if getattr(self, "_resolved_approach", None) is None:
+            self._resolved_approach = approach_config(self.cfg)
+        return self._resolved_approach
 
     def submit_task(self, task: Task) -> Task:
         """Queue a motion task; refused while shutting down, while the e-stop is latched, or on a critical battery
@@ -107,9 +113,11 @@ class TaskCommands:
         d = track.latest
         preferred = self.cfg.approach_task.preferred_distances.get(person_id)
         posture = search_posture(mode, d.posture)
+        cfg = self._approach_cfg()
         return plan_approach(
-            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, self.cfg.approach, preferred,
+            self.costmap.global_costmap(), self.pose(), Pose2D(d.x, d.y, d.theta), posture, cfg, preferred,
             view=self.costmap.view_blockers(), walls=self.costmap.view_walls(), body_posture=d.posture,
+            clearance=self.cfg.robot.radius + cfg.goal_clearance,
         )
 
     def _task_event(self, task: Task) -> None:

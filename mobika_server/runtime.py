@@ -33,6 +33,7 @@ from .hardware.interfaces import (
 )
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
+from .localization.person_mask import mask_persons
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
@@ -345,10 +346,12 @@ class Robot(TaskCommands, MapCommands, StatusViews):
             self.localization.predict(odom)
             self._last_odom = odom
         new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
+        if new_scan is not None and self.cfg.localization.ignore_persons:
+            new_scan = mask_persons(new_scan, self.localization.pose(odom), self.persons.tracks())
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
-            if odom is not None:
-                self.correction.offer(scan)
+            if new_scan is not None:
+                self.correction.offer(new_scan)
         self.relocalization.update(self.now(), odom, new_scan)
 
     async def _control_step(self) -> None:

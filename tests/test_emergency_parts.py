@@ -65,6 +65,15 @@ def test_reports_of_one_event_merge_by_resident_or_by_place_within_the_window():
     assert not same_event(e, 1030.0, (7.5, 7.3), "anna", 120.0, 3.0)
 
 
+def test_a_resident_seen_lying_again_and_again_stays_one_emergency_however_long_staff_take():
+    # the turtlebot3 arena's eval: staff on site 84 s after the round's report; the robot, home again, saw her still
+    # lying 150 s after it and raised a second emergency for the same fall (reports kept coming all along)
+    e = Emergency("e1", "fall", "round at north", "anna", None, 1000.0, xy=(0.2, 1.85))
+    e.timeline.append({"t": 1090.0, "event": "merged", "detail": {"stamp": 1090.0}})
+    assert same_event(e, 1150.0, (0.25, 1.9), "anna", 120.0, 5.0)  # within the window of the latest report
+    assert not same_event(e, 1211.0, (0.25, 1.9), "anna", 120.0, 5.0)  # no report for longer than the window
+
+
 def test_a_simulated_resident_falls_mid_walk_lies_until_helped_up_seeded():
     w = World(wall_grid((-0.5, -0.5, 15.5, 10.5), [([(0.0, 0.0), (15.0, 0.0)], 0.1)]))
     life = SimResidents(ROUTINES, PLACES, seed=3)

@@ -82,6 +82,10 @@ class LocalizationConfig(Section):
     odometry_history: float = Field(
         2.0, ge=0.0, le=30.0, description="[s] odometry kept to match a scan at the pose of its own stamp"
     )
+    ignore_persons: bool = Field(
+        True, description="scan beams ending on a tracked person's body (localization/person_mask.py) are left out "
+        "of the scan match, the map check and the global search: a person is not the map"
+    )
     initial_sigma_xy: float = Field(0.1, gt=0.0, le=10.0, description="[m] position std dev after set_pose")
     initial_sigma_theta: float = Field(0.1, gt=0.0, le=math.pi, description="[rad] heading std dev after set_pose")
     matcher: ScanMatcherConfig = ScanMatcherConfig()

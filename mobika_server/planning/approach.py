@@ -119,6 +119,23 @@ class ApproachConfig(Section):
         0.02, ge=0, le=5.0, description="[m²] occupied patches (8-connected) smaller than this do not block the "
         "view: table and chair legs; walls, cupboards and other solid furniture do"
     )
+    detector_near: float | None = Field(
+        None, ge=0, le=3.0, description="[m] the person detector, when it is the robot's own camera, sees nobody "
+        "nearer than this to the robot's centre (the camera's mount ahead of the centre plus its range_min): goal "
+        "cells keep the person's reported position at least this plus detector_margin away, so the robot at its goal "
+        "still sees them (not for a lying person: part of the 1.7 m body stays beyond it); unset: 0, but for the "
+        "simulated camera model (its robot_camera's x + range_min)"
+    )
+    detector_margin: float = Field(
+        0.1, ge=0, le=1.0, description="[m] added to detector_near: the detector's position noise and the goal "
+        "tolerance"
+    )
+    goal_clearance: float = Field(
+        0.0, ge=0, le=0.5, description="[m] a goal cell's centre lies at least the robot's radius plus this from "
+        "the edge of every static map obstacle cell (the costmap's inflation measures to cell centres, so a cell "
+        "it calls free can be 0.226 m from a pillar's edge: a 0.25 m robot standing there touches it); 0.03 or "
+        "more moved the lab's sofa approaches to r_max, beyond it with the detector's noise"
+    )
     fallback_r_max: float = Field(
         1.3, ge=0, le=5.0, description="[m] when no cell of the search area is reachable and sees the person (a "
         "resident on a sofa between two others, a fall beside the bed), search again all round them from r_min to "
@@ -152,6 +169,9 @@ class ApproachConfig(Section):
     def _radii(self) -> ApproachConfig:
         if self.r_min >= self.r_max:
             raise ValueError(f"r_min ({self.r_min} m) must be below r_max ({self.r_max} m)")
+        near = (self.detector_near or 0.0) + self.detector_margin
+        if self.detector_near and near >= self.r_max:
+            raise ValueError(f"detector_near + detector_margin ({near:.2f} m) must be below r_max ({self.r_max} m)")
         if 0 < self.fallback_r_max < self.r_max:
             raise ValueError(f"fallback_r_max ({self.fallback_r_max} m) must not be below r_max ({self.r_max} m)")
         return self
@@ -247,6 +267,7 @@ def plan_approach(
     body_posture: str | None = None,
     wavefront: WavefrontFn | None = None,
     relax: bool = True,
+    clearance: float = 0.0,
 ) -> ApproachPlan:
     """Recompute the approach goal for ``person`` (map frame, §IV) in ``posture``, approached by ``robot``.
 
@@ -279,6 +300,10 @@ def plan_approach(
     that plan is returned with ``relaxed`` True if it has a goal. ``relax`` False skips the fallback (the approach
     task uses it only once the search area has failed for a moment).
 
+    Cells nearer than cfg.detector_near + detector_margin to a standing or sitting person's reported position (the
+    robot's camera would not see them from there) and cells whose centre lies within ``clearance`` [m] (the robot's
+    radius plus cfg.goal_clearance) of a ``walls`` cell's edge (else a lethal cell's) are dropped like occupied ones.
+
     ``body_posture`` is the person's own posture when the search area is another's (a mode), else ``posture``.
     ``preferred_distance`` [m] is the person's own r_pref (else cfg.preferred_distance). ``wavefront`` is the
     path-length solver (a seam for peers in benchmarks and tests), by default :func:`path_lengths` (octile) or
@@ -299,12 +324,14 @@ def plan_approach(
         feet = (person.x + cfg.view_feet_offset * math.cos(person.theta),
                 person.y + cfg.view_feet_offset * math.sin(person.theta))
     views = (view, walls)
-    plan = _plan(costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, geo, cfg.r_max)
+    drop = _unusable(costmap, person, body_posture or posture, cfg, walls, clearance)
+    plan = _plan(costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, geo, cfg.r_max, drop)
     if relax and plan.goal is None and plan.reason != ROBOT_OUTSIDE and cfg.fallback_r_max > 0:
         behind = math.pi if posture == "lying" else math.radians(cfg.fallback_max_bearing_deg)
         around = Sectors(geo.center, geo.reference, geo.means, math.pi, behind)
         relaxed = _plan(
-            costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, around, cfg.fallback_r_max
+            costmap, robot, person, posture, cfg, preferred_distance, views, feet, wavefront, around,
+            cfg.fallback_r_max, drop,
         )
         if relaxed.goal is not None:
             return replace(relaxed, relaxed=True)
@@ -323,12 +350,16 @@ def _plan(
     wavefront: WavefrontFn,
     geo: Sectors,
     r_max: float,
+    drop: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> ApproachPlan:
-    """One pass of :func:`plan_approach` over the search area ``geo`` with rings r_min..``r_max`` [m]."""
+    """One pass of :func:`plan_approach` over the search area ``geo`` with rings r_min..``r_max`` [m]; ``drop``
+    (rows, cols) marks further cells to leave out (:func:`_unusable`)."""
     res = costmap.resolution
     rows, cols, r, alpha, error, area = _search_area(costmap, geo, cfg, r_max)
     cost = costmap.data[rows, cols]
     keep = cost < cfg.lethal_cost
+    if drop is not None and rows.size:
+        keep &= ~drop(rows, cols)
     rows, cols, r, alpha, error, cost = rows[keep], cols[keep], r[keep], alpha[keep], error[keep], cost[keep]
     x, y = costmap.cell_to_world(rows, cols)
     c_cm = cost.astype(float) * cfg.m_cm
@@ -368,6 +399,36 @@ def _plan(
         goal, reason, person, posture, geo.center, rows, cols, x, y, r, alpha, c_cm, c_path, c_dist, c_angle, total,
         np.where(reached, length, np.inf), reached, visible, best, area, limit, searched, passes,
     )
+
+
+def _unusable(
+    costmap: Costmap, person: Pose2D, posture: str, cfg: ApproachConfig, walls: np.ndarray | None, clearance: float
+) -> Callable[[np.ndarray, np.ndarray], np.ndarray] | None:
+    """The cells (rows, cols) -> bool a goal may not take: in the robot camera's near blind zone of a standing or
+    sitting person, or
+    within ``clearance`` [m] of an obstacle cell's edge (``walls``, else the lethal cells); None if neither applies."""
+    near = (cfg.detector_near + cfg.detector_margin) if cfg.detector_near and posture != "lying" else 0.0
+    if near <= 0.0 and clearance <= 0.0:
+        return None
+    res, (ox, oy) = costmap.resolution, costmap.origin
+    blocked = walls if walls is not None else costmap.data == LETHAL
+
+    def drop(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        x, y = costmap.cell_to_world(rows, cols)
+        out = np.hypot(x - person.x, y - person.y) < near - EPS
+        if clearance > 0.0:
+            n = math.ceil(clearance / res) + 1
+            r0, r1 = max(int(rows.min()) - n, 0), min(int(rows.max()) + n + 1, blocked.shape[0])
+            c0, c1 = max(int(cols.min()) - n, 0), min(int(cols.max()) + n + 1, blocked.shape[1])
+            br, bc = np.nonzero(blocked[r0:r1, c0:c1])
+            if br.size:
+                bx, by = ox + (bc + c0 + 0.5) * res, oy + (br + r0 + 0.5) * res
+                dx = np.maximum(np.abs(x[:, None] - bx[None, :]) - 0.5 * res, 0.0)
+                dy = np.maximum(np.abs(y[:, None] - by[None, :]) - 0.5 * res, 0.0)
+                out |= (dx * dx + dy * dy).min(axis=1) < clearance * clearance - EPS
+        return out
+
+    return drop
 
 
 def facing(x: float, y: float, center: tuple[float, float]) -> Pose2D:

@@ -71,6 +71,19 @@ class ApproachTaskConfig(Section):
     )
 
 
+def approach_config(cfg: Any) -> ApproachConfig:
+    """[approach] as the robot plans with it (``cfg`` the whole config): detector_near unset is 0, but when the
+    simulator's camera model is the detector, its robot camera's near limit (mount x + range_min)."""
+    a = cfg.approach
+    if a.detector_near is not None:
+        return a
+    near = 0.0
+    det = None if cfg.sim is None else cfg.sim.detector
+    if det is not None and det.enabled and det.model == "camera" and det.robot_camera.enabled:
+        near = max(det.robot_camera.x, 0.0) + det.robot_camera.range_min
+    return ApproachConfig.model_validate({**a.model_dump(), "detector_near": near})
+
+
 def search_posture(mode: str, posture: str) -> str:
     """The posture whose search area is used: a lying person always gets the lying area; else the mode decides."""
     if posture == "lying" or mode == "auto":
@@ -207,6 +220,7 @@ class ApproachBehaviour(Behaviour):
         self.plan = plan_approach(
             ctx.costmap.global_costmap(), ctx.pose, person, posture, self.cfg, self.preferred,
             view=ctx.costmap.view_blockers(), walls=ctx.costmap.view_walls(), body_posture=self._posture, relax=relax,
+            clearance=ctx.radius + self.cfg.goal_clearance,
         )
         self.recomputes += 1
         if self.plan.goal is not None and not self.plan.relaxed:

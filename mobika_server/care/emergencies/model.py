@@ -89,8 +89,11 @@ def same_event(
     e: Emergency, stamp: float, xy: tuple[float, float] | None, resident_id: str | None, window: float, distance: float
 ) -> bool:
     """Whether a report at ``stamp`` [s], ``xy`` [m] about ``resident_id`` is the open emergency ``e`` again:
-    within ``window`` [s] of it and either about the same resident or within ``distance`` [m] of it."""
-    if e.closed or abs(stamp - e.created) > window:
+    within ``window`` [s] of its latest report (the first or one merged since: a resident still lying while staff
+    are on their way or with them is seen again and again) and either about the same resident or within
+    ``distance`` [m] of it."""
+    latest = max([e.created, *(x["detail"].get("stamp", e.created) for x in e.timeline if x["event"] == "merged")])
+    if e.closed or not e.created - window <= stamp <= latest + window:
         return False
     if resident_id is not None and e.resident_id is not None:
         return resident_id == e.resident_id
