@@ -33,9 +33,9 @@ from .store import (
     MIGRATIONS,
     Occurrence,
     get_occurrence,
-    histories,
     insert_reminder,
     iso,
+    occurrence_view,
     query_occurrences,
     save_state,
 )
@@ -216,11 +216,13 @@ class Reminders(Due, Handover, Escalation, Component):
     ) -> list[dict[str, Any]]:
         return await self.core.store.call(query_occurrences, t0, t1, resident, state, self.cfg.list_limit)
     async def occurrence(self, oid: int) -> dict[str, Any]:
-        occ = self._open.get(oid) or await self.core.store.call(get_occurrence, oid)
-        if occ is None:
+        """The occurrence as stored, with its history. Not the one held in memory: that one takes its new state
+        before the store has it (see ``_save``), and a view built from it while the write was under way showed
+        'shown' with a history ending 'delivering', before the show event was published."""
+        view = await self.core.store.call(occurrence_view, oid)
+        if view is None:
             raise NotFound(f"no occurrence {oid}")
-        hist = await self.core.store.call(histories, [oid])
-        return occ.view(hist.get(oid, []))
+        return view
 
     async def answer(
         self, oid: int, action: str, by: str, seconds: float | None = None, note: str = "", at: str | None = None

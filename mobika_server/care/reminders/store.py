@@ -252,6 +252,13 @@ def get_occurrence(c: sqlite3.Connection, oid: int) -> Occurrence | None:
     return None if row is None else Occurrence.from_row(row)
 
 
+def occurrence_view(c: sqlite3.Connection, oid: int) -> dict[str, Any] | None:
+    """The stored occurrence ``oid`` with its history, read together (None: no such occurrence): its state is the
+    one its last history line put there, never a state still being written."""
+    occ = get_occurrence(c, oid)
+    return None if occ is None else occ.view(histories(c, [oid]).get(oid, []))
+
+
 def query_occurrences(
     c: sqlite3.Connection, t0: float | None, t1: float | None, resident: str | None, state: str | None, limit: int
 ) -> list[dict[str, Any]]:
