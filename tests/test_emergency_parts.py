@@ -74,6 +74,22 @@ def test_a_resident_seen_lying_again_and_again_stays_one_emergency_however_long_
     assert not same_event(e, 1211.0, (0.25, 1.9), "anna", 120.0, 5.0)  # no report for longer than the window
 
 
+def test_a_fall_seen_by_the_detector_while_the_robot_still_searches_for_it_joins_the_sensors_emergency():
+    # the turtlebot3 arena's eval: a fall mat in the east room reported at 486 s, the robot searched east and north
+    # for 155 s before the detector saw Bernd lying 0.86 m from the room's point and raised a second emergency
+    e = Emergency("e1", "sensor", "fall_mat_east", None, {"location": "east"}, 486.0, xy=(1.65, 0.55))
+    for state in (State.DISPATCHED, State.SEARCHING):
+        e.state = state
+        assert same_event(e, 641.5, (2.0, 1.34), "bernd", 120.0, 5.0), state
+        assert not same_event(e, 641.5, (7.0, 1.34), "bernd", 120.0, 5.0), state  # another room
+    e.state = State.REPORTED  # nobody on the way (the robot could not respond): the window holds
+    assert not same_event(e, 641.5, (2.0, 1.34), "bernd", 120.0, 5.0)
+    e.state = State.ASKING  # the robot found him at 600 s: seen lying there again within the window of that
+    e.timeline.append({"t": 600.0, "event": "arrived", "detail": {"person_id": "resident_bernd"}})
+    assert same_event(e, 641.5, (2.0, 1.34), "bernd", 120.0, 5.0)
+    assert not same_event(e, 721.0, (2.0, 1.34), "bernd", 120.0, 5.0)
+
+
 def test_a_simulated_resident_falls_mid_walk_lies_until_helped_up_seeded():
     w = World(wall_grid((-0.5, -0.5, 15.5, 10.5), [([(0.0, 0.0), (15.0, 0.0)], 0.1)]))
     life = SimResidents(ROUTINES, PLACES, seed=3)

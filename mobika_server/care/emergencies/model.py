@@ -26,6 +26,7 @@ class State(StrEnum):
 
 
 CLOSED = frozenset({State.RESOLVED, State.NOBODY_FOUND, State.CANCELED})
+LOOKING = frozenset({State.DISPATCHED, State.SEARCHING})  # the response on its way to the person or searching
 
 
 class LocationPlace(Strict):
@@ -88,13 +89,22 @@ class Emergency:
 def same_event(
     e: Emergency, stamp: float, xy: tuple[float, float] | None, resident_id: str | None, window: float, distance: float
 ) -> bool:
-    """Whether a report at ``stamp`` [s], ``xy`` [m] about ``resident_id`` is the open emergency ``e`` again:
-    within ``window`` [s] of its latest report (the first or one merged since: a resident still lying while staff
-    are on their way or with them is seen again and again) and either about the same resident or within
-    ``distance`` [m] of it."""
-    latest = max([e.created, *(x["detail"].get("stamp", e.created) for x in e.timeline if x["event"] == "merged")])
-    if e.closed or not e.created - window <= stamp <= latest + window:
+    """Whether a report at ``stamp`` [s], ``xy`` [m] about ``resident_id`` is the open emergency ``e`` again: about
+    the same resident or within ``distance`` [m] of it, and either while its robot is still on the way or searching
+    (LOOKING: someone reported lying there is whom it looks for, however long the search takes) or within
+    ``window`` [s] of its latest report or of the robot's arrival beside the person (a resident still lying while
+    staff are on their way or with them is seen again and again)."""
+    if e.closed or stamp < e.created - window:
+        return False
+    if e.state not in LOOKING and stamp > _latest_sign(e) + window:
         return False
     if resident_id is not None and e.resident_id is not None:
         return resident_id == e.resident_id
     return xy is not None and e.xy is not None and math.hypot(xy[0] - e.xy[0], xy[1] - e.xy[1]) <= distance
+
+
+def _latest_sign(e: Emergency) -> float:
+    """The latest report of ``e`` (its first or a merged one) or arrival of its robot beside the person [s]."""
+    merged = (x["detail"].get("stamp", e.created) for x in e.timeline if x["event"] == "merged")
+    arrived = (x["t"] for x in e.timeline if x["event"] == "arrived")
+    return max([e.created, *merged, *arrived])
