@@ -50,6 +50,7 @@ class Scope(StrEnum):
     DIAGNOSTICS_READ = "diagnostics:read"
     SIM_TRUTH = "sim:truth"  # the simulator's ground truth
     APPS_ADMIN = "apps:admin"  # register, list and revoke apps (staff only)
+    APPS_WEBHOOKS = "apps:webhooks"  # an app's own webhooks (each event still needs its own scope)
 
 
 # Motion scopes: an app holding one must also hold the control lease when it uses it (staff > emergency flow >

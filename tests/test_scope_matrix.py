@@ -32,7 +32,8 @@ OLD_TOPICS = {
     "alerts": {"operator", "tablet"}, "calls": {"operator", "tablet"}, "reminders": {"operator", "tablet"},
     "services": {"operator", "tablet"}, "residents": {"operator", "tablet"}, "autonomy": {"operator"},
 }
-NEW_TOPICS = {"apps": {"operator", "tablet", "app"}}  # apps' own events (JSON-RPC emit), as robot:read
+# apps' own events (JSON-RPC emit) and the robot's events for apps, as robot:read (each event needs its own scope too)
+NEW_TOPICS = {"apps": {"operator", "tablet", "app"}, "app_events": {"operator", "tablet", "app"}}
 REFUSED = re.compile(r"may not do this \(needs scope")
 
 

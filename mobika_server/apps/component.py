@@ -4,14 +4,17 @@ and the control lease an app needs for a motion scope."""
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, ClassVar
 
 from ..care.reminders.store import iso
 from ..component import Component, Core
 from ..config_base import Section
 from ..errors import Conflict
-from ..scopes import Principal
-from . import store
+from ..scopes import Principal, Scope
+from . import hook_store, store
+from .feed import SOURCES, TOPIC, Feed
+from .hook_router import router as hook_router
+from .hooks import AppHooks
 from .registry import AppFile
 from .router import router
 
@@ -25,8 +28,9 @@ class AppsComponent(Component):
     """Registered third-party apps: their tokens (hashed, revocable), last use, audit log and control lease."""
 
     name = "apps"
-    routers = (router,)
-    migrations = store.MIGRATIONS
+    routers = (router, hook_router)
+    migrations = store.MIGRATIONS + hook_store.MIGRATIONS
+    topics: ClassVar = {TOPIC: Scope.ROBOT_READ}  # each event shown only to holders of its own scope
 
     def __init__(self, core: Core, cfg: Section) -> None:
         super().__init__(core, cfg)
@@ -34,6 +38,8 @@ class AppsComponent(Component):
         self.last_used: dict[str, str] = {}
         self._pending: list[tuple[str, str, str, str, str]] = []
         self.stats = {"allowed": 0, "refused": 0, "lease_refused": 0, "audit_dropped": 0}
+        self.hooks = AppHooks(core, cfg.webhooks, self.file)
+        self.feed = Feed(core, self.hooks, cfg.watch_period)
 
     @classmethod
     def section(cls, cfg: Any) -> Section | None:
@@ -44,14 +50,20 @@ class AppsComponent(Component):
         self.last_used = await self.core.store.call(store.last_used)
         self.core.tokens.apps = self.file
         self.core.spawn("apps.audit", self._writer)
+        await self.hooks.start()
+        for topic in SOURCES:
+            self.core.spawn(f"apps.events.{topic}", lambda topic=topic: self.feed.run_topic(topic))
+        self.core.spawn("apps.watch", self.feed.run_watch)
 
     async def close(self) -> None:
         self.core.tokens.apps = None
+        await self.hooks.close()
         await self.flush()
 
     def diagnostics(self) -> dict[str, Any]:
         live = sum(a.revoked is None for a in self.file.apps().values())
-        return {**self.stats, "apps": live, "pending_audit": len(self._pending), "lease": self.core.lease.view()}
+        return {**self.stats, "apps": live, "pending_audit": len(self._pending), "lease": self.core.lease.view(),
+                "events": self.feed.count, "webhooks": self.hooks.diagnostics()}
 
     # ---- audit -----------------------------------------------------------------------------------
     def audit(self, principal: Principal, operation: str, outcome: str, detail: str = "") -> None:

@@ -1,10 +1,35 @@
-"""The [apps] section: where registered apps are kept, how long an app's control lease lasts, the audit log."""
+"""The [apps] section: where registered apps are kept, how long an app's control lease lasts, the audit log, and
+the apps' own webhooks."""
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..config_base import Section
+
+
+class AppWebhooksConfig(Section):
+    hosts: list[str] = Field(
+        [], max_length=100, description="host names or addresses an app's webhook URL may point at ('*': any); "
+        "empty, the default: apps register no webhooks (an app's URL must not reach the care home's own network "
+        "unless staff allow that host)"
+    )
+    max_per_app: int = Field(5, ge=1, le=50, description="webhooks one app may register")
+    timeout: float = Field(15.0, ge=0.5, le=60, description="[s] per request")
+    attempts: int = Field(8, ge=1, le=30, description="attempts per delivery before it is marked failed")
+    backoff_initial: float = Field(5.0, ge=0.1, le=3600, description="[s] wait before the first retry")
+    backoff_factor: float = Field(4.0, ge=1.0, le=10, description="each further wait is this many times longer")
+    backoff_max: float = Field(3600.0, ge=1, le=86400, description="[s] longest wait between two attempts")
+    jitter: float = Field(0.1, ge=0, le=0.5, description="relative random spread of each wait")
+    keep: int = Field(1000, ge=10, le=100_000, description="deliveries kept per webhook (older ones go)")
+
+    @field_validator("hosts")
+    @classmethod
+    def _hosts(cls, hosts: list[str]) -> list[str]:
+        for host in hosts:
+            if not host or any(c in host for c in "/:@ ") and not host.startswith("["):
+                raise ValueError(f"{host!r}: a host name or address ('*' for any), without scheme, port or path")
+        return [h.lower() for h in hosts]
 
 
 class AppsConfig(Section):
@@ -17,3 +42,7 @@ class AppsConfig(Section):
     )
     audit_keep: int = Field(10000, ge=100, le=1_000_000, description="audit log rows kept per app (older ones go)")
     audit_limit: int = Field(500, ge=1, le=10000, description="audit log rows GET /apps/{id}/audit returns at most")
+    watch_period: float = Field(
+        1.0, ge=0.1, le=60, description="[s] robot time between two looks for person, battery and device events"
+    )
+    webhooks: AppWebhooksConfig = AppWebhooksConfig()

@@ -26,6 +26,7 @@ router = APIRouter(tags=["stream"])
 TOPICS = {"state": 5.0, "scan": 10.0, "persons": 5.0, "events": 0.0, "apps": 0.0}
 TOPIC_EVENTS = "events"
 TOPIC_APPS = "apps"  # apps' own events (JSON-RPC emit), each shown only to subscribers holding its scope
+TOPIC_APP_EVENTS = "app_events"  # the robot's events for apps (apps.events.AppEvent), each as its scopes show it
 TOPIC_SCOPES = {"state": Scope.ROBOT_READ, "scan": Scope.MAP_READ, "persons": Scope.PERSONS_READ,
                 "events": Scope.ROBOT_READ, "apps": Scope.ROBOT_READ}
 CLOSE_UNAUTHORIZED, CLOSE_FORBIDDEN, CLOSE_STALE, CLOSE_BUSY = 4401, 4403, 4408, 4429
@@ -153,6 +154,10 @@ class Session:
                 data = await sub.get()
                 if topic == TOPIC_APPS and data.get("scope") not in self.principal.scopes:
                     continue
+                if topic == TOPIC_APP_EVENTS:
+                    data = data.message(self.principal.scopes)
+                    if data is None:
+                        continue
                 if topic in self.rpc_topics:
                     await self.send({"jsonrpc": "2.0", "method": "event", "params": {"topic": topic, "data": data}})
                 else:
