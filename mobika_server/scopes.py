@@ -51,6 +51,7 @@ class Scope(StrEnum):
     SIM_TRUTH = "sim:truth"  # the simulator's ground truth
     APPS_ADMIN = "apps:admin"  # register, list and revoke apps (staff only)
     APPS_WEBHOOKS = "apps:webhooks"  # an app's own webhooks (each event still needs its own scope)
+    TABLET_PAGE = "tablet:page"  # an app's own page in the kiosk's Activities
 
 
 # Motion scopes: an app holding one must also hold the control lease when it uses it (staff > emergency flow >

@@ -34,6 +34,8 @@ OLD_TOPICS = {
 }
 # apps' own events (JSON-RPC emit) and the robot's events for apps, as robot:read (each event needs its own scope too)
 NEW_TOPICS = {"apps": {"operator", "tablet", "app"}, "app_events": {"operator", "tablet", "app"}}
+# the kiosk's stream ticket as an app with a page (tablet:kiosk, the tablet's own scope)
+NEW_KIOSK_OPS = {"POST /api/v1/tablet/apps/{app_id}/ticket"}
 REFUSED = re.compile(r"may not do this \(needs scope")
 
 
@@ -144,9 +146,10 @@ def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_
         assert allowed, f"{scope} allows no operation"
     for role, allowed in out["roles"].items():
         old = {op for op, roles in OLD_ROLES.items() if role in roles}
-        new_ops = {op for op in ops if op not in OLD_ROLES}  # the apps' own routes: staff only
+        new_ops = {op for op in ops if op not in OLD_ROLES}  # the apps' own routes: staff only, but the kiosk's
         assert allowed - new_ops == old, (role, sorted(allowed ^ old))
-        assert allowed & new_ops == (new_ops if role == "operator" else set()), role
+        staff = new_ops - NEW_KIOSK_OPS
+        assert allowed & new_ops == {"operator": staff, "tablet": NEW_KIOSK_OPS}.get(role, set()), role
     assert set(out["topics"]) == set(OLD_TOPICS) | set(NEW_TOPICS)
     for scope, allowed in out["app_topics"].items():
         assert allowed == {t for t, s in out["topics"].items() if s == scope}, scope

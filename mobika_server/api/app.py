@@ -91,7 +91,8 @@ def create_app(
     hosts = HostCheck(cfg.server.allowed_hosts)
     app.state.slow_lane = SlowLane(cfg.server.slow_lane_per_turn)
     app.add_middleware(
-        RequestGuard, role_of=role_of, limits=lambda: cfg.server, hosts=hosts, public=public, lane=app.state.slow_lane
+        RequestGuard, role_of=role_of, limits=lambda: cfg.server, hosts=hosts, public=public, lane=app.state.slow_lane,
+        frame_src=cfg.apps.page_origins if cfg.apps.enabled else ()
     )
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)

@@ -18,6 +18,7 @@ from .lane import SlowLane
 TOO_BIG = object()  # what _read_body returns for a body over the limit
 API_PREFIX = "/api/"
 DOCS_PATHS = ("/docs", "/redoc", "/static-docs/")
+KIOSK = "/tablet/"
 FAST_PATHS = frozenset({"/api/v1/stop"})  # never in the slow lane, whoever sends them
 # the dashboard and kiosk load only their own scripts and styles; the map is drawn from blob:/data: images; the
 # kiosk's service worker and web-app manifest come from its own directory
@@ -76,8 +77,12 @@ class RequestGuard:
         hosts: HostCheck,
         public: Iterable[str] = (),
         lane: SlowLane | None = None,
+        frame_src: Iterable[str] = (),
     ) -> None:
         self.app = app
+        # the kiosk frames the apps' pages from these origins only ([apps] page_origins); every other page none
+        origins = " ".join(frame_src)
+        self.kiosk_csp = PAGE_CSP + (f"; frame-src {origins}" if origins else "")
         self.role_of = role_of
         self.lane = lane or SlowLane()
         self.limits = limits
@@ -97,7 +102,9 @@ class RequestGuard:
             await self.app(scope, receive, send)
             return
         path: str = scope["path"]
-        send = _with_headers(send, DOCS_CSP if path.startswith(DOCS_PATHS) else PAGE_CSP)
+        csp = PAGE_CSP if not path.startswith(KIOSK) else self.kiosk_csp
+        csp = DOCS_CSP if path.startswith(DOCS_PATHS) else csp
+        send = _with_headers(send, csp)
         public = not path.startswith(API_PREFIX) or path in self.public
         role = self._role(headers.get(b"authorization", b""))
         if not public and role is None:

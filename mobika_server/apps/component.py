@@ -9,12 +9,13 @@ from typing import Any, ClassVar
 from ..care.reminders.store import iso
 from ..component import Component, Core
 from ..config_base import Section
-from ..errors import Conflict
+from ..errors import Conflict, InvalidRequest
 from ..scopes import Principal, Scope
 from . import hook_store, store
 from .feed import SOURCES, TOPIC, Feed
 from .hook_router import router as hook_router
 from .hooks import AppHooks
+from .page_router import router as page_router
 from .registry import AppFile
 from .router import router
 
@@ -28,7 +29,7 @@ class AppsComponent(Component):
     """Registered third-party apps: their tokens (hashed, revocable), last use, audit log and control lease."""
 
     name = "apps"
-    routers = (router, hook_router)
+    routers = (router, hook_router, page_router)
     migrations = store.MIGRATIONS + hook_store.MIGRATIONS
     topics: ClassVar = {TOPIC: Scope.ROBOT_READ}  # each event shown only to holders of its own scope
 
@@ -128,6 +129,17 @@ class AppsComponent(Component):
     def get(self, app_id: str) -> dict[str, Any] | None:
         app = self.file.apps().get(app_id)
         return None if app is None else self.view(app)
+
+    def set_page(self, app_id: str, page: dict[str, Any] | None) -> dict[str, Any]:
+        app = self.file.set_page(app_id, page)
+        if app is None:
+            raise InvalidRequest("app_id", f"no live app {app_id!r}")
+        return self.view(app)
+
+    def kiosk_pages(self) -> list[dict[str, Any]]:
+        """The live apps' kiosk pages, as the kiosk's Activities list them (never a token)."""
+        live = sorted((a for a in self.file.apps().values() if a.revoked is None and a.page), key=lambda a: a.created)
+        return [{"id": a.id, "name": a.name, **(a.page or {})} for a in live]
 
     def revoke(self, app_id: str) -> dict[str, Any] | None:
         app = self.file.revoke(app_id, iso(self.core.epoch_now()) or "")

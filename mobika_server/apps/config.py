@@ -3,9 +3,13 @@ the apps' own webhooks."""
 
 from __future__ import annotations
 
+import re
+
 from pydantic import Field, field_validator
 
 from ..config_base import Section
+
+ORIGIN = re.compile(r"^https?://(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9.-]+)(:\d{1,5})?$")
 
 
 class AppWebhooksConfig(Section):
@@ -45,4 +49,16 @@ class AppsConfig(Section):
     watch_period: float = Field(
         1.0, ge=0.1, le=60, description="[s] robot time between two looks for person, battery and device events"
     )
+    page_origins: list[str] = Field(
+        [], max_length=50, description="origins ('http://192.0.2.7:8100') apps' kiosk pages may be served from; "
+        "the kiosk's content security policy frames only these (empty, the default: no app pages)"
+    )
     webhooks: AppWebhooksConfig = AppWebhooksConfig()
+
+    @field_validator("page_origins")
+    @classmethod
+    def _origins(cls, origins: list[str]) -> list[str]:
+        for origin in origins:
+            if not ORIGIN.match(origin):
+                raise ValueError(f"{origin!r}: an origin is scheme://host[:port], without path or '/'")
+        return [o.lower() for o in origins]

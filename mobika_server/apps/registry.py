@@ -29,13 +29,14 @@ class App:
     hash: str
     created: str
     revoked: str | None = None
+    page: dict[str, Any] | None = None  # its page in the kiosk's Activities: {"url", "title": {"de", "en"}, "icon"}
 
     def entry(self) -> dict[str, Any]:
         return {**self.view(), "hash": self.hash}
 
     def view(self) -> dict[str, Any]:
         return {"id": self.id, "name": self.name, "scopes": sorted(self.scopes), "created": self.created,
-                "revoked": self.revoked}
+                "revoked": self.revoked, "page": self.page}
 
 
 def check_app(name: str, scopes: list[str]) -> frozenset[Scope]:
@@ -65,7 +66,7 @@ class AppFile:
             raw = json.loads(self.path.read_text(encoding="utf-8"))
             return {
                 str(a["id"]): App(str(a["id"]), str(a["name"]), frozenset(Scope(s) for s in a["scopes"]),
-                                  str(a["hash"]), str(a["created"]), a.get("revoked"))
+                                  str(a["hash"]), str(a["created"]), a.get("revoked"), a.get("page"))
                 for a in raw["apps"]
             }
         except FileNotFoundError:
@@ -118,6 +119,16 @@ class AppFile:
         app = App(secrets.token_hex(6), name, granted, hash_token(token), created)
         self._write({**apps, app.id: app})
         return app, token
+
+    def set_page(self, app_id: str, page: dict[str, Any] | None) -> App | None:
+        """Give a live app its kiosk page (None: take it away); None if there is no such live app."""
+        apps = self.apps()
+        app = apps.get(app_id)
+        if app is None or app.revoked is not None:
+            return None
+        app = replace(app, page=page)
+        self._write({**apps, app_id: app})
+        return app
 
     def revoke(self, app_id: str, when: str) -> App | None:
         """Revoke an app's token (its requests get 401 from now on); None if there is no such app."""

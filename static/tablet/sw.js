@@ -5,7 +5,8 @@
 const CACHE = 'mobika-kiosk-v3';
 const SHELL = [
   './', 'index.html', 'tablet.css', 'manifest.webmanifest', 'icon.svg',
-  'js/api.js', 'js/calls.js', 'js/device.js', 'js/games.js', 'js/kiosk.js', 'js/screens.js', 'js/services.js',
+  'js/api.js', 'js/appframe.js', 'js/calls.js', 'js/device.js', 'js/games.js', 'js/kiosk.js', 'js/screens.js',
+  'js/services.js',
   'js/ui.js',
   'i18n/de.js', 'i18n/en.js', '/call/js/rtc.js',
 ];

@@ -178,6 +178,7 @@ class TabletComponent(KioskPresence, Component):
                 "care_services": self.core.has_component("services"),  # guide, transport, drinks round prompts
                 "activities": True,
             },
+            "apps": self.core.component("apps").kiosk_pages() if self.core.has_component("apps") else [],
         }
 
     async def _next_appointment(self, resident: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -85,6 +85,7 @@ export default {
   staff_here: 'Die Pflegekraft ist da.',
   fine_title: 'Danke',
   fine_text: 'Eine Pflegekraft schaut bald bei Ihnen vorbei.',
+  app_by: 'von {name}',
   activities_title: 'Was möchten Sie tun?',
   memory: 'Memory',
   memory_text: 'Paare finden',

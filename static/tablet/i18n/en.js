@@ -83,6 +83,7 @@ export default {
   staff_here: 'The carer is here.',
   fine_title: 'Thank you',
   fine_text: 'A carer will look in on you soon.',
+  app_by: 'by {name}',
   activities_title: 'What would you like to do?',
   memory: 'Memory game',
   memory_text: 'Find the pairs',

@@ -91,7 +91,9 @@ const RETRY_MIN = 1000; // [ms]
 const RETRY_MAX = 15000; // [ms]
 
 export class Stream {
-  constructor(topics, onMessage, onState) {
+  // ticketPath: where the one-shot ticket comes from (an app page's bridge: /tablet/apps/{id}/ticket)
+  constructor(topics, onMessage, onState, ticketPath = '/auth/ws-ticket') {
+    this.ticketPath = ticketPath;
     this.topics = topics;
     this.onMessage = onMessage;
     this.onState = onState;
@@ -109,7 +111,7 @@ export class Stream {
     if (this.stopped) return;
     let ws;
     try {
-      const { ticket } = await request('POST', '/auth/ws-ticket');
+      const { ticket } = await request('POST', this.ticketPath);
       const scheme = location.protocol === 'https:' ? 'wss' : 'ws';
       ws = new WebSocket(`${scheme}://${location.host}${BASE}/ws?ticket=${encodeURIComponent(ticket)}`);
     } catch (err) {

@@ -12,14 +12,24 @@ function shuffle(list) {
   return a;
 }
 
-export function activitiesScreen(open) {
+// The games and the apps' pages (GET /tablet/home's apps: {id, name, url, title: {de, en}, icon}); an app's
+// tile shows its title in the kiosk's language and its picture (a data: URI) or the activities icon.
+export function activitiesScreen(open, apps = [], lang = 'de') {
   const choice = (name, text) => button(
     [icon(name, 'icon icon-btn'), el('span', { class: 'btn-label' }, t(name)), el('span', { class: 'btn-sub' }, text)],
     'btn-choice', () => open(name), { 'data-action': name },
   );
+  const tile = (app) => button(
+    [app.icon ? el('img', { class: 'icon icon-btn app-icon', src: app.icon, alt: '' })
+      : icon('activities', 'icon icon-btn'),
+      el('span', { class: 'btn-label' }, app.title[lang] || app.title.en || app.name),
+      el('span', { class: 'btn-sub' }, t('app_by', { name: app.name }))],
+    'btn-choice', () => open('app', app), { 'data-action': 'app', 'data-app': app.id },
+  );
+  const all = [choice('memory', t('memory_text')), choice('quiz', t('quiz_text')), ...apps.map(tile)];
   return el('section', { class: 'menu', 'aria-labelledby': 'menu-title', 'data-screen': 'activities' },
     el('h1', { id: 'menu-title' }, t('activities_title')),
-    el('div', { class: 'choices choices-2' }, choice('memory', t('memory_text')), choice('quiz', t('quiz_text'))));
+    el('div', { class: `choices choices-${Math.min(all.length, 4)}` }, all));
 }
 
 export function memoryGame(done, pairs = 6) {

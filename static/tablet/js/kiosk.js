@@ -4,6 +4,7 @@
 
 import { ApiError, Stream, api, keepToken, token, whenUnauthorized } from './api.js';
 import { KioskCalls } from './calls.js';
+import { AppFrame } from './appframe.js';
 import { activitiesScreen, memoryGame, quizGame } from './games.js';
 import { keepAwake, keepShell } from './device.js';
 import { Countdown, pairingScreen, prompt } from './screens.js';
@@ -293,6 +294,7 @@ function render() {
 }
 
 function setFlow(key, node, extra = {}, show = true) {
+  if (state.flow && state.flow.frame && state.flow.node !== node) state.flow.frame.close(); // the app's stream too
   state.flow = { key, node, lang: language(), ...extra };
   if (show) render();
 }
@@ -526,7 +528,14 @@ function reminderScreen(ev) {
 
 // ---- activities ---------------------------------------------------------------------------------------------
 function openActivities() {
-  setFlow('activities', activitiesScreen((name) => (name === 'memory' ? playMemory() : playQuiz())));
+  const chosen = (name, app) => (name === 'app' ? openApp(app) : name === 'memory' ? playMemory() : playQuiz());
+  setFlow('activities', activitiesScreen(chosen, state.home?.apps || [], language()));
+}
+
+// an app's page: the frame stays in state.flow while Help, a reminder or the emergency dialogue is in front
+function openApp(app) {
+  const frame = new AppFrame(app, language());
+  setFlow(`app:${app.id}`, frame.node, { frame });
 }
 
 function playMemory() {
