@@ -35,9 +35,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def robot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
-    tmp = tmp_path_factory.mktemp("mood")
+@pytest.fixture(scope="module", params=["de", "en"])
+def robot(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
+    tmp = tmp_path_factory.mktemp(f"mood-{request.param}")
     app_port, port = _free_port(), _free_port()
     cfg = tmp / "sim.toml"
     cfg.write_text(f"""
@@ -51,6 +51,8 @@ world = "{WORLDS / 'care_home.toml'}"
 file = "{WORLDS / 'care_home.yaml'}"
 [tablet]
 require_kiosk = false
+language = "{request.param}"
+redeem_per_client = 50
 [apps]
 page_origins = ["http://127.0.0.1:{app_port}"]
 """, encoding="utf-8")
@@ -70,7 +72,7 @@ page_origins = ["http://127.0.0.1:{app_port}"]
                     pass
                 assert time.monotonic() < deadline, "the daemon did not start"
                 time.sleep(0.2)
-            yield {"base": base, "app_port": app_port, "tmp": tmp}
+            yield {"base": base, "app_port": app_port, "tmp": tmp, "lang": request.param}
         finally:
             proc.terminate()
             proc.wait(timeout=20)
