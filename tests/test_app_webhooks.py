@@ -9,6 +9,7 @@ import json
 from datetime import datetime
 from typing import Any
 
+import pytest
 from alerts_receivers import EPOCH, WebhookReceiver, light_config
 from apiharness import Harness, run_app
 from standardwebhooks.webhooks import Webhook
@@ -17,6 +18,7 @@ from mobika_server.api.routers import ws
 from mobika_server.apps.events import AppEvent, RobotWatch, matches
 from mobika_server.auth import Role
 from mobika_server.config import load_config
+from mobika_server.errors import ConfigError
 from mobika_server.messages import BatteryState
 from mobika_server.scopes import Principal, Scope
 
@@ -172,3 +174,16 @@ def test_the_app_events_topic_shows_each_subscriber_what_its_scopes_allow(tmp_pa
     assert events["names"][0]["data"]["alert"]["resident"]["name"] == "Anna Berg"
     assert [e["type"] for e in events["plain"]] == ["alert.raised", "alert.escalated"]
     assert "Anna" not in json.dumps(events["plain"]) and events["robot"] == []
+
+
+def test_bad_app_webhook_hosts_and_page_origins_are_refused_naming_the_key(tmp_path):
+    for text, key, says in (
+        ('[apps.webhooks]\nhosts = ["hooks.example.org:443"]\n', "apps.webhooks.hosts", "without scheme, port"),
+        ('[apps.webhooks]\nhosts = ["http://x/"]\n', "apps.webhooks.hosts", "without scheme, port"),
+        ('[apps]\npage_origins = ["http://192.0.2.7:8100/mood/"]\n', "apps.page_origins", "scheme://host[:port]"),
+    ):
+        with pytest.raises(ConfigError, match=key) as err:
+            load_config(light_config(tmp_path, text))
+        assert says in str(err.value)
+    cfg = load_config(light_config(tmp_path, '[apps.webhooks]\nhosts = ["[::1]", "Hooks.Example.org"]\n'))
+    assert cfg.apps.webhooks.hosts == ["::1", "hooks.example.org"]

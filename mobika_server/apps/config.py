@@ -30,10 +30,14 @@ class AppWebhooksConfig(Section):
     @field_validator("hosts")
     @classmethod
     def _hosts(cls, hosts: list[str]) -> list[str]:
+        out = []
         for host in hosts:
-            if not host or any(c in host for c in "/:@ ") and not host.startswith("["):
-                raise ValueError(f"{host!r}: a host name or address ('*' for any), without scheme, port or path")
-        return [h.lower() for h in hosts]
+            name = host.strip("[]").lower()  # an IPv6 address as the URL's host name has it, without brackets
+            if not name or any(c in name for c in "/@ ") or (":" in name and not host.startswith("[")):
+                raise ValueError(f"{host!r}: a host name or address ('[::1]' for IPv6, '*' for any), without "
+                                 "scheme, port or path")
+            out.append(name)
+        return out
 
 
 class AppsConfig(Section):
