@@ -2,7 +2,8 @@
 English titles, icon), the kiosk lists it under Activities and shows it in a sandboxed iframe (scripts only, an
 opaque origin); the page's JSON-RPC calls go through the kiosk's postMessage bridge with the app's scopes only (an
 app without drive:teleop cannot move the robot), the page never gets a token, and Help stays on top of it.
-Screenshots go to the test's directory and to screens/."""
+The emergency dialogue replaces the app's screen when the robot reaches a fallen resident. Screenshots go to
+the test's directory and to screens/."""
 
 from __future__ import annotations
 
@@ -18,12 +19,21 @@ import browserharness
 import httpx
 import pytest
 from browserharness import open_page
-from conftest import TOKENS, write_sim_config
+from conftest import TOKENS, WORLDS, write_sim_config
 from daemon import Daemon
 
 browser = browserharness.browser
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 SCREENS = Path(__file__).resolve().parent.parent / "screens"
+# Erna lies along the corridor's south wall, 2 m ahead of the robot (as in test_kiosk_emergency)
+ERNA = """
+[[persons]]
+id = "resident_erna"
+x = 3.4
+y = 4.95
+theta_deg = 0.0
+posture = "lying"
+"""
 ICON = "data:image/svg+xml;base64," + base64.b64encode(
     b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><circle cx="12" cy="12" r="10" fill="#1b5e20"/>'
     b'<path d="M7 14q5 5 10 0" stroke="#fff" stroke-width="2" fill="none"/></svg>').decode()
@@ -89,9 +99,21 @@ def setup(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFacto
     with AppSite() as site:
         extra = (f'[tablet]\nlanguage = "{lang}"\nredeem_per_client = 50\n'
                  f'[apps]\npage_origins = ["{site.origin}"]\n')
-        daemon = Daemon(write_sim_config(tmp_path_factory.mktemp(f"kiosk-apps-{lang}"), extra=extra))
+        tmp = tmp_path_factory.mktemp(f"kiosk-apps-{lang}")
+        world = tmp / "care_home_erna.toml"
+        world.write_text((WORLDS / "care_home.toml").read_text(encoding="utf-8") + ERNA, encoding="utf-8")
+        cfg = write_sim_config(tmp, extra=extra + "[emergencies]\nanswer_timeout = 30.0\n")
+        cfg.write_text(cfg.read_text().replace(str(WORLDS / "care_home.toml"), str(world)), encoding="utf-8")
+        daemon = Daemon(cfg)
         try:
             base = daemon.base
+            r = httpx.put(f"{base}/api/v1/locations/erna_room", json={"x": 2.5, "y": 7.3, "theta": 0.0},
+                          headers=OPERATOR)
+            assert r.status_code == 200, r.text
+            r = httpx.post(f"{base}/api/v1/residents", headers=OPERATOR, json={
+                "id": "erna", "name": "Erna Braun", "room": "erna_room", "person_id": "resident_erna",
+                "language": lang})
+            assert r.status_code == 201, r.text
             r = httpx.post(f"{base}/api/v1/apps", headers=OPERATOR,
                            json={"name": "Mood check-in", "scopes": ["robot:read", "tablet:page"]})
             assert r.status_code == 201, r.text
@@ -155,3 +177,29 @@ def test_the_kiosk_shows_an_app_in_a_sandbox_whose_calls_have_only_the_apps_scop
     assert not status.get("teleop", {}).get("active", False)
     for em in httpx.get(f"{base}/api/v1/emergencies?state=open", headers=OPERATOR).json():
         httpx.post(f"{base}/api/v1/emergencies/{em['id']}/resolve", headers=OPERATOR)
+
+
+def test_the_emergency_dialogue_replaces_an_app_on_screen(browser: Any, setup: dict[str, Any], tmp_path: Path) -> None:
+    base, lang, app = setup["base"], setup["lang"], setup["app"]
+    code = httpx.post(f"{base}/api/v1/pairing/codes", json={"label": "robot 1"}, headers=OPERATOR).json()
+    with open_page(browser, timezone_id="UTC") as page:
+        page.set_viewport_size({"width": 1280, "height": 800})
+        page.goto(code["url"])
+        page.wait_for_selector("[data-screen=home] .clock")
+        page.click("[data-action=activities]")
+        page.click(f"[data-app='{app['id']}']")
+        page.frame_locator("#app-frame").locator("#out").filter(has_text="answer2").wait_for(timeout=20_000)
+        r = httpx.post(f"{base}/api/v1/emergencies", headers=OPERATOR, json={
+            "kind": "fall", "source": "test", "resident_id": "erna", "place": {"x": 3.4, "y": 4.95}})
+        assert r.status_code == 201, r.text
+        # the robot drives to Erna and asks on arrival: the dialogue takes the whole screen, the app's frame goes
+        try:
+            page.wait_for_function("() => document.body.dataset.screen === 'emergency'", timeout=120_000)
+        except Exception:
+            em = httpx.get(f"{base}/api/v1/emergencies/{r.json()['id']}", headers=OPERATOR).json()
+            screen = page.evaluate("() => document.body.dataset.screen")
+            raise AssertionError(f"screen {screen}; emergency {em}") from None
+        assert page.query_selector("#app-frame") is None
+        assert page.locator("h1").text_content() == {"de": "Brauchen Sie Hilfe?", "en": "Do you need help?"}[lang]
+        _shot(page, tmp_path, f"kiosk-apps-emergency-{lang}")
+        httpx.post(f"{base}/api/v1/emergencies/{r.json()['id']}/resolve", headers=OPERATOR)
