@@ -4,14 +4,18 @@ and the control lease an app needs for a motion scope."""
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, ClassVar
 
 from ..care.reminders.store import iso
 from ..component import Component, Core
 from ..config_base import Section
-from ..errors import Conflict
-from ..scopes import Principal
-from . import store
+from ..errors import Conflict, InvalidRequest
+from ..scopes import Principal, Scope
+from . import hook_store, store
+from .feed import SOURCES, TOPIC, Feed
+from .hook_router import router as hook_router
+from .hooks import AppHooks
+from .page_router import router as page_router
 from .registry import AppFile
 from .router import router
 
@@ -25,8 +29,9 @@ class AppsComponent(Component):
     """Registered third-party apps: their tokens (hashed, revocable), last use, audit log and control lease."""
 
     name = "apps"
-    routers = (router,)
-    migrations = store.MIGRATIONS
+    routers = (router, hook_router, page_router)
+    migrations = store.MIGRATIONS + hook_store.MIGRATIONS
+    topics: ClassVar = {TOPIC: Scope.ROBOT_READ}  # each event shown only to holders of its own scope
 
     def __init__(self, core: Core, cfg: Section) -> None:
         super().__init__(core, cfg)
@@ -34,6 +39,8 @@ class AppsComponent(Component):
         self.last_used: dict[str, str] = {}
         self._pending: list[tuple[str, str, str, str, str]] = []
         self.stats = {"allowed": 0, "refused": 0, "lease_refused": 0, "audit_dropped": 0}
+        self.hooks = AppHooks(core, cfg.webhooks, self.file)
+        self.feed = Feed(core, self.hooks, cfg.watch_period)
 
     @classmethod
     def section(cls, cfg: Any) -> Section | None:
@@ -44,14 +51,20 @@ class AppsComponent(Component):
         self.last_used = await self.core.store.call(store.last_used)
         self.core.tokens.apps = self.file
         self.core.spawn("apps.audit", self._writer)
+        await self.hooks.start()
+        for topic in SOURCES:
+            self.core.spawn(f"apps.events.{topic}", lambda topic=topic: self.feed.run_topic(topic))
+        self.core.spawn("apps.watch", self.feed.run_watch)
 
     async def close(self) -> None:
         self.core.tokens.apps = None
+        await self.hooks.close()
         await self.flush()
 
     def diagnostics(self) -> dict[str, Any]:
         live = sum(a.revoked is None for a in self.file.apps().values())
-        return {**self.stats, "apps": live, "pending_audit": len(self._pending), "lease": self.core.lease.view()}
+        return {**self.stats, "apps": live, "pending_audit": len(self._pending), "lease": self.core.lease.view(),
+                "events": self.feed.count, "webhooks": self.hooks.diagnostics()}
 
     # ---- audit -----------------------------------------------------------------------------------
     def audit(self, principal: Principal, operation: str, outcome: str, detail: str = "") -> None:
@@ -116,6 +129,17 @@ class AppsComponent(Component):
     def get(self, app_id: str) -> dict[str, Any] | None:
         app = self.file.apps().get(app_id)
         return None if app is None else self.view(app)
+
+    def set_page(self, app_id: str, page: dict[str, Any] | None) -> dict[str, Any]:
+        app = self.file.set_page(app_id, page)
+        if app is None:
+            raise InvalidRequest("app_id", f"no live app {app_id!r}")
+        return self.view(app)
+
+    def kiosk_pages(self) -> list[dict[str, Any]]:
+        """The live apps' kiosk pages, as the kiosk's Activities list them (never a token)."""
+        live = sorted((a for a in self.file.apps().values() if a.revoked is None and a.page), key=lambda a: a.created)
+        return [{"id": a.id, "name": a.name, **(a.page or {})} for a in live]
 
     def revoke(self, app_id: str) -> dict[str, Any] | None:
         app = self.file.revoke(app_id, iso(self.core.epoch_now()) or "")
