@@ -20,9 +20,9 @@ class PointToLine:
         self.tree = cKDTree(points)
         _, nb = self.tree.query(points, k=min(k, len(points)))
         q = points[nb] - points[nb].mean(axis=1, keepdims=True)  # (N, k, 2)
-        cov = np.einsum("nki,nkj->nij", q, q)
-        _, vecs = np.linalg.eigh(cov)
-        self.normals = vecs[:, :, 0]  # eigenvector of the smallest eigenvalue: across the local line
+        a, b, c = (q[..., 0] ** 2).sum(1), (q[..., 0] * q[..., 1]).sum(1), (q[..., 1] ** 2).sum(1)
+        phi = 0.5 * np.arctan2(2.0 * b, a - c)  # [rad] the 2 x 2 scatter's major axis, in closed form
+        self.normals = np.column_stack((-np.sin(phi), np.cos(phi)))  # its minor axis: across the local line
 
     def refine(
         self, scan: np.ndarray, pose: np.ndarray, max_pair: float = 0.2, huber: float = 0.03, iterations: int = 10,
