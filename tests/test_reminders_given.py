@@ -80,6 +80,8 @@ def test_a_nurse_records_a_dose_she_gave_and_a_future_dose_or_a_future_time_is_r
     assert r["tasks"][-1]["state"] == "succeeded", r["tasks"]  # the delivery ended: answered
     assert r["not_due"].status_code == 409
     assert r["waiting"]["state"] == "scheduled" and r["waiting"]["alert_id"], r["waiting"]  # due, undeliverable
+    # held behind the latch it was never stored as delivering, nor one history line per 10 s retry
+    assert [e["state"] for e in r["waiting"]["history"]] == ["scheduled", "scheduled"], r["waiting"]["history"]
     done = r["by_token"]
     assert done.status_code == 200 and done.json()["state"] == "confirmed", done.text
     alert = next(a for a in r["alerts"] if str(a["id"]) == r["waiting"]["alert_id"])

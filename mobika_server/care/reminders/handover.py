@@ -28,18 +28,24 @@ class Handover:
     stats: dict[str, int]
 
     async def _deliver(self, occ: Occurrence, t: float) -> None:
+        task = await self._submit(occ, t)
+        if task is None:
+            return
         occ.state = State.DELIVERING
         occ.attempts += 1
+        occ.task_id = task.id
         lateness = t - occ.due
         detail = f"attempt {occ.attempts}" + (f", {lateness / 60:.0f} min after due" if lateness >= 60 else "")
         nxt = min(self._window_end(occ), self._deadline(occ))
         await self._save(occ, t, "scheduler", detail, next_at=nxt)
-        await self._submit(occ, t)
 
-    async def _submit(self, occ: Occurrence, t: float) -> None:
+    async def _submit(self, occ: Occurrence, t: float) -> Task | None:
+        """The occurrence's delivery task, or None if the robot cannot take it now (e-stop latched, battery
+        critical, shutting down): then it waits as scheduled or snoozed and the next tick after 10 s tries again,
+        with nothing stored (no history line every 10 s while the e-stop stays latched); staff hear of it once."""
         try:
-            task = self.core.submit_task(TASK_TYPE, {"occurrence_id": occ.id}, self.cfg.priority)
-        except MobikaError as err:  # e-stop latched, battery critical, shutting down: the next tick tries again
+            return self.core.submit_task(TASK_TYPE, {"occurrence_id": occ.id}, self.cfg.priority)
+        except MobikaError as err:
             occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
             occ.next_at = t + 10.0
             log.info("reminder %s not submitted: %s", occ.id, err)
@@ -47,8 +53,7 @@ class Handover:
                 why = f"the robot cannot bring it: {err}; it keeps trying"
                 words = say("rem.cannot_bring", reason=cannot_drive(err))
                 await self._alert(occ, t, "reminder_undeliverable", why, words)
-            return
-        occ.task_id = task.id
+            return None
 
     async def _task_ended(self, occ: Occurrence, task: Task, t: float) -> None:
         occ.task_id = None
@@ -59,9 +64,12 @@ class Handover:
             if task.reason == Reason.SHUTDOWN:
                 return
             if task.reason == Reason.PREEMPTED:
-                occ.state = State.DELIVERING
+                again = await self._submit(occ, t)
+                if again is None:  # held as scheduled or snoozed: stored so, the store never says delivering
+                    await self._save(occ, t, "robot", f"preempted ({task.detail}); the robot cannot take it now")
+                    return
+                occ.state, occ.task_id = State.DELIVERING, again.id
                 await self._save(occ, t, "robot", f"preempted ({task.detail}); queued again")
-                await self._submit(occ, t)
                 return
             occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
             retry = t + self.cfg.search_retry
