@@ -82,18 +82,25 @@ def test_a_stop_the_port_refuses_is_counted_and_retried_at_every_poll(tmp_path: 
 
 
 def hold_the_gil(seconds: float) -> tuple[float, float]:
-    """One C call that never releases the GIL for about ``seconds`` (catastrophic regex backtracking)."""
+    """Keep the GIL for ``seconds`` [s] and return when the hold began and ended (time.monotonic).
+
+    The switch interval is set longer than the hold, and nothing in the loop lets go of the GIL (a short regex
+    match, time.monotonic). A thread that began waiting under the old 5 ms interval may still take the GIL once:
+    the hold begins after 50 ms of spinning, by when such a waiter has had its turn and waits under the new one.
+    (A single catastrophic regex match extrapolated from a probe came out 0.27-0.5x the time asked for.)"""
     pattern = re.compile(r"(a+)+$")
-    costs = []
-    for _ in range(3):  # the least of three: a loaded machine only ever makes a run longer
-        t = time.perf_counter()
-        pattern.match("a" * 14 + "b")  # a few ms: a longer probe is itself a stall the watchdog stops the drive for
-        costs.append(time.perf_counter() - t)
-    cost = max(min(costs), 1e-5)  # [s] at n = 14; each further "a" doubles it
-    n = 14 + max(1, round(math.log2(seconds / cost)))
-    start = time.monotonic()
-    pattern.match("a" * n + "b")
-    return start, time.monotonic()
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(seconds + 5.0)
+    try:
+        warm = time.monotonic()
+        while time.monotonic() - warm < 0.05:
+            pattern.match("a" * 10 + "b")
+        start = time.monotonic()
+        while time.monotonic() - start < seconds:
+            pattern.match("a" * 10 + "b")
+        return start, time.monotonic()
+    finally:
+        sys.setswitchinterval(old)
 
 
 def test_the_stop_reaches_the_port_while_a_worker_holds_the_gil():
