@@ -243,12 +243,7 @@ class MobikaRobot:
             cmd = self.command
             if cmd is None or not cmd.execution.identifier.is_same(activity):
                 return
-            self.command, cmd.done = None, True
-            if cmd.task_id is not None and not cmd.preempted:
-                try:
-                    await self.client.cancel(cmd.task_id)
-                except RobotApiError as err:
-                    self.handle.log_error(f"{self.name}: stopping task {cmd.task_id} failed: {err}")
+            await self._drop("stopping")
 
     async def execute_action(self, category: str, description: Any, execution: Execution) -> None:
         """RobotCallbacks.action_executor: dock, undock, guide, transport, drinks_round and reminder actions."""
@@ -272,6 +267,10 @@ class MobikaRobot:
 
     async def _replace(self) -> None:
         """A new command replaces the one running (RMF drops the old execution): cancel its robot task."""
+        await self._drop("canceling the replaced")
+
+    async def _drop(self, doing: str) -> None:
+        """Forget the running command and cancel its robot task, unless the robot's own task preempted it."""
         cmd = self.command
         if cmd is None:
             return
@@ -280,7 +279,7 @@ class MobikaRobot:
             try:
                 await self.client.cancel(cmd.task_id)
             except RobotApiError as err:
-                self.handle.log_error(f"{self.name}: canceling the replaced task {cmd.task_id} failed: {err}")
+                self.handle.log_error(f"{self.name}: {doing} task {cmd.task_id} failed: {err}")
 
     async def _start(self, execution: Execution, kind: str, submit: Submit) -> None:
         cmd = Command(execution, kind, submit)

@@ -13,6 +13,7 @@ from ..api.schemas import Strict
 from ..auth import Role
 from ..scopes import Scope
 from .events import EVENT_TYPES
+from .owned import owned_app
 from .registry import APP_ID
 
 router = APIRouter(prefix="/apps/{app_id}/webhooks", tags=["apps"])
@@ -33,14 +34,7 @@ class HookBody(Strict):
 
 
 def _app(request: Request, apps: Any, app_id: str) -> Any:
-    """The live app ``app_id`` if the caller may manage its webhooks (itself, or staff); 403/404 otherwise."""
-    principal = request.state.principal
-    if principal.app is not None and principal.app != app_id:
-        raise HTTPException(403, f"{principal.who()} manages only its own webhooks (its id is {principal.app})")
-    app = apps.file.by_id(app_id)
-    if app is None:
-        raise HTTPException(404, f"no app {app_id!r}")
-    return app
+    return owned_app(request, apps, app_id, "manages only its own webhooks")
 
 
 def _found(value: Any, what: str) -> Any:

@@ -14,6 +14,7 @@ from ..api.schemas import Strict
 from ..auth import Role
 from ..errors import InvalidRequest
 from ..scopes import Scope
+from .owned import owned_app
 from .registry import APP_ID
 
 router = APIRouter(tags=["apps"])
@@ -54,13 +55,7 @@ def check_page_url(url: str, origins: list[str]) -> str:
 
 
 def _app(request: Request, apps: Any, app_id: str) -> Any:
-    principal = request.state.principal
-    if principal.app is not None and principal.app != app_id:
-        raise HTTPException(403, f"{principal.who()} sets only its own page (its id is {principal.app})")
-    app = apps.file.by_id(app_id)
-    if app is None:
-        raise HTTPException(404, f"no app {app_id!r}")
-    return app
+    return owned_app(request, apps, app_id, "sets only its own page")
 
 
 @router.put("/apps/{app_id}/page", summary="Show the app's page in the kiosk's Activities (URL, titles, icon)")
