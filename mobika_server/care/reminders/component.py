@@ -37,7 +37,7 @@ from .store import (
     iso,
     occurrence_view,
     query_occurrences,
-    save_state,
+    save_states,
 )
 
 log = logging.getLogger(__name__)
@@ -266,17 +266,26 @@ class Reminders(Due, Handover, Escalation, Component):
     ) -> None:
         """Write the occurrence's new state and its history line (``texts``: its words for people); only then is it
         acted on."""
-        occ.updated_at = t
-        if next_at is not None:
-            occ.next_at = next_at
-        await self.core.store.call(save_state, occ, by, detail, texts)
-        self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
-        if occ.state in OPEN:
-            self._open[occ.id] = occ
-        else:
-            self._open.pop(occ.id, None)
-            self._behaviours.pop(occ.id, None)
-            self._awaiting.pop(occ.id, None)
+        await self._save_all([(occ, detail, texts)], t, by, next_at)
+
+    async def _save_all(
+        self, items: list[tuple[Occurrence, str, dict[str, str] | None]], t: float, by: str,
+        next_at: float | None = None,
+    ) -> None:
+        """``_save`` for many occurrences (each with its detail and texts) in one store transaction."""
+        for occ, _, _ in items:
+            occ.updated_at = t
+            if next_at is not None:
+                occ.next_at = next_at
+        await self.core.store.call(save_states, [(occ, by, detail, texts) for occ, detail, texts in items])
+        for occ, _, _ in items:
+            self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
+            if occ.state in OPEN:
+                self._open[occ.id] = occ
+            else:
+                self._open.pop(occ.id, None)
+                self._behaviours.pop(occ.id, None)
+                self._awaiting.pop(occ.id, None)
 
     # ---- the scheduler step ----------------------------------------------------------------------
     async def step(self) -> None:

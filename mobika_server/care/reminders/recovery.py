@@ -17,13 +17,14 @@ async def recover(comp: Any) -> None:
     ids = sorted({o.reminder_id for o in occs})
     comp._reminders.update(await comp.core.store.call(rows.many, ids, comp._zones()))
     now = comp.core.epoch_now()
+    taken = []
     for occ in occs:
         reminder = comp._reminders.get(occ.reminder_id)
         if reminder is None or (occ.state is State.SHOWN and not reminder["needs_confirmation"]):
             continue  # shown without a confirmation to wait for is where it ended
-        comp._open[occ.id] = occ
         detail = "delivery interrupted by a restart" if occ.state is State.DELIVERING else (
             f"shown (ask {occ.asks}) and unanswered when a restart interrupted it: asked again")
         occ.state = State.SCHEDULED if occ.asks == 0 else State.SNOOZED
-        comp.stats["recovered"] += 1
-        await comp._save(occ, now, "restart", detail, next_at=now)
+        taken.append((occ, detail, None))
+    comp.stats["recovered"] += len(taken)
+    await comp._save_all(taken, now, "restart", next_at=now)

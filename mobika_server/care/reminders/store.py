@@ -223,12 +223,12 @@ def insert_occurrence(
     return Occurrence(oid, rid, resident, kind, title, due, State.SCHEDULED, due, updated_at=at)
 
 
-def save_state(
-    c: sqlite3.Connection, occ: Occurrence, by: str, detail: str, texts: dict[str, str] | None = None
-) -> None:
-    """The occurrence's state and its history line (``texts``: that line's words for people, by language)."""
+def save_states(c: sqlite3.Connection, items: list[tuple[Occurrence, str, str, dict[str, str] | None]]) -> None:
+    """Each occurrence's state and its history line (by, detail, and that line's words for people by language),
+    all in one transaction."""
     with c:
-        _write(c, occ, by, detail, texts)
+        for occ, by, detail, texts in items:
+            _write(c, occ, by, detail, texts)
 
 
 def _write(
