@@ -18,7 +18,9 @@ every 100 ms and, every second, ``/stop`` on a new connection (a client that kee
 
 Prints for each run: /stop latency p50/p99/max, failed /stop requests, event-loop lag p99/max (the daemon's own
 monitor over the measured seconds), drive-watchdog stalls, RSS before/after and peak, log bytes written, and the
-attacked/alone ratio. Targets while attacked: /stop p99 under 50 ms and max under 250 ms (kept-alive and new
+attacked/alone ratio, and the daemon's main thread (the event loop) in CPU time: over the measured seconds, and
+beyond the run alone per 1,000 connections the attacker opened meanwhile (CPU time is robust to the machine's load;
+wall-clock latencies are not). Targets while attacked: /stop p99 under 50 ms and max under 250 ms (kept-alive and new
 connection), no failure, no watchdog stall, RSS bounded (grows under 100 MiB). Connections go only to loopback
 addresses; counts and time are bounded. The attacker runs at nice 19: on a real network it is another machine, here
 it would otherwise take the daemon's CPU, which measures the machine and not the daemon. For the same reason
@@ -47,6 +49,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -112,6 +115,15 @@ def start_daemon(workdir: Path, port: int, nice: int = 0, server: str = SERVER) 
     raise RuntimeError("daemon did not start in 60 s")
 
 
+OPENED: list = [None]  # the attacker's count of connections opened (a shared multiprocessing.Value), once started
+
+
+def _opened() -> None:
+    if OPENED[0] is not None:
+        with OPENED[0].get_lock():
+            OPENED[0].value += 1
+
+
 async def _hold(port: int, source: str, half: bool, stop_at: float) -> None:
     """Keep one connection open (idle, or a request cut off in its headers); reopen it when the server closes it."""
     while time.monotonic() < stop_at:
@@ -122,6 +134,7 @@ async def _hold(port: int, source: str, half: bool, stop_at: float) -> None:
         except (OSError, TimeoutError):
             await asyncio.sleep(0.05)
             continue
+        _opened()
         try:
             if half:
                 writer.write(b"POST /api/v1/teleop HTTP/1.1\r\nHost: localhost\r\nContent-Ty")
@@ -138,6 +151,7 @@ async def _flood_body(port: int, stop_at: float) -> None:
     while time.monotonic() < stop_at:
         try:
             reader, writer = await asyncio.wait_for(asyncio.open_connection("127.0.0.1", port), 2.0)
+            _opened()
             writer.write(b"POST /api/v1/persons HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
                          b"Content-Length: %d\r\n\r\n" % BIG_BODY)
             for _ in range(BIG_BODY // len(chunk)):
@@ -159,6 +173,7 @@ async def _public_body(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
+            _opened()
             writer.write(REDEEM + b"Content-Length: %d\r\n\r\n{\"code\": \"" % PUBLIC_BODY)
             for _ in range(PUBLIC_BODY // len(chunk)):
                 writer.write(chunk)
@@ -179,6 +194,7 @@ async def _chunked_forever(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
+            _opened()
             writer.write(REDEEM + b"Transfer-Encoding: chunked\r\n\r\n")
             while time.monotonic() < stop_at:
                 writer.write(chunk)
@@ -201,6 +217,7 @@ async def _slot(port: int, source: str, token: str, stop_at: float) -> None:
         except (OSError, TimeoutError):
             await asyncio.sleep(0.05)
             continue
+        _opened()
         try:
             while time.monotonic() < stop_at:
                 writer.write(request)
@@ -242,7 +259,8 @@ async def _ics(port: int, stop_at: float) -> None:
             await asyncio.sleep(max(0.0, 2.0 - (time.monotonic() - t0)))
 
 
-def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...]) -> None:
+def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...], opened: Any = None) -> None:
+    OPENED[0] = opened
     os.nice(19)  # on a real LAN the attacker is another machine; here it shares the two cores, so it yields them
     resource.setrlimit(resource.RLIMIT_NOFILE, (connections + 1024, resource.getrlimit(resource.RLIMIT_NOFILE)[1]))
     tokens = (TOKEN_ENV["MOBIKA_TOKEN_DETECTOR"], TOKEN_ENV["MOBIKA_TOKEN_TABLET"])
@@ -266,10 +284,20 @@ def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...]
     asyncio.run(main())
 
 
-def measure(port: int, seconds: float) -> dict[str, float]:
+def cpu_s(pid: int, thread: bool = True) -> float:
+    """[s] CPU time (user + system) the process's main thread (its event loop), or with ``thread`` False all its
+    threads, has used so far."""
+    stat = Path(f"/proc/{pid}/task/{pid}/stat" if thread else f"/proc/{pid}/stat")
+    fields = stat.read_text().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure(port: int, seconds: float, pid: int, opened: Any = None) -> dict[str, float]:
     """The legitimate operator: e-stop and release every 100 ms over a kept-alive connection, and every second an
-    e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue)."""
+    e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue).
+    Meanwhile the daemon's main-thread CPU time and the connections the attacker opened (``opened``) are counted."""
     latencies, fresh, failures = [], [], 0
+    cpu0, all0, opened0 = cpu_s(pid), cpu_s(pid, False), opened.value if opened is not None else 0
     no_keep_alive = httpx.Limits(max_keepalive_connections=0)  # each request on a new connection
     with (httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client,
           httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0, limits=no_keep_alive)
@@ -298,6 +326,8 @@ def measure(port: int, seconds: float) -> dict[str, float]:
                 fresh.append((time.perf_counter() - t1) * 1000.0)
                 failures += not ok
             time.sleep(max(0.0, 0.1 - (time.perf_counter() - t0)))
+        cpu, cpu_all = cpu_s(pid) - cpu0, cpu_s(pid, False) - all0
+        attack_conns = (opened.value if opened is not None else 0) - opened0
         diag = client.get("/api/v1/diagnostics", params={"lag_window": seconds}).json()
     a = np.asarray(latencies)
     return {
@@ -315,6 +345,9 @@ def measure(port: int, seconds: float) -> dict[str, float]:
         "read_deferred": (diag.get("read_lane") or {}).get("deferred", 0),
         "read_most_waiting": (diag.get("read_lane") or {}).get("most_waiting", 0),
         "refused": diag["connections"]["refused"],
+        "loop_cpu_ms": cpu * 1000.0,
+        "daemon_cpu_ms": cpu_all * 1000.0,
+        "attack_conns": attack_conns,
     }
 
 
@@ -335,11 +368,13 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
             time.sleep(2.0)
             rss_before = rss_mib(proc.pid)
             attacker = None
+            opened = multiprocessing.Value("q", 0)
             if attacks:
-                attacker = multiprocessing.Process(target=attack, args=(port, connections, seconds + 3.0, attacks))
+                attacker = multiprocessing.Process(target=attack,
+                                                   args=(port, connections, seconds + 3.0, attacks, opened))
                 attacker.start()
                 time.sleep(2.0)  # let the flood build up first
-            figures = measure(port, seconds)
+            figures = measure(port, seconds, proc.pid, opened)
             figures["rss_before_mib"] = rss_before
             figures["rss_after_mib"] = rss_mib(proc.pid)
             figures["rss_peak_mib"] = rss_mib(proc.pid, "VmHWM")
@@ -364,7 +399,8 @@ TARGETS = {"stop_p99_ms": 50.0, "stop_max_ms": 250.0, "stop_new_conn_max_ms": 25
 ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
            "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "read_deferred",
-           "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes")
+           "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes", "loop_cpu_ms",
+           "daemon_cpu_ms", "attack_conns")
 
 
 def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
@@ -381,6 +417,9 @@ def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
             grew = b - attacked["rss_before_mib"]
             target = f"grows < 100 MiB {'ok' if grew < 100 else 'MISSED'} ({grew:+.0f})"
         print(f"{key:<24}{a:>12.1f}{b:>12.1f}{ratio}  {target}")
+    if attacked["attack_conns"]:
+        extra = (attacked["loop_cpu_ms"] - alone["loop_cpu_ms"]) / attacked["attack_conns"] * 1000.0
+        print(f"{'loop_cpu_ms_per_1k_conn':<24}{'':>12}{extra:>12.1f}           (main thread beyond alone)")
 
 
 def main() -> None:
