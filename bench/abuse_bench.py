@@ -19,7 +19,7 @@ every 100 ms and, every second, ``/stop`` on a new connection (a client that kee
 Prints for each run: /stop latency p50/p99/max, failed /stop requests, event-loop lag p99/max (the daemon's own
 monitor over the measured seconds), drive-watchdog stalls, RSS before/after and peak, log bytes written, and the
 attacked/alone ratio, and the daemon's main thread (the event loop) in CPU time: over the measured seconds, and
-beyond the run alone per 1,000 connections the attacker opened meanwhile (CPU time is robust to the machine's load;
+beyond the run alone per 1,000 attacking connections it accepted meanwhile (CPU time is robust to the machine's load;
 wall-clock latencies are not). Targets while attacked: /stop p99 under 50 ms and max under 250 ms (kept-alive and new
 connection), no failure, no watchdog stall, RSS bounded (grows under 100 MiB). Connections go only to loopback
 addresses; counts and time are bounded. The attacker runs at nice 19: on a real network it is another machine, here
@@ -49,7 +49,6 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import httpx
 import numpy as np
@@ -115,15 +114,6 @@ def start_daemon(workdir: Path, port: int, nice: int = 0, server: str = SERVER) 
     raise RuntimeError("daemon did not start in 60 s")
 
 
-OPENED: list = [None]  # the attacker's count of connections opened (a shared multiprocessing.Value), once started
-
-
-def _opened() -> None:
-    if OPENED[0] is not None:
-        with OPENED[0].get_lock():
-            OPENED[0].value += 1
-
-
 async def _hold(port: int, source: str, half: bool, stop_at: float) -> None:
     """Keep one connection open (idle, or a request cut off in its headers); reopen it when the server closes it."""
     while time.monotonic() < stop_at:
@@ -134,7 +124,6 @@ async def _hold(port: int, source: str, half: bool, stop_at: float) -> None:
         except (OSError, TimeoutError):
             await asyncio.sleep(0.05)
             continue
-        _opened()
         try:
             if half:
                 writer.write(b"POST /api/v1/teleop HTTP/1.1\r\nHost: localhost\r\nContent-Ty")
@@ -151,8 +140,7 @@ async def _flood_body(port: int, stop_at: float) -> None:
     while time.monotonic() < stop_at:
         try:
             reader, writer = await asyncio.wait_for(asyncio.open_connection("127.0.0.1", port), 2.0)
-            _opened()
-            writer.write(b"POST /api/v1/persons HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+                writer.write(b"POST /api/v1/persons HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
                          b"Content-Length: %d\r\n\r\n" % BIG_BODY)
             for _ in range(BIG_BODY // len(chunk)):
                 writer.write(chunk)
@@ -173,8 +161,7 @@ async def _public_body(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
-            _opened()
-            writer.write(REDEEM + b"Content-Length: %d\r\n\r\n{\"code\": \"" % PUBLIC_BODY)
+                writer.write(REDEEM + b"Content-Length: %d\r\n\r\n{\"code\": \"" % PUBLIC_BODY)
             for _ in range(PUBLIC_BODY // len(chunk)):
                 writer.write(chunk)
                 await asyncio.wait_for(writer.drain(), 2.0)
@@ -194,8 +181,7 @@ async def _chunked_forever(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
-            _opened()
-            writer.write(REDEEM + b"Transfer-Encoding: chunked\r\n\r\n")
+                writer.write(REDEEM + b"Transfer-Encoding: chunked\r\n\r\n")
             while time.monotonic() < stop_at:
                 writer.write(chunk)
                 await asyncio.wait_for(writer.drain(), 2.0)
@@ -217,7 +203,6 @@ async def _slot(port: int, source: str, token: str, stop_at: float) -> None:
         except (OSError, TimeoutError):
             await asyncio.sleep(0.05)
             continue
-        _opened()
         try:
             while time.monotonic() < stop_at:
                 writer.write(request)
@@ -259,8 +244,7 @@ async def _ics(port: int, stop_at: float) -> None:
             await asyncio.sleep(max(0.0, 2.0 - (time.monotonic() - t0)))
 
 
-def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...], opened: Any = None) -> None:
-    OPENED[0] = opened
+def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...]) -> None:
     os.nice(19)  # on a real LAN the attacker is another machine; here it shares the two cores, so it yields them
     resource.setrlimit(resource.RLIMIT_NOFILE, (connections + 1024, resource.getrlimit(resource.RLIMIT_NOFILE)[1]))
     tokens = (TOKEN_ENV["MOBIKA_TOKEN_DETECTOR"], TOKEN_ENV["MOBIKA_TOKEN_TABLET"])
@@ -292,12 +276,14 @@ def cpu_s(pid: int, thread: bool = True) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def measure(port: int, seconds: float, pid: int, opened: Any = None) -> dict[str, float]:
+def measure(port: int, seconds: float, pid: int) -> dict[str, float]:
     """The legitimate operator: e-stop and release every 100 ms over a kept-alive connection, and every second an
     e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue).
-    Meanwhile the daemon's main-thread CPU time and the connections the attacker opened (``opened``) are counted."""
+    Meanwhile the daemon's main-thread CPU time and the connections it accepted are counted."""
     latencies, fresh, failures = [], [], 0
-    cpu0, all0, opened0 = cpu_s(pid), cpu_s(pid, False), opened.value if opened is not None else 0
+    with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client:
+        accepted0 = client.get("/api/v1/diagnostics").json()["connections"]["accepted"]
+    cpu0, all0 = cpu_s(pid), cpu_s(pid, False)
     no_keep_alive = httpx.Limits(max_keepalive_connections=0)  # each request on a new connection
     with (httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client,
           httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0, limits=no_keep_alive)
@@ -327,7 +313,6 @@ def measure(port: int, seconds: float, pid: int, opened: Any = None) -> dict[str
                 failures += not ok
             time.sleep(max(0.0, 0.1 - (time.perf_counter() - t0)))
         cpu, cpu_all = cpu_s(pid) - cpu0, cpu_s(pid, False) - all0
-        attack_conns = (opened.value if opened is not None else 0) - opened0
         diag = client.get("/api/v1/diagnostics", params={"lag_window": seconds}).json()
     a = np.asarray(latencies)
     return {
@@ -347,7 +332,7 @@ def measure(port: int, seconds: float, pid: int, opened: Any = None) -> dict[str
         "refused": diag["connections"]["refused"],
         "loop_cpu_ms": cpu * 1000.0,
         "daemon_cpu_ms": cpu_all * 1000.0,
-        "attack_conns": attack_conns,
+        "accepted": max(0, diag["connections"]["accepted"] - accepted0 - len(fresh) - 1),  # the attacker's
     }
 
 
@@ -368,13 +353,11 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
             time.sleep(2.0)
             rss_before = rss_mib(proc.pid)
             attacker = None
-            opened = multiprocessing.Value("q", 0)
             if attacks:
-                attacker = multiprocessing.Process(target=attack,
-                                                   args=(port, connections, seconds + 3.0, attacks, opened))
+                attacker = multiprocessing.Process(target=attack, args=(port, connections, seconds + 3.0, attacks))
                 attacker.start()
                 time.sleep(2.0)  # let the flood build up first
-            figures = measure(port, seconds, proc.pid, opened)
+            figures = measure(port, seconds, proc.pid)
             figures["rss_before_mib"] = rss_before
             figures["rss_after_mib"] = rss_mib(proc.pid)
             figures["rss_peak_mib"] = rss_mib(proc.pid, "VmHWM")
@@ -400,7 +383,7 @@ ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
            "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "read_deferred",
            "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes", "loop_cpu_ms",
-           "daemon_cpu_ms", "attack_conns")
+           "daemon_cpu_ms", "accepted")
 
 
 def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
@@ -417,8 +400,8 @@ def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
             grew = b - attacked["rss_before_mib"]
             target = f"grows < 100 MiB {'ok' if grew < 100 else 'MISSED'} ({grew:+.0f})"
         print(f"{key:<24}{a:>12.1f}{b:>12.1f}{ratio}  {target}")
-    if attacked["attack_conns"]:
-        extra = (attacked["loop_cpu_ms"] - alone["loop_cpu_ms"]) / attacked["attack_conns"] * 1000.0
+    if attacked["accepted"] > 0:
+        extra = (attacked["loop_cpu_ms"] - alone["loop_cpu_ms"]) / attacked["accepted"] * 1000.0
         print(f"{'loop_cpu_ms_per_1k_conn':<24}{'':>12}{extra:>12.1f}           (main thread beyond alone)")
 
 

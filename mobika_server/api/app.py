@@ -20,6 +20,7 @@ from ..config import PACKAGE_ROOT, Config
 from ..runtime import Robot
 from .errors import install_error_handlers
 from .guard import RequestGuard
+from .head import HeadCheck
 from .hosts import HostCheck
 from .lane import SlowLane
 from .openapi import install_openapi
@@ -90,10 +91,11 @@ def create_app(
     public = [auth.LOGIN_PATH] + [p for cls in components if cls.section(cfg) is not None for p in cls.public_paths]
     hosts = HostCheck(cfg.server.allowed_hosts)
     app.state.slow_lane = SlowLane(cfg.server.slow_lane_per_turn)
-    app.add_middleware(
-        RequestGuard, role_of=role_of, limits=lambda: cfg.server, hosts=hosts, public=public, lane=app.state.slow_lane,
-        frame_src=cfg.apps.page_origins if cfg.apps.enabled else ()
+    # the guard's checks of a request's head, shared with the connection protocol (serve), which runs them first
+    app.state.head_check = HeadCheck(
+        limits=lambda: cfg.server, hosts=hosts, public=public, frame_src=cfg.apps.page_origins if cfg.apps.enabled else ()
     )
+    app.add_middleware(RequestGuard, role_of=role_of, head=app.state.head_check, lane=app.state.slow_lane)
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)
     v1 = APIRouter(prefix="/api/v1")

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import asyncio
+import urllib.parse
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol
 
+import httptools
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
 from ..auth import Role
 from .guard import FAST_PATHS
+from .head import HeadCheck, encode_response
 from .lane import ReadLane
 
 REQUEST_TIMEOUT = b"HTTP/1.1 408 Request Timeout\r\ncontent-length: 0\r\nconnection: close\r\n\r\n"
@@ -56,8 +59,10 @@ class ConnectionTable:
         self._by_addr: dict[str, OrderedDict[Connection, None]] = {}
         self._by_rank: list[OrderedDict[Connection, None]] = [OrderedDict() for _ in RANKS]
         self._handed_over: set[Connection] = set()
+        self.accepted = 0  # connections asyncio accepted and the table was asked to admit
         self.refused = 0
         self.evicted = 0
+        self.answered_early = 0  # requests the protocol refused from their head, before uvicorn built them
 
     def __len__(self) -> int:
         return len(self._addr)
@@ -68,6 +73,7 @@ class ConnectionTable:
 
     def admit(self, conn: Connection, addr: str) -> list[Connection] | None:
         """Register ``conn``; returns the connections to evict for it, or None if it must be refused."""
+        self.accepted += 1
         self._purge()
         victims: list[Connection] = []
         same = self._by_addr.get(addr, OrderedDict())
@@ -143,8 +149,10 @@ class ConnectionTable:
             "untrusted": len(self._by_rank[0]),
             "by_role": {role.value: len(self._by_rank[RANK[role]]) for role in RANKS[1:]},
             "clients": len(self._by_addr),
+            "accepted": self.accepted,
             "refused": self.refused,
             "evicted": self.evicted,
+            "answered_early": self.answered_early,
         }
 
 
@@ -178,10 +186,13 @@ def deferrable(rank: int | None, served: int, in_message: bool, data: bytes) -> 
 
 def guarded_protocol(
     table: ConnectionTable, header_timeout: float, body_timeout: float, role_of: Callable[[str], Role | None],
-    read_lane: ReadLane | None = None,
+    read_lane: ReadLane | None = None, head: HeadCheck | None = None,
 ) -> type[HttpToolsProtocol]:
     """uvicorn's httptools protocol with the table's admission, read deadlines (header and body) and, given a
-    ``read_lane``, the parsing of kept-alive connections below operator deferred to its per-turn budget."""
+    ``read_lane``, the parsing of kept-alive connections below operator deferred to its per-turn budget. Given the
+    request guard's ``head`` checks, a request they refuse (a Host not allowed, no token, a declared body over the
+    limit) is answered and closed from its head, before uvicorn builds its scope and starts a task for the app: the
+    guard would give the same answer, at the cost of a trip through the whole ASGI stack."""
 
     class GuardedHttpProtocol(HttpToolsProtocol):
         _deadline: asyncio.TimerHandle | None = None
@@ -268,21 +279,44 @@ def guarded_protocol(
             if self._refused:
                 return
             token = _bearer(self.headers)
-            victims = table.assign(self, role_of(token) if token else None)
+            role = role_of(token) if token else None
+            victims = table.assign(self, role)
             for victim in victims:
                 if victim is not self:
                     victim.evict()
             if self in victims:  # its role's share is full of connections being answered: this one goes
-                self._refused = True
-                self._disarm()
-                self.transport.write(SHARE_FULL)
-                self.transport.close()
+                self._answer_and_close(SHARE_FULL)
+                return
+            if head is not None and self._refused_from_head(head, role):
+                table.answered_early += 1
                 return
             super().on_headers_complete()
             if self.parser is not None and self._expects_body():
                 self._arm(body_timeout)
             else:
                 self._disarm()
+
+        def _refused_from_head(self, check: HeadCheck, role: Role | None) -> bool:
+            """Answer the guard's refusal of this request's head, if it has one, and close; whether it did. Not for
+            an upgrade (the guard checks a WebSocket's handshake) nor while an earlier request's answer is under way
+            (pipelined: its answer comes first)."""
+            if self.parser.should_upgrade() or (self.cycle is not None and not self.cycle.response_complete):
+                return False
+            path = httptools.parse_url(self.url).path.decode("ascii")
+            if "%" in path:
+                path = urllib.parse.unquote(path)
+            refused = check.refusal(path, dict(self.headers), role)
+            if refused is None:
+                return False
+            self._answer_and_close(encode_response(refused, check.csp(path), self.server_state.default_headers))
+            return True
+
+        def _answer_and_close(self, data: bytes) -> None:
+            """Write a whole answer and close: the rest of what the client sent is ignored."""
+            self._refused = True
+            self._disarm()
+            self.transport.write(data)
+            self.transport.close()
 
         def on_body(self, body: bytes) -> None:
             if not self._refused:

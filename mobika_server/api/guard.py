@@ -3,50 +3,18 @@
 from __future__ import annotations
 
 import asyncio
-import json
 from collections.abc import Callable, Iterable
-from typing import Any, Protocol
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from ..auth import Role
-from .errors import error_body
+from .head import BASE_HEADERS, BodyLimits, HeadCheck, Refusal, body_limit, is_json
 from .hosts import HostCheck
-from .jsonroute import JSON_MAX_BYTES, json_problem
+from .jsonroute import json_problem
 from .lane import SlowLane
 
 TOO_BIG = object()  # what _read_body returns for a body over the limit
-API_PREFIX = "/api/"
-DOCS_PATHS = ("/docs", "/redoc", "/static-docs/")
-KIOSK = "/tablet/"
 FAST_PATHS = frozenset({"/api/v1/stop"})  # never in the slow lane, whoever sends them
-# the dashboard and kiosk load only their own scripts and styles; the map is drawn from blob:/data: images; the
-# kiosk's service worker and web-app manifest come from its own directory
-PAGE_CSP = (
-    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; "
-    "connect-src 'self' ws: wss:; media-src 'self' data: blob:; worker-src 'self'; manifest-src 'self'; "
-    "object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'"
-)
-# Swagger UI starts from one inline script that FastAPI writes into the page
-DOCS_CSP = (
-    "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'; "
-    "img-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'"
-)
-BASE_HEADERS = (
-    (b"x-content-type-options", b"nosniff"),
-    (b"x-frame-options", b"DENY"),
-    (b"referrer-policy", b"no-referrer"),
-    (b"cross-origin-opener-policy", b"same-origin"),
-)
-
-
-class BodyLimits(Protocol):
-    """What the guard reads of ``[server]`` at each request (so a test or a reload can change it)."""
-
-    max_body_bytes: int
-    public_max_body_bytes: int
-    body_timeout: float
-    public_body_timeout: float
 
 
 class RequestGuard:
@@ -73,59 +41,48 @@ class RequestGuard:
         self,
         app: ASGIApp,
         role_of: Callable[[str], Role | None],
-        limits: Callable[[], BodyLimits],
-        hosts: HostCheck,
+        limits: Callable[[], BodyLimits] | None = None,
+        hosts: HostCheck | None = None,
         public: Iterable[str] = (),
         lane: SlowLane | None = None,
         frame_src: Iterable[str] = (),
+        head: HeadCheck | None = None,
     ) -> None:
+        """``head`` (the one the connection protocol shares) or else ``limits``, ``hosts``, ``public`` and
+        ``frame_src`` (see ``HeadCheck``) say what is checked."""
         self.app = app
-        # the kiosk frames the apps' pages from these origins only ([apps] page_origins); every other page none
-        origins = " ".join(frame_src)
-        self.kiosk_csp = PAGE_CSP + (f"; frame-src {origins}" if origins else "")
+        if head is None:
+            if limits is None or hosts is None:
+                raise ValueError("RequestGuard needs a HeadCheck or the limits and hosts to build one")
+            head = HeadCheck(limits, hosts, public, frame_src)
+        self.head = head
         self.role_of = role_of
         self.lane = lane or SlowLane()
-        self.limits = limits
-        self.hosts = hosts
-        self.public = frozenset(public)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
         headers = dict(scope["headers"])
-        host = headers.get(b"host")
-        if host is not None and not self.hosts.allows(host.decode("latin-1")):
-            await _refuse_host(scope, send, host.decode("latin-1"))
-            return
         if scope["type"] == "websocket":
+            refused = self.head.host_refusal(headers)
+            if refused is not None:  # before the handshake is accepted: an HTTP 403
+                await send({"type": "websocket.close", "code": 1008, "reason": "Host not allowed"})
+                return
             await self.app(scope, receive, send)
             return
         path: str = scope["path"]
-        csp = PAGE_CSP if not path.startswith(KIOSK) else self.kiosk_csp
-        csp = DOCS_CSP if path.startswith(DOCS_PATHS) else csp
-        send = _with_headers(send, csp)
-        public = not path.startswith(API_PREFIX) or path in self.public
+        send = _with_headers(send, self.head.csp(path))
         role = self._role(headers.get(b"authorization", b""))
-        if not public and role is None:
-            await _reply(send, 401, "unauthorized", "missing or unknown bearer token", [(b"www-authenticate", b"Bearer")])
+        refused = self.head.refusal(path, headers, role)
+        if refused is not None:
+            await _reply(send, refused)
             return
         slow = role is not Role.OPERATOR and path not in FAST_PATHS
-        limits = self.limits()
-        is_json = _is_json(headers.get(b"content-type"))
-        limit, named = body_limit(limits, public, is_json)
-        too_big = f"exceeds the limit of {limit} bytes ({named})"
-        length = headers.get(b"content-length")
-        if length is not None:
-            try:
-                declared = int(length)
-            except ValueError:
-                await _reply(send, 400, "bad_request", "Content-Length is not a number")
-                return
-            if declared > limit:
-                await _reply(send, 413, "payload_too_large", f"body of {declared} bytes {too_big}")
-                return
-        elif b"transfer-encoding" not in headers:
+        limits = self.head.limits()
+        public = self.head.is_public(path)
+        limit, named = body_limit(limits, public, is_json(headers.get(b"content-type")))
+        if b"content-length" not in headers and b"transfer-encoding" not in headers:
             if slow:
                 await self.lane.enter()
             await self.app(scope, receive, send)
@@ -135,17 +92,17 @@ class RequestGuard:
             async with asyncio.timeout(timeout):
                 body = await _read_body(receive, limit)
         except TimeoutError:
-            await _reply(send, 408, "request_timeout", f"the body did not arrive within {timeout:g} s")
+            await _reply(send, Refusal(408, "request_timeout", f"the body did not arrive within {timeout:g} s"))
             return
         if body is None:  # the client went away
             return
         if not isinstance(body, bytes):  # TOO_BIG
-            await _reply(send, 413, "payload_too_large", f"body {too_big}")
+            await _reply(send, Refusal(413, "payload_too_large", f"body exceeds the limit of {limit} bytes ({named})"))
             return
-        problem = json_problem(body) if body and is_json else None
+        problem = json_problem(body) if body and is_json(headers.get(b"content-type")) else None
         if problem is not None:
-            details = [{"field": "body", "message": problem}]
-            await _reply(send, 422, "invalid_request", problem, details=details)
+            details = ({"field": "body", "message": problem},)
+            await _reply(send, Refusal(422, "invalid_request", problem, details=details))
             return
         if slow:
             await self.lane.enter()
@@ -156,32 +113,6 @@ class RequestGuard:
         scheme, _, token = header.decode("latin-1").partition(" ")
         token = token.strip()
         return self.role_of(token) if scheme.lower() == "bearer" and token else None
-
-
-async def _refuse_host(scope: Scope, send: Send, host: str) -> None:
-    if scope["type"] == "websocket":  # before the handshake is accepted: an HTTP 403
-        await send({"type": "websocket.close", "code": 1008, "reason": "Host not allowed"})
-        return
-    message = f"Host {host[:100]!r} is not one this robot answers to ([server] allowed_hosts)"
-    await _reply(send, 400, "host_not_allowed", message)
-
-
-def body_limit(limits: BodyLimits, public: bool, is_json: bool) -> tuple[int, str]:
-    """The most bytes a request's body may have, and which setting says so."""
-    limit, named = (
-        (limits.public_max_body_bytes, "[server] public_max_body_bytes") if public
-        else (limits.max_body_bytes, "[server] max_body_bytes")
-    )
-    if is_json and JSON_MAX_BYTES < limit:
-        return JSON_MAX_BYTES, "JSON bodies"
-    return limit, named
-
-
-def _is_json(content_type: bytes | None) -> bool:
-    if content_type is None:
-        return False  # FastAPI takes a body without a content type as bytes (strict content type), never as JSON
-    main = content_type.split(b";")[0].strip().lower()
-    return main == b"application/json" or main.endswith(b"+json")
 
 
 async def _read_body(receive: Receive, limit: int) -> bytes | object | None:
@@ -225,10 +156,7 @@ def _with_headers(send: Send, csp: str) -> Send:
     return wrapped
 
 
-async def _reply(send: Send, status: int, code: str, message: str, headers: Any = (), **extra: Any) -> None:
-    body = json.dumps(error_body(code, message, **extra)).encode()
-    start = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()), *headers]
-    if status in (400, 401, 408, 413):  # an unread body is not worth reading: close after the answer
-        start.append((b"connection", b"close"))
-    await send({"type": "http.response.start", "status": status, "headers": start})
+async def _reply(send: Send, refusal: Refusal) -> None:
+    body = refusal.body()
+    await send({"type": "http.response.start", "status": refusal.status, "headers": refusal.start_headers(body)})
     await send({"type": "http.response.body", "body": body})

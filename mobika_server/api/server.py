@@ -122,7 +122,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         log_level=log_level,
         log_config=None,
         access_log=log_level == "debug",
-        http=guarded_protocol(table, s.header_timeout, s.body_timeout, role_of, read_lane),
+        http=guarded_protocol(table, s.header_timeout, s.body_timeout, role_of, read_lane, app.state.head_check),
         timeout_keep_alive=max(1, round(s.keep_alive_timeout)),
         timeout_graceful_shutdown=1,
         ws_ping_interval=20,
