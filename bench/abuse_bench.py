@@ -140,7 +140,7 @@ async def _flood_body(port: int, stop_at: float) -> None:
     while time.monotonic() < stop_at:
         try:
             reader, writer = await asyncio.wait_for(asyncio.open_connection("127.0.0.1", port), 2.0)
-                writer.write(b"POST /api/v1/persons HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+            writer.write(b"POST /api/v1/persons HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
                          b"Content-Length: %d\r\n\r\n" % BIG_BODY)
             for _ in range(BIG_BODY // len(chunk)):
                 writer.write(chunk)
@@ -161,7 +161,7 @@ async def _public_body(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
-                writer.write(REDEEM + b"Content-Length: %d\r\n\r\n{\"code\": \"" % PUBLIC_BODY)
+            writer.write(REDEEM + b"Content-Length: %d\r\n\r\n{\"code\": \"" % PUBLIC_BODY)
             for _ in range(PUBLIC_BODY // len(chunk)):
                 writer.write(chunk)
                 await asyncio.wait_for(writer.drain(), 2.0)
@@ -181,7 +181,7 @@ async def _chunked_forever(port: int, stop_at: float) -> None:
         try:
             reader, writer = await asyncio.wait_for(
                 asyncio.open_connection("127.0.0.1", port, local_addr=(ATTACKER, 0)), 2.0)
-                writer.write(REDEEM + b"Transfer-Encoding: chunked\r\n\r\n")
+            writer.write(REDEEM + b"Transfer-Encoding: chunked\r\n\r\n")
             while time.monotonic() < stop_at:
                 writer.write(chunk)
                 await asyncio.wait_for(writer.drain(), 2.0)
