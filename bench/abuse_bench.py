@@ -18,7 +18,9 @@ every 100 ms and, every second, ``/stop`` on a new connection (a client that kee
 
 Prints for each run: /stop latency p50/p99/max, failed /stop requests, event-loop lag p99/max (the daemon's own
 monitor over the measured seconds), drive-watchdog stalls, RSS before/after and peak, log bytes written, and the
-attacked/alone ratio. Targets while attacked: /stop p99 under 50 ms and max under 250 ms (kept-alive and new
+attacked/alone ratio, and the daemon's main thread (the event loop) in CPU time: over the measured seconds, and
+beyond the run alone per 1,000 attacking connections it accepted meanwhile (CPU time is robust to the machine's load;
+wall-clock latencies are not). Targets while attacked: /stop p99 under 50 ms and max under 250 ms (kept-alive and new
 connection), no failure, no watchdog stall, RSS bounded (grows under 100 MiB). Connections go only to loopback
 addresses; counts and time are bounded. The attacker runs at nice 19: on a real network it is another machine, here
 it would otherwise take the daemon's CPU, which measures the machine and not the daemon. For the same reason
@@ -266,10 +268,22 @@ def attack(port: int, connections: int, seconds: float, attacks: tuple[str, ...]
     asyncio.run(main())
 
 
-def measure(port: int, seconds: float) -> dict[str, float]:
+def cpu_s(pid: int, thread: bool = True) -> float:
+    """[s] CPU time (user + system) the process's main thread (its event loop), or with ``thread`` False all its
+    threads, has used so far."""
+    stat = Path(f"/proc/{pid}/task/{pid}/stat" if thread else f"/proc/{pid}/stat")
+    fields = stat.read_text().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure(port: int, seconds: float, pid: int) -> dict[str, float]:
     """The legitimate operator: e-stop and release every 100 ms over a kept-alive connection, and every second an
-    e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue)."""
+    e-stop on a new connection (a client whose keep-alive connection was closed: it must get through the queue).
+    Meanwhile the daemon's main-thread CPU time and the connections it accepted are counted."""
     latencies, fresh, failures = [], [], 0
+    with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client:
+        accepted0 = client.get("/api/v1/diagnostics").json()["connections"]["accepted"]
+    cpu0, all0 = cpu_s(pid), cpu_s(pid, False)
     no_keep_alive = httpx.Limits(max_keepalive_connections=0)  # each request on a new connection
     with (httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client,
           httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0, limits=no_keep_alive)
@@ -298,6 +312,7 @@ def measure(port: int, seconds: float) -> dict[str, float]:
                 fresh.append((time.perf_counter() - t1) * 1000.0)
                 failures += not ok
             time.sleep(max(0.0, 0.1 - (time.perf_counter() - t0)))
+        cpu, cpu_all = cpu_s(pid) - cpu0, cpu_s(pid, False) - all0
         diag = client.get("/api/v1/diagnostics", params={"lag_window": seconds}).json()
     a = np.asarray(latencies)
     return {
@@ -315,6 +330,9 @@ def measure(port: int, seconds: float) -> dict[str, float]:
         "read_deferred": (diag.get("read_lane") or {}).get("deferred", 0),
         "read_most_waiting": (diag.get("read_lane") or {}).get("most_waiting", 0),
         "refused": diag["connections"]["refused"],
+        "loop_cpu_ms": cpu * 1000.0,
+        "daemon_cpu_ms": cpu_all * 1000.0,
+        "accepted": max(0, diag["connections"]["accepted"] - accepted0 - len(fresh) - 1),  # the attacker's
     }
 
 
@@ -339,7 +357,7 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
                 attacker = multiprocessing.Process(target=attack, args=(port, connections, seconds + 3.0, attacks))
                 attacker.start()
                 time.sleep(2.0)  # let the flood build up first
-            figures = measure(port, seconds)
+            figures = measure(port, seconds, proc.pid)
             figures["rss_before_mib"] = rss_before
             figures["rss_after_mib"] = rss_mib(proc.pid)
             figures["rss_peak_mib"] = rss_mib(proc.pid, "VmHWM")
@@ -364,7 +382,8 @@ TARGETS = {"stop_p99_ms": 50.0, "stop_max_ms": 250.0, "stop_new_conn_max_ms": 25
 ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
            "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "read_deferred",
-           "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes")
+           "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes", "loop_cpu_ms",
+           "daemon_cpu_ms", "accepted")
 
 
 def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
@@ -381,6 +400,9 @@ def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
             grew = b - attacked["rss_before_mib"]
             target = f"grows < 100 MiB {'ok' if grew < 100 else 'MISSED'} ({grew:+.0f})"
         print(f"{key:<24}{a:>12.1f}{b:>12.1f}{ratio}  {target}")
+    if attacked["accepted"] > 0:
+        extra = (attacked["loop_cpu_ms"] - alone["loop_cpu_ms"]) / attacked["accepted"] * 1000.0
+        print(f"{'loop_cpu_ms_per_1k_conn':<24}{'':>12}{extra:>12.1f}           (main thread beyond alone)")
 
 
 def main() -> None:
