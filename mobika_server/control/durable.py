@@ -138,7 +138,8 @@ def start_latch(stored: Latch | None, last: LastRun | None, mode: str, now: str)
 
 
 class SafetyJournal:
-    """Writes the latch before the API answers and reads it back at start; knows whether the last run ended well.
+    """Writes the latch before the API answers (in the store's urgent lane: never behind other components' queries)
+    and reads it back at start; knows whether the last run ended well.
 
     Every write goes through one lock and stores the latch as it is *at the time of writing*, so a latch and a
     release racing each other can never leave the disk disagreeing with the robot.
@@ -158,7 +159,7 @@ class SafetyJournal:
     async def write(self, current: Any) -> None:
         """Store the latch that ``current()`` returns now (a :class:`Latch`); StoreError if the disk refuses."""
         async with self._lock:
-            await self.store.call(write_latch, current())
+            await self.store.urgent(write_latch, current())
 
     async def clean_stop(self) -> None:
         await self.store.call(end_run, utc_now())

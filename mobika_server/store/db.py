@@ -103,6 +103,9 @@ class Store:
         self.init = init
         self._conn: sqlite3.Connection | None = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="store")
+        # a thread and connection of their own for the e-stop latch: it never queues behind the components' work
+        self._urgent_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="store-urgent")
+        self._urgent_conn: sqlite3.Connection | None = None
         self._batcher = Batcher(self._run, self._db, self._error)
 
     def _error(self, err: sqlite3.Error) -> StoreError:
@@ -118,6 +121,25 @@ class Store:
     async def call(self, fn: Any, *args: Any) -> Any:
         """Run ``fn(conn, *args)`` in the store's thread (a component's own queries); sqlite errors become StoreError."""
         return await self._run(lambda: fn(self._db(), *args))
+
+    def _urgent_db(self) -> sqlite3.Connection:
+        if self._conn is None:
+            raise sqlite3.ProgrammingError("store is not open")
+        if self._urgent_conn is None:
+            conn = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+            conn.execute("PRAGMA busy_timeout=2000")
+            self._urgent_conn = conn
+        return self._urgent_conn
+
+    async def urgent(self, fn: Any, *args: Any) -> Any:
+        """As :meth:`call`, in a thread and connection of their own (the same file): a few small writes that must
+        not wait behind the queries queued for the store's thread (the e-stop latch). SQLite still takes one writer
+        at a time: a transaction of the store's thread under way is waited for (``busy_timeout``, 2 s)."""
+        loop = asyncio.get_running_loop()
+        try:
+            return await loop.run_in_executor(self._urgent_pool, lambda: fn(self._urgent_db(), *args))
+        except sqlite3.Error as err:
+            raise self._error(err) from err
 
     async def batch(self, fn: Any, *args: Any) -> Any:
         """As :meth:`call`, run together with the other batched calls made meanwhile, in one transaction (see
@@ -210,6 +232,7 @@ class Store:
         finally:
             store._close()
             store._pool.shutdown(wait=False)
+            store._urgent_pool.shutdown(wait=False)
 
     async def open(self) -> None:
         await self._run(self._open)
@@ -278,7 +301,14 @@ class Store:
             self._conn.close()
             self._conn = None
 
+    def _close_urgent(self) -> None:
+        if self._urgent_conn is not None:
+            self._urgent_conn.close()
+            self._urgent_conn = None
+
     async def close(self) -> None:
+        await asyncio.get_running_loop().run_in_executor(self._urgent_pool, self._close_urgent)
+        self._urgent_pool.shutdown(wait=False)
         if self._conn is not None:
             await self._run(self._close)
         self._pool.shutdown(wait=False)
