@@ -280,7 +280,7 @@ class _Day:
                 with contextlib.suppress(MobikaError):  # answered or ended already
                     self.run.run(self.kiosk.seen(oid, ev["ask"], None))  # on screen: shown
             pid = next(r[3] for r in self.home.residents if r[0] == ev["resident"]["id"])
-            ans = self.life.answer(pid, f"{ev['reminder_id']}:{ev['due']}")
+            ans = self.life.answer(pid, answer_key(ev))
             if ans is not None:
                 self.answered.add(oid)
                 self.pending.append((self.t_day + ans[1], oid))
@@ -296,6 +296,12 @@ class _Day:
 
     def close(self) -> None:
         self.run.close()
+
+
+def answer_key(ev: dict[str, Any]) -> str:
+    """What a simulated resident's answer to a show event is drawn from: the reminder's title and due, the scenario's
+    own names (the store's reminder ids are random: a key holding them drew a new answer delay in every run)."""
+    return f"{ev['title']}:{ev['due']}"
 
 
 def leave_world(world: Any, home: Home, life: SimResidents) -> None:
