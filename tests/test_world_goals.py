@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from mobika_server.evaluation.world_goals import far_goals, reachable_free, stand_or_fallback
+from mobika_server.evaluation.world_goals import (
+    beside_lying,
+    body_distance,
+    far_goals,
+    reachable_free,
+    stand_or_fallback,
+)
 from mobika_server.mapping.costmap_grid import FREE_SPACE, INSCRIBED, LETHAL, Costmap
 from mobika_server.messages import Pose2D
 
@@ -50,3 +56,16 @@ def test_a_start_the_robot_cannot_stand_at_falls_back_to_a_cell_that_reaches_eve
     assert cm.cost_at(pick.x, pick.y) == FREE_SPACE
     with pytest.raises(ValueError, match="reaches every person"):  # one person in the room, one in the hallway
         stand_or_fallback(cm, on_wall, [(2.0, 2.0), (8.0, 2.0)], 1.0, 1.3)
+
+
+def test_goals_beside_a_lying_body_stand_clear_of_it_by_its_head_then_its_feet() -> None:
+    person = (3.0, 2.0, 0.0)  # head to the east (x 2.15..3.85, y 1.8..2.2)
+    d = body_distance(np.array([3.0, 3.85, 5.0]), np.array([2.0, 2.2, 2.0]), person)
+    assert d.tolist() == pytest.approx([0.0, 0.0, 1.15])  # inside, on its edge, 1.15 m beyond its head
+    cells = reachable_free(two_rooms(), 1.0, 2.0, max_cost=FREE_SPACE)
+    head, feet = beside_lying(cells, person, 0.6, 1.0)
+    for goal in (head, feet):
+        assert 0.6 <= float(body_distance(goal.x, goal.y, person)) <= 1.0
+        assert abs(math.atan2(2.0 - goal.y, 3.0 - goal.x) - goal.theta) < 1e-9  # facing the body
+    assert head.x > 3.0 > feet.x
+    assert beside_lying(cells, person, 5.0, 6.0) == []  # no free cell that far in the room: no goal

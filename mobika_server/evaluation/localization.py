@@ -14,6 +14,7 @@ from ..messages import Pose2D
 from ..sim.shapes import rasterise
 from ..sim.world import SimPerson, World
 from .harness import EvalRobot
+from .world_goals import body_distance
 
 FALSE_LOCK_M = 0.3  # [m] "ok" this far from the truth is a false lock
 RELOCALIZED_M = 0.1  # [m] "ok" this close to the truth is a relocalization
@@ -94,13 +95,22 @@ def kidnaps(
         ev.close()
 
 
-def lying_person(world: Any, seed: int) -> dict[str, Any]:
-    """A person lies in the corridor; the robot drives past, to goals beside them and waits there."""
-    ev = EvalRobot(world, seed)
+def lying_person(
+    world: Any, seed: int, person: SimPerson | None = None, goals: list[tuple[Pose2D, float]] = LYING_GOALS,
+    start: Pose2D = Pose2D(1.5, 5.3, 0.0), overrides: str = "",
+) -> dict[str, Any]:
+    """A person lies by the route (the care home's corridor, or the world's own ``person``); the robot drives to
+    ``goals`` (pose, dwell [s]) beside and past them and waits there. Never over them: the robot's smallest
+    clearance [m] to the body (truth) is measured, with the localization's quality and match all along."""
+    ev = EvalRobot(world, seed, overrides)
     try:
-        ev.sim.world.add_person(LYING)
-        ev.place(Pose2D(1.5, 5.3, 0.0))
-        seen = {"lost": 0, "min_inlier": 1.0, "min_consistency": 1.0, "samples": 0}
+        if person is None:
+            person = LYING
+            ev.sim.world.add_person(LYING)
+        body = (person.x, person.y, person.theta)
+        ev.place(start)
+        seen = {"lost": 0, "min_inlier": 1.0, "min_consistency": 1.0, "samples": 0, "clearance": math.inf}
+        radius = ev.cfg.robot.radius
 
         def watch() -> None:
             d = ev.robot.localization.diagnostics()
@@ -110,16 +120,22 @@ def lying_person(world: Any, seed: int) -> dict[str, Any]:
                 seen["min_inlier"] = min(seen["min_inlier"], d["inlier_fraction"])
             if d["consistency"] is not None:
                 seen["min_consistency"] = min(seen["min_consistency"], d["consistency"])
+            t = ev.sim.truth()
+            seen["clearance"] = min(seen["clearance"], float(body_distance(t.x, t.y, body)) - radius)
 
-        states, errors = [], []
-        for goal, dwell in LYING_GOALS:
+        states, errors, failed = [], [], []
+        for goal, dwell in goals:
             task = ev.navigate(goal, 120.0, every=0.1, on_tick=watch)
             states.append(task.state.value)
+            if task.state.value != "succeeded":
+                failed.append({"goal": [round(goal.x, 2), round(goal.y, 2)], "state": task.state.value,
+                               "reason": task.reason})
             for _ in range(int(dwell / 0.1)):
                 ev.run.advance(0.1)
                 watch()
             errors.append(_error(ev))
         return {
+            "person": [round(person.x, 2), round(person.y, 2)],
             "tasks": len(states),
             "succeeded": states.count("succeeded"),
             "lost_samples": seen["lost"],
@@ -127,7 +143,9 @@ def lying_person(world: Any, seed: int) -> dict[str, Any]:
             "min_inlier_fraction": round(seen["min_inlier"], 3),
             "min_consistency": round(seen["min_consistency"], 3),
             "max_error_cm": round(max(errors) * 100, 1),
+            "min_clearance_m": round(seen["clearance"], 3),
             "collisions": ev.sim.collisions,
+            "failed": failed,
         }
     finally:
         ev.close()

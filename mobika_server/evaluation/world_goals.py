@@ -13,16 +13,17 @@ from ..messages import Pose2D
 EIGHT = np.ones((3, 3), dtype=bool)
 
 
-def reachable_free(costmap: Costmap, x: float, y: float) -> np.ndarray:
-    """(x, y) [m] of the cells with no cost (beyond every inflation) that the robot's centre can reach from (x, y)
-    through cells below INSCRIBED (8-connected); empty if (x, y) itself is not such a cell."""
+def reachable_free(costmap: Costmap, x: float, y: float, max_cost: int = FREE_SPACE) -> np.ndarray:
+    """(x, y) [m] of the cells with no cost (beyond every inflation; with ``max_cost``, that cost at most) that the
+    robot's centre can reach from (x, y) through cells below INSCRIBED (8-connected); empty if (x, y) itself is
+    not such a cell."""
     passable = costmap.data < INSCRIBED
     parts, _ = label(passable, structure=EIGHT)
     r, c = (int(v) for v in costmap.world_to_cell(x, y))
     h, w = costmap.data.shape
     if not (0 <= r < h and 0 <= c < w) or not passable[r, c]:
         return np.empty((0, 2))
-    rows, cols = np.nonzero((parts == parts[r, c]) & (costmap.data == FREE_SPACE))
+    rows, cols = np.nonzero((parts == parts[r, c]) & (costmap.data <= max_cost))
     xs, ys = costmap.cell_to_world(rows, cols)
     return np.column_stack((xs, ys))
 
@@ -71,3 +72,35 @@ def stand_or_fallback(
         raise ValueError("no free cell reaches every person; give the world a [start] the robot can stand at")
     k = np.flatnonzero(pick)[int(np.argmin(np.hypot(xs[pick] - start.x, ys[pick] - start.y)))]
     return Pose2D(float(xs[k]), float(ys[k]), start.theta)
+
+
+LYING_HALF = (0.85, 0.2)  # [m] half length and half width of a simulated lying body (sim/body.py)
+
+
+def body_distance(xs: np.ndarray, ys: np.ndarray, person: tuple[float, float, float]) -> np.ndarray:
+    """Distance [m] from points (x, y) to the footprint of a lying body at ``person`` (x, y, head towards theta):
+    a 1.7 x 0.4 m rectangle centred on (x, y); 0 inside it."""
+    px, py, th = person
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = np.asarray(xs) - px, np.asarray(ys) - py
+    along, across = np.abs(c * dx + s * dy), np.abs(-s * dx + c * dy)
+    return np.hypot(np.maximum(along - LYING_HALF[0], 0.0), np.maximum(across - LYING_HALF[1], 0.0))
+
+
+def beside_lying(cells: np.ndarray, person: tuple[float, float, float], near: float, far: float) -> list[Pose2D]:
+    """Two goals beside a lying body: the cells between ``near`` and ``far`` [m] from it nearest to its head end,
+    then to its feet end (each facing the body's centre); fewer if no cell lies in that band."""
+    if len(cells) == 0:
+        return []
+    d = body_distance(cells[:, 0], cells[:, 1], person)
+    band = cells[(d >= near) & (d <= far)]
+    px, py, th = person
+    out: list[Pose2D] = []
+    for end in (1.0, -1.0):
+        if len(band) == 0:
+            break
+        ex, ey = px + end * LYING_HALF[0] * math.cos(th), py + end * LYING_HALF[0] * math.sin(th)
+        k = int(np.argmin(np.hypot(band[:, 0] - ex, band[:, 1] - ey)))
+        x, y = float(band[k, 0]), float(band[k, 1])
+        out.append(Pose2D(x, y, math.atan2(py - y, px - x)))
+    return out
