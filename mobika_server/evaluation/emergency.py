@@ -306,7 +306,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
                 else "detector", "answer_plan": trial["answer"]})
     if not new:  # nobody saw it: staff find them at their round, so the next trial does not start with them lying
         out["success"] = False
-        out["failure"] = "no emergency"
+        out["failure"] = "no emergency: " + _unseen_because(home, trial)
         home.life.help_up(pid, home.t_day)
         home.wait(home.idle, 180.0)
         return out
@@ -350,6 +350,19 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     if out.get("reminder_task"):
         out.update(_reminder_after(home, out))
     return out
+
+
+def _unseen_because(home: _Home, trial: dict[str, Any]) -> str:
+    """Why a fall made no emergency, as the eval's setup decides it: what could have reported it."""
+    if trial["sensor"]:
+        return "the sensor's report made none"
+    cameras = home.sc.home.cameras if home.sc.home is not None else ("the care home's",)
+    if home.sc.rounds is None and not cameras:
+        p = home.robot.pose()
+        return (f"no sensor, no building camera and no rounds: only the robot's own camera could see it, from "
+                f"({p.x:.2f}, {p.y:.2f}) facing {math.degrees(p.theta):.0f} deg it did not (planned rounds, --rounds, "
+                "or [[cameras]] in the residents file cover it)")
+    return "no camera saw it" + ("" if home.sc.rounds is None else " and no round found it in time")
 
 
 def _staff(home: _Home, eid: str, action: str) -> None:
@@ -492,6 +505,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
         "report_to_beside_s": _pct(responses),
         "detection_latency_s": _pct(latency), "detector_only_falls": len(latency),
         "found_by_rounds": sum(1 for f in falls if str(f.get("found_by", "")).startswith("round at")),
+        "never_reported": [f["failure"] for f in falls if str(f.get("failure", "")).startswith("no emergency")],
         "reminders_preempted": sum(1 for f in preempted if f.get("reminder_preempted")),
         "reminders_delivered_after": sum(1 for f in preempted if f.get("reminder_delivered_after")),
         "reminder_trials": len(preempted),
@@ -521,6 +535,8 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("detection latency (detector only): p50 / p95 / max", trio(s["detection_latency_s"], " s"),
          f"n = {s['detector_only_falls']}, lying_time 10 s"),
         ("  of them found by a planned round", str(s["found_by_rounds"]), "with --rounds"),
+        ("falls never reported (no emergency)", str(len(s["never_reported"])),
+         "0; without rounds or building cameras only the robot's camera sees a fall, where it looks"),
         ("reminder tasks preempted / delivered afterwards",
          f"{s['reminders_preempted']} / {s['reminders_delivered_after']}", f"{s['reminder_trials']} / {s['reminder_trials']}"),
         ("alerts escalated as the ladder says", f"{s['alerts_per_ladder']}/{s['falls']}", f"{s['falls']}/{s['falls']}"),
