@@ -180,6 +180,17 @@ def test_a_lying_person_in_bed_is_seen_on_the_mattress_and_reported_by_the_head(
     assert all(abs(p["y"] - 5.75) < 0.2 and p["posture"] == "lying" for b in reports for p in b)
 
 
+def test_a_lying_person_is_seen_from_beside_the_chest_when_the_body_centre_is_out_of_view() -> None:
+    # the arena's east fall: the robot settled 0.66 m from Bernd's chest facing it, his body's centre 66 deg off
+    # its axis (half the FOV: 45 deg); judged by the centre he was never in view there and the approach lost him
+    world = room(persons=[SimPerson("bernd", 5.0, 5.0, math.pi / 2, "lying")])
+    beside = Pose2D(4.43, 5.07, math.radians(48.0))
+    reports = run(detector(world, miss_rate=0.0), 30, robot=beside)
+    assert len(ids(reports)) >= 25 and all(p["posture"] == "lying" for b in reports for p in b)
+    away = Pose2D(4.43, 5.07, math.radians(-132.0))
+    assert ids(run(detector(world, miss_rate=0.0), 30, robot=away)) == []
+
+
 def test_the_same_seed_gives_the_same_batches() -> None:
     def batches(seed: int) -> list:
         world = room(persons=[SimPerson("anna", 4.0, 5.0, math.pi, "standing"),

@@ -134,7 +134,7 @@ class Visibility:
 
     def observe(self, view: View) -> tuple[np.ndarray, np.ndarray]:
         """Per world person: horizontal distance [m] from the camera to the body centre, and the visible share of
-        the body's rays (0 outside the field of view or the range). Read-only arrays, the same for the same view
+        the body's rays (of a lying body's rays in view; 0 outside the field of view or the range). Read-only arrays, the same for the same view
         while nothing in the world moves (a standing robot, the building's fixed cameras)."""
         versions = (self._static_version, self._persons_version)
         self._persons()
@@ -158,12 +158,20 @@ class Visibility:
         px = np.array([p.x for p in persons], dtype=float)
         py = np.array([p.y for p in persons], dtype=float)
         dist = np.hypot(px - view.x, py - view.y)
-        rel = wrap_angles(np.arctan2(py - view.y, px - view.x) - view.yaw)
-        seen = (dist >= view.range_min) & (dist <= view.range_max) & (np.abs(rel) <= view.half_fov)
+        seen = _in_frustum(view, px, py)
+        # a lying body is 1.7 m long: from beside the chest its centre is out of view while the head and shoulders
+        # are in it, as a person detector needs them; in view too with the head in view, and the visible share is
+        # of the body's points in view (those out of the frame are no occlusion)
+        lying = np.array([p.posture == "lying" for p in persons], dtype=bool)
+        part = lying[point_owner]
+        outside = np.zeros(len(points), dtype=bool)
+        outside[part] = ~_in_frustum(view, points[part, 0], points[part, 1])
+        heads = np.searchsorted(point_owner, np.arange(n))  # each body's first point: a lying one's head
+        seen |= lying & ~outside[heads]
         frac = np.zeros(n)
         if not seen.any():
             return dist, frac
-        sel = seen[point_owner]
+        sel = seen[point_owner] & ~outside
         pts, owner = points[sel], point_owner[sel]
         origin = (view.x, view.y, view.z)
         blocked = self._wall_blocked(view, pts)
@@ -190,6 +198,13 @@ class Visibility:
         hit = self.walls.first_hit(view.x, view.y, np.array([math.cos(bearing)]), np.array([math.sin(bearing)]),
                                    view.range_max)
         return float(hit[0])
+
+
+def _in_frustum(view: View, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """Whether points (x, y) [m] lie within the view's range and horizontal field of view."""
+    d = np.hypot(xs - view.x, ys - view.y)
+    rel = wrap_angles(np.arctan2(ys - view.y, xs - view.x) - view.yaw)
+    return (d >= view.range_min) & (d <= view.range_max) & (np.abs(rel) <= view.half_fov)
 
 
 def support_height(objects: tuple[SimObject, ...], person: SimPerson) -> float:
