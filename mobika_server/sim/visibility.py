@@ -134,8 +134,9 @@ class Visibility:
 
     def observe(self, view: View) -> tuple[np.ndarray, np.ndarray]:
         """Per world person: horizontal distance [m] from the camera to the body centre, and the visible share of
-        the body's rays (of a lying body's rays in view; 0 outside the field of view or the range). Read-only arrays, the same for the same view
-        while nothing in the world moves (a standing robot, the building's fixed cameras)."""
+        the body's rays (of a lying body's rays in view; 0 outside the field of view or the range). Read-only
+        arrays, the same for the same view while nothing in the world moves (a standing robot, the building's
+        fixed cameras)."""
         versions = (self._static_version, self._persons_version)
         self._persons()
         if versions != (self._static_version, self._persons_version):
