@@ -10,8 +10,9 @@ from mobika_server.config import parse_config
 from mobika_server.evaluation import approach
 from mobika_server.evaluation.harness import EvalRobot
 from mobika_server.mapping.costmap_grid import LETHAL, Costmap
+from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
-from mobika_server.planning.approach import ApproachConfig, plan_approach
+from mobika_server.planning.approach import ApproachConfig, near_blocked, plan_approach
 from mobika_server.tasks.approach import approach_config
 
 NEAR = 0.12 + 0.5  # [m] the simulated robot camera: mount 0.12 m ahead of the centre, range_min 0.5 m
@@ -65,3 +66,19 @@ def test_the_resident_between_two_pillars_is_reached_in_view_without_touching_a_
     assert f["state"] == "succeeded" and f["collisions"] == 0, f
     assert NEAR <= f["distance_m"] <= 0.9 + 0.05 and f["line_of_sight"] and f["tracked_after"], f
     assert math.isclose(f["goal_error_m"], 0.0, abs_tol=0.05), f
+
+
+def test_near_blocked_finds_exactly_the_cells_within_the_clearance_of_an_obstacle_edge() -> None:
+    grid = load_map(WORLDS / "care_home.yaml")
+    blocked = grid.data >= 50
+    rng = np.random.default_rng(5)
+    for clearance in (0.05, 0.25, 0.28, 0.3, 0.337):
+        r0, c0 = int(rng.integers(0, grid.height - 40)), int(rng.integers(0, grid.width - 40))
+        rows, cols = (a.ravel() for a in np.mgrid[r0:r0 + 40, c0:c0 + 40])
+        br, bc = np.nonzero(blocked)
+        dx = np.maximum(np.abs(cols[:, None] - bc[None, :]) * grid.resolution - 0.5 * grid.resolution, 0.0)
+        dy = np.maximum(np.abs(rows[:, None] - br[None, :]) * grid.resolution - 0.5 * grid.resolution, 0.0)
+        expected = (dx * dx + dy * dy).min(axis=1) < clearance * clearance - 1e-9  # every cell against every wall
+        got = near_blocked(blocked, rows, cols, clearance, grid.resolution)
+        assert expected.any() and not expected.all(), clearance  # the window holds both
+        assert np.array_equal(got, expected), clearance

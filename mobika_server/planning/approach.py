@@ -9,6 +9,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
+from scipy.ndimage import maximum_filter1d
 
 from mobika_server.config_base import Section
 from mobika_server.geometry import wrap_angle, wrap_angles
@@ -410,25 +411,38 @@ def _unusable(
     near = (cfg.detector_near + cfg.detector_margin) if cfg.detector_near and posture != "lying" else 0.0
     if near <= 0.0 and clearance <= 0.0:
         return None
-    res, (ox, oy) = costmap.resolution, costmap.origin
     blocked = walls if walls is not None else costmap.data == LETHAL
 
     def drop(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         x, y = costmap.cell_to_world(rows, cols)
         out = np.hypot(x - person.x, y - person.y) < near - EPS
         if clearance > 0.0:
-            n = math.ceil(clearance / res) + 1
-            r0, r1 = max(int(rows.min()) - n, 0), min(int(rows.max()) + n + 1, blocked.shape[0])
-            c0, c1 = max(int(cols.min()) - n, 0), min(int(cols.max()) + n + 1, blocked.shape[1])
-            br, bc = np.nonzero(blocked[r0:r1, c0:c1])
-            if br.size:
-                bx, by = ox + (bc + c0 + 0.5) * res, oy + (br + r0 + 0.5) * res
-                dx = np.maximum(np.abs(x[:, None] - bx[None, :]) - 0.5 * res, 0.0)
-                dy = np.maximum(np.abs(y[:, None] - by[None, :]) - 0.5 * res, 0.0)
-                out |= (dx * dx + dy * dy).min(axis=1) < clearance * clearance - EPS
+            out |= near_blocked(blocked, rows, cols, clearance, costmap.resolution)
         return out
 
     return drop
+
+
+def near_blocked(blocked: np.ndarray, rows: np.ndarray, cols: np.ndarray, clearance: float, res: float) -> np.ndarray:
+    """Whether each cell (rows, cols)'s centre lies within ``clearance`` [m] of the edge of a ``blocked`` cell (grid
+    cells of ``res`` [m]): the blocked cells dilated by the disc of cell offsets whose centre-to-edge distance is
+    below ``clearance``, one running maximum along the columns per row of the disc, instead of one distance per cell
+    and blocked cell."""
+    n = math.ceil(clearance / res) + 1
+    edge = np.maximum(np.abs(np.arange(-n, n + 1)) * res - 0.5 * res, 0.0)  # [m] along one axis, by cell offset
+    disc = edge[:, None] ** 2 + edge[None, :] ** 2 < clearance * clearance - EPS  # each row a run round offset 0
+    r0, r1 = max(int(rows.min()) - n, 0), min(int(rows.max()) + n + 1, blocked.shape[0])
+    c0, c1 = max(int(cols.min()) - n, 0), min(int(cols.max()) + n + 1, blocked.shape[1])
+    window = np.pad(blocked[r0:r1, c0:c1].astype(np.uint8), ((n, n), (0, 0)))
+    height = r1 - r0
+    near = np.zeros((height, c1 - c0), dtype=bool)
+    spread: dict[int, np.ndarray] = {}
+    for dr, run in enumerate(disc.sum(axis=1)):
+        if run:
+            if run not in spread:
+                spread[run] = maximum_filter1d(window, int(run), axis=1, mode="constant", cval=0).astype(bool)
+            near |= spread[run][dr:dr + height]
+    return near[rows - r0, cols - c0]
 
 
 def facing(x: float, y: float, center: tuple[float, float]) -> Pose2D:
