@@ -2,12 +2,15 @@
 
 import math
 
+from conftest import DAY_SENSORS
+
 from mobika_server.evaluation.harness import EvalRobot
 from mobika_server.sim.world import SimPerson
 
 # the approach is under test, submitted for a person its camera may not see from the start: the search for someone
 # out of view is the reminders' and emergencies' part (tests/test_camera_search.py)
-OMNISCIENT = '[sim.detector]\nmodel = "omniscient"\n'
+# (with the sensors at the day rates: the approach's logic is under test, not the sensor rates)
+OMNISCIENT = '[sim.detector]\nmodel = "omniscient"\n' + DAY_SENSORS
 
 
 def run_until_final(ev: EvalRobot, task, timeout: float, on_tick=None) -> None:

@@ -12,7 +12,7 @@ from mobika_server.config import load_config
 
 def test_the_robot_searches_the_residents_room_then_the_lounge_and_sees_her_only_there(tmp_path):
     # Anna sits on the group room's sofa; the robot starts in the corridor, where its camera does not see her
-    cfg = load_config(write_sim_config(tmp_path, extra=FAST_LOOK))
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST_LOOK, rates="day"))
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)

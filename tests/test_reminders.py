@@ -18,7 +18,7 @@ FAST_LOOK = "[reminders]\nlook_around_speed = 1.5"
 
 
 def care_config(tmp_path):
-    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK))
+    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK, rates="day"))
 
 
 def reminder(**kw):
@@ -36,7 +36,7 @@ async def wait_state(h: Harness, oid: int, states: set, seconds: float) -> dict:
 
 
 def test_bad_schedules_are_refused_naming_the_field(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = load_config(write_sim_config(tmp_path, rates="day"))
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)

@@ -133,7 +133,7 @@ def _truth(h: Harness) -> dict[str, float]:
 
 
 def test_navigate_moves_the_robot_and_finishes_once_and_the_state_carries_map_pose_and_battery(tmp_path) -> None:
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = load_config(write_sim_config(tmp_path, rates="day"))
     rmf, ex = FakeRmf(), Execution()
 
     async def scenario(h: Harness) -> dict:
@@ -175,7 +175,7 @@ def test_navigate_moves_the_robot_and_finishes_once_and_the_state_carries_map_po
 
 
 def test_stop_cancels_the_robot_task_without_finishing_and_an_unknown_action_or_refusal_reports(tmp_path) -> None:
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = load_config(write_sim_config(tmp_path, rates="day"))
     rmf, ex, dropped, bad, wall, unknown = FakeRmf(), Execution(), Execution(), Execution(), Execution(), Execution()
 
     async def scenario(h: Harness) -> dict:
@@ -211,7 +211,7 @@ def test_stop_cancels_the_robot_task_without_finishing_and_an_unknown_action_or_
 
 
 def test_an_estop_fails_the_command_once_and_sets_the_error_status_until_released(tmp_path) -> None:
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = load_config(write_sim_config(tmp_path, rates="day"))
     rmf, ex, latched = FakeRmf(), Execution(), Execution()
 
     async def scenario(h: Harness) -> dict:
@@ -237,7 +237,7 @@ def test_an_estop_fails_the_command_once_and_sets_the_error_status_until_release
 
 
 def test_the_charger_dock_docks_and_a_preempting_task_is_waited_for_then_resubmitted(tmp_path) -> None:
-    cfg = load_config(write_sim_config(tmp_path))
+    cfg = load_config(write_sim_config(tmp_path, rates="day"))
     rmf, dock_ex, nav_ex = FakeRmf(), Execution(), Execution()
 
     async def scenario(h: Harness) -> dict:
@@ -280,7 +280,7 @@ def test_the_charger_dock_docks_and_a_preempting_task_is_waited_for_then_resubmi
 def test_care_actions_transport_and_a_reminder_finish_once_when_done_and_bad_ones_are_refused(tmp_path) -> None:
     # a resident searched for is looked for turning fast; a transport's item shown for 5 s is handed over
     fast = "[reminders]\nlook_around_speed = 1.5\n[services.transport]\nreask_interval = 5.0\n"
-    cfg = load_config(write_sim_config(tmp_path, extra=fast))
+    cfg = load_config(write_sim_config(tmp_path, extra=fast, rates="day"))
     rmf, carry, remind, unknown_field, nobody = FakeRmf(), Execution(), Execution(), Execution(), Execution()
 
     async def answer_when_asked(h: Harness, robot: MobikaRobot, task_id: str) -> bool:

@@ -24,7 +24,7 @@ KIOSK_CONFIG = FAST_LOOK + "\n[tablet]\noffline_alert_after = {offline}\nack_tim
 
 
 def config(tmp_path, offline: float = 60):
-    return load_config(write_sim_config(tmp_path, extra=KIOSK_CONFIG.format(offline=offline)))
+    return load_config(write_sim_config(tmp_path, extra=KIOSK_CONFIG.format(offline=offline), rates="day"))
 
 
 async def kiosk(h: Harness, device: str, beating: dict[str, bool]) -> None:
@@ -169,7 +169,7 @@ def test_no_kiosk_online_raises_tablet_offline_escalates_reminders_as_such_and_r
 
 @pytest.fixture(scope="module")
 def daemon(tmp_path_factory: pytest.TempPathFactory):
-    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra="[tablet]\n"))
+    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra="[tablet]\n", rates="day"))
     yield d
     d.stop()
 
