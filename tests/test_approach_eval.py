@@ -14,13 +14,11 @@ LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation meas
 DETECTION = 0.04
 
 
-# Both tests run the lidar and the camera at the day rates (extra=DAY_SENSORS): the approach's geometry is under
-# test. The control loop keeps its shipped rate, which bounds the recomputes per second asserted.
 ROUNDS = 1
 
 
 def test_every_lab_approach_succeeds_without_collision_within_distance_and_sector() -> None:
-    result = approach.run(None, rounds=ROUNDS, seed=1, extra=DAY_SENSORS)
+    result = approach.run(None, rounds=ROUNDS, seed=1)
     s = result["summary"]
     finals = result["approaches"]
     assert s["approaches"] == 5 * ROUNDS and s["successes"] == 5 * ROUNDS
@@ -47,7 +45,10 @@ def test_every_lab_approach_succeeds_without_collision_within_distance_and_secto
 
 def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
     # every person and mode is under test: most of the flat's persons are behind walls from its start, where the
-    # robot's camera does not see them (with it they are "not seen": the search for them is the reminders' part)
+    # robot's camera does not see them (with it they are "not seen": the search for them is the reminders' part).
+    # The lidar and the camera at the day rates: the geometry of the approach is under test (the lab above keeps the
+    # shipped rates: at 2 Hz of lidar its last sofa approach ended 1.018 m from her, beyond r_max + tolerance); the
+    # control loop keeps its rate
     result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1, detector="omniscient",
                           extra=DAY_SENSORS)
     s = result["summary"]
