@@ -108,7 +108,7 @@ async def _rpc_refused(app: Any, method: Any, principal: Principal) -> bool:
 
 
 def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_ones(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path, rates="day"))
+    cfg = load_config(write_sim_config(tmp_path))
     ops = {op: s for op, s in operations().items() if op not in OPEN | ANY_TOKEN}
 
     async def scenario(h: Harness) -> dict[str, Any]:
@@ -158,7 +158,7 @@ def test_each_scope_allows_exactly_its_operations_and_each_role_exactly_its_old_
 
 
 def test_staff_only_scopes_are_refused_to_apps_with_the_field_named(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path, rates="day"))
+    cfg = load_config(write_sim_config(tmp_path))
 
     async def scenario(h: Harness) -> list[httpx.Response]:
         bodies = [{"name": "x", "scopes": ["estop:release"]}, {"name": "x", "scopes": ["robot:fly"]},
