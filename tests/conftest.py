@@ -45,29 +45,25 @@ range_max = 10.0
 """
 
 
-# The evaluations' day rates (day_config in mobika_server/evaluation/care.py): lidar 2 Hz, depth 1 Hz, detector 2 Hz,
-# control 10 Hz, physics 20 Hz, at a fraction of the CPU of the shipped rates. Scenarios whose point does not depend on
-# the sensor rates (care services, restarts, presence) run at these; rate-sensitive tests (watchdog, wire protocols,
-# control-loop lag, teleop, bumper, localization) keep the shipped ones.
+# The evaluations' day rates (day_config in mobika_server/evaluation/care.py): lidar 2 Hz, depth 1 Hz, control 10 Hz,
+# physics 20 Hz, at a fraction of the CPU of the shipped rates (the detector keeps its 5 Hz: with day_config's 2 Hz the
+# reminder tests took 154 CPU-s, without it 92). Scenarios whose point does not depend on the sensor rates (care
+# services, presence) run at these; rate-sensitive tests (watchdog, wire protocols, control-loop lag, teleop, bumper,
+# localization) keep the shipped ones.
 DAY_SERVER, DAY_SIM = "control_rate = 10.0", "physics_rate = 20.0"
-DAY_SECTIONS = {"lidar": "rate = 2.0", "camera": "rate = 1.0", "sim.detector": "rate = 2.0"}
+DAY_SECTIONS = {"lidar": "rate = 2.0", "camera": "rate = 1.0"}
 RATES = ("full", "day")
 # the lidar's and the camera's day rates as sections of their own, for an EvalRobot's overrides (it writes [server]
 # and [sim] itself): the sensors are most of a lockstep run's CPU
-DAY_SENSORS = "".join(f"[{section}]\n{DAY_SECTIONS[section]}\n" for section in ("lidar", "camera"))
+DAY_SENSORS = "".join(f"[{section}]\n{line}\n" for section, line in DAY_SECTIONS.items())
 
 
-def _with_day_rates(extra: str, sim_extra: str) -> tuple[str, str]:
-    """``extra`` and ``sim_extra`` with the day rates of DAY_SECTIONS, each in its section if either has it."""
+def _with_day_rates(extra: str) -> str:
+    """``extra`` with the day rates of DAY_SECTIONS, each in its section if ``extra`` has it."""
     for section, line in DAY_SECTIONS.items():
         header = f"[{section}]\n"
-        if header in sim_extra:
-            sim_extra = sim_extra.replace(header, f"{header}{line}\n", 1)
-        elif header in extra:
-            extra = extra.replace(header, f"{header}{line}\n", 1)
-        else:
-            extra = f"{extra}\n{header}{line}\n"
-    return extra, f"{DAY_SIM}\n{sim_extra}"
+        extra = extra.replace(header, f"{header}{line}\n", 1) if header in extra else f"{extra}\n{header}{line}\n"
+    return extra
 
 
 def write_sim_config(
@@ -85,8 +81,8 @@ def write_sim_config(
     if "[tablet]" not in extra:
         extra += "\n[tablet]\nrequire_kiosk = false\n"
     if rates == "day":
-        server_extra = f"{DAY_SERVER}\n{server_extra}"
-        extra, sim_extra = _with_day_rates(extra, sim_extra)
+        server_extra, sim_extra = f"{DAY_SERVER}\n{server_extra}", f"{DAY_SIM}\n{sim_extra}"
+        extra = _with_day_rates(extra)
     path.write_text(
         f"""
 [server]

@@ -16,6 +16,9 @@ PLACES = {
     "room_3": {"x": 12.5, "y": 7.3, "theta": 1.57},
 }
 FAST = "[emergencies]\nanswer_timeout = 5.0\nconfirm_timeout = 5.0\nsearch_adjacent = 1\nlook_around_speed = 1.2\n"
+# the rates a long scenario runs at (as eval care): lidar 2 Hz, depth 1 Hz, control 10 Hz (navigation still sound)
+RATES = ("[lidar]\nrate = 2.0\n[camera]\nrate = 1.0\n[approach_task]\nrate = 10.0\n",
+         'physics_rate = 20.0\n[sim.detector]\nrate = 2.0\n', "control_rate = 10.0\n")
 OTTO = SimPerson("fallen_otto", 6.75, 8.3, math.pi / 2, "lying")  # beside bed_2, head towards the bedside box
 
 
@@ -121,7 +124,7 @@ def test_reports_are_validated_by_field_and_role_and_two_reports_of_one_fall_mer
 
 
 def test_the_robot_goes_to_a_fallen_person_asks_calls_staff_stays_until_on_site_and_a_false_alarm_finds_nobody(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path, extra=FAST, rates="day"))
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST + RATES[0], sim_extra=RATES[1], server_extra=RATES[2]))
 
     async def scenario(h: Harness) -> dict:
         topic = h.robot.hub.subscribe("emergencies", 512)
@@ -205,7 +208,7 @@ def test_the_robot_goes_to_a_fallen_person_asks_calls_staff_stays_until_on_site_
 
 
 def test_help_pressed_on_the_tablet_with_nobody_in_view_calls_staff_and_the_robot_stays(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path, extra=FAST, rates="day"))
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST + RATES[0], sim_extra=RATES[1], server_extra=RATES[2]))
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)
@@ -247,7 +250,7 @@ def test_help_pressed_on_the_tablet_with_nobody_in_view_calls_staff_and_the_robo
 
 
 def test_a_fall_mat_report_pages_staff_at_once_by_name_and_place_and_nobody_found_adds_to_that_page(tmp_path):
-    cfg = load_config(write_sim_config(tmp_path, extra=FAST, rates="day"))
+    cfg = load_config(write_sim_config(tmp_path, extra=FAST + RATES[0], sim_extra=RATES[1], server_extra=RATES[2]))
 
     async def scenario(h: Harness) -> dict:
         await add_places(h)

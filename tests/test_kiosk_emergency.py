@@ -39,7 +39,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 [emergencies]
 answer_timeout = {ANSWER_TIMEOUT}
 confirm_timeout = 5.0
-""", rates="day")
+""")
     cfg.write_text(cfg.read_text().replace(str(WORLDS / "care_home.toml"), str(world)), encoding="utf-8")
     daemon = Daemon(cfg)
     try:

@@ -80,7 +80,7 @@ def banner(page) -> dict:
 
 @pytest.fixture
 def daemon(tmp_path: Path) -> Iterator[Daemon]:
-    d = Daemon(write_sim_config(tmp_path, extra=CONFIG, rates="day"))
+    d = Daemon(write_sim_config(tmp_path, extra=CONFIG))
     try:
         setup(d.base)
         yield d
@@ -142,7 +142,7 @@ def test_a_kiosk_offline_for_30_s_shows_it_a_reminder_due_is_not_shown_and_table
 def test_a_kiosk_reloaded_while_the_daemon_is_down_shows_its_shell_and_reconnects_when_it_is_back(
     browser, tmp_path: Path
 ) -> None:
-    cfg = write_sim_config(tmp_path, extra=CONFIG + 'language = "en"\n', rates="day")  # the English screens
+    cfg = write_sim_config(tmp_path, extra=CONFIG + 'language = "en"\n')  # the English screens
     first = Daemon(cfg)
     port = first.port
     try:
