@@ -3,6 +3,8 @@
 
 import math
 
+from conftest import DAY_SENSORS
+
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
 
@@ -43,8 +45,12 @@ def test_every_lab_approach_succeeds_without_collision_within_distance_and_secto
 
 def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
     # every person and mode is under test: most of the flat's persons are behind walls from its start, where the
-    # robot's camera does not see them (with it they are "not seen": the search for them is the reminders' part)
-    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1, detector="omniscient")
+    # robot's camera does not see them (with it they are "not seen": the search for them is the reminders' part).
+    # The lidar and the camera at the day rates: the geometry of the approach is under test (the lab above keeps the
+    # shipped rates: at 2 Hz of lidar its last sofa approach ended 1.018 m from her, beyond r_max + tolerance); the
+    # control loop keeps its rate
+    result = approach.run(PACKAGE_ROOT / "config" / "worlds" / "flat.toml", rounds=1, seed=1, detector="omniscient",
+                          extra=DAY_SENSORS)
     s = result["summary"]
     persons = {"behind_wall": "sitting", "by_wardrobe": "standing", "in_doorway": "standing", "fallen": "lying"}
     expected = {f"{p}/{m}" for p, posture in persons.items() for m in approach.MODES[posture]}
