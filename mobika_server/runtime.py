@@ -33,7 +33,7 @@ from .hardware.interfaces import (
 )
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
-from .localization.person_mask import mask_persons
+from .localization.person_mask import PersonMemory, mask_persons
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
@@ -114,6 +114,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self.tasks = TaskManager(self._behaviour_for, self._task_event)
         self.pose_history = PoseHistory()
         self.persons: PersonService | None = None
+        self._person_memory = PersonMemory(cfg.localization.ignore_persons_hold)  # bodies left out of localization
         self._epoch0 = time.time() if epoch is None else epoch
         self._epoch_given = epoch is not None
         self.component_classes = tuple(c for c in components if c.section(cfg) is not None)
@@ -347,7 +348,8 @@ class Robot(TaskCommands, MapCommands, StatusViews):
             self._last_odom = odom
         new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
         if new_scan is not None and self.cfg.localization.ignore_persons:
-            new_scan = mask_persons(new_scan, self.localization.pose(odom), self.persons.tracks())
+            persons = self._person_memory.update(self.epoch_now(), self.persons.tracks())
+            new_scan = mask_persons(new_scan, self.localization.pose(odom), persons, self.localization.on_map)
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if new_scan is not None:

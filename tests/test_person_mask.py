@@ -7,7 +7,7 @@ import numpy as np
 from conftest import WORLDS
 
 from mobika_server.evaluation.harness import EvalRobot
-from mobika_server.localization.person_mask import mask_persons
+from mobika_server.localization.person_mask import PersonMemory, mask_persons
 from mobika_server.messages import LaserScan, MountPose, Pose2D
 
 BERND = (1.95, 0.6, math.pi / 2)  # eval emergency's fall spot in the arena's east room: along the east wall
@@ -52,3 +52,19 @@ def _beside_fallen(overrides: str) -> tuple[float, str]:
 def test_beside_a_resident_lying_along_the_wall_the_pose_holds() -> None:
     worst, quality = _beside_fallen("")
     assert worst < 0.05 and quality != "lost", (worst, quality)
+
+
+def test_a_body_the_camera_stopped_reporting_stays_left_out_for_the_hold() -> None:
+    memory = PersonMemory(hold=60.0)
+    lying = {"id": "bernd", "x": 1.2, "y": 0.8, "theta": math.pi / 2, "posture": "lying", "last_seen": 100.0}
+    assert memory.update(100.0, [lying]) == [lying]
+    assert memory.update(150.0, []) == [lying]  # turned away: no longer tracked, still there
+    assert memory.update(161.0, []) == []
+
+
+def test_a_beam_on_the_maps_wall_beside_a_person_is_kept() -> None:
+    scan = _scan([2.0, 1.0, 1.0, 1.0])
+    lying = {"x": 1.2, "y": 0.8, "theta": math.pi / 2, "posture": "lying"}
+    out = mask_persons(scan, Pose2D(0.0, 0.0, 0.0), [lying], lambda xy: xy[:, 0] > 1.0)  # a wall at x = 1.1
+    assert list(out.ranges) == [2.0, 1.0, 1.0, 1.0]
+

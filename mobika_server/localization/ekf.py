@@ -86,6 +86,10 @@ class LocalizationConfig(Section):
         True, description="scan beams ending on a tracked person's body (localization/person_mask.py) are left out "
         "of the scan match, the map check and the global search: a person is not the map"
     )
+    ignore_persons_hold: float = Field(
+        60.0, ge=0.0, le=3600.0, description="[s] a person's body stays left out this long after the detector last "
+        "reported them, where it saw them last (the camera sees ahead, the lidar all around)"
+    )
     initial_sigma_xy: float = Field(0.1, gt=0.0, le=10.0, description="[m] position std dev after set_pose")
     initial_sigma_theta: float = Field(0.1, gt=0.0, le=math.pi, description="[rad] heading std dev after set_pose")
     matcher: ScanMatcherConfig = ScanMatcherConfig()
@@ -258,6 +262,10 @@ class EkfLocalizer:
         """The pose is contradicted by the scans (a far better fit elsewhere): lost, until relocalized."""
         self._unchecked = False
         self._lost, self._contradicted, self._confirmed, self._good_streak = True, True, False, 0
+
+    def on_map(self, xy: np.ndarray) -> np.ndarray:
+        """True for the map points xy [m] (N, 2) within the matcher's inlier distance of mapped structure."""
+        return np.abs(self.field.distance_at(xy)) <= self.cfg.matcher.inlier_distance
 
     @property
     def checking(self) -> bool:

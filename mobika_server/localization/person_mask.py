@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -14,9 +15,33 @@ from ..messages import LaserScan, Pose2D
 BODY = {"standing": (0.0, 0.0, 0.35), "sitting": (0.0, 0.55, 0.35), "lying": (-1.75, 0.0, 0.35)}
 
 
-def mask_persons(scan: LaserScan, pose: Pose2D, persons: list[dict]) -> LaserScan:
+class PersonMemory:
+    """The persons to leave out: the detector's tracks, and each one it stopped reporting for ``hold`` [s] after it
+    last saw them, at the place it saw them last.
+
+    The camera sees ahead (90 deg), the lidar all around: a fallen resident behind the robot as it turns to drive
+    home is no longer tracked, but their body is still in the scan; matched to the map, it pulled the pose away
+    and the robot was lost beside them (issue 24)."""
+
+    def __init__(self, hold: float) -> None:
+        self.hold = hold  # [s]
+        self._last: dict[str, dict] = {}  # person id -> their latest track
+
+    def update(self, now: float, tracks: list[dict]) -> list[dict]:
+        """The tracks at ``now`` [s, the tracker's clock] and the remembered ones seen within ``hold``."""
+        for t in tracks:
+            self._last[t["id"]] = t
+        self._last = {k: t for k, t in self._last.items() if now - t["last_seen"] <= self.hold}
+        return list(self._last.values())
+
+
+def mask_persons(
+    scan: LaserScan, pose: Pose2D, persons: list[dict], on_map: Callable[[np.ndarray], np.ndarray] | None = None
+) -> LaserScan:
     """``scan`` with +inf (no return) for the beams whose end lies on a tracked person's body (a capsule per
-    posture, BODY), the robot at ``pose`` [map]; the same scan when no beam ends on anyone.
+    posture, BODY), the robot at ``pose`` [map]; the same scan when no beam ends on anyone. With ``on_map`` ((N, 2)
+    map points [m] -> True where on mapped structure) a beam ending on the map's walls is kept, however close to a
+    person: the map, not the distance, tells the body from the wall beside it.
 
     A fallen resident lying along a wall hides that wall behind a 1.7 m edge 0.3–0.5 m in front of it: matched
     to the map, it slid the pose 0.2 m towards the wall and the robot was lost beside them (issue 24)."""
@@ -34,6 +59,9 @@ def mask_persons(scan: LaserScan, pose: Pose2D, persons: list[dict]) -> LaserSca
         a0, a1, radius = BODY.get(p["posture"], BODY["standing"])
         d = _capsule_distance(ex, ey, p["x"], p["y"], p["theta"], a0, a1)
         on_body |= ok & (d <= radius)
+    if on_body.any() and on_map is not None:
+        idx = np.nonzero(on_body)[0]
+        on_body[idx[on_map(np.column_stack((ex[idx], ey[idx])))]] = False
     if not on_body.any():
         return scan
     return replace(scan, ranges=np.where(on_body, np.inf, r))
