@@ -433,6 +433,7 @@ class EmergenciesComponent(Component):
         plan = ResponsePlan(
             e.xy, places, self.core.locations().get(self.cfg.home), self.cfg.search_radius,
             self.cfg.look_around_speed, self.cfg.reapproach, here=e.id in self._here,
+            relocalize_wait=self.cfg.relocalize_wait,
         )
         behaviour = ResponseBehaviour(
             plan, self.core.persons, lambda: self._person_of(e), self.falls.in_bed, self.core.navigate_behaviour,
@@ -460,7 +461,7 @@ class EmergenciesComponent(Component):
             await self._arrived(e, detail)
             return
         async with self._lock:
-            if e.closed and event not in ("returning", "returned"):
+            if e.closed and event not in ("returning", "relocalizing", "returned"):
                 return
             if event == "searching":
                 await self._note(e, event, detail, State.SEARCHING if e.state in BEFORE_ARRIVAL else None)

@@ -59,6 +59,11 @@ class EmergenciesConfig(Section):
         "move done, or after this long at most"
     )
     reapproach: int = Field(2, ge=0, le=10, description="times the person is searched again when lost while approaching")
+    relocalize_wait: float = Field(
+        60.0, ge=0.0, le=600.0,
+        description="[s] the drive home failed for a lost pose: turn on the spot this long at most, while the global "
+        "search relocalizes, then drive home again (0: give the drive home up)",
+    )
     home: str = Field("home", min_length=1, max_length=64, description="named location the robot returns to afterwards")
     not_searched: list[str] = Field(
         default_factory=lambda: ["home", "dock"], max_length=50,

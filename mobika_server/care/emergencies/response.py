@@ -10,7 +10,7 @@ from typing import Any
 
 from ...messages import Pose2D, Twist
 from ...tasks.manager import Behaviour, Outcome
-from ...tasks.model import TaskState
+from ...tasks.model import Reason, TaskState
 
 NOBODY_FOUND = "nobody found"
 
@@ -26,6 +26,7 @@ class ResponsePlan:
     look_around_speed: float  # [rad/s]
     reapproach: int
     here: bool = False  # Help pressed on the tablet: the person is at the robot, even when it does not see them
+    relocalize_wait: float = 0.0  # [s] lost on the way home: turn on the spot this long for the relocalization
 
 
 class ResponseBehaviour(Behaviour):
@@ -57,6 +58,7 @@ class ResponseBehaviour(Behaviour):
         self.target: str | None = None
         self.released = False
         self.searched: list[str] = []
+        self.lost_since: float | None = None  # [s] the drive home failed for a lost pose: relocalizing since
 
     def release(self) -> None:
         """Staff are there (or the emergency is over): return."""
@@ -153,12 +155,31 @@ class ResponseBehaviour(Behaviour):
         return Twist()
 
     def _returning(self, t: float, ctx: Any) -> Twist | Outcome:
+        if self.inner is None:
+            return self._relocalizing(t, ctx)
         out = self.inner.step(t, ctx)
         if not isinstance(out, Outcome):
             return out
         self.inner = None
+        if out.reason is Reason.LOCALIZATION_LOST and self.plan.relocalize_wait > 0.0:
+            self.lost_since = t
+            self.notify("relocalizing", {"detail": out.detail})
+            return Twist()
         self.notify("returned", {"reached": out.state is TaskState.SUCCEEDED})
         return self._done()
+
+    def _relocalizing(self, t: float, ctx: Any) -> Twist | Outcome:
+        """Lost on the way home: turn on the spot (new views for the global search, merged by odometry) until the
+        pose is found again, then drive home again; give up after relocalize_wait."""
+        if ctx.quality != "lost":
+            self.lost_since = None
+            self.notify("returning", {"relocalized": True})
+            self.inner = self.navigate(self.plan.home)
+            return Twist()
+        if t - self.lost_since > self.plan.relocalize_wait:
+            self.notify("returned", {"reached": False, "detail": "still lost"})
+            return self._done()
+        return Twist(0.0, self.plan.look_around_speed)
 
     def _done(self) -> Outcome:
         if self.target is None and self.plan.here:
