@@ -307,7 +307,8 @@ class Store:
             self._urgent_conn = None
 
     async def close(self) -> None:
-        await asyncio.get_running_loop().run_in_executor(self._urgent_pool, self._close_urgent)
+        if self._urgent_conn is not None:
+            await asyncio.get_running_loop().run_in_executor(self._urgent_pool, self._close_urgent)
         self._urgent_pool.shutdown(wait=False)
         if self._conn is not None:
             await self._run(self._close)
