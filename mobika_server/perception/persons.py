@@ -1,4 +1,5 @@
-"""Person tracks from the external detector: latest pose per id, last seen, dropped after a timeout."""
+"""Person tracks from the external detector: latest pose per id, last seen (and last seen lying), dropped after a
+timeout."""
 
 from __future__ import annotations
 
@@ -36,13 +37,15 @@ class Detection:
 
 @dataclass
 class Track:
-    """A tracked person: the newest detection and when it was first and last seen [s epoch]."""
+    """A tracked person: the newest detection, when it was first and last seen and last seen lying [s epoch]
+    (None: never lying while tracked), so that a posture can be told fresh from stale."""
 
     latest: Detection
     first_seen: float
     last_seen: float
     detections: int = 1
     preferred_distance: float | None = field(default=None)
+    lying_seen: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         d = self.latest
@@ -56,6 +59,7 @@ class Track:
             "first_seen": self.first_seen,
             "last_seen": self.last_seen,
             "detections": self.detections,
+            "lying_seen": self.lying_seen,
         }
 
 
@@ -72,9 +76,13 @@ class PersonTracker:
                 continue
             tr = self._tracks.get(d.id)
             if tr is None:
-                self._tracks[d.id] = Track(d, d.stamp, d.stamp)
+                tr = self._tracks[d.id] = Track(d, d.stamp, d.stamp)
             elif d.stamp >= tr.last_seen:
                 tr.latest, tr.last_seen, tr.detections = d, d.stamp, tr.detections + 1
+            else:
+                continue
+            if d.posture == "lying":
+                tr.lying_seen = d.stamp
 
     def tracks(self, now: float) -> list[Track]:
         """Tracks seen within the timeout, by id (older ones are forgotten)."""

@@ -21,6 +21,7 @@ from . import store
 from .config import EmergenciesConfig
 from .dialogue import FINE, HELP, Dialogue
 from .falls import FallDetector
+from .freshness import with_ages
 from .model import Emergency, EmergencyBody, State, same_event
 from .response import ResponseBehaviour, ResponsePlan
 from .router import router
@@ -57,6 +58,8 @@ class EmergenciesComponent(Component):
         self._behaviours: dict[str, ResponseBehaviour] = {}
         self._persons: dict[str, str] = {}  # emergency id -> the detector track to help
         self._here: set[str] = set()  # emergencies raised by the tablet's Help button: the person is at the robot
+        self._helped: dict[str, str] = {}  # emergency id -> the track the robot arrived at
+        self._cleared: dict[str, float] = {}  # track id -> when staff resolved their emergency [s epoch]
         self._jobs: set[asyncio.Task[Any]] = set()
         self._lock = asyncio.Lock()
         beds = [(b.x_min, b.y_min, b.x_max, b.y_max) for b in cfg.beds]
@@ -250,6 +253,9 @@ class EmergenciesComponent(Component):
                 raise Conflict(f"emergency {eid} is {e.state.value} already")
             self._close_dialogue(e)
             await self._note(e, "resolved", {"by": by}, State.RESOLVED)
+            person = self._helped.get(e.id) or self._person_of(e)
+            if person is not None:  # helped up: their lying before now no longer makes them the one to help
+                self._cleared[person] = self.core.epoch_now()
             await self._alert_action(e, "resolve", by)
             self._release(e)
             return self._view(e)
@@ -371,6 +377,7 @@ class EmergenciesComponent(Component):
                 if e.closed and e.task_id is None:
                     self._open.pop(e.id, None)
                     self._persons.pop(e.id, None)
+                    self._helped.pop(e.id, None)
                     self._here.discard(e.id)
         if self.cfg.detect_falls:
             for fall in self.falls.update(self.core.persons(), t):
@@ -433,15 +440,19 @@ class EmergenciesComponent(Component):
         plan = ResponsePlan(
             e.xy, places, self.core.locations().get(self.cfg.home), self.cfg.search_radius,
             self.cfg.look_around_speed, self.cfg.reapproach, here=e.id in self._here,
-            relocalize_wait=self.cfg.relocalize_wait,
+            relocalize_wait=self.cfg.relocalize_wait, lying_fresh=self.cfg.lying_fresh,
         )
         behaviour = ResponseBehaviour(
-            plan, self.core.persons, lambda: self._person_of(e), self.falls.in_bed, self.core.navigate_behaviour,
+            plan, self._tracks, lambda: self._person_of(e), self.falls.in_bed, self.core.navigate_behaviour,
             lambda pid: self.core.approach_behaviour(pid, "auto", self._preferred(e)),
             lambda event, detail: self._spawn(self._progress(e, event, detail)),
         )
         self._behaviours[e.id] = behaviour
         return behaviour
+
+    def _tracks(self) -> list[dict[str, Any]]:
+        """The tracks with their ages (and lying_age) for the response."""
+        return with_ages(self.core.persons(), self.core.epoch_now(), self._cleared)
 
     def _person_of(self, e: Emergency) -> str | None:
         """The detector track of the person to help: the resident's, or the track a suspected fall was raised for."""
@@ -488,6 +499,8 @@ class EmergenciesComponent(Component):
             if e.closed:
                 return
             track = self.core.person(detail["person_id"]) if detail.get("person_id") else None
+            if detail.get("person_id"):
+                self._helped[e.id] = detail["person_id"]
             posture = track["posture"] if track else "lying"
             await self._note(e, "arrived", {**detail, "posture": posture},
                              State.ARRIVED if e.state in BEFORE_ARRIVAL else None)

@@ -53,6 +53,11 @@ class EmergenciesConfig(Section):
         4.0, ge=0.5, le=10, description="[m] a lying person (not in a bed) this close to the place or a searched place "
         "is the one to help, when no resident is named"
     )
+    lying_fresh: float = Field(
+        2.0, ge=0.2, le=60, description="[s] a person (not named by the report) is taken as the one to help only when "
+        "seen lying this recently; seen sitting or standing for this long while approached, they are dropped and the "
+        "search goes on; after staff resolve an emergency its person's earlier lying no longer counts"
+    )
     look_around_speed: float = Field(0.6, ge=0.1, le=1.5, description="[rad/s] turning on the spot at each place searched")
     axis_wait: float = Field(
         15.0, ge=0, le=60, description="[s] beside the person, the dialogue is shown once the tablet axis reports its "

@@ -1,5 +1,6 @@
 """The emergency task: find the person (tracked, else search the place and the rooms nearest it, turning on
-the spot), approach them beside the upper body, stay until staff are there, return."""
+the spot, for someone seen lying recently), approach them beside the upper body (dropping them, seen up meanwhile),
+stay until staff are there, return."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 from ...messages import Pose2D, Twist
 from ...tasks.manager import Behaviour, Outcome
 from ...tasks.model import Reason, TaskState
+from .freshness import lying_now, seen_up
 
 NOBODY_FOUND = "nobody found"
 
@@ -27,15 +29,18 @@ class ResponsePlan:
     reapproach: int
     here: bool = False  # Help pressed on the tablet: the person is at the robot, even when it does not see them
     relocalize_wait: float = 0.0  # [s] lost on the way home: turn on the spot this long for the relocalization
+    lying_fresh: float = 2.0  # [s] lying is acted on only when seen this recently; seen up this long: not them
 
 
 class ResponseBehaviour(Behaviour):
     """Phases: search (goto → look, place by place) → approach → stay (until released) → return.
 
-    ``tracks()`` gives the tracked persons (id, x, y, posture); ``person_id()`` the track of the person to help, if
-    known (else: anyone lying, not in a bed (``in_bed(x, y)``), near the place or a searched place). As soon as
-    they are tracked the paper's approach starts (for a lying person its lying search area: beside the upper body).
-    ``notify(event, detail)`` reports the progress (searching, arrived, nobody_found, returning).
+    ``tracks()`` gives the tracked persons (id, x, y, posture, age and lying_age [s], ``freshness.with_ages``);
+    ``person_id()`` the track of the person to help, if known (else: anyone seen lying within ``lying_fresh``, not
+    in a bed (``in_bed(x, y)``), near the place or a searched place; one seen up while approached is dropped and the
+    search goes on). As soon as they are tracked the paper's approach starts (for a lying person its lying search
+    area: beside the upper body). ``notify(event, detail)`` reports the progress (searching, not_lying, arrived,
+    nobody_found, returning).
     """
 
     def __init__(
@@ -56,6 +61,7 @@ class ResponseBehaviour(Behaviour):
         self.look_t0 = 0.0
         self.lost = 0
         self.target: str | None = None
+        self.by_lying = False  # the target was taken for lying (no person named): verified while approached
         self.released = False
         self.searched: list[str] = []
         self.lost_since: float | None = None  # [s] the drive home failed for a lost pose: relocalizing since
@@ -85,7 +91,7 @@ class ResponseBehaviour(Behaviour):
             centres.append(self.plan.origin)
         near = [
             (min(math.hypot(t["x"] - cx, t["y"] - cy) for cx, cy in centres), t["id"])
-            for t in tracks if t["posture"] == "lying" and not self.in_bed(t["x"], t["y"])
+            for t in tracks if lying_now(t, self.plan.lying_fresh) and not self.in_bed(t["x"], t["y"])
         ]
         near = [n for n in near if n[0] <= self.plan.search_radius]
         return min(near)[1] if near else None
@@ -103,8 +109,10 @@ class ResponseBehaviour(Behaviour):
             found = self._find()
             if found is not None:
                 self._drop_inner()
-                self.target = found
+                self.target, self.by_lying = found, self.person_id() is None
                 self.phase, self.inner = "approach", self.approach(found)
+        elif self.by_lying and self._target_up():
+            return self._person_up()
         if self.phase == "start" and self.plan.here:
             # someone pressed Help on the tablet: never drive away from them to search elsewhere
             self.phase = "stay"
@@ -133,6 +141,19 @@ class ResponseBehaviour(Behaviour):
             return Outcome(TaskState.FAILED, out.reason, out.detail)
         self.phase, self.look_t0 = "look", t  # at the place, or it cannot be reached: look around from here
         return Twist()
+
+    def _target_up(self) -> bool:
+        track = next((t for t in self.tracks() if t["id"] == self.target), None)
+        return track is not None and seen_up(track, self.plan.lying_fresh)
+
+    def _person_up(self) -> Twist | Outcome:
+        """The person taken for lying is seen sitting or standing: not the one to help; search the place again."""
+        self._drop_inner()
+        self.notify("not_lying", {"person_id": self.target})
+        self.target, self.by_lying = None, False
+        if self.place >= 0:
+            self.place -= 1
+        return self._next_place()
 
     def _next_place(self) -> Twist | Outcome:
         self.place += 1
