@@ -4,6 +4,7 @@ no longer counts as lying unless seen lying again; a tracker keeps when each per
 
 from types import SimpleNamespace
 
+from mobika_server.care.emergencies.falls import FallDetector
 from mobika_server.care.emergencies.freshness import lying_now, seen_up, with_ages
 from mobika_server.care.emergencies.response import NOBODY_FOUND, ResponseBehaviour, ResponsePlan
 from mobika_server.messages import Pose2D, Twist
@@ -108,3 +109,19 @@ def test_a_named_person_seen_sitting_is_still_approached() -> None:
     b, events, approached = _response([[_bernd("sitting", 0.1, None)]], named="bernd")
     assert _run(b, 20) is None
     assert approached == ["bernd"] and "not_lying" not in [e for e, _ in events]
+
+
+def test_no_suspected_fall_from_lying_seen_before_staff_resolved_it_only_from_lying_seen_again() -> None:
+    # the camera run: Bernd's track still lying (out of view, 1 s old) just after staff resolved his fall, and the
+    # fall detector's 10 s ran out then: it raised a fall that merged into the next report and named him
+    falls = FallDetector(10.0, [], 0.3)
+    raw = {"id": "bernd", "x": 2.0, "y": 1.4, "posture": "lying", "last_seen": 90.0, "lying_seen": 90.0}
+    assert falls.update(with_ages([raw], 90.0, {}), 90.0) == []
+    assert falls.update(with_ages([{**raw, "last_seen": 99.0, "lying_seen": 99.0}], 99.5, {}), 99.5) == []
+    resolved = with_ages([{**raw, "last_seen": 99.0, "lying_seen": 99.0}], 100.0, {"bernd": 99.5})
+    assert falls.update(resolved, 100.0) == []  # 10 s lying, but all of it before staff resolved it
+    again = [{**raw, "last_seen": 101.0, "lying_seen": 101.0}]  # seen lying after the resolution: counts again
+    assert falls.update(with_ages(again, 101.0, {"bernd": 99.5}), 101.0) == []
+    (fall,) = falls.update(with_ages([{**again[0], "last_seen": 111.0, "lying_seen": 111.0}], 111.0, {"bernd": 99.5}),
+                           111.0)
+    assert fall.person_id == "bernd" and fall.since == 101.0

@@ -380,7 +380,7 @@ class EmergenciesComponent(Component):
                     self._helped.pop(e.id, None)
                     self._here.discard(e.id)
         if self.cfg.detect_falls:
-            for fall in self.falls.update(self.core.persons(), t):
+            for fall in self.falls.update(self._tracks(), t):
                 await self._suspected(fall)
 
     async def _suspected(self, fall: Any) -> None:

@@ -18,7 +18,9 @@ class SuspectedFall:
 class FallDetector:
     """Per track: the time it turned to lying outside the beds; ``lying_time`` [s] later it is reported, once.
 
-    Standing up, sitting, getting into a bed or the track being forgotten re-arms it. ``beds`` are rectangles
+    Standing up, sitting, getting into a bed or the track being forgotten re-arms it; so does a track whose
+    ``lying_age`` is None (``freshness.with_ages``: all its lying came before staff resolved that person's
+    emergency, i.e. they were helped up and not seen lying since). ``beds`` are rectangles
     (x_min, y_min, x_max, y_max) [m], grown by ``margin`` [m] (a lying person is reported at their head, which
     may lie on the edge of the mattress).
     """
@@ -40,7 +42,7 @@ class FallDetector:
         for tr in tracks:
             pid = tr["id"]
             seen.add(pid)
-            if tr["posture"] != "lying" or self.in_bed(tr["x"], tr["y"]):
+            if tr["posture"] != "lying" or tr.get("lying_age", 0.0) is None or self.in_bed(tr["x"], tr["y"]):
                 self._since.pop(pid, None)
                 self._reported.discard(pid)
                 continue
