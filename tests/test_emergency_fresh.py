@@ -5,7 +5,7 @@ no longer counts as lying unless seen lying again; a tracker keeps when each per
 from types import SimpleNamespace
 
 from mobika_server.care.emergencies.falls import FallDetector
-from mobika_server.care.emergencies.freshness import lying_now, seen_up, with_ages
+from mobika_server.care.emergencies.freshness import lying_now, seen_up, to_clear, with_ages
 from mobika_server.care.emergencies.response import NOBODY_FOUND, ResponseBehaviour, ResponsePlan
 from mobika_server.messages import Pose2D, Twist
 from mobika_server.perception.persons import Detection, PersonsConfig, PersonTracker
@@ -125,3 +125,13 @@ def test_no_suspected_fall_from_lying_seen_before_staff_resolved_it_only_from_ly
     (fall,) = falls.update(with_ages([{**again[0], "last_seen": 111.0, "lying_seen": 111.0}], 111.0, {"bernd": 99.5}),
                            111.0)
     assert fall.person_id == "bernd" and fall.since == 101.0
+
+
+def test_resolving_ends_the_lying_of_the_persons_track_and_of_an_id_switch_on_the_same_body() -> None:
+    tracks = [
+        {"id": "bernd", "x": 2.0, "y": -0.55, "posture": "sitting"},  # back in his chair
+        {"id": "bernd~2", "x": 2.05, "y": 1.35, "posture": "lying"},  # the detector's other id for him, at the spot
+        {"id": "anna", "x": 2.0, "y": 3.0, "posture": "lying"},  # someone else, 1.6 m away
+    ]
+    assert to_clear(tracks, "bernd", (2.0, 1.4)) == ["bernd", "bernd~2"]
+    assert to_clear(tracks, "bernd", None) == ["bernd"]

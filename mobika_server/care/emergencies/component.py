@@ -21,7 +21,7 @@ from . import store
 from .config import EmergenciesConfig
 from .dialogue import FINE, HELP, Dialogue
 from .falls import FallDetector
-from .freshness import with_ages
+from .freshness import to_clear, with_ages
 from .model import Emergency, EmergencyBody, State, same_event
 from .response import ResponseBehaviour, ResponsePlan
 from .router import router
@@ -58,7 +58,7 @@ class EmergenciesComponent(Component):
         self._behaviours: dict[str, ResponseBehaviour] = {}
         self._persons: dict[str, str] = {}  # emergency id -> the detector track to help
         self._here: set[str] = set()  # emergencies raised by the tablet's Help button: the person is at the robot
-        self._helped: dict[str, str] = {}  # emergency id -> the track the robot arrived at
+        self._helped: dict[str, tuple[str, tuple[float, float] | None]] = {}  # emergency id -> track arrived at, where
         self._cleared: dict[str, float] = {}  # track id -> when staff resolved their emergency [s epoch]
         self._jobs: set[asyncio.Task[Any]] = set()
         self._lock = asyncio.Lock()
@@ -253,9 +253,10 @@ class EmergenciesComponent(Component):
                 raise Conflict(f"emergency {eid} is {e.state.value} already")
             self._close_dialogue(e)
             await self._note(e, "resolved", {"by": by}, State.RESOLVED)
-            person = self._helped.get(e.id) or self._person_of(e)
+            person, spot = self._helped.get(e.id) or (self._person_of(e), None)
             if person is not None:  # helped up: their lying before now no longer makes them the one to help
-                self._cleared[person] = self.core.epoch_now()
+                now = self.core.epoch_now()
+                self._cleared.update({pid: now for pid in to_clear(self.core.persons(), person, spot)})
             await self._alert_action(e, "resolve", by)
             self._release(e)
             return self._view(e)
@@ -500,7 +501,7 @@ class EmergenciesComponent(Component):
                 return
             track = self.core.person(detail["person_id"]) if detail.get("person_id") else None
             if detail.get("person_id"):
-                self._helped[e.id] = detail["person_id"]
+                self._helped[e.id] = (detail["person_id"], None if track is None else (track["x"], track["y"]))
             posture = track["posture"] if track else "lying"
             await self._note(e, "arrived", {**detail, "posture": posture},
                              State.ARRIVED if e.state in BEFORE_ARRIVAL else None)
