@@ -68,8 +68,11 @@ def test_a_lying_person_by_the_route_and_the_goals_never_makes_it_lost() -> None
     r = loc.lying_person(None, seed=1)
     assert r["succeeded"] == r["tasks"] == 4
     assert r["lost_samples"] == 0 and r["collisions"] == 0
-    assert r["min_inlier_fraction"] < 0.8  # the person hides mapped walls ...
-    assert r["min_consistency"] >= 0.9  # ... but what is seen of the map agrees
+    assert r["min_clearance_m"] < 1.0  # the robot stood beside the body, which hides mapped walls ...
+    # ... whose beams the person mask leaves out of the match, held where the body was last seen
+    # ([localization] ignore_persons_hold): what is matched stays inliers (below 0.8 before the hold) ...
+    assert r["min_inlier_fraction"] >= 0.8
+    assert r["min_consistency"] >= 0.9  # ... and what is seen of the map agrees
     assert r["max_error_cm"] <= 5.0
 
 
