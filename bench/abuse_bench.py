@@ -282,7 +282,8 @@ def measure(port: int, seconds: float, pid: int) -> dict[str, float]:
     Meanwhile the daemon's main-thread CPU time and the connections it accepted are counted."""
     latencies, fresh, failures = [], [], 0
     with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client:
-        accepted0 = client.get("/api/v1/diagnostics").json()["connections"]["accepted"]
+        conns0 = client.get("/api/v1/diagnostics").json()["connections"]
+    accepted0 = conns0["accepted"] + conns0.get("refused_at_accept", 0)
     cpu0, all0 = cpu_s(pid), cpu_s(pid, False)
     no_keep_alive = httpx.Limits(max_keepalive_connections=0)  # each request on a new connection
     with (httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=OPERATOR, timeout=5.0) as client,
@@ -322,6 +323,7 @@ def measure(port: int, seconds: float, pid: int) -> dict[str, float]:
         "stop_new_conn_p50_ms": float(np.percentile(fresh, 50)),
         "stop_new_conn_max_ms": float(max(fresh)),
         "stop_failed": failures,
+        "seconds": seconds,
         "stops": len(latencies),
         "lag_p99_ms": diag["loop_lag"]["p99_ms"],
         "lag_max_ms": diag["loop_lag"]["max_ms"],
@@ -330,9 +332,12 @@ def measure(port: int, seconds: float, pid: int) -> dict[str, float]:
         "read_deferred": (diag.get("read_lane") or {}).get("deferred", 0),
         "read_most_waiting": (diag.get("read_lane") or {}).get("most_waiting", 0),
         "refused": diag["connections"]["refused"],
+        "refused_at_accept": diag["connections"].get("refused_at_accept", 0),
         "loop_cpu_ms": cpu * 1000.0,
         "daemon_cpu_ms": cpu_all * 1000.0,
-        "accepted": max(0, diag["connections"]["accepted"] - accepted0 - len(fresh) - 1),  # the attacker's
+        # the attacker's connections the daemon accepted (given a transport, or refused at accept by the gate)
+        "accepted": max(0, diag["connections"]["accepted"] + diag["connections"].get("refused_at_accept", 0)
+                        - accepted0 - len(fresh) - 1),
     }
 
 
@@ -381,7 +386,7 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
 TARGETS = {"stop_p99_ms": 50.0, "stop_max_ms": 250.0, "stop_new_conn_max_ms": 250.0}
 ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
-           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "read_deferred",
+           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "refused_at_accept", "read_deferred",
            "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes", "loop_cpu_ms",
            "daemon_cpu_ms", "accepted")
 
@@ -403,6 +408,8 @@ def report(alone: dict[str, float], attacked: dict[str, float]) -> None:
     if attacked["accepted"] > 0:
         extra = (attacked["loop_cpu_ms"] - alone["loop_cpu_ms"]) / attacked["accepted"] * 1000.0
         print(f"{'loop_cpu_ms_per_1k_conn':<24}{'':>12}{extra:>12.1f}           (main thread beyond alone)")
+    print(f"{'loop_cpu_share':<24}{alone['loop_cpu_ms'] / alone['seconds'] / 10:>11.1f}%"
+          f"{attacked['loop_cpu_ms'] / attacked['seconds'] / 10:>11.1f}%          (of the measured seconds)")
 
 
 def main() -> None:

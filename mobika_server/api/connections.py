@@ -27,6 +27,7 @@ SHARE_FULL = (b"HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/js
 RANKS = (None, Role.GUEST, Role.SENSOR, Role.APP, Role.DETECTOR, Role.TABLET, Role.OPERATOR)
 RANK = {role: i for i, role in enumerate(RANKS)}
 OPERATOR = RANK[Role.OPERATOR]
+OPERATOR_ADDRESSES = 64  # addresses remembered for having shown an operator's token (the least recent forgotten)
 # request lines that never wait in the read lane (origin form, as every client sends them): the e-stop's
 ESTOP_LINES = tuple(b"POST " + path.encode() for path in sorted(FAST_PATHS))
 
@@ -59,6 +60,8 @@ class ConnectionTable:
         self._by_addr: dict[str, OrderedDict[Connection, None]] = {}
         self._by_rank: list[OrderedDict[Connection, None]] = [OrderedDict() for _ in RANKS]
         self._handed_over: set[Connection] = set()
+        self._untrusted: dict[str, int] = {}  # connections without a role yet, per address
+        self._operator_addrs: OrderedDict[str, None] = OrderedDict()  # addresses that showed an operator's token
         self.accepted = 0  # connections asyncio accepted and the table was asked to admit
         self.refused = 0
         self.evicted = 0
@@ -70,6 +73,20 @@ class ConnectionTable:
     def rank(self, conn: Connection) -> int | None:
         """The rank of the highest role ``conn`` has shown (0: none yet); None if it holds no slot."""
         return self._rank.get(conn)
+
+    def admissible(self, addr: str) -> bool:
+        """Whether a new connection from ``addr`` may be set up at all (asked at accept, before asyncio builds a
+        transport): always while the table has room, and from an address that has shown an operator's token;
+        when full, only from an address holding fewer than half the average of the connections without a role
+        per address that holds any. So a flood from many addresses, reconnecting whatever is closed, is refused
+        at accept once it holds its share, instead of closing another of its own connections for each new one
+        (which reconnects and closes the next); an address with none or few (a nurse's new browser) still gets
+        its slot from the oldest connection without a role. The per-address cap is ``admit``'s: a connection
+        over it closes that address's oldest without a role, so an operator gets in even from a flooded address."""
+        if len(self._addr) < self.max_total or addr in self._operator_addrs:
+            return True
+        held = self._untrusted.get(addr, 0)
+        return held == 0 or 2 * held * len(self._untrusted) < len(self._by_rank[0])
 
     def admit(self, conn: Connection, addr: str) -> list[Connection] | None:
         """Register ``conn``; returns the connections to evict for it, or None if it must be refused."""
@@ -95,6 +112,7 @@ class ConnectionTable:
         self._rank[conn] = 0
         self._by_addr.setdefault(addr, OrderedDict())[conn] = None
         self._by_rank[0][conn] = None
+        self._untrusted[addr] = self._untrusted.get(addr, 0) + 1
         self.evicted += len(victims)
         return victims
 
@@ -111,6 +129,10 @@ class ConnectionTable:
         del self._by_rank[old][conn]
         self._by_rank[rank][conn] = None
         self._rank[conn] = rank
+        if old == 0:
+            self._uncount(self._addr[conn])
+        if rank == OPERATOR:
+            self._remember_operator(self._addr[conn])
         same_role = self._by_rank[rank]
         victims = []
         while rank in self.shares and len(same_role) > self.shares[rank]:
@@ -131,12 +153,28 @@ class ConnectionTable:
         addr = self._addr.pop(conn, None)
         if addr is None:
             return
-        self._by_rank[self._rank.pop(conn)].pop(conn, None)
+        rank = self._rank.pop(conn)
+        self._by_rank[rank].pop(conn, None)
+        if rank == 0:
+            self._uncount(addr)
         self._handed_over.discard(conn)
         same = self._by_addr[addr]
         same.pop(conn, None)
         if not same:
             del self._by_addr[addr]
+
+    def _uncount(self, addr: str) -> None:
+        left = self._untrusted[addr] - 1
+        if left:
+            self._untrusted[addr] = left
+        else:
+            del self._untrusted[addr]
+
+    def _remember_operator(self, addr: str) -> None:
+        self._operator_addrs[addr] = None
+        self._operator_addrs.move_to_end(addr)
+        if len(self._operator_addrs) > OPERATOR_ADDRESSES:
+            self._operator_addrs.popitem(last=False)
 
     def _purge(self) -> None:
         """Forget WebSockets that closed since (their protocol no longer tells us)."""

@@ -18,10 +18,12 @@ from ..auth import ENV_PREFIX, Role, read_credentials
 from ..config import Config
 from .app import create_app
 from .connections import ConnectionTable, guarded_protocol, role_shares
+from .gate import AcceptGate, GatedSocket
 from .lane import ReadLane
 
 log = logging.getLogger(__name__)
 FD_RESERVE = 64  # [files] kept free beyond the connection cap: serial ports, the store, logs, the map
+HELD_PER_SLOT = 4  # refused connections held (see gate.AcceptGate) at most per connection slot
 WS_MAX_BYTES = 131072  # [bytes] largest WebSocket message accepted (a person batch is far smaller)
 # [s] longest a thread holding the GIL keeps the event loop waiting for it (CPython's default: 5 ms). Scan matching
 # and the simulator's ray casting run in worker threads; with the default, every socket call of the loop can wait
@@ -68,6 +70,26 @@ def widen_listen_queues(sockets: Iterable[socket.socket | TransportSocket], queu
             sock.listen(queue)
 
 
+def listening_sockets(host: str, port: int) -> list[socket.socket]:
+    """Bound, not yet listening sockets for every address ``host`` names (as asyncio's ``create_server`` binds)."""
+    infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    sockets: list[socket.socket] = []
+    try:
+        for family, kind, proto, _, address in dict.fromkeys(infos):
+            sock = socket.socket(family, kind, proto)
+            sockets.append(sock)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if family == socket.AF_INET6:
+                sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            sock.bind(address)
+            sock.setblocking(False)
+    except OSError:
+        for sock in sockets:
+            sock.close()
+        raise
+    return sockets
+
+
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
     """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
     app = create_app(cfg)
@@ -88,6 +110,9 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         return None if robot is None else robot.tokens.role_of(token)
 
     app.state.connections = table
+    # refused connections held before their reset: as many as the files left allow, at most HELD_PER_SLOT a slot
+    files_left = HELD_PER_SLOT * max_total if limit == resource.RLIM_INFINITY else limit - max_total - FD_RESERVE
+    gate = app.state.accept_gate = AcceptGate(table, max(0, min(files_left, HELD_PER_SLOT * max_total)))
     read_lane = app.state.read_lane = ReadLane(s.read_lane_per_turn)
 
     class Server(uvicorn.Server):
@@ -103,6 +128,10 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
             with super().capture_signals():
                 yield
                 self._captured_signals.clear()
+
+        async def shutdown(self, sockets: list | None = None) -> None:
+            gate.close()
+            await super().shutdown(sockets)
 
         async def startup(self, sockets: list | None = None) -> None:
             await super().startup(sockets)
@@ -133,6 +162,21 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
         server_header=False,
         backlog=s.accept_batch,
     )
+    try:
+        listening = [GatedSocket.wrap(sock, gate) for sock in listening_sockets(host, port)]
+    except OSError as err:
+        log.error("cannot listen on %s:%d: %s", host, port, err)
+        return 1
+    log.info("listening on %s", ", ".join(_named(sock) for sock in listening))
     server = Server(config)
-    asyncio.run(server.serve())
+    try:
+        asyncio.run(server.serve(listening))
+    finally:
+        for sock in listening:
+            sock.close()
     return 0 if server.started else 1
+
+
+def _named(sock: socket.socket) -> str:
+    host, port = sock.getsockname()[:2]
+    return f"http://[{host}]:{port}" if sock.family == socket.AF_INET6 else f"http://{host}:{port}"

@@ -28,9 +28,10 @@ async def get_diagnostics(
     table = getattr(request.app.state, "connections", None)
     lane = request.app.state.slow_lane
     reads = getattr(request.app.state, "read_lane", None)
+    gate = getattr(request.app.state, "accept_gate", None)
     return {
         **robot.diagnostics(lag_window),
-        "connections": None if table is None else table.stats(),
+        "connections": None if table is None else {**table.stats(), **({} if gate is None else gate.stats())},
         "slow_lane": {"waiting": len(lane), "waited": lane.waited, "per_turn": lane.per_turn},
         "read_lane": None if reads is None else {
             "waiting": len(reads), "deferred": reads.deferred, "most_waiting": reads.most_waiting,
