@@ -85,18 +85,21 @@ class GatedSocket(socket.socket):
     in its accept loop and builds a transport and a protocol for what it returns; the others never reach asyncio."""
 
     gate: AcceptGate
+    _kind: tuple[int, int, int]  # family, type, proto as plain numbers (the properties convert them each time)
 
     @classmethod
     def wrap(cls, listening: socket.socket, gate: AcceptGate) -> GatedSocket:
         """Take over ``listening`` (it must not be used afterwards)."""
-        sock = cls(listening.family, listening.type, listening.proto, fileno=listening.detach())
+        kind = (int(listening.family), int(listening.type), listening.proto)
+        sock = cls(*kind, fileno=listening.detach())
         sock.gate = gate
+        sock._kind = kind
         return sock
 
     def accept(self) -> tuple[socket.socket, object]:
         for _ in range(REFUSALS_PER_ACCEPT):
             fd, addr = self._accept()  # BlockingIOError when the kernel's queue is empty: asyncio's loop ends
-            conn = socket.socket(self.family, self.type, self.proto, fileno=fd)
+            conn = socket.socket(*self._kind, fileno=fd)
             host = addr[0] if isinstance(addr, tuple) else "local"
             if self.gate.admission.admissible(host):
                 return conn, addr
