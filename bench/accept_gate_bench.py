@@ -9,7 +9,7 @@ before the gate). Prints per round the loop thread's CPU time per second, the co
 per second (given a transport, or refused at accept), evictions per second and the CPU time per connection. CPU
 time is robust to the machine's load; the attacker's rate is not (it shares the cores).
 
-Usage: .venv/bin/python bench/accept_gate_bench.py [--seconds 8] [--rounds 2] [--connections 1100] [--gate both]
+Usage: .venv/bin/python bench/accept_gate_bench.py [--seconds 8] [--rounds 2] [--connections 1100] [--gate both] [--hold 2]
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from abuse_bench import SOURCES, _hold  # noqa: E402
 
 from mobika_server.api.connections import ConnectionTable, guarded_protocol, role_shares  # noqa: E402
-from mobika_server.api.gate import AcceptGate, GatedSocket  # noqa: E402
+from mobika_server.api.gate import REFUSED_HOLD, AcceptGate, GatedSocket  # noqa: E402
 
 SHARES = {"tablet": 0.25, "detector": 0.125, "app": 0.125, "sensor": 0.125}
 
@@ -60,9 +60,9 @@ async def _app(scope, receive, send):
     await send({"type": "http.response.body", "body": b""})
 
 
-async def one_round(gated: bool, seconds: float, connections: int) -> dict[str, float]:
+async def one_round(gated: bool, seconds: float, connections: int, hold: float) -> dict[str, float]:
     table = ConnectionTable(256, 32, role_shares(256, SHARES))
-    gate = AcceptGate(table if gated else _Open(), most_held=704)
+    gate = AcceptGate(table if gated else _Open(), most_held=704, hold=hold)
     protocol = guarded_protocol(table, 10.0, 10.0, lambda token: None)
     config = uvicorn.Config(_app, http=protocol, log_config=None, lifespan="off")
     config.load()
@@ -78,6 +78,7 @@ async def one_round(gated: bool, seconds: float, connections: int) -> dict[str, 
     attacker.start()
     await asyncio.sleep(2.0)
     admitted0 = table.accepted
+    reset0 = gate.reset_at_once
     taken0, evicted0, use0 = table.accepted + gate.refused, table.evicted, resource.getrusage(resource.RUSAGE_THREAD)
     await asyncio.sleep(seconds)
     use = resource.getrusage(resource.RUSAGE_THREAD)
@@ -93,7 +94,8 @@ async def one_round(gated: bool, seconds: float, connections: int) -> dict[str, 
     if attacker.is_alive():
         attacker.kill()
     return {"cpu_ms_per_s": cpu * 1000.0 / seconds, "system_share": system / max(cpu, 1e-9), "taken_per_s": taken / seconds,
-            "evicted_per_s": evicted / seconds, "admitted_per_s": (table.accepted - admitted0) / seconds, "us_per_conn": cpu * 1e6 / max(1, taken)}
+            "evicted_per_s": evicted / seconds, "admitted_per_s": (table.accepted - admitted0) / seconds,
+            "reset_at_once_per_s": (gate.reset_at_once - reset0) / seconds, "us_per_conn": cpu * 1e6 / max(1, taken)}
 
 
 def main() -> None:
@@ -101,17 +103,18 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=8.0)
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--connections", type=int, default=1100)
+    p.add_argument("--hold", type=float, default=REFUSED_HOLD, help="[s] a refused connection is held this long")
     p.add_argument("--gate", choices=("both", "on", "off"), default="both", help="the rounds' settings (to profile)")
     args = p.parse_args()
     resource.setrlimit(resource.RLIMIT_NOFILE, (1024, resource.getrlimit(resource.RLIMIT_NOFILE)[1]))
     load = os.getloadavg()
     print(f"load average {load[0]:.1f}; {args.seconds:g} s a round; the loop thread's CPU time")
-    print(f"{'gate':<6}{'loop CPU ms/s':>15}{'in kernel':>11}{'conns/s':>10}{'admitted/s':>12}{'evicted/s':>11}{'µs/conn':>10}")
+    print(f"{'gate':<6}{'loop CPU ms/s':>15}{'in kernel':>11}{'conns/s':>10}{'admitted/s':>12}{'reset now/s':>13}{'evicted/s':>11}{'µs/conn':>10}")
     for _ in range(args.rounds):
         for gated in {"both": (False, True), "on": (True,), "off": (False,)}[args.gate]:
-            r = asyncio.run(one_round(gated, args.seconds, args.connections))
+            r = asyncio.run(one_round(gated, args.seconds, args.connections, args.hold))
             print(f"{'on' if gated else 'off':<6}{r['cpu_ms_per_s']:>15.1f}{r['system_share']:>10.0%}"
-                  f"{r['taken_per_s']:>10.0f}{r['admitted_per_s']:>12.0f}"
+                  f"{r['taken_per_s']:>10.0f}{r['admitted_per_s']:>12.0f}{r['reset_at_once_per_s']:>13.0f}"
                   f"{r['evicted_per_s']:>11.0f}{r['us_per_conn']:>10.1f}", flush=True)
 
 
