@@ -386,7 +386,8 @@ def run(attacks: tuple[str, ...], seconds: float, connections: int, nice: int = 
 TARGETS = {"stop_p99_ms": 50.0, "stop_max_ms": 250.0, "stop_new_conn_max_ms": 250.0}
 ZERO = ("stop_failed", "watchdog_stalls")
 FIGURES = ("stop_p50_ms", "stop_p99_ms", "stop_max_ms", "stop_new_conn_p50_ms", "stop_new_conn_max_ms", "stop_failed",
-           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "refused_at_accept", "read_deferred",
+           "stops", "lag_p99_ms", "lag_max_ms", "watchdog_stalls", "evicted", "refused", "refused_at_accept",
+           "read_deferred",
            "read_most_waiting", "rss_before_mib", "rss_after_mib", "rss_peak_mib", "log_bytes", "loop_cpu_ms",
            "daemon_cpu_ms", "accepted")
 

@@ -5,11 +5,13 @@ address, the default shares; the gate may hold 704 refused connections, what ``u
 another process (nice 19) runs ``abuse_bench``'s connection flood: 1,100 idle and half-sent connections from 50
 loopback addresses, each reopened as soon as the server closes it. Rounds alternate the gate on and off (off: every
 connection gets a transport and a protocol, and a full table closes its oldest connection without a role for it, as
-before the gate). Prints per round the loop thread's CPU time per second, the connections it took from the kernel
-per second (given a transport, or refused at accept), evictions per second and the CPU time per connection. CPU
-time is robust to the machine's load; the attacker's rate is not (it shares the cores).
+before the gate). Prints per round the loop thread's CPU time per second (and the part in the kernel), the
+connections it took from the kernel per second, how many of them got a transport, how many were reset at once (the
+hold full), evictions per second and the CPU time per connection. CPU time is robust to the machine's load; the
+attacker's rate is not (it shares the cores).
 
-Usage: .venv/bin/python bench/accept_gate_bench.py [--seconds 8] [--rounds 2] [--connections 1100] [--gate both] [--hold 2]
+Usage: .venv/bin/python bench/accept_gate_bench.py [--seconds 8] [--rounds 2] [--connections 1100] [--gate both]
+       [--hold 2]
 """
 
 from __future__ import annotations
@@ -93,7 +95,8 @@ async def one_round(gated: bool, seconds: float, connections: int, hold: float) 
     await asyncio.to_thread(attacker.join, 10)
     if attacker.is_alive():
         attacker.kill()
-    return {"cpu_ms_per_s": cpu * 1000.0 / seconds, "system_share": system / max(cpu, 1e-9), "taken_per_s": taken / seconds,
+    return {"cpu_ms_per_s": cpu * 1000.0 / seconds, "system_share": system / max(cpu, 1e-9),
+            "taken_per_s": taken / seconds,
             "evicted_per_s": evicted / seconds, "admitted_per_s": (table.accepted - admitted0) / seconds,
             "reset_at_once_per_s": (gate.reset_at_once - reset0) / seconds, "us_per_conn": cpu * 1e6 / max(1, taken)}
 
@@ -109,7 +112,8 @@ def main() -> None:
     resource.setrlimit(resource.RLIMIT_NOFILE, (1024, resource.getrlimit(resource.RLIMIT_NOFILE)[1]))
     load = os.getloadavg()
     print(f"load average {load[0]:.1f}; {args.seconds:g} s a round; the loop thread's CPU time")
-    print(f"{'gate':<6}{'loop CPU ms/s':>15}{'in kernel':>11}{'conns/s':>10}{'admitted/s':>12}{'reset now/s':>13}{'evicted/s':>11}{'µs/conn':>10}")
+    print(f"{'gate':<6}{'loop CPU ms/s':>15}{'in kernel':>11}{'conns/s':>10}{'admitted/s':>12}{'reset now/s':>13}"
+          f"{'evicted/s':>11}{'µs/conn':>10}")
     for _ in range(args.rounds):
         for gated in {"both": (False, True), "on": (True,), "off": (False,)}[args.gate]:
             r = asyncio.run(one_round(gated, args.seconds, args.connections, args.hold))
