@@ -8,6 +8,8 @@ process so its RSS is its own, with a lag probe on the event loop (a 5 ms sleep;
   [s], then until the background expansion has stored every occurrence within the horizon [s], then --seconds of
   running; the longest stall over all of it [ms] and the RSS once expanded [MiB];
 - ours, restart: the same store again (expanded: a day of occurrences stored): start-up, stall, RSS;
+- for both: the longest scheduler step (wall time, holding the reminders' lock) with the occurrences it saved and
+  the store writes (transactions) it took;
 - empty: the same robot without reminders: what the reminders add is ours minus this;
 - peer, the previous approach: every reminder's body validated, its rule parsed and one live dateutil iterator
   per reminder in a heap (``ReminderScheduler``), on the loop as the component did at start: time [s], stall, RSS
@@ -127,18 +129,33 @@ def seed(directory: Path, n: int) -> None:
 def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
     from conftest import TOKEN_ENV
 
+    from mobika_server.care.reminders import component
     from mobika_server.care.reminders.component import Reminders
     from mobika_server.runtime import Robot
 
-    own = {"start": 0.0}
-    start = Reminders.start
+    own = {"start": 0.0, "step": 0.0, "step_writes": 0, "step_saved": 0}
+    start, step, save_states = Reminders.start, Reminders.step, component.save_states
+    writes = {"calls": 0, "items": 0}
 
     async def timed(self: Reminders) -> None:
         t = time.perf_counter()
         await start(self)
         own["start"] = time.perf_counter() - t
 
-    Reminders.start = timed
+    async def timed_step(self: Reminders) -> None:
+        calls, items, t = writes["calls"], writes["items"], time.perf_counter()
+        await step(self)
+        took = time.perf_counter() - t
+        if took > own["step"]:
+            own["step"], own["step_writes"] = took, writes["calls"] - calls
+            own["step_saved"] = writes["items"] - items
+
+    def counted(c, items):  # noqa: ANN001, ANN202
+        writes["calls"] += 1
+        writes["items"] += len(items)
+        return save_states(c, items)
+
+    Reminders.start, Reminders.step, component.save_states = timed, timed_step, counted
 
     async def main() -> dict[str, float]:
         probe = LagProbe()
@@ -154,7 +171,8 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
             await asyncio.sleep(0.1)
         expanded = time.perf_counter() - t0
         await asyncio.sleep(seconds)
-        out = {"startup": startup, "own": own["start"], "expanded": expanded, "stall": probe.worst, "rss": rss_mib(),
+        out = {"startup": startup, "own": own["start"], "step": own["step"], "step_writes": own["step_writes"],
+               "step_saved": own["step_saved"], "expanded": expanded, "stall": probe.worst, "rss": rss_mib(),
                "rss0": rss0, "stored": 0}
         probe.stop()
         await robot.stop()
@@ -238,7 +256,8 @@ def main() -> None:
         print(f"{name + ':':<21} start-up {r['startup']:.2f} s (+{r['startup'] - base['startup']:.2f}; "
               f"reminders.start() {r['own'] * ms:.1f} ms), all within "
               f"the horizon stored after {r['expanded']:.1f} s ({r['stored']} occurrences), RSS {r['rss']:.0f} MiB "
-              f"(+{r['rss'] - base['rss']:.0f}), longest stall {r['stall'] * ms:.1f} ms")
+              f"(+{r['rss'] - base['rss']:.0f}), longest stall {r['stall'] * ms:.1f} ms; longest scheduler step "
+              f"{r['step']:.2f} s ({r['step_saved']} occurrences saved in {r['step_writes']} store writes)")
     print(f"peer (previous start): {peer['startup']:.2f} s on the loop (its stall {peer['stall'] * ms:.0f} ms), "
           f"+{peer['rss'] - peer['rss0']:.0f} MiB for {peer['held']} live iterators and reminders")
     shutil.rmtree(tmp, ignore_errors=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextvars
 import functools
 import json
 import logging
@@ -19,7 +20,7 @@ from ...store.db import utc_now
 from ...tasks.model import TaskState
 from ...wording.say import say
 from . import rows
-from .due import Due
+from .due import PUBLISH_CHUNK, Due
 from .escalation import Escalation
 from .expand import stored_rule
 from .given import record_given
@@ -41,6 +42,23 @@ from .store import (
 )
 
 log = logging.getLogger(__name__)
+SAVE_BATCH = 500  # occurrence states a scheduler step stores per transaction at most
+Saved = tuple[Occurrence, str, str, "dict[str, str] | None"]
+
+
+class _Batch:
+    """The states saved by a scheduler step and not stored yet; ``live`` until the step's last flush."""
+
+    def __init__(self) -> None:
+        self.items: list[Saved] = []
+        self.views: list[dict[str, Any]] = []  # each occurrence as it was saved, for its 'state' event
+        self.live = True
+
+
+# The batch of the scheduler step running in this task (None: outside a step). A context variable, so a save by
+# another task during the step (a delete, an answer waiting for the lock) is stored at once; a task started inside
+# the step inherits it, but finds it no longer live after the step and stores at once too.
+_BATCH: contextvars.ContextVar[_Batch | None] = contextvars.ContextVar("reminders_batch", default=None)
 
 
 class Reminders(Due, Handover, Escalation, Component):
@@ -272,30 +290,62 @@ class Reminders(Due, Handover, Escalation, Component):
         self, items: list[tuple[Occurrence, str, dict[str, str] | None]], t: float, by: str,
         next_at: float | None = None,
     ) -> None:
-        """``_save`` for many occurrences (each with its detail and texts) in one store transaction."""
+        """``_save`` for many occurrences (each with its detail and texts) in one store transaction; inside a
+        scheduler step the write and the 'state' events wait for the step's next flush (see ``step``)."""
         for occ, _, _ in items:
             occ.updated_at = t
             if next_at is not None:
                 occ.next_at = next_at
-        await self.core.store.call(save_states, [(occ, by, detail, texts) for occ, detail, texts in items])
+        written = [(occ, by, detail, texts) for occ, detail, texts in items]
+        batch = _BATCH.get()
+        batch = batch if batch is not None and batch.live else None
+        if batch is None:
+            await self.core.store.call(save_states, written)
         for occ, _, _ in items:
-            self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
             if occ.state in OPEN:
                 self._open[occ.id] = occ
             else:
                 self._open.pop(occ.id, None)
                 self._behaviours.pop(occ.id, None)
                 self._awaiting.pop(occ.id, None)
+        if batch is None:
+            await self._published([occ.view() for occ, *_ in written])
+            return
+        batch.items.extend(written)
+        batch.views.extend(occ.view() for occ, *_ in written)
+        if len(batch.items) >= SAVE_BATCH:
+            await self._flush(batch)
+
+    async def _flush(self, batch: _Batch) -> None:
+        """Store the states a scheduler step saved so far in one transaction, then publish them in that order."""
+        pending, views, batch.items, batch.views = batch.items, batch.views, [], []
+        if pending:
+            await self.core.store.call(save_states, pending)
+            await self._published(views)
+
+    async def _published(self, views: list[dict[str, Any]]) -> None:
+        """One 'state' event per saved state, yielding to the loop every PUBLISH_CHUNK events."""
+        for i, view in enumerate(views):
+            self.core.publish("reminders", {"event": "state", "occurrence": view})
+            if i % PUBLISH_CHUNK == PUBLISH_CHUNK - 1:
+                await asyncio.sleep(0)
 
     # ---- the scheduler step ----------------------------------------------------------------------
     async def step(self) -> None:
         """Take the waiting occurrences whose time has come from the store, then act on every one held."""
         async with self._lock:
             t = self.core.epoch_now()
-            await self._take_due(t)
-            for occ in sorted(self._open.values(), key=lambda o: (o.due, o.id)):
-                if occ.id in self._open:
-                    await self._act(occ, t)
+            batch = _Batch()
+            token = _BATCH.set(batch)
+            try:
+                await self._take_due(t)
+                for occ in sorted(self._open.values(), key=lambda o: (o.due, o.id)):
+                    if occ.id in self._open:
+                        await self._act(occ, t)
+            finally:
+                _BATCH.reset(token)
+                batch.live = False
+                await self._flush(batch)
             self._trim_reminders()
 
     def _late_end(self, occ: Occurrence) -> float:
