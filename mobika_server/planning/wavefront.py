@@ -8,8 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import label
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 _STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _LENGTHS = np.array([math.hypot(dr, dc) for dr, dc in _STEPS])
@@ -210,6 +208,9 @@ def _distances(
         weights[8 * n : 8 * n + seeds.size] = known[1][row - 1, col - 1]
         indptr[-1] = 8 * n + seeds.size
         start = n
+    from scipy.sparse import csr_matrix  # loaded with the first approach, not at start
+    from scipy.sparse.csgraph import dijkstra
+
     graph = csr_matrix((weights[: indptr[-1]], heads[: indptr[-1]], indptr), shape=(n + 1, n + 1))
     dist = dijkstra(graph, indices=start, limit=limit + 1e-9)[:n].reshape(h + 2, stride)[1:-1, 1:-1]
     if known is not None:

@@ -5,17 +5,20 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import MobikaError
 from ..mapping.map_io import save_map
 from .accuracy import FAR, against_reference, against_relations, rpe_line
-from .builder import BuildResult, build_map
 from .config import SlamConfig
 from .log_inputs import Inputs, add_log_options, carmen_inputs
 from .progress import ProgressBar
 from .trajectory_io import read_relations, tum_path, write_tum
+
+if TYPE_CHECKING:  # the builder (scan matching, the pose graph: scipy.optimize, scipy.spatial) loads with `map build`
+    from .builder import BuildResult
 
 
 class BuildArgumentError(MobikaError):
@@ -71,6 +74,8 @@ def record_config(cfg, out: Path, overwrite: bool = False):
 
 def build(args: argparse.Namespace) -> int:
     """Run ``map build``; prints the figures, and the RPE when there is a reference or relations."""
+    from .builder import build_map
+
     cfg = SlamConfig(loop_closure=not args.no_loop_closure)
     inputs, out, recording = _inputs(args)
     for note in inputs.notes:
