@@ -363,7 +363,8 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self._localize(odom, scan)
         pose = self.pose()
         self.pose_history.add(self.epoch_now(), pose)
-        self.costmap.update(pose, scan, self.hub.latest(TOPIC_DEPTH))
+        busy = self.tasks.active is not None or self.gate.teleop_active(self.now()) or self.command != Twist()
+        self.costmap.update(pose, scan, self.hub.latest(TOPIC_DEPTH), busy)
         inputs = GateInputs(
             bumper_pressed=None if bumper is None else bumper.pressed,
             last_scan=self._scan_arrived if scan else None,

@@ -37,6 +37,11 @@ class CostmapConfig(Section):
     local_size: float = Field(4.0, gt=0.5, le=50, description="[m] side of the local rolling window")
     track_unknown: bool = Field(True, description="unknown static cells stay NO_INFORMATION (else free)")
     depth_layer: bool = Field(True, description="mark obstacles from the depth camera's virtual scan")
+    still_update_rate: float = Field(
+        2.0, gt=0, le=50,
+        description="[Hz] scans and depth frames integrated at most this often while the robot stands with no task "
+        "and no teleop (pose within 1 cm and 0.01 rad of the last integration); moving or busy: every new one",
+    )
     virtual_scan: VirtualScanConfig = VirtualScanConfig()
 
 
