@@ -1,11 +1,13 @@
 """Daemon figures: start-to-serving, idle CPU, event-loop lag p99 with 10 WebSocket clients taking 10 Hz scans, RSS.
 
 Each figure is printed beside a peer measured in the same run:
-- start-to-serving vs. a bare uvicorn+FastAPI app with one route (the floor any FastAPI daemon pays);
+- start-to-serving vs. a bare uvicorn+FastAPI app with one route (the floor any FastAPI daemon pays), in wall time
+  and in the CPU time the process used until it served (what other load on the machine does not inflate as much);
+  both started as installed (bytecode cached: PYTHONDONTWRITEBYTECODE is dropped and one start warms the cache);
 - idle CPU (share of one core over ``--seconds / 2`` with no client, the simulated robot standing) vs. the bare app
   idling as long (user + system time from /proc, so other load on the machine does not count);
 - loop lag with 10 scan clients vs. the same daemon with no clients;
-- resident memory vs. the bare app.
+- resident memory at serving and after the clients vs. the bare app.
 
 Usage: .venv/bin/python bench/serve_bench.py [--clients 10] [--seconds 20]
 """
@@ -58,9 +60,12 @@ def rss_mib(pid: int) -> float:
 START_TIMEOUT = 60.0  # [s] a server not serving by then is a failed run
 
 
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"} | TOKEN_ENV
+
+
 def start(cmd: list[str], port: int) -> tuple[subprocess.Popen, float]:
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env={**os.environ, **TOKEN_ENV}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + START_TIMEOUT
     while True:
         if time.monotonic() > deadline:
@@ -117,7 +122,7 @@ def main() -> None:
 
     port = free_port()
     bare, bare_start = start([sys.executable, "-c", BARE_APP, str(port)], port)
-    bare_rss = rss_mib(bare.pid)
+    bare_cpu, bare_rss = cpu_seconds(bare.pid), rss_mib(bare.pid)
     bare_idle = idle_share(bare.pid, args.seconds / 2)
     bare.terminate()
     bare.wait(timeout=10)
@@ -126,7 +131,11 @@ def main() -> None:
         cfg = write_sim_config(Path(tmp))
         port = free_port()
         cmd = [sys.executable, "-m", "mobika_server", "--config", str(cfg), "--port", str(port), "--log-level", "warning"]
+        warm, _ = start(cmd, port)  # writes the bytecode cache an installed package has
+        warm.terminate()
+        warm.wait(timeout=10)
         proc, start_s = start(cmd, port)
+        start_cpu, start_rss = cpu_seconds(proc.pid), rss_mib(proc.pid)
         try:
             time.sleep(2.0)  # the start-up's last work (first costmap, first scans) is not idling
             idle_cpu = idle_share(proc.pid, args.seconds / 2)
@@ -141,6 +150,8 @@ def main() -> None:
     rate = sum(counts) / len(counts) / args.seconds
     print(f"{'figure':46} {'mobika-server':>14} {'peer':>10} {'ratio':>7}")
     print(f"{'start to serving [s] (peer: bare FastAPI app)':46} {start_s:14.3f} {bare_start:10.3f} {start_s / bare_start:7.2f}")
+    print(f"{'CPU until serving [s] (peer: bare FastAPI app)':46} {start_cpu:14.3f} {bare_cpu:10.3f} "
+          f"{start_cpu / max(bare_cpu, 1e-3):7.2f}")
     print(f"{'idle CPU [% of a core] (peer: bare FastAPI app)':46} {100 * idle_cpu:14.1f} {100 * bare_idle:10.1f} "
           f"{idle_cpu / max(bare_idle, 1e-4):7.1f}")
     print(
@@ -149,7 +160,9 @@ def main() -> None:
     )
     print(f"{'loop lag max [ms] with clients':46} {loaded['max_ms']:14.2f} {idle['max_ms']:10.2f}")
     print(f"{'scan messages per client [Hz] (asked 10)':46} {rate:14.2f}")
-    print(f"{'resident memory [MiB] (peer: bare FastAPI app)':46} {rss:14.1f} {bare_rss:10.1f} {rss / bare_rss:7.2f}")
+    print(f"{'RSS at serving [MiB] (peer: bare FastAPI app)':46} {start_rss:14.1f} {bare_rss:10.1f} "
+          f"{start_rss / bare_rss:7.2f}")
+    print(f"{'RSS after the clients [MiB] (peer: bare app)':46} {rss:14.1f} {bare_rss:10.1f} {rss / bare_rss:7.2f}")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -48,6 +49,7 @@ class Simulator:
         self._axis = SimAxis(cfg.axis)
         self._battery = SimBattery(cfg.battery, sim.battery_start, sim.idle_power_w, sim.motion_power_w, sim.charger)
         self._charger = sim.charger
+        self._docked_at: tuple[Any, ...] = ()  # (pose, docks, answer) of the last docked()
         self._time = 0.0
         self._commanded_at = 0.0
         self._contact = False
@@ -152,8 +154,12 @@ class Simulator:
 
     def docked(self) -> str | None:
         """The dock whose contacts the robot touches now (within the charger's pose tolerance), or None."""
-        pose = self.truth()
-        return next((d.name for d in self.world.docks if d.contact(pose, self._charger)), None)
+        pose, docks, last = self._drive.pose, self.world.docks, self._docked_at
+        if last and last[0] == pose and last[1] is docks:  # a standing robot: asked every physics step
+            return last[2]
+        found = next((d.name for d in docks if d.contact(Pose2D(*pose), self._charger)), None)
+        self._docked_at = (pose, docks, found)
+        return found
 
     def axis_state(self) -> AxisState:
         return self._axis.state(self._time)
