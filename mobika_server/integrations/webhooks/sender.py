@@ -11,9 +11,7 @@ import time
 import uuid
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
-
-import httpx
+from typing import TYPE_CHECKING, Any
 
 from ... import __version__
 from ...care.alerts import store
@@ -23,6 +21,9 @@ from ..redact import redact_url, redact_urls_in
 from .config import WebhookTarget
 from .retry import DELIVERED, GONE, backoff, outcome, retry_after
 from .signing import headers
+
+if TYPE_CHECKING:  # httpx (0.16 s of the daemon's start) loads with the first POST, in its worker thread
+    import httpx
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,8 @@ class WebhookSender(Sender):
 
     def _client(self) -> httpx.Client:
         """The worker thread's own client (made on its first request)."""
+        import httpx
+
         client = getattr(self._local, "client", None)
         if client is None:
             client = httpx.Client(
@@ -93,6 +96,8 @@ class WebhookSender(Sender):
 
     def _post(self, body: bytes, hdrs: dict[str, str]) -> tuple[int | None, str | None, str | None, float, str | None]:
         """(status, response text, error, latency [s], Retry-After) of one POST, in the worker thread."""
+        import httpx
+
         t0 = time.perf_counter()
         if not self._open:
             return None, None, "the sender is closed", 0.0, None
