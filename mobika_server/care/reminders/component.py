@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import contextvars
 import functools
 import json
 import logging
@@ -20,6 +19,7 @@ from ...store.db import utc_now
 from ...tasks.model import TaskState
 from ...wording.say import say
 from . import rows
+from .batch import BATCH, SAVE_BATCH, StepBatch
 from .due import PUBLISH_CHUNK, Due
 from .escalation import Escalation
 from .expand import stored_rule
@@ -42,23 +42,6 @@ from .store import (
 )
 
 log = logging.getLogger(__name__)
-SAVE_BATCH = 500  # occurrence states a scheduler step stores per transaction at most
-Saved = tuple[Occurrence, str, str, "dict[str, str] | None"]
-
-
-class _Batch:
-    """The states saved by a scheduler step and not stored yet; ``live`` until the step's last flush."""
-
-    def __init__(self) -> None:
-        self.items: list[Saved] = []
-        self.views: list[dict[str, Any]] = []  # each occurrence as it was saved, for its 'state' event
-        self.live = True
-
-
-# The batch of the scheduler step running in this task (None: outside a step). A context variable, so a save by
-# another task during the step (a delete, an answer waiting for the lock) is stored at once; a task started inside
-# the step inherits it, but finds it no longer live after the step and stores at once too.
-_BATCH: contextvars.ContextVar[_Batch | None] = contextvars.ContextVar("reminders_batch", default=None)
 
 
 class Reminders(Due, Handover, Escalation, Component):
@@ -297,7 +280,7 @@ class Reminders(Due, Handover, Escalation, Component):
             if next_at is not None:
                 occ.next_at = next_at
         written = [(occ, by, detail, texts) for occ, detail, texts in items]
-        batch = _BATCH.get()
+        batch = BATCH.get()
         batch = batch if batch is not None and batch.live else None
         if batch is None:
             await self.core.store.call(save_states, written)
@@ -316,7 +299,7 @@ class Reminders(Due, Handover, Escalation, Component):
         if len(batch.items) >= SAVE_BATCH:
             await self._flush(batch)
 
-    async def _flush(self, batch: _Batch) -> None:
+    async def _flush(self, batch: StepBatch) -> None:
         """Store the states a scheduler step saved so far in one transaction, then publish them in that order."""
         pending, views, batch.items, batch.views = batch.items, batch.views, [], []
         if pending:
@@ -335,15 +318,15 @@ class Reminders(Due, Handover, Escalation, Component):
         """Take the waiting occurrences whose time has come from the store, then act on every one held."""
         async with self._lock:
             t = self.core.epoch_now()
-            batch = _Batch()
-            token = _BATCH.set(batch)
+            batch = StepBatch()
+            token = BATCH.set(batch)
             try:
                 await self._take_due(t)
                 for occ in sorted(self._open.values(), key=lambda o: (o.due, o.id)):
                     if occ.id in self._open:
                         await self._act(occ, t)
             finally:
-                _BATCH.reset(token)
+                BATCH.reset(token)
                 batch.live = False
                 await self._flush(batch)
             self._trim_reminders()
