@@ -22,6 +22,7 @@ from ..planning.approach import (
 )
 from .manager import Behaviour, Outcome
 from .model import TaskState
+from .still_person import StillEstimate
 
 Mode = Literal["auto", "front", "sides"]
 SEARCH_POSTURE = {"front": "standing", "sides": "sitting"}  # which of the paper's search areas a mode uses
@@ -65,6 +66,15 @@ class ApproachTaskConfig(Section):
     )
     look_around_speed: float = Field(
         0.8, ge=0.1, le=1.5, description="[rad/s] turning on the spot at the last-seen goal while the person is unseen"
+    )
+    still_window: float = Field(
+        5.0, ge=0, le=60, description="[s] a seated or lying person's position and heading are the mean of their "
+        "detections of this long since they last moved (the detector's noise moves a lying person's search area "
+        "by centimetres and the cells at its edges in and out); 0: the latest detection as it is"
+    )
+    still_radius: float = Field(
+        0.25, gt=0, le=2.0, description="[m] a detection this far from that mean: the person moved, the mean starts "
+        "afresh"
     )
     preferred_distances: dict[str, Annotated[float, Field(ge=0.3, le=2.0)]] = Field(
         default_factory=dict, description="[m] per person id: the distance that person likes (c_dist = |r − r_pref|)"
@@ -120,6 +130,7 @@ class ApproachBehaviour(Behaviour):
         self._settled: tuple[Pose2D, Pose2D] | None = None  # (goal where the robot stayed, the person then)
         self._posture = "standing"
         self._seen: Detection | None = None  # the person's last detection, kept while the track is gone
+        self._still = StillEstimate(task_cfg.still_radius, task_cfg.still_window)
         self._lost_since: float | None = None
         self._look: LookAround | None = None
         self._recovery: LookAround | None = None  # clearing the sensor layers done, looking all round
@@ -182,8 +193,8 @@ class ApproachBehaviour(Behaviour):
         return out
 
     def _person(self, t: float) -> Detection | Outcome:
-        """The person's current detection, else the last one (the robot keeps going there); 'person lost' when the
-        track never existed or has been gone for lost_timeout."""
+        """The person's current detection (a seated or lying one's mean of the recent ones), else the last one (the
+        robot keeps going there); 'person lost' when the track never existed or has been gone for lost_timeout."""
         track = self.tracks.get(self.person_id, self.now())
         if track is not None:
             self._lost_since = None
@@ -192,8 +203,8 @@ class ApproachBehaviour(Behaviour):
                 self._look, self._settled, self.nav = None, None, None
                 self.tracker.reset()
                 self._last = -math.inf
-            self._seen = track.latest
-            return track.latest
+            self._seen = self._still.update(track.latest)
+            return self._seen
         if self._seen is None:
             return Outcome(TaskState.FAILED, "person lost", f"{self.person_id!r} not seen for {self.tracks.cfg.timeout} s")
         if self._lost_since is None:
