@@ -168,6 +168,7 @@ class _Home:
         self.published = self.robot.hub.subscribe("emergencies", 4096)
         self.shown = self.robot.hub.subscribe("reminders", 256)
         self.views: dict[str, list[dict[str, Any]]] = {}
+        self.track: list[tuple[float, float, float]] = []  # the robot's true (t, x, y) since the fall's start
         self.confirm_at: list[tuple[float, int]] = []
 
     def _routines(self) -> list[Routine]:
@@ -211,6 +212,8 @@ class _Home:
             self.life.step(self.run.sim.world, self.t_day, step)
             self.run.advance(step)
             self.t += step
+            truth = self.run.sim.truth()
+            self.track.append((self.now(), truth.x, truth.y))
             self._collect()
 
     def _collect(self) -> None:
@@ -243,14 +246,31 @@ class _Home:
         return self.robot.tasks.active is None
 
 
-def _path_limit(home: _Home, start: Pose2D, end: Pose2D) -> float | None:
-    """The physical limit [s]: the shortest collision-free path from ``start`` to ``end`` at the top speed."""
+def _shortest(home: _Home, start: Pose2D, end: Pose2D) -> float | None:
+    """The shortest collision-free path [m] from ``start`` to ``end`` (None: there is none)."""
     cfg = PlannerConfig(cost_weight=0.0)
     try:
-        length = plan(home.robot.costmap.global_costmap(), start, end, cfg).length
+        return plan(home.robot.costmap.global_costmap(), start, end, cfg).length
     except NoPathError:
         return None
-    return length / home.robot.cfg.robot.max_linear
+
+
+def _path_limit(home: _Home, start: Pose2D, end: Pose2D) -> float | None:
+    """The physical limit [s]: the shortest collision-free path from ``start`` to ``end`` at the top speed."""
+    length = _shortest(home, start, end)
+    return None if length is None else length / home.robot.cfg.robot.max_linear
+
+
+def _driven(home: _Home, t0: float, t1: float) -> dict[str, Any]:
+    """What the robot drove from ``t0`` to ``t1`` [s, robot clock] (its true track), against the shortest path
+    between the two ends: a detour (round a pillar to the person's other side and back) shows as a ratio above 1."""
+    track = [(x, y) for t, x, y in home.track if t0 <= t <= t1]
+    if len(track) < 2:
+        return {}
+    driven = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(track, track[1:], strict=False))
+    shortest = _shortest(home, Pose2D(*track[0], 0.0), Pose2D(*track[-1], 0.0))
+    return {"driven_m": round(driven, 2),
+            "path_ratio": round(driven / shortest, 2) if shortest and shortest > 0.05 else None}
 
 
 def _condition(home: _Home, trial: dict[str, Any]) -> dict[str, Any]:
@@ -292,6 +312,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
     home.wait(lambda: home.life.where(pid)[0] == spot_name and not home.life.where(pid)[2], 120.0)
     out = _condition(home, trial)
     home.life.fall_at(pid, home.t_day, spot.theta)
+    home.track.clear()
     home.advance(0.5)
     fall_t, start = home.now(), home.robot.pose()
     known = set(home.views)
@@ -324,6 +345,7 @@ def _fall(home: _Home, trial: dict[str, Any], n: int) -> dict[str, Any]:
         out["report_to_beside_s"] = round(arrived["t"] - e["created"], 2)
         limit = _path_limit(home, start, home.robot.pose())
         out["physical_limit_s"] = None if limit is None else round(limit, 2)
+        out.update(_driven(home, e["created"], arrived["t"]))
     _answer(home, eid, trial)
     home.wait(lambda: home.latest(eid)["state"] == "help_called", 60.0)
     e = home.latest(eid)
@@ -495,6 +517,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
     ratios = [f["event_to_beside_s"] / f["physical_limit_s"] for f in falls
               if f.get("event_to_beside_s") is not None and f.get("physical_limit_s")]
     responses = [f["report_to_beside_s"] for f in falls if f.get("report_to_beside_s") is not None]
+    detours = [f["path_ratio"] for f in falls if f.get("path_ratio") is not None]
     latency = [f["detection_latency_s"] for f in falls if f.get("detection_latency_s") is not None]
     preempted = [f for f in falls if f.get("reminder_task")]
     summary = {
@@ -502,7 +525,7 @@ def _report(falls: list, false: list, collisions: int, diag: dict, wall: float) 
         "successes": sum(1 for f in falls if f.get("success")),
         "collisions": collisions,
         "event_to_beside_s": _pct(times), "ratio_to_physical_limit": _pct(ratios),
-        "report_to_beside_s": _pct(responses),
+        "report_to_beside_s": _pct(responses), "path_ratio": _pct(detours),
         "detection_latency_s": _pct(latency), "detector_only_falls": len(latency),
         "found_by_rounds": sum(1 for f in falls if str(f.get("found_by", "")).startswith("round at")),
         "never_reported": [f["failure"] for f in falls if str(f.get("failure", "")).startswith("no emergency")],
@@ -532,6 +555,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
         ("event -> beside the person: p50 / p95 / max", trio(s["event_to_beside_s"], " s"), ""),
         ("  as a ratio to the physical limit", trio(s["ratio_to_physical_limit"]), "path length / max speed"),
         ("report -> beside the person: p50 / p95 / max", trio(s["report_to_beside_s"], " s"), "the robot's part"),
+        ("  driven from the report to beside ÷ shortest path", trio(s["path_ratio"]), "1 = no detour"),
         ("detection latency (detector only): p50 / p95 / max", trio(s["detection_latency_s"], " s"),
          f"n = {s['detector_only_falls']}, lying_time 10 s"),
         ("  of them found by a planned round", str(s["found_by_rounds"]), "with --rounds"),

@@ -1,0 +1,57 @@
+"""A seated or lying person's position for the approach: the mean of their recent detections (issue 24: the arena's
+east fall, where one noisy detection moved the lying search area and sent the robot round a pillar)."""
+
+import math
+import random
+
+from mobika_server.perception.persons import Detection
+from mobika_server.tasks.still_person import StillEstimate
+
+
+def _d(x: float, y: float, theta: float, stamp: float, posture: str = "lying") -> Detection:
+    return Detection("bernd", x, y, theta, posture, 0.9, stamp)
+
+
+def test_noisy_detections_of_a_lying_person_average_to_where_they_lie() -> None:
+    rng = random.Random(1)
+    est = StillEstimate(0.25, 5.0)
+    worst = 0.0
+    for i in range(20):  # 2 Hz, 0.06 m and 3 deg of noise, as the camera model's at 3 m
+        d = _d(1.95 + rng.gauss(0, 0.06), 1.35 + rng.gauss(0, 0.06), math.pi / 2 + math.radians(rng.gauss(0, 3)), i * 0.5)
+        m = est.update(d)
+        if i >= 5:
+            worst = max(worst, math.hypot(m.x - 1.95, m.y - 1.35))
+    assert worst < 0.04, worst  # one detection alone is off by up to ~0.15 m
+    assert est.count == 11  # the last 5 s at 2 Hz
+    assert abs(m.theta - math.pi / 2) < math.radians(2.0) and m.posture == "lying" and m.stamp == 9.5
+
+
+def test_the_same_detection_again_is_counted_once_and_identical_ones_give_it_exactly() -> None:
+    est = StillEstimate(0.25, 5.0)
+    d = _d(0.3, -1.7, 3.0, 10.0, "sitting")
+    for _ in range(3):
+        assert est.update(d) == d
+    assert est.count == 1
+    e = _d(0.3, -1.7, 3.0, 10.5, "sitting")
+    assert est.update(e) == e and est.count == 2
+
+
+def test_a_person_who_moves_or_stands_is_taken_as_detected() -> None:
+    est = StillEstimate(0.25, 5.0)
+    est.update(_d(1.0, 1.0, 0.0, 0.0))
+    est.update(_d(1.02, 1.0, 0.0, 0.5))
+    moved = _d(1.5, 1.0, 0.0, 1.0)  # 0.49 m from the mean: they moved, the mean starts afresh
+    assert est.update(moved) == moved and est.count == 1
+    standing = _d(1.52, 1.0, 0.0, 1.5, "standing")  # may walk: never averaged
+    assert est.update(standing) == standing and est.count == 0
+    off = StillEstimate(0.25, 0.0)
+    off.update(_d(1.0, 1.0, 0.0, 0.0))
+    last = _d(1.1, 1.0, 0.0, 0.5)
+    assert off.update(last) == last
+
+
+def test_headings_either_side_of_pi_average_across_it() -> None:
+    est = StillEstimate(0.25, 5.0)
+    est.update(_d(0.0, 0.0, math.pi - 0.05, 0.0))
+    m = est.update(_d(0.0, 0.0, -math.pi + 0.03, 0.5))
+    assert abs(abs(m.theta) - (math.pi - 0.01)) < 1e-9, m.theta
