@@ -3,8 +3,15 @@ east fall, where one noisy detection moved the lying search area and sent the ro
 
 import math
 import random
+from types import SimpleNamespace
 
-from mobika_server.perception.persons import Detection
+import numpy as np
+
+from mobika_server.mapping.costmap_grid import Costmap
+from mobika_server.messages import Pose2D, Twist
+from mobika_server.perception.persons import Detection, PersonsConfig, PersonTracker
+from mobika_server.planning.approach import ApproachConfig
+from mobika_server.tasks.approach import ApproachBehaviour, ApproachTaskConfig
 from mobika_server.tasks.still_person import StillEstimate
 
 
@@ -55,3 +62,45 @@ def test_headings_either_side_of_pi_average_across_it() -> None:
     est.update(_d(0.0, 0.0, math.pi - 0.05, 0.0))
     m = est.update(_d(0.0, 0.0, -math.pi + 0.03, 0.5))
     assert abs(abs(m.theta) - (math.pi - 0.01)) < 1e-9, m.theta
+
+
+class _Nav:
+    """A drive that records the persons it was told to keep clear of."""
+
+    def __init__(self, goal) -> None:
+        self.goal, self.seen = goal, []
+
+    def step(self, t, ctx):
+        self.seen.append(list(ctx.persons))
+        return Twist()
+
+    def retarget(self, goal) -> None:
+        self.goal = goal
+
+    def progress(self) -> dict:
+        return {}
+
+    def stop(self) -> None:
+        pass
+
+
+def test_the_approached_person_is_left_out_of_the_drives_persons_though_their_mean_is_not_where_last_detected() -> None:
+    # ctx.persons holds each track's latest detection; the approach leaves out its own person by that, not by the mean
+    tracker = PersonTracker(PersonsConfig())
+    for i, x in enumerate((1.0, 1.1, 1.2)):
+        tracker.update([Detection("bernd", x, 0.0, math.pi / 2, "lying", 0.9, i * 0.5)])
+    navs: list[_Nav] = []
+
+    def navigate(goal, xy, yaw):
+        navs.append(_Nav(goal))
+        return navs[-1]
+
+    b = ApproachBehaviour("bernd", "auto", None, tracker, lambda: 1.0, navigate, ApproachConfig(),
+                          ApproachTaskConfig(), lambda posture: None)
+    grid = np.zeros((80, 80), dtype=np.uint8)
+    costmap = SimpleNamespace(global_costmap=lambda: Costmap(grid.copy(), 0.05, (-2.0, -2.0)),
+                              view_blockers=lambda: grid > 0, view_walls=lambda: grid > 0)
+    ctx = SimpleNamespace(costmap=costmap, pose=Pose2D(-1.0, 0.0, 0.0), radius=0.25,
+                          persons=[(1.2, 0.0), (-1.5, 1.5)])
+    assert isinstance(b.step(1.0, ctx), Twist)
+    assert navs and navs[0].seen == [[(-1.5, 1.5)]], navs and navs[0].seen

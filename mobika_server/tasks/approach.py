@@ -131,6 +131,7 @@ class ApproachBehaviour(Behaviour):
         self._posture = "standing"
         self._seen: Detection | None = None  # the person's last detection, kept while the track is gone
         self._still = StillEstimate(task_cfg.still_radius, task_cfg.still_window)
+        self._raw: Detection | None = None  # the track's latest detection as reported
         self._lost_since: float | None = None
         self._look: LookAround | None = None
         self._recovery: LookAround | None = None  # clearing the sensor layers done, looking all round
@@ -180,7 +181,8 @@ class ApproachBehaviour(Behaviour):
                 return outcome
         if self.nav is None:
             return Twist()
-        ctx.persons = [p for p in ctx.persons if math.hypot(p[0] - d.x, p[1] - d.y) > 0.05]
+        raw = self._raw  # ctx.persons holds the tracks' latest detections, not the mean: leave this person out
+        ctx.persons = [p for p in ctx.persons if math.hypot(p[0] - raw.x, p[1] - raw.y) > 0.05]
         out = self.nav.step(t, ctx)
         if isinstance(out, Outcome) and out.state is TaskState.SUCCEEDED:
             if self._lost_since is not None:  # at the goal round where they were last seen, and not seen: look round
@@ -203,6 +205,7 @@ class ApproachBehaviour(Behaviour):
                 self._look, self._settled, self.nav = None, None, None
                 self.tracker.reset()
                 self._last = -math.inf
+            self._raw = track.latest
             self._seen = self._still.update(track.latest)
             return self._seen
         if self._seen is None:
