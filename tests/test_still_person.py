@@ -87,20 +87,22 @@ class _Nav:
 def test_the_approached_person_is_left_out_of_the_drives_persons_though_their_mean_is_not_where_last_detected() -> None:
     # ctx.persons holds each track's latest detection; the approach leaves out its own person by that, not by the mean
     tracker = PersonTracker(PersonsConfig())
-    for i, x in enumerate((1.0, 1.1, 1.2)):
-        tracker.update([Detection("bernd", x, 0.0, math.pi / 2, "lying", 0.9, i * 0.5)])
+    now = [0.0]
     navs: list[_Nav] = []
 
     def navigate(goal, xy, yaw):
         navs.append(_Nav(goal))
         return navs[-1]
 
-    b = ApproachBehaviour("bernd", "auto", None, tracker, lambda: 1.0, navigate, ApproachConfig(),
+    b = ApproachBehaviour("bernd", "auto", None, tracker, lambda: now[0], navigate, ApproachConfig(),
                           ApproachTaskConfig(), lambda posture: None)
     grid = np.zeros((80, 80), dtype=np.uint8)
     costmap = SimpleNamespace(global_costmap=lambda: Costmap(grid.copy(), 0.05, (-2.0, -2.0)),
                               view_blockers=lambda: grid > 0, view_walls=lambda: grid > 0)
-    ctx = SimpleNamespace(costmap=costmap, pose=Pose2D(-1.0, 0.0, 0.0), radius=0.25,
-                          persons=[(1.2, 0.0), (-1.5, 1.5)])
-    assert isinstance(b.step(1.0, ctx), Twist)
-    assert navs and navs[0].seen == [[(-1.5, 1.5)]], navs and navs[0].seen
+    ctx = SimpleNamespace(costmap=costmap, pose=Pose2D(-1.0, 0.0, 0.0), radius=0.25, persons=[])
+    for i, x in enumerate((1.0, 1.1, 1.2)):  # the mean ends at 1.1, 0.1 m from the latest detection
+        now[0] = i * 0.5
+        tracker.update([Detection("bernd", x, 0.0, math.pi / 2, "lying", 0.9, now[0])])
+        ctx.persons = [(x, 0.0), (-1.5, 1.5)]
+        assert isinstance(b.step(now[0], ctx), Twist)
+    assert navs and all(seen == [(-1.5, 1.5)] for seen in navs[0].seen), navs and navs[0].seen
