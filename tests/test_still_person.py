@@ -24,7 +24,8 @@ def test_noisy_detections_of_a_lying_person_average_to_where_they_lie() -> None:
     est = StillEstimate(0.25, 5.0)
     worst = 0.0
     for i in range(20):  # 2 Hz, 0.06 m and 3 deg of noise, as the camera model's at 3 m
-        d = _d(1.95 + rng.gauss(0, 0.06), 1.35 + rng.gauss(0, 0.06), math.pi / 2 + math.radians(rng.gauss(0, 3)), i * 0.5)
+        theta = math.pi / 2 + math.radians(rng.gauss(0, 3))
+        d = _d(1.95 + rng.gauss(0, 0.06), 1.35 + rng.gauss(0, 0.06), theta, i * 0.5)
         m = est.update(d)
         if i >= 5:
             worst = max(worst, math.hypot(m.x - 1.95, m.y - 1.35))
