@@ -3,21 +3,28 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
 from scipy.ndimage import label
 
-from ..mapping.costmap_grid import FREE_SPACE, INSCRIBED, Costmap
+from ..mapping.costmap_grid import FREE_SPACE, INSCRIBED, LETHAL, Costmap
+from ..mapping.inflation import inflate_costmap
 from ..messages import Pose2D
+from ..planning.global_planner import PlannerConfig, cell_costs
+from ..sim.shapes import rasterise
 
 EIGHT = np.ones((3, 3), dtype=bool)
 
 
-def reachable_free(costmap: Costmap, x: float, y: float, max_cost: int = FREE_SPACE) -> np.ndarray:
+def reachable_free(
+    costmap: Costmap, x: float, y: float, max_cost: int = FREE_SPACE, planner: PlannerConfig | None = None
+) -> np.ndarray:
     """(x, y) [m] of the cells with no cost (beyond every inflation; with ``max_cost``, that cost at most) that the
-    robot's centre can reach from (x, y) through cells below INSCRIBED (8-connected); empty if (x, y) itself is
-    not such a cell."""
-    passable = costmap.data < INSCRIBED
+    robot's centre can reach from (x, y) through the cells the global planner may enter (its own cost model,
+    ``planner``: below INSCRIBED by default; 8-connected, as it searches); empty if (x, y) itself is not such a
+    cell."""
+    passable = np.isfinite(cell_costs(costmap, planner or PlannerConfig()))
     parts, _ = label(passable, structure=EIGHT)
     r, c = (int(v) for v in costmap.world_to_cell(x, y))
     h, w = costmap.data.shape
@@ -26,6 +33,20 @@ def reachable_free(costmap: Costmap, x: float, y: float, max_cost: int = FREE_SP
     rows, cols = np.nonzero((parts == parts[r, c]) & (costmap.data <= max_cost))
     xs, ys = costmap.cell_to_world(rows, cols)
     return np.column_stack((xs, ys))
+
+
+def with_furniture(
+    combined: Costmap, polygons: Iterable[np.ndarray], inscribed: float, inflation: float, scaling: float
+) -> Costmap:
+    """The costmap as the robot's sensors will make it once they have seen the furniture: the layers merged before
+    inflation (``combined``) with every cell an object part covers, at any height, lethal (the depth camera sees a
+    bed's mattress or a table's top that the lidar plane passes under), inflated as the costmap inflates
+    (``inscribed``, ``inflation`` [m], ``scaling`` [1/m])."""
+    lethal = combined.data == LETHAL
+    rasterise(lethal, combined.resolution, (float(combined.origin[0]), float(combined.origin[1])), polygons)
+    data = np.where(lethal, np.uint8(LETHAL), combined.data)
+    return Costmap(inflate_costmap(data, combined.resolution, inscribed, inflation, scaling), combined.resolution,
+                   combined.origin)
 
 
 def far_goals(cells: np.ndarray, start: Pose2D, n: int, rng: np.random.Generator, candidates: int = 64) -> list[Pose2D]:
