@@ -3,9 +3,13 @@ verify before "ok"; pure.
 
 The robot stands still (its tasks have failed); when the view is ambiguous (symmetric rooms) or blocked it turns
 in place for other scans, merged into one by odometry. A place is taken only if it is the one distinct place that
-fits (no other within the ambiguity ratio) and agrees with the map beam by beam; the EKF then keeps it "lost"
-until recover_matches of the following corrections agree with it and with the odometry, so a false lock is
-dropped before it is ever reported "ok".
+fits (no other within the ambiguity ratio) and agrees with the map beam by beam, or, among places that agree
+about equally, the one whose match scores best by score_margin in distinct_views searches from different headings
+in a row (the same place followed by odometry from view to view: as AMCL's particles gather in the room that
+fits a little better while the robot turns). The EKF then keeps it "lost" until recover_matches of the following
+corrections agree with it and with the odometry, so a false lock is dropped before it is ever reported "ok".
+After turning give_up_angle with no place to take, the robot says it cannot find itself and stops turning and
+searching until it has been moved (a declared pose ends it at once).
 
 A declared pose (an operator's, or after the robot was carried) is checked the same way once merge_scans scans
 have come in after it: kept "degraded" until then, confirmed when no distinct place fits clearly better (within
@@ -34,6 +38,8 @@ if TYPE_CHECKING:
 
 MAX_POINTS = 2048  # every return of a scan is checked against a candidate place
 CHECK_HEADING = 0.5  # [rad] a place turned further than this from a declared pose is another place
+VIEW_HEADING = 0.5  # [rad] a search counts as another view once the robot has turned this far since the last one
+MOVED = (0.3, 0.5)  # [m, rad] moved this far since giving up: search again
 
 
 class RelocalizationConfig(Section):
@@ -53,6 +59,19 @@ class RelocalizationConfig(Section):
         description="share of all returns a place must explain (end on mapped structure) to be taken",
     )
     verify_timeout: float = Field(8.0, gt=0.0, le=120.0, description="[s] a candidate not confirmed by then is dropped")
+    score_margin: float = Field(
+        0.02, gt=0.0, le=1.0,
+        description="mean match likelihood (0..1) by which one of several equally agreeing places must fit best in "
+        "each of distinct_views views to be taken",
+    )
+    distinct_views: int = Field(
+        3, ge=2, le=32, description="searches in a row, each from a heading turned 0.5 rad on, that one place must "
+        "lead by score_margin (followed by odometry from one to the next)",
+    )
+    give_up_angle: float = Field(
+        6.3, ge=0.0, le=62.9, description="[rad] turned in place while lost with no place to take, after which the "
+        "robot says it cannot find itself and stops (until moved or its pose is set; 0: never give up)",
+    )
     check_declared: bool = Field(
         True, description="check a declared pose with a search of the whole map before it may be 'ok'"
     )
@@ -127,6 +146,18 @@ class _Turn:
 
 
 @dataclass
+class _Lead:
+    frame: tuple[float, float, float]  # the leading place's odom frame in the map (fixed while the robot turns)
+    theta: float  # [rad] odometry heading of its latest view
+    views: int = 1
+
+
+def _same_frame(a: tuple[float, float, float], b: tuple[float, float, float], cfg: GlobalSearchConfig) -> bool:
+    dth = abs(math.remainder(a[2] - b[2], 2 * math.pi))
+    return math.hypot(a[0] - b[0], a[1] - b[1]) < cfg.distinct_xy and dth < cfg.distinct_theta
+
+
+@dataclass
 class _Scan:
     points: np.ndarray
     odom: Odometry
@@ -136,7 +167,7 @@ class _Scan:
 class RelocalizationStatus:
     """What the relocalizer does and found, for status and diagnostics."""
 
-    state: str = "idle"  # idle | checking (a declared pose) | searching | turning | verifying
+    state: str = "idle"  # idle | checking (a declared pose) | searching | turning | verifying | gave_up
     message: str | None = None
     attempts: int = 0
     searches: int = 0
@@ -162,6 +193,9 @@ class Relocalizer:
         self._laser = (0.0, 0.0)  # [m] the laser in base_link, from the scans
         self._check = False  # a declared pose waits for its whole-map check
         self._scans_since = -math.inf  # [s] scans stamped before this (taken before the declaration) are not kept
+        self._lead: _Lead | None = None  # the place that fitted best among equals in the latest views
+        self._turned = 0.0  # [rad] turned in place since lost (or since the robot was last moved)
+        self._gave_up_at: Odometry | None = None  # where the robot stood when it said it cannot find itself
 
     def reset(self, check: bool = False, stamp: float = -math.inf) -> None:
         """The pose was declared by hand: forget the search; with ``check``, check the pose against the whole map
@@ -170,6 +204,7 @@ class Relocalizer:
         self._scans.clear()
         self._turn, self._want_turn, self._verify_since, self._lost_since = None, False, None, None
         self._next_search = -math.inf
+        self._lead, self._turned, self._gave_up_at = None, 0.0, None
         self._check = check and self.cfg.enabled and self.cfg.check_declared
         self._scans_since = stamp
         if self._check:
@@ -220,6 +255,11 @@ class Relocalizer:
             self._lost_since = t
         if st.state == "searching":
             return None
+        if st.state == "gave_up":
+            if not self._moved(odom):
+                return None
+            st.state, self._turned, self._gave_up_at, self._lead = "idle", 0.0, None, None
+            st.message = "moved since giving up: searching the whole map again"
         if self._turn is not None:
             return None
         if t < self._next_search or not self._scans or odom is None:
@@ -273,25 +313,59 @@ class Relocalizer:
                 f"({self.cfg.min_explained * 100:.0f} % needed) and agrees on {best.consistency * 100:.0f} % of the "
                 f"beams that should see mapped walls ({lc.ok_consistency * 100:.0f} % needed)"
             )
-            st.fits_map = False
+            st.fits_map, self._lead = False, None
             st.message = f"the scan does not fit the map here: {found}"
-            self._ask_turn()
+            self._ask_turn(result.odom)
             return
         rivals = [c for c in good[1:] if c.agree >= self.cfg.rival_beams * good[0].agree]
         if rivals:
             st.fits_map = True
-            where = ", ".join(f"({c.pose.x:.1f}, {c.pose.y:.1f})" for c in [good[0], *rivals])
+            equal = [good[0], *rivals]
+            best = self._leader(equal, result.odom)
+            if best is not None:
+                self._take(t, result, best, f" (it fitted best of {len(equal)} in {self.cfg.distinct_views} views)")
+                return
+            where = ", ".join(f"({c.pose.x:.1f}, {c.pose.y:.1f})" for c in equal)
             st.message = (
                 f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): {where} m; "
                 "turning for more view (or set the pose)"
             )
-            self._ask_turn()
+            self._ask_turn(result.odom)
             return
-        best = good[0]
+        self._take(t, result, good[0])
+
+    def _take(self, t: float, result: SearchResult, best: Candidate, why: str = "") -> None:
+        st = self.status
         self.ekf.relocalize(best.pose, result.odom, best.covariance + np.diag([0.02**2, 0.02**2, 0.01**2]))
-        st.state, st.fits_map = "verifying", True
-        st.message = f"found a place at ({best.pose.x:.2f}, {best.pose.y:.2f}) m: checking it against the next scans"
+        st.state, st.fits_map, self._lead = "verifying", True, None
+        st.message = (
+            f"found a place at ({best.pose.x:.2f}, {best.pose.y:.2f}) m{why}: checking it against the next scans"
+        )
         self._verify_since = t
+
+    def _leader(self, equal: list[Candidate], odom: Odometry) -> Candidate | None:
+        """The place to take among ``equal`` ones: the one that has fitted best by score_margin in distinct_views
+        views in a row, each from another heading; None until then (the lead is counted here)."""
+        ranked = sorted(equal, key=lambda c: -c.score)
+        if ranked[0].score - ranked[1].score < self.cfg.score_margin:
+            self._lead = None
+            return None
+        frame = compose(ranked[0].pose.as_tuple(), inverse(odom.pose.as_tuple()))  # its odom frame in the map
+        lead = self._lead
+        if lead is not None and _same_frame(lead.frame, frame, self.global_search.cfg):
+            if abs(math.remainder(odom.pose.theta - lead.theta, 2 * math.pi)) < VIEW_HEADING:
+                return None  # the same view again: no new evidence
+            lead.views, lead.theta = lead.views + 1, odom.pose.theta
+        else:
+            self._lead = lead = _Lead(frame, odom.pose.theta)
+        return ranked[0] if lead.views >= self.cfg.distinct_views else None
+
+    def _moved(self, odom: Odometry | None) -> bool:
+        a = self._gave_up_at
+        if odom is None or a is None:
+            return False
+        dx, dy, dth = compose(inverse(a.pose.as_tuple()), odom.pose.as_tuple())
+        return math.hypot(dx, dy) >= MOVED[0] or abs(math.remainder(dth, 2 * math.pi)) >= MOVED[1]
 
     def _fits(self, c: Candidate) -> bool:
         """A place agrees with the map enough to be taken."""
@@ -337,7 +411,17 @@ class Relocalizer:
         dth = abs(math.remainder(a.theta - b.theta, 2 * math.pi))
         return math.hypot(a.x - b.x, a.y - b.y) <= self.cfg.check_distance and dth <= CHECK_HEADING
 
-    def _ask_turn(self) -> None:
+    def _ask_turn(self, odom: Odometry) -> None:
+        """Turn for more view, or, after give_up_angle of turning, say the robot cannot find itself and stop."""
+        limit = self.cfg.give_up_angle
+        if limit > 0.0 and self._turned >= limit - 1e-3:
+            st = self.status
+            st.state, self._gave_up_at, self._want_turn = "gave_up", odom, False
+            st.message = (
+                f"cannot find itself: after turning {math.degrees(self._turned):.0f} deg, {st.message}; "
+                "stopped: set the pose (POST /localization/pose) or move the robot"
+            )
+            return
         self._want_turn = self.cfg.turn_angle > 0.0
 
     def turn_command(self, odom: Odometry | None) -> Twist | None:
@@ -349,7 +433,9 @@ class Relocalizer:
             self._turn, self._want_turn = _Turn(th), False
             self.status.state = "turning"
         turn = self._turn
-        turn.turned += abs(math.remainder(th - turn.last_theta, 2 * math.pi))
+        step = abs(math.remainder(th - turn.last_theta, 2 * math.pi))
+        turn.turned += step
+        self._turned += step
         turn.last_theta = th
         if turn.turned >= self.cfg.turn_angle:
             self._turn = None
