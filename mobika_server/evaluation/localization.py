@@ -7,14 +7,16 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import distance_transform_edt, label
 
 from ..geometry import wrap_angle
+from ..mapping.costmap_grid import Costmap
 from ..messages import Pose2D
+from ..planning.global_planner import PlannerConfig, cell_costs
 from ..sim.shapes import rasterise
 from ..sim.world import SimPerson, World
 from .harness import EvalRobot
-from .world_goals import body_distance
+from .world_goals import EIGHT, body_distance
 
 FALSE_LOCK_M = 0.3  # [m] "ok" this far from the truth is a false lock
 RELOCALIZED_M = 0.1  # [m] "ok" this close to the truth is a relocalization
@@ -39,6 +41,19 @@ def free_poses(world: World, clearance: float) -> np.ndarray:
     return np.column_stack((xs, ys))
 
 
+def on_the_map(spots: np.ndarray, costmap: Costmap, planner: PlannerConfig, start: Pose2D) -> np.ndarray:
+    """The ``spots`` (x, y) [m] in the mapped part of the building the robot can drive to from ``start`` (the
+    planner's cost model on the static costmap): a robot carried off the map (beyond its unknown border, as around
+    a ROS map's arena) cannot find itself on it."""
+    parts, _ = label(np.isfinite(cell_costs(costmap, planner)), structure=EIGHT)
+    r0, c0 = (int(v) for v in costmap.world_to_cell(start.x, start.y))
+    r, c = costmap.world_to_cell(spots[:, 0], spots[:, 1])
+    inside = costmap.in_bounds(r, c)
+    keep = np.zeros(len(spots), dtype=bool)
+    keep[inside] = parts[r[inside], c[inside]] == parts[r0, c0]
+    return spots[keep]
+
+
 def _error(ev: EvalRobot) -> float:
     p, t = ev.robot.pose(), ev.sim.truth()
     return math.hypot(p.x - t.x, p.y - t.y)
@@ -47,11 +62,13 @@ def _error(ev: EvalRobot) -> float:
 def kidnaps(
     world: Any, seed: int, count: int = 20, start: Pose2D = Pose2D(1.5, 5.3, 0.0), overrides: str = ""
 ) -> dict[str, Any]:
-    """``count`` seeded kidnaps to random free poses and headings, unannounced; the robot must find itself."""
+    """``count`` seeded kidnaps to random free poses and headings on the map, unannounced; the robot must find
+    itself."""
     ev = EvalRobot(world, seed, overrides)
     rng = np.random.default_rng(seed + 900)
     try:
-        spots = free_poses(ev.sim.world, 0.45)
+        spots = on_the_map(free_poses(ev.sim.world, 0.45), ev.robot.costmap.costmap.global_costmap(), ev.cfg.planner,
+                           start)
         ev.place(start)
         times, false_locks, failures, searches = [], 0, [], []
         for _ in range(count):
