@@ -3,6 +3,10 @@
 Quality is judged from the pose's consistency with the map (:mod:`.consistency`), never from how much of the scan
 hits mapped walls nor from how late a correction came: beams on people and moved furniture are outliers of the
 match; beams that pass through mapped walls, a match far from the prediction and a growing covariance are not.
+A match far from a prediction that itself agrees with the map was pulled (by a person, a moved chair): rejected,
+but no evidence against the pose. A standing robot sees the same view scan after scan: those matches are one
+measurement, not hundreds, so while the odometry has not moved since the last fused one the covariance is kept
+at least the match's own (AMCL's update_min_d / update_min_a: no new information without motion).
 """
 
 from __future__ import annotations
@@ -221,6 +225,7 @@ class EkfLocalizer:
         self._last_good_t = t  # [s] last good correction (or the last set_pose)
         self._last_match_t = -math.inf  # [s] last correction attempt
         self._match_odom: Odometry | None = None  # odometry at the last correction attempt
+        self._fused_odom: Odometry | None = None  # odometry at the last fused scan correction
         self._lost = lost
         self._rejected_streak = 0
         self._good_streak = 0
@@ -417,7 +422,26 @@ class EkfLocalizer:
         if not informative or at_match.fraction < self.cfg.min_consistency:
             return self._record(Correction("rejected_match", math.nan, match, self._judge(m.at_guess), at_match), t)
         z = Pose2D(*compose(match.pose.as_tuple(), u))
-        return self.fuse(z, match.covariance, t, match, at_match)
+        d2 = self._gate(z, match.covariance)[2]
+        if not d2 <= self.cfg.gate_chi2:
+            at_guess = m.at_guess
+            if at_guess is at_match:  # not counted when measured (the match was fit to be fused): count it now
+                at_guess = self.consistency.check(job.points, job.laser, job.guess)
+            if self._judge(at_guess) == "consistent":  # the prediction agrees with the map: the match was pulled
+                return self._record(Correction("rejected_gate", d2, match, "none", at_match), t)
+        floor = match.covariance if self._standing_since_fused() else None
+        c = self.fuse(z, match.covariance, t, match, at_match, floor)
+        if c.accepted:
+            self._fused_odom = self._odom
+        return c
+
+    def _standing_since_fused(self) -> bool:
+        """The odometry has not moved (still_distance, still_angle) since the last fused scan correction."""
+        a, b = self._fused_odom, self._odom
+        if a is None or b is None or b.stamp < a.stamp:
+            return False
+        dx, dy, dth = compose(inverse(a.pose.as_tuple()), b.pose.as_tuple())
+        return math.hypot(dx, dy) < self.cfg.still_distance and abs(wrap_angle(dth)) < self.cfg.still_angle
 
     def _since(self, stamp: float) -> tuple[float, float, float]:
         """Odometry increment (robot frame) from ``stamp`` [s] to the last prediction; identity if unknown."""
@@ -436,18 +460,24 @@ class EkfLocalizer:
             return "consistent"
         return "inconsistent" if c.fraction < self.cfg.min_consistency else "none"
 
+    def _gate(self, z: Pose2D, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Innovation, inverse innovation covariance and the squared Mahalanobis distance of z [map], r (3x3)."""
+        nu = np.array([z.x - self._x[0], z.y - self._x[1], wrap_angle(z.theta - self._x[2])])  # innovation
+        s = H @ self._p @ H.T + r  # innovation covariance [m^2, m^2, rad^2]
+        s_inv = np.linalg.inv(_symmetric(s))
+        return nu, s_inv, float(nu @ s_inv @ nu)  # d^2: chi^2 with 3 dof if consistent
+
     def fuse(
-        self, z: Pose2D, r: np.ndarray, t: float, match: MatchResult | None = None, cons: Consistency | None = None
+        self, z: Pose2D, r: np.ndarray, t: float, match: MatchResult | None = None, cons: Consistency | None = None,
+        floor: np.ndarray | None = None,
     ) -> Correction:
-        """Fuse a pose measurement z [map] with covariance r (3x3) at t [s]: gated, Joseph-form update.
+        """Fuse a pose measurement z [map] with covariance r (3x3) at t [s]: gated, Joseph-form update; with
+        ``floor`` (3x3), the updated covariance is kept at least that (in every direction).
 
         A plain pose measurement (no consistency given) counts as consistent evidence when it passes the gate.
         """
         self._see(t)
-        nu = np.array([z.x - self._x[0], z.y - self._x[1], wrap_angle(z.theta - self._x[2])])  # innovation
-        s = H @ self._p @ H.T + r  # innovation covariance [m^2, m^2, rad^2]
-        s_inv = np.linalg.inv(_symmetric(s))
-        d2 = float(nu @ s_inv @ nu)  # squared Mahalanobis distance, chi^2 with 3 dof if consistent
+        nu, s_inv, d2 = self._gate(z, r)
         if not d2 <= self.cfg.gate_chi2:
             # the match disagrees with the prediction: evidence against the pose unless too little is in view
             seen = cons is None or cons.structure_beams >= self.cfg.min_structure_beams
@@ -459,6 +489,8 @@ class EkfLocalizer:
         a = I3 - k @ H
         self._x = x
         self._p = _symmetric(a @ self._p @ a.T + k @ r @ k.T)  # Joseph form: stays symmetric positive-definite
+        if floor is not None:
+            self._p = _at_least(self._p, _symmetric(np.asarray(floor, dtype=float)))
         evidence = "consistent" if cons is None else self._judge(cons)
         return self._record(Correction("accepted", d2, match, evidence, cons), t)
 
@@ -563,3 +595,10 @@ class EkfLocalizer:
 
 def _symmetric(m: np.ndarray) -> np.ndarray:
     return 0.5 * (m + m.T)
+
+
+def _at_least(p: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """p plus the positive part of (floor - p): a covariance at least p and at least floor in every direction."""
+    w, v = np.linalg.eigh(floor - p)
+    return _symmetric(p + (v * np.maximum(w, 0.0)) @ v.T)
+
