@@ -21,6 +21,7 @@ from .world_goals import EIGHT, body_distance
 FALSE_LOCK_M = 0.3  # [m] "ok" this far from the truth is a false lock
 RELOCALIZED_M = 0.1  # [m] "ok" this close to the truth is a relocalization
 KIDNAP_TIMEOUT = 40.0  # [s] robot time allowed per kidnap
+PERSON_REACH = 0.9  # [m] from a person's reported (x, y) their body may reach (a lying one's 1.7 m: 0.85)
 LYING_ID = "resident_lying"
 LYING = SimPerson(LYING_ID, 9.7, 4.85, 0.0, "lying")  # in the corridor along its south wall, head east
 LYING_GOALS = [  # beside the person (dwelling there), past them, and back beside them
@@ -31,14 +32,18 @@ LOADED_ROUTE = [Pose2D(4.7, 3.0, -math.pi / 2), Pose2D(7.0, 3.6, 0.0), Pose2D(13
 
 
 def free_poses(world: World, clearance: float) -> np.ndarray:
-    """(x, y) [m] of cells at least ``clearance`` [m] from walls and every object part (any height)."""
+    """(x, y) [m] of cells at least ``clearance`` [m] from walls and every object part (any height), and from every
+    person's body (within PERSON_REACH of where they are: a robot set down inside a person is blind)."""
     g = world.structure
     occ = world.wall_mask().copy()
     rasterise(occ, g.resolution, g.origin[:2], [p for o in world.objects for p in o.polygons])
     free = distance_transform_edt(~occ) * g.resolution >= clearance
     rows, cols = np.nonzero(free)
     xs, ys = g.cell_to_world(rows, cols)
-    return np.column_stack((xs, ys))
+    clear = np.ones(len(xs), dtype=bool)
+    for p in world.persons:
+        clear &= np.hypot(xs - p.x, ys - p.y) >= clearance + PERSON_REACH
+    return np.column_stack((xs[clear], ys[clear]))
 
 
 def on_the_map(spots: np.ndarray, costmap: Costmap, planner: PlannerConfig, start: Pose2D) -> np.ndarray:
