@@ -601,4 +601,3 @@ def _at_least(p: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """p plus the positive part of (floor - p): a covariance at least p and at least floor in every direction."""
     w, v = np.linalg.eigh(floor - p)
     return _symmetric(p + (v * np.maximum(w, 0.0)) @ v.T)
-

@@ -314,8 +314,7 @@ class Relocalizer:
                 f"beams that should see mapped walls ({lc.ok_consistency * 100:.0f} % needed)"
             )
             st.fits_map, self._lead = False, None
-            st.message = f"the scan does not fit the map here: {found}"
-            self._ask_turn(result.odom)
+            self._ask_turn(result.odom, f"the scan does not fit the map here: {found}")
             return
         rivals = [c for c in good[1:] if c.agree >= self.cfg.rival_beams * good[0].agree]
         if rivals:
@@ -326,11 +325,8 @@ class Relocalizer:
                 self._take(t, result, best, f" (it fitted best of {len(equal)} in {self.cfg.distinct_views} views)")
                 return
             where = ", ".join(f"({c.pose.x:.1f}, {c.pose.y:.1f})" for c in equal)
-            st.message = (
-                f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): {where} m; "
-                "turning for more view (or set the pose)"
-            )
-            self._ask_turn(result.odom)
+            why = f"{len(rivals) + 1} places fit the scan about equally (a symmetric view): {where} m"
+            self._ask_turn(result.odom, why, "; turning for more view (or set the pose)")
             return
         self._take(t, result, good[0])
 
@@ -411,17 +407,18 @@ class Relocalizer:
         dth = abs(math.remainder(a.theta - b.theta, 2 * math.pi))
         return math.hypot(a.x - b.x, a.y - b.y) <= self.cfg.check_distance and dth <= CHECK_HEADING
 
-    def _ask_turn(self, odom: Odometry) -> None:
-        """Turn for more view, or, after give_up_angle of turning, say the robot cannot find itself and stop."""
-        limit = self.cfg.give_up_angle
+    def _ask_turn(self, odom: Odometry, why: str, then: str = "") -> None:
+        """Turn for more view (the message: ``why`` and ``then``), or, after give_up_angle of turning, say that the
+        robot cannot find itself (``why``) and stop."""
+        st, limit = self.status, self.cfg.give_up_angle
         if limit > 0.0 and self._turned >= limit - 1e-3:
-            st = self.status
             st.state, self._gave_up_at, self._want_turn = "gave_up", odom, False
             st.message = (
-                f"cannot find itself: after turning {math.degrees(self._turned):.0f} deg, {st.message}; "
+                f"cannot find itself: after turning {math.degrees(self._turned):.0f} deg, {why}; "
                 "stopped: set the pose (POST /localization/pose) or move the robot"
             )
             return
+        st.message = why + then
         self._want_turn = self.cfg.turn_angle > 0.0
 
     def turn_command(self, odom: Odometry | None) -> Twist | None:
