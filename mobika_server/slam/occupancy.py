@@ -39,6 +39,7 @@ class LogOddsGrid:
         self.origin = (0.0, 0.0)  # [m] lower-left corner of cell (0, 0)
         self.logodds = np.zeros((0, 0))
         self.seen = np.zeros((0, 0), dtype=bool)
+        self._delta = np.zeros(0)
         self.scans = 0
 
     def _ensure(self, x0: float, y0: float, x1: float, y1: float) -> None:
@@ -62,6 +63,7 @@ class LogOddsGrid:
             lo[r0 : r0 + h, c0 : c0 + w] = self.logodds
             seen[r0 : r0 + h, c0 : c0 + w] = self.seen
         self.logodds, self.seen, self.origin = lo, seen, (nox, noy)
+        self._delta = np.zeros(nh * nw)  # per-scan evidence scratch, zero between scans
 
     def integrate(self, pose: np.ndarray, scan: LaserScan) -> None:
         """Add one scan taken at robot pose (x, y, θ) [map]: misses along each beam, a hit at each return."""
@@ -84,16 +86,17 @@ class LogOddsGrid:
         rows = np.floor((ey - oy) / res).astype(np.int64)
         col0, row0 = math.floor((sx - ox) / res), math.floor((sy - oy) / res)
         rr, cc = bresenham_cells(col0, row0, cols, rows, int(self.max_range / res) + 2)
-        passed = np.unique(rr * w + cc)
-        ends = np.unique(rows[hit] * w + cols[hit])
-        passed = np.setdiff1d(passed, ends, assume_unique=True)
-        flat, seen = self.logodds.reshape(-1), self.seen.reshape(-1)
-        flat[passed] += self.l_miss
-        flat[ends] += self.l_hit
-        flat[passed] = np.clip(flat[passed], -self.l_max, self.l_max)
-        flat[ends] = np.clip(flat[ends], -self.l_max, self.l_max)
-        seen[passed] = True
-        seen[ends] = True
+        passed = rr * w + cc
+        ends = rows[hit] * w + cols[hit]
+        # once per cell and scan, a hit over a miss, without sorting: a fancy-indexed write with repeated indices
+        # stores one value per cell, and the delta cells are written misses first, hits last
+        touched = np.concatenate((passed, ends))
+        delta, flat, seen = self._delta, self.logodds.reshape(-1), self.seen.reshape(-1)
+        delta[passed] = self.l_miss
+        delta[ends] = self.l_hit
+        flat[touched] = np.clip(flat[touched] + delta[touched], -self.l_max, self.l_max)
+        seen[touched] = True
+        delta[touched] = 0.0
         self.scans += 1
 
     def occupancy(self) -> OccupancyGrid:
