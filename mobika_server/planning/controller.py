@@ -156,10 +156,15 @@ class Controller:
         if self._xy_reached or to_goal < cfg.xy_goal_tolerance:
             self._xy_reached = True
             error = wrap_angle(float(self._path.headings[-1]) - pose.theta)
-            still = abs(ref.linear) <= cfg.max_linear_accel * dt and abs(ref.angular) <= cfg.max_angular_accel * dt
-            if abs(error) <= math.radians(cfg.yaw_goal_tolerance_deg) and still:
-                detail = f"at goal, {to_goal:.3f} m and {math.degrees(error):.1f} deg off"
-                return ControlResult(Twist(), "arrived", detail), 0.0, 0.0
+            slow = max(abs(ref.angular), abs(velocity.angular))  # commanded and measured: a late pose is still
+            still = abs(ref.linear) <= cfg.max_linear_accel * dt and slow <= cfg.max_angular_accel * dt
+            if abs(error) <= math.radians(cfg.yaw_goal_tolerance_deg):
+                if still:
+                    detail = f"at goal, {to_goal:.3f} m and {math.degrees(error):.1f} deg off"
+                    return ControlResult(Twist(), "arrived", detail), 0.0, 0.0
+                # within tolerance: stop turning rather than chase the exact heading (with the pose a period late,
+                # chasing it overshot both ways and never came to rest inside a tight tolerance)
+                return ControlResult(self._brake(ref, dt), "rotating", "stopping at the goal heading"), 0.0, 0.0
             cmd = self._rotate(ref, error, dt)
             return ControlResult(cmd, "rotating", "turning to the goal heading"), 0.0, _arc_curvature(cmd)
         lookahead = min(max(abs(velocity.linear) * cfg.lookahead_time, cfg.min_lookahead), cfg.max_lookahead)
@@ -276,10 +281,19 @@ class Controller:
         """Turn in place towards ``angle`` [rad] (robot frame) with a stopping profile; linear speed ramps to zero."""
         cfg = self.cfg
         v = max(0.0, ref.linear - cfg.max_linear_accel * dt)
-        rate = min(cfg.rotate_speed, cfg.max_angular, math.sqrt(2.0 * cfg.max_angular_accel * abs(angle)))
+        a = cfg.max_angular_accel
+        # the fastest rate from which braking at ``a`` stops within ``angle`` after this period's turn at that rate
+        rate = min(cfg.rotate_speed, cfg.max_angular, a * (math.sqrt(dt * dt + 2.0 * abs(angle) / a) - dt))
         dw = cfg.max_angular_accel * dt
         w = min(max(math.copysign(rate, angle), ref.angular - dw), ref.angular + dw)
         return Twist(v, min(max(w, -cfg.max_angular), cfg.max_angular))
+
+    def _brake(self, ref: Twist, dt: float) -> Twist:
+        """Both speeds down to zero within the acceleration limits."""
+        cfg = self.cfg
+        dv, dw = cfg.max_linear_accel * dt, cfg.max_angular_accel * dt
+        v = 0.0 if abs(ref.linear) <= dv else ref.linear - math.copysign(dv, ref.linear)
+        return Twist(v, 0.0 if abs(ref.angular) <= dw else ref.angular - math.copysign(dw, ref.angular))
 
     def _stop(self, ref: Twist, hit: float, dt: float) -> Twist:
         """Brake within the deceleration limits if that stops short of ``hit`` [m], else stop at once."""
