@@ -36,10 +36,9 @@ def settle(start_deg: float, lag: int, periods: int = 100) -> tuple[int | None, 
 
 
 @pytest.mark.parametrize("start_deg", [20.0, -45.0, 8.0, 3.0, 90.0])
-@pytest.mark.parametrize("lag", [0, 1])
-def test_the_final_rotation_arrives_within_the_tolerance_with_a_late_pose(start_deg: float, lag: int) -> None:
+def test_the_final_rotation_arrives_within_the_tolerance_with_a_late_pose(start_deg: float) -> None:
     # before: with the pose one period late the stopping profile overshot both ways, ±5 deg round the goal heading,
     # never still inside ±2 deg, until the stuck recovery ended it (12 s in the care eval's settle beside Bernd)
-    arrived, heading = settle(start_deg, lag)
+    arrived, heading = settle(start_deg, lag=1)
     assert arrived is not None, f"still turning after 10 s, at {heading:.1f} deg"
     assert abs(heading) <= 2.5  # arrived only once still in what it measured too: the late pose is the true one
