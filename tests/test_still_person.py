@@ -1,4 +1,4 @@
-"""A seated or lying person's position for the approach: the mean of their recent detections (issue 24: the arena's
+"""A lying person's position for the approach: the mean of their recent detections (issue 24: the arena's
 east fall, where one noisy detection moved the lying search area and sent the robot round a pillar)."""
 
 import math
@@ -36,11 +36,11 @@ def test_noisy_detections_of_a_lying_person_average_to_where_they_lie() -> None:
 
 def test_the_same_detection_again_is_counted_once_and_identical_ones_give_it_exactly() -> None:
     est = StillEstimate(0.25, 5.0)
-    d = _d(0.3, -1.7, 3.0, 10.0, "sitting")
+    d = _d(0.3, -1.7, 3.0, 10.0)
     for _ in range(3):
         assert est.update(d) == d
     assert est.count == 1
-    e = _d(0.3, -1.7, 3.0, 10.5, "sitting")
+    e = _d(0.3, -1.7, 3.0, 10.5)
     assert est.update(e) == e and est.count == 2
 
 
@@ -52,6 +52,9 @@ def test_a_person_who_moves_or_stands_is_taken_as_detected() -> None:
     assert est.update(moved) == moved and est.count == 1
     standing = _d(1.52, 1.0, 0.0, 1.5, "standing")  # may walk: never averaged
     assert est.update(standing) == standing and est.count == 0
+    seated = _d(1.52, 1.0, 0.0, 2.0, "sitting")  # may lean or get up: never averaged either
+    est.update(_d(1.5, 1.0, 0.0, 1.9))
+    assert est.update(seated) == seated and est.count == 0
     off = StillEstimate(0.25, 0.0)
     off.update(_d(1.0, 1.0, 0.0, 0.0))
     last = _d(1.1, 1.0, 0.0, 0.5)

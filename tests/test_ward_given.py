@@ -76,7 +76,10 @@ def test_a_nurse_records_on_the_ward_that_she_gave_a_dose_in_english_and_german(
             field.fill(now)
             item.locator(".given-form button[type=submit]").click()
             item.locator(".occ-note").wait_for()
-            assert item.locator(".occ-note").text_content() == words + now
+            # the default left as it was sends no time: the server records its own now, a minute on if the clock
+            # turned since the form opened
+            later = (datetime.strptime(now, "%H:%M") + timedelta(minutes=1)).strftime("%H:%M")
+            assert item.locator(".occ-note").text_content() in (words + now, words + later)
             assert item.locator(".occ-state").text_content() == ("confirmed" if lang == "en" else "bestätigt")
             assert item.locator("button[data-action='given']").count() == 0  # answered: nothing to record
             page.screenshot(path=str(SCREENS / f"ward-given-{lang}.png"), full_page=True)

@@ -68,7 +68,7 @@ class ApproachTaskConfig(Section):
         0.8, ge=0.1, le=1.5, description="[rad/s] turning on the spot at the last-seen goal while the person is unseen"
     )
     still_window: float = Field(
-        5.0, ge=0, le=60, description="[s] a seated or lying person's position and heading are the mean of their "
+        5.0, ge=0, le=60, description="[s] a lying person's position and heading are the mean of their "
         "detections of this long since they last moved (the detector's noise moves a lying person's search area "
         "by centimetres and the cells at its edges in and out); 0: the latest detection as it is"
     )

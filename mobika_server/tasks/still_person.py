@@ -1,4 +1,4 @@
-"""A seated or lying person's position as the mean of their recent detections (they stay put; the detector jitters)."""
+"""A lying person's position as the mean of their recent detections (they stay put; the detector jitters)."""
 
 from __future__ import annotations
 
@@ -8,14 +8,16 @@ from collections import deque
 from ..geometry import wrap_angle
 from ..perception.persons import Detection
 
-STILL_POSTURES = ("sitting", "lying")  # a standing person may walk: their latest detection is used as it is
+# a lying person does not move; a seated one may lean, turn or get up, and averaging them moved the lab's side
+# approaches to the sector's edge, from where the next person was out of view: both are used as detected
+STILL_POSTURES = ("lying",)
 
 
 class StillEstimate:
     """The mean of one person's detections of the last ``window`` [s] since they last moved.
 
-    A detection farther than ``radius`` [m] from the mean (the person moved), or one of a standing person (who may
-    walk), starts the mean afresh; ``window`` 0 turns the mean off. The mean is taken as offsets from the latest
+    A detection farther than ``radius`` [m] from the mean (the person moved), or one of a person not lying (who may
+    walk, lean or get up), starts the mean afresh; ``window`` 0 turns the mean off. The mean is taken as offsets from the latest
     detection (x, y and the wrapped heading), so identical detections give the latest one exactly. ``update`` is fed
     the track's latest detection at every step; a detection already counted (same stamp) is not counted again.
     """
