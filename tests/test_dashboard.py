@@ -78,7 +78,10 @@ def test_outside_the_keyboard_drive_mode_the_arrow_keys_scroll_the_page_and_neve
 ) -> None:
     login(page, server)
     page.set_viewport_size({"width": 1366, "height": 768})
-    before = status(server)["pose"]
+    def truth() -> dict:  # where the simulated robot is: the estimate jitters by its noise while it stands
+        return httpx.get(f"{server}/api/v1/sim/truth", headers=OPERATOR, timeout=5).json()["robot"]
+
+    before = truth()
     page.focus("#map")
     page.keyboard.down("ArrowDown")  # a nurse holding the key to scroll
     page.wait_for_timeout(1200)
@@ -86,7 +89,8 @@ def test_outside_the_keyboard_drive_mode_the_arrow_keys_scroll_the_page_and_neve
     page.keyboard.press("KeyW")
     after = status(server)
     assert after["command"] == {"linear": 0.0, "angular": 0.0}
-    moved = math.hypot(after["pose"]["x"] - before["x"], after["pose"]["y"] - before["y"])
+    now = truth()
+    moved = math.hypot(now["x"] - before["x"], now["y"] - before["y"])
     assert moved < 0.005, f"the robot moved {moved:.3f} m without the drive mode"
     assert page.evaluate("window.scrollY") > 0  # the key did what it does on any page
     assert page.get_attribute("#drive-keys", "aria-pressed") == "false"
