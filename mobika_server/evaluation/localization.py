@@ -7,16 +7,16 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt, label
+from scipy.ndimage import distance_transform_edt
 
 from ..geometry import wrap_angle
 from ..mapping.costmap_grid import Costmap
 from ..messages import Pose2D
-from ..planning.global_planner import PlannerConfig, cell_costs
+from ..planning.global_planner import PlannerConfig
 from ..sim.shapes import rasterise
 from ..sim.world import SimPerson, World
 from .harness import EvalRobot
-from .world_goals import EIGHT, body_distance
+from .world_goals import body_distance, reachable
 
 FALSE_LOCK_M = 0.3  # [m] "ok" this far from the truth is a false lock
 RELOCALIZED_M = 0.1  # [m] "ok" this close to the truth is a relocalization
@@ -50,12 +50,11 @@ def on_the_map(spots: np.ndarray, costmap: Costmap, planner: PlannerConfig, star
     """The ``spots`` (x, y) [m] in the mapped part of the building the robot can drive to from ``start`` (the
     planner's cost model on the static costmap): a robot carried off the map (beyond its unknown border, as around
     a ROS map's arena) cannot find itself on it."""
-    parts, _ = label(np.isfinite(cell_costs(costmap, planner)), structure=EIGHT)
-    r0, c0 = (int(v) for v in costmap.world_to_cell(start.x, start.y))
+    part = reachable(costmap, start.x, start.y, planner)
     r, c = costmap.world_to_cell(spots[:, 0], spots[:, 1])
     inside = costmap.in_bounds(r, c)
     keep = np.zeros(len(spots), dtype=bool)
-    keep[inside] = parts[r[inside], c[inside]] == parts[r0, c0]
+    keep[inside] = part[r[inside], c[inside]]
     return spots[keep]
 
 

@@ -24,15 +24,21 @@ def reachable_free(
     robot's centre can reach from (x, y) through the cells the global planner may enter (its own cost model,
     ``planner``: below INSCRIBED by default; 8-connected, as it searches); empty if (x, y) itself is not such a
     cell."""
-    passable = np.isfinite(cell_costs(costmap, planner or PlannerConfig()))
-    parts, _ = label(passable, structure=EIGHT)
-    r, c = (int(v) for v in costmap.world_to_cell(x, y))
-    h, w = costmap.data.shape
-    if not (0 <= r < h and 0 <= c < w) or not passable[r, c]:
-        return np.empty((0, 2))
-    rows, cols = np.nonzero((parts == parts[r, c]) & (costmap.data <= max_cost))
+    rows, cols = np.nonzero(reachable(costmap, x, y, planner) & (costmap.data <= max_cost))
     xs, ys = costmap.cell_to_world(rows, cols)
     return np.column_stack((xs, ys))
+
+
+def reachable(costmap: Costmap, x: float, y: float, planner: PlannerConfig | None = None) -> np.ndarray:
+    """Mask of the cells the robot's centre can reach from (x, y) [m] through the cells the global planner may
+    enter (its cost model, ``planner``; 8-connected); all False if (x, y) itself is not such a cell."""
+    passable = np.isfinite(cell_costs(costmap, planner or PlannerConfig()))
+    r, c = (int(v) for v in costmap.world_to_cell(x, y))
+    h, w = passable.shape
+    if not (0 <= r < h and 0 <= c < w) or not passable[r, c]:
+        return np.zeros_like(passable)
+    parts, _ = label(passable, structure=EIGHT)
+    return parts == parts[r, c]
 
 
 def with_furniture(

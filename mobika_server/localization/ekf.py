@@ -389,9 +389,13 @@ class EkfLocalizer:
         """True when nothing asks for full-rate corrections: the pose is confirmed, the last match agreed with the
         map, and the odometry has not moved since the last correction (a standing robot sees the same scan)."""
         a, b = self._match_odom, self._odom
-        if not self._confirmed or self._lost or self._bad_streak or self._rejected_streak or a is None or b is None:
+        if not self._confirmed or self._lost or self._bad_streak or self._rejected_streak:
             return False
-        if b.stamp < a.stamp:
+        return self._still_between(a, b)
+
+    def _still_between(self, a: Odometry | None, b: Odometry | None) -> bool:
+        """Odometry ``b`` (not older than ``a``) has moved less than still_distance and still_angle from ``a``."""
+        if a is None or b is None or b.stamp < a.stamp:
             return False
         dx, dy, dth = compose(inverse(a.pose.as_tuple()), b.pose.as_tuple())
         return math.hypot(dx, dy) < self.cfg.still_distance and abs(wrap_angle(dth)) < self.cfg.still_angle
@@ -437,11 +441,7 @@ class EkfLocalizer:
 
     def _standing_since_fused(self) -> bool:
         """The odometry has not moved (still_distance, still_angle) since the last fused scan correction."""
-        a, b = self._fused_odom, self._odom
-        if a is None or b is None or b.stamp < a.stamp:
-            return False
-        dx, dy, dth = compose(inverse(a.pose.as_tuple()), b.pose.as_tuple())
-        return math.hypot(dx, dy) < self.cfg.still_distance and abs(wrap_angle(dth)) < self.cfg.still_angle
+        return self._still_between(self._fused_odom, self._odom)
 
     def _since(self, stamp: float) -> tuple[float, float, float]:
         """Odometry increment (robot frame) from ``stamp`` [s] to the last prediction; identity if unknown."""

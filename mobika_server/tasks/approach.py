@@ -195,7 +195,7 @@ class ApproachBehaviour(Behaviour):
         return out
 
     def _person(self, t: float) -> Detection | Outcome:
-        """The person's current detection (a seated or lying one's mean of the recent ones), else the last one (the
+        """The person's current detection (a lying one's: the mean of the recent ones), else the last one (the
         robot keeps going there); 'person lost' when the track never existed or has been gone for lost_timeout."""
         track = self.tracks.get(self.person_id, self.now())
         if track is not None:
