@@ -18,7 +18,7 @@ from mobika_server.auth import Role
 
 SERVER = """max_connections = 24
 max_connections_per_client = 8
-header_timeout = 5.0
+header_timeout = 60.0
 keep_alive_timeout = 5.0"""
 
 
@@ -76,6 +76,18 @@ def _connect(port: int, source: str) -> socket.socket:
     return socket.create_connection(("127.0.0.1", port), timeout=5.0, source_address=(source, 0))
 
 
+def _connect_outcome(port: int, source: str, within: float) -> str:
+    """What happened to a new connection within the time: its reset may come before ``connect`` has returned."""
+    try:
+        s = _connect(port, source)
+    except ConnectionResetError:
+        return "reset"
+    try:
+        return _outcome(s, within)
+    finally:
+        s.close()
+
+
 def _outcome(s: socket.socket, within: float) -> str:
     """What happened to ``s`` within the time: 'open', 'reset', 'closed' (FIN) or the answer's status line."""
     s.settimeout(within)
@@ -96,11 +108,11 @@ def test_refused_connections_get_no_transport_and_are_held_then_reset_while_a_ne
         flood = [await asyncio.to_thread(_connect, port, f"127.0.7.{1 + i % 3}") for i in range(6)]
         while table.accepted < 6:
             await asyncio.sleep(0.01)
-        surplus = [await asyncio.to_thread(_connect, port, "127.0.7.1") for _ in range(3)]
-        while gate.refused < 3:
+        surplus = [await asyncio.to_thread(_connect, port, "127.0.7.1") for _ in range(2)]
+        while gate.refused < 2:
             await asyncio.sleep(0.01)
+        third = await asyncio.to_thread(_connect_outcome, port, "127.0.7.1", 0.2)  # over most_held: reset at once
         held_now = len(gate)
-        third = await asyncio.to_thread(_outcome, surplus[2], 0.2)  # over most_held: reset at once
         nurse = await asyncio.to_thread(_connect, port, "127.0.8.1")
         nurse.sendall(b"GET / HTTP/1.1\r\nHost: x\r\n\r\n")
         answered = await asyncio.to_thread(_outcome, nurse, 5.0)
@@ -135,8 +147,11 @@ def daemon(tmp_path_factory):
 
 def test_a_flood_from_many_addresses_is_refused_at_accept_and_the_estop_is_answered(daemon):
     held = [_connect(daemon.port, f"127.0.9.{1 + i % 6}") for i in range(24)]  # fills all 24 slots, 4 each
+    # one kept-alive operator connection for every look at the figures: a new one per look would close another
+    # of the flood's for its slot each time, and an address left with few connections may open more
+    watch = httpx.Client(base_url=daemon.base, headers=auth("operator"), timeout=5.0)
     try:
-        assert _connections(daemon, lambda c: c["untrusted"] >= 23)  # the diagnostics' own connection took one
+        assert _connections(watch, lambda c: c["untrusted"] >= 23)  # the watch's own connection took one
         surplus = [_connect(daemon.port, f"127.0.9.{1 + i % 6}") for i in range(24)]
         held += surplus
         for i in range(3):  # an operator on a new connection each time, from an address of its own
@@ -146,20 +161,20 @@ def test_a_flood_from_many_addresses_is_refused_at_accept_and_the_estop_is_answe
         with httpx.Client(transport=httpx.HTTPTransport(local_address="127.0.10.1"), timeout=5.0) as fresh:
             r = fresh.post(f"{daemon.base}/api/v1/stop", json={"reason": "new address"}, headers=auth("operator"))
         assert r.status_code == 200, r.text
-        conns = _connections(daemon, lambda c: c["refused_at_accept"] >= 20)
+        conns = _connections(watch, lambda c: c["refused_at_accept"] >= 20)
         assert conns["refused_at_accept"] >= 20, conns  # the surplus never got a transport
         assert conns["open"] <= 24 and conns["accepted"] < 24 + 24, conns
     finally:
         for s in held:
             s.close()
-        httpx.post(f"{daemon.base}/api/v1/stop/release", headers=auth("operator"), timeout=5.0)
+        watch.post("/api/v1/stop/release")
+        watch.close()
 
 
-def _connections(daemon: Daemon, done, tries: int = 200) -> dict:
+def _connections(watch: httpx.Client, done, tries: int = 200) -> dict:
     """The daemon's connection figures once ``done`` says so (or after ``tries`` looks)."""
     for _ in range(tries):
-        conns = httpx.get(f"{daemon.base}/api/v1/diagnostics", headers=auth("operator"), timeout=5.0).json()[
-            "connections"]
+        conns = watch.get("/api/v1/diagnostics").json()["connections"]
         if done(conns):
             break
     return conns
