@@ -26,9 +26,9 @@ class Component:
     """A care service or integration (Moonraker-style): its own config section, tables, routers and topics.
 
     Subclasses set ``name`` (the config section, also the key in ``Core.component``), and optionally ``routers``
-    (included under ``/api/v1``, each route declaring its scope with ``api.deps.allow``), ``topics`` (event-driven
-    WebSocket topics it publishes, with the scope a subscriber needs) and ``migrations`` (SQL scripts applied once
-    each, in order, versioned per component).
+    (served under ``/api/v1``: each router's prefix starts with ``api.v1.V1``, each route declaring its scope with
+    ``api.deps.allow``), ``topics`` (event-driven WebSocket topics it publishes, with the scope a subscriber needs)
+    and ``migrations`` (SQL scripts applied once each, in order, versioned per component).
     """
 
     name: ClassVar[str]

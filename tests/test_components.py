@@ -14,6 +14,7 @@ from pydantic import Field
 from mobika_server.api.deps import allow, component
 from mobika_server.scopes import Scope
 from mobika_server.api.schemas import Strict
+from mobika_server.api.v1 import V1
 from mobika_server.auth import Role
 from mobika_server.component import Component
 from mobika_server.config import load_config
@@ -47,7 +48,7 @@ class Spin(Behaviour):
         return Twist(0.0, 0.5)
 
 
-router = APIRouter(prefix="/greetings", tags=["greetings"])
+router = APIRouter(prefix=V1 + "/greetings", tags=["greetings"])
 GreeterDep = Annotated["Greeter", component("greeter")]
 
 
@@ -145,6 +146,32 @@ def test_a_component_route_is_absent_when_the_component_is_not_configured(tmp_pa
         return (await h.get("/api/v1/greetings")).status_code
 
     assert run_app(cfg, scenario) == 404
+
+
+def test_the_app_serves_each_route_as_its_decorator_built_it(tmp_path):
+    """No route is built a second time when the app is made (``include_router`` would derive each one afresh)."""
+    from mobika_server.api.app import create_app
+    from mobika_server.api.routers import status, ws
+
+    app = create_app(load_config(write_sim_config(tmp_path)), components=(Greeter, Second))
+    served = [r for r in app.routes if getattr(r, "path", "").startswith(V1 + "/")]
+    assert {id(r) for r in served} >= {id(r) for r in (*router.routes, *status.router.routes, *ws.router.routes)}
+    assert len(served) == len({id(r) for r in served})
+    assert {r.path for r in router.routes} == {V1 + "/greetings"}
+
+
+def test_a_router_outside_api_v1_is_refused_naming_its_prefix():
+    from fastapi import FastAPI
+
+    from mobika_server.api.v1 import add_routes
+
+    stray = APIRouter(prefix="/greetings")
+    stray.get("")(lambda: None)
+    app = FastAPI()
+    before = list(app.routes)
+    with pytest.raises(ValueError, match="'/greetings'"):
+        add_routes(app, [stray])
+    assert app.routes == before
 
 
 def test_migrations_run_once_each_and_a_newer_schema_is_refused(tmp_path):

@@ -7,7 +7,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 import fastapi_offline
-from fastapi import APIRouter, FastAPI
+from fastapi import FastAPI
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
@@ -41,6 +41,7 @@ from .routers import (
     ws,
 )
 from .streams import ScanCache
+from .v1 import add_routes
 
 STATIC_DIR = PACKAGE_ROOT / "static"
 # Swagger UI's files from a maintained package, so /docs works on a robot without internet
@@ -98,13 +99,9 @@ def create_app(
     app.add_middleware(RequestGuard, role_of=role_of, head=app.state.head_check, lane=app.state.slow_lane)
     app.state.scan_cache = ScanCache()
     install_error_handlers(app)
-    v1 = APIRouter(prefix="/api/v1")
     routers = (status, map, mapping, costmap, motion, localization, locations, persons, approach, tasks, auth, sim, ws)
-    included = [m.router for m in routers]
-    included += [r for cls in components if cls.section(cfg) is not None for r in cls.routers]
-    for r in included:
-        v1.include_router(r)
-    app.include_router(v1)
+    add_routes(app, [m.router for m in routers])
+    add_routes(app, [r for cls in components if cls.section(cfg) is not None for r in cls.routers])
 
     @app.get("/", include_in_schema=False)
     def index() -> RedirectResponse:

@@ -10,13 +10,14 @@ from pydantic import Field
 
 from ..api.deps import allow, component
 from ..api.schemas import Strict
+from ..api.v1 import V1
 from ..auth import Role
 from ..scopes import Scope
 from .events import EVENT_TYPES
 from .owned import owned_app
 from .registry import APP_ID
 
-router = APIRouter(prefix="/apps/{app_id}/webhooks", tags=["apps"])
+router = APIRouter(prefix=V1 + "/apps/{app_id}/webhooks", tags=["apps"])
 HooksAllowed = Annotated[Role, allow(Scope.APPS_ADMIN, Scope.APPS_WEBHOOKS)]
 AppsDep = Annotated[Any, component("apps")]
 AppId = Annotated[str, Path(pattern=APP_ID, description="the app's id (an app token: its own)")]

@@ -11,13 +11,14 @@ from pydantic import Field
 
 from ..api.deps import RobotDep, allow, component
 from ..api.schemas import Strict
+from ..api.v1 import V1
 from ..auth import Role
 from ..errors import InvalidRequest
 from ..scopes import Scope
 from .owned import owned_app
 from .registry import APP_ID
 
-router = APIRouter(tags=["apps"])
+router = APIRouter(prefix=V1, tags=["apps"])
 PageAllowed = Annotated[Role, allow(Scope.APPS_ADMIN, Scope.TABLET_PAGE)]
 KioskOnly = Annotated[Role, allow(Scope.TABLET_KIOSK)]
 AppsDep = Annotated[Any, component("apps")]

@@ -10,11 +10,12 @@ from pydantic import Field
 
 from ..api.deps import allow, component
 from ..api.schemas import Strict
+from ..api.v1 import V1
 from ..auth import Role
 from ..scopes import APP_SCOPES, Scope
 from .registry import APP_ID
 
-router = APIRouter(prefix="/apps", tags=["apps"])
+router = APIRouter(prefix=V1 + "/apps", tags=["apps"])
 AppsAdmin = Annotated[Role, allow(Scope.APPS_ADMIN)]
 AppsDep = Annotated[Any, component("apps")]
 AppId = Annotated[str, Path(pattern=APP_ID, description="the id POST /apps answered")]

@@ -9,12 +9,13 @@ from pydantic import Field
 
 from ..api.deps import allow, component
 from ..api.schemas import Strict
+from ..api.v1 import V1
 from ..auth import Role
 from ..errors import MobikaError
 from ..scopes import Scope
 from .model import JobBody
 
-router = APIRouter(tags=["autonomy"])
+router = APIRouter(prefix=V1, tags=["autonomy"])
 PlanRead = Annotated[Role, allow(Scope.PLAN_READ)]
 PlanWrite = Annotated[Role, allow(Scope.PLAN_WRITE)]
 RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]

@@ -8,12 +8,13 @@ from typing import Annotated, Any, TypeVar
 from fastapi import APIRouter, HTTPException, Request, Response
 
 from ..api.deps import RobotDep, allow, bearer_token, component
+from ..api.v1 import V1
 from ..auth import Role
 from ..scopes import Scope
 from .guests import GuestConflict, GuestDenied
 from .model import CallBody, EndBody, GuestAxisBody, GuestGoBody, GuestLinkBody
 
-router = APIRouter(tags=["calls"])
+router = APIRouter(prefix=V1, tags=["calls"])
 CallsAnswer = Annotated[Role, allow(Scope.CALLS_ANSWER)]
 CallsCreate = Annotated[Role, allow(Scope.CALLS_CREATE)]
 CallsGuest = Annotated[Role, allow(Scope.CALLS_GUEST)]

@@ -8,8 +8,9 @@ from fastapi import APIRouter, Query
 from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
+from ..v1 import V1
 
-router = APIRouter(prefix="/approach", tags=["approach"])
+router = APIRouter(prefix=V1 + "/approach", tags=["approach"])
 PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]
 
 

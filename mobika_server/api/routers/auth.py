@@ -10,8 +10,9 @@ from pydantic import Field
 
 from ..deps import RobotDep, RoleDep, bearer_token
 from ..schemas import Strict
+from ..v1 import V1
 
-router = APIRouter(prefix="/auth", tags=["auth"])
+router = APIRouter(prefix=V1 + "/auth", tags=["auth"])
 LOGIN_PATH = "/api/v1/auth/login"  # public: it takes no token
 
 

@@ -8,8 +8,9 @@ from ...auth import Role
 from ...mapping.png import render_costmap_png
 from ...scopes import Scope
 from ..deps import RobotDep, allow
+from ..v1 import V1
 
-router = APIRouter(prefix="/costmap", tags=["map"])
+router = APIRouter(prefix=V1 + "/costmap", tags=["map"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 
 Layer = Literal["global", "local"]

@@ -9,8 +9,9 @@ from ...messages import Pose2D
 from ...scopes import Scope
 from ..deps import RobotDep, allow
 from ..schemas import PoseBody
+from ..v1 import V1
 
-router = APIRouter(prefix="/localization", tags=["localization"])
+router = APIRouter(prefix=V1 + "/localization", tags=["localization"])
 LocalizationWrite = Annotated[Role, allow(Scope.LOCALIZATION_WRITE)]
 RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
 

@@ -8,8 +8,9 @@ from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
 from ..schemas import LOCATION_NAME, LocationBody
+from ..v1 import V1
 
-router = APIRouter(prefix="/locations", tags=["locations"])
+router = APIRouter(prefix=V1 + "/locations", tags=["locations"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 MapWrite = Annotated[Role, allow(Scope.MAP_WRITE)]
 

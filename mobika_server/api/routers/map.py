@@ -7,8 +7,9 @@ from fastapi import APIRouter, Response
 from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
+from ..v1 import V1
 
-router = APIRouter(tags=["map"])
+router = APIRouter(prefix=V1, tags=["map"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 
 

@@ -19,8 +19,9 @@ from ...slam.recording import RecordingError
 from ...slam.service import NAME_RE, MappingBusy, MappingComponent
 from ..deps import RobotDep, allow, component
 from ..schemas import PoseBody, Strict
+from ..v1 import V1
 
-router = APIRouter(tags=["mapping"])
+router = APIRouter(prefix=V1, tags=["mapping"])
 MapRead = Annotated[Role, allow(Scope.MAP_READ)]
 MapWrite = Annotated[Role, allow(Scope.MAP_WRITE)]
 Mapping = Annotated[MappingComponent, component("mapping")]

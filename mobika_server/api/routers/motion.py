@@ -9,8 +9,9 @@ from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow, staff_name
 from ..schemas import AxisRequest, ReleaseRequest, StopRequest, TeleopRequest
+from ..v1 import V1
 
-router = APIRouter(tags=["motion"])
+router = APIRouter(prefix=V1, tags=["motion"])
 AxisMove = Annotated[Role, allow(Scope.AXIS_MOVE)]
 DriveTeleop = Annotated[Role, allow(Scope.DRIVE_TELEOP)]
 EstopRelease = Annotated[Role, allow(Scope.ESTOP_RELEASE)]

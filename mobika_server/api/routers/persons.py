@@ -8,8 +8,9 @@ from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
 from ..schemas import PersonsBatch
+from ..v1 import V1
 
-router = APIRouter(prefix="/persons", tags=["persons"])
+router = APIRouter(prefix=V1 + "/persons", tags=["persons"])
 PersonsRead = Annotated[Role, allow(Scope.PERSONS_READ)]
 PersonsReport = allow(Scope.PERSONS_REPORT)
 

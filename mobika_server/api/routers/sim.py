@@ -7,8 +7,9 @@ from fastapi import APIRouter, HTTPException
 from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
+from ..v1 import V1
 
-router = APIRouter(prefix="/sim", tags=["simulation"])
+router = APIRouter(prefix=V1 + "/sim", tags=["simulation"])
 SimTruth = Annotated[Role, allow(Scope.SIM_TRUTH)]
 
 

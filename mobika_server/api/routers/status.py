@@ -7,8 +7,9 @@ from fastapi import APIRouter, Query, Request
 from ...auth import Role
 from ...scopes import Scope
 from ..deps import RobotDep, allow
+from ..v1 import V1
 
-router = APIRouter(tags=["status"])
+router = APIRouter(prefix=V1, tags=["status"])
 DiagnosticsRead = Annotated[Role, allow(Scope.DIAGNOSTICS_READ)]
 RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
 

@@ -11,13 +11,14 @@ from ...errors import InvalidRequest
 from ...scopes import Scope
 from ..deps import RobotDep, actor, allow
 from ..schemas import ApproachRequest, NavigateRequest
+from ..v1 import V1
 
 AnyTask = Annotated[
     NavigateRequest | ApproachRequest | GuideRequest | TransportRequest | DrinksRoundRequest,
     Field(discriminator="type"),
 ]
 
-router = APIRouter(prefix="/tasks", tags=["tasks"])
+router = APIRouter(prefix=V1 + "/tasks", tags=["tasks"])
 RobotRead = Annotated[Role, allow(Scope.ROBOT_READ)]
 TasksWrite = Annotated[Role, allow(Scope.TASKS_WRITE)]
 

@@ -20,8 +20,9 @@ from ..deps import principal_for
 from ..rpc.session import RpcEndpoint
 from ..schemas import PersonsBatch
 from ..streams import state_delta
+from ..v1 import V1
 
-router = APIRouter(tags=["stream"])
+router = APIRouter(prefix=V1, tags=["stream"])
 
 TOPICS = {"state": 5.0, "scan": 10.0, "persons": 5.0, "events": 0.0, "apps": 0.0}
 TOPIC_EVENTS = "events"

@@ -10,16 +10,17 @@ from pydantic import Field
 from ...api.deps import actor, allow, component
 from ...api.params import Instant, RowId
 from ...api.schemas import Strict
+from ...api.v1 import V1
 from ...auth import Role
 from ...scopes import Scope
 from .errors import AlertNotFound
 from .model import Kind, State
 
-router = APIRouter(prefix="/alerts", tags=["alerts"])
+router = APIRouter(prefix=V1 + "/alerts", tags=["alerts"])
 AlertsAck = Annotated[Role, allow(Scope.ALERTS_ACK)]
 AlertsAdmin = Annotated[Role, allow(Scope.ALERTS_ADMIN)]
 AlertsRead = Annotated[Role, allow(Scope.ALERTS_READ)]
-webhooks_router = APIRouter(prefix="/webhooks", tags=["alerts"])
+webhooks_router = APIRouter(prefix=V1 + "/webhooks", tags=["alerts"])
 Alerts = Annotated[Any, component("alerts")]
 AlertId = Annotated[RowId, Path(description="the alert's id")]
 DeliveryId = Annotated[RowId, Path(description="the delivery's id")]

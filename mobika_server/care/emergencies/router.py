@@ -7,11 +7,12 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, HTTPException, Request, Response
 
 from ...api.deps import actor, allow, component
+from ...api.v1 import V1
 from ...auth import Role
 from ...scopes import Scope
 from .model import AnswerBody, EmergencyBody
 
-router = APIRouter(prefix="/emergencies", tags=["emergencies"])
+router = APIRouter(prefix=V1 + "/emergencies", tags=["emergencies"])
 EmergenciesAnswer = Annotated[Role, allow(Scope.EMERGENCIES_ANSWER)]
 EmergenciesManage = Annotated[Role, allow(Scope.EMERGENCIES_MANAGE)]
 EmergenciesRead = Annotated[Role, allow(Scope.EMERGENCIES_READ)]

@@ -9,12 +9,13 @@ from fastapi import APIRouter, HTTPException, Path, Query, Request
 
 from ...api.deps import actor, allow, component, staff_name
 from ...api.params import RowId
+from ...api.v1 import V1
 from ...auth import Role
 from ...errors import InvalidRequest
 from ...scopes import Scope
 from .model import GivenBody, NotFound, ReminderBody, SnoozeBody, State
 
-router = APIRouter(prefix="/reminders", tags=["reminders"])
+router = APIRouter(prefix=V1 + "/reminders", tags=["reminders"])
 RemindersAnswer = Annotated[Role, allow(Scope.REMINDERS_ANSWER)]
 RemindersRead = Annotated[Role, allow(Scope.REMINDERS_READ)]
 RemindersWrite = Annotated[Role, allow(Scope.REMINDERS_WRITE)]

@@ -7,6 +7,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Path, Request, Response
 
 from ...api.deps import allow, component
+from ...api.v1 import V1
 from ...auth import Role
 from ...scopes import Scope
 from .model import ResidentBody, ResidentCreate
@@ -14,7 +15,7 @@ from .photos import PHOTO_ID
 
 PUBLIC = ("id", "name", "room", "language")  # what a third-party app sees (no contacts, no notes)
 
-router = APIRouter(prefix="/residents", tags=["residents"])
+router = APIRouter(prefix=V1 + "/residents", tags=["residents"])
 ResidentsRead = Annotated[Role, allow(Scope.RESIDENTS_READ)]
 ResidentsReadAny = Annotated[Role, allow(Scope.RESIDENTS_READ, Scope.RESIDENTS_DIRECTORY)]
 ResidentsWrite = Annotated[Role, allow(Scope.RESIDENTS_WRITE)]

@@ -7,11 +7,12 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Query, Request
 
 from ...api.deps import actor, allow, component
+from ...api.v1 import V1
 from ...auth import Role
 from ...scopes import Scope
 from .model import AnswerBody, TakeMeBody
 
-router = APIRouter(prefix="/services", tags=["services"])
+router = APIRouter(prefix=V1 + "/services", tags=["services"])
 ServicesRead = Annotated[Role, allow(Scope.SERVICES_READ)]
 ServicesRequest = Annotated[Role, allow(Scope.SERVICES_REQUEST)]
 ServicesDep = Annotated[Any, component("services")]

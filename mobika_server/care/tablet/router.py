@@ -10,6 +10,7 @@ from fastapi.responses import JSONResponse
 
 from ...api.deps import RobotDep, allow, bearer_token, component
 from ...api.hosts import kiosk_base, this_lan_address
+from ...api.v1 import V1
 from ...auth import Role
 from ...errors import InvalidRequest
 from ...scopes import Scope
@@ -17,7 +18,7 @@ from ..reminders.model import NotFound
 from .model import ActivityBody, CodeRequest, RedeemBody, SeenBody
 from .pairing import BadCode, RateLimited
 
-router = APIRouter(tags=["tablet"])
+router = APIRouter(prefix=V1, tags=["tablet"])
 TabletDisplay = Annotated[Role, allow(Scope.TABLET_DISPLAY)]
 TabletHome = Annotated[Role, allow(Scope.TABLET_HOME)]
 TabletKiosk = Annotated[Role, allow(Scope.TABLET_KIOSK)]
