@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-import segno
 
 from ..auth import Role
 from ..component import Core
@@ -60,6 +59,8 @@ class GuestLinks:
         await self.core.store.call(store.save_link, link)
         await self.log_use(link, "created", {})
         url = f"{base_url.rstrip('/')}/call/#token={token}"
+        import segno  # loaded with the first guest link, not at start
+
         qr = segno.make(url, error="m").svg_data_uri(scale=5, border=2, dark="#000", light="#fff",
                                                      title=f"Call link for {body.name}")
         return {**self.view(link), "token": token, "url": url, "qr_svg": qr}

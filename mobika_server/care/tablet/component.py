@@ -6,7 +6,6 @@ import logging
 import math
 from typing import Any, ClassVar
 
-import segno
 
 from ...auth import Role
 from ...component import Component, Core
@@ -85,6 +84,8 @@ class TabletComponent(KioskPresence, Component):
         self.stats["codes"] += 1
         base = (self.cfg.kiosk_url or base_url).rstrip("/")
         url = f"{base}/tablet/#pair={entry.code}"
+        import segno  # loaded with the first pairing code, not at start
+
         qr = segno.make(url, error="m")
         return {
             "code": entry.code,

@@ -6,9 +6,7 @@ import asyncio
 import json
 import logging
 import ssl
-from typing import Any
-
-import aiomqtt
+from typing import TYPE_CHECKING, Any
 
 from ...auth import Role
 from ...component import Component, Core
@@ -18,6 +16,9 @@ from .config import MqttConfig
 from .discovery import discovery_messages
 from .outbox import Message, Outbox
 from .stationary import StationarySensors
+
+if TYPE_CHECKING:
+    import aiomqtt
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +52,7 @@ class MqttComponent(Component):
         """Say offline (retained) while still connected; the link's clean DISCONNECT then keeps the will unsent."""
         client, self._client = self._client, None
         if client is not None and self.connected:
+            import aiomqtt
             try:
                 await asyncio.wait_for(client.publish(f"{self.base}/availability", "offline", 1, retain=True), 2.0)
             except (aiomqtt.MqttError, TimeoutError) as err:
@@ -65,6 +67,8 @@ class MqttComponent(Component):
 
     # ---- the connection --------------------------------------------------------------------------
     def _client_for(self) -> aiomqtt.Client:
+        import aiomqtt  # the client library loads with a configured bridge's first connection, not at every start
+
         c = self.cfg
         tls = None
         if c.tls:
@@ -78,6 +82,8 @@ class MqttComponent(Component):
 
     async def _link(self) -> None:
         """Connect, announce, subscribe, then read and write until the connection breaks; retry with backoff."""
+        import aiomqtt
+
         delay = self.cfg.backoff_initial
         while True:
             try:
