@@ -86,6 +86,11 @@ class Core:
         """Sleep on the robot's clock [s] (scaled in simulation, virtual in lockstep)."""
         await self._robot.clock.sleep(seconds)
 
+    async def started(self) -> None:
+        """Wait until every component has started: a background job's bulk work (e.g. expanding 100,000 reminders
+        in the store's thread) waits for it, so the later components' start-up does not queue behind it."""
+        await self._robot.components_started.wait()
+
     # ---- jobs, store, events ---------------------------------------------------------------------
     @property
     def cfg(self) -> Any:

@@ -128,6 +128,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self.map_state: dict[str, Any] = {"configured": str(self.map_path), "activated": None, "fallback": None}
         self.command = Twist()
         self.started_at: float | None = None
+        self.components_started = asyncio.Event()  # set once every component's start() has returned
         self.start_duration: float | None = None
         self.restored_pose: dict[str, Any] | None = None
         self._stopping = False
@@ -233,6 +234,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
             comp = cls(core, cls.section(self.cfg))
             self.components[cls.name] = comp
             await comp.start()
+        self.components_started.set()
 
     async def _close_components(self) -> None:
         for name, comp in reversed(list(self.components.items())):

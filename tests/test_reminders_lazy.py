@@ -1,4 +1,7 @@
-"""Reminders at scale: a restart reads no rule and holds no waiting occurrence in memory, and still delivers on time."""
+"""Reminders at scale: a restart reads no rule and holds no waiting occurrence in memory, and still delivers on time;
+the expansion at start waits until every component has started."""
+
+from typing import Any, ClassVar
 
 from alerts_receivers import light_config
 from apiharness import Harness, run_app
@@ -6,7 +9,10 @@ from test_reminders import EPOCH, reminder
 from test_residents import ANNA, add_places
 
 from mobika_server.care.reminders import schedule
+from mobika_server.component import Component
+from mobika_server.components import COMPONENTS
 from mobika_server.config import load_config
+from mobika_server.config_base import Section
 
 DAILY_NOON = {"start": "2026-10-20T12:00", "rrule": "FREQ=DAILY"}
 SOON = {"start": "2026-10-25T07:02"}  # a one-off 70 s after the restart below
@@ -51,3 +57,43 @@ def test_a_restart_parses_no_rule_holds_no_waiting_occurrence_and_delivers_the_n
     history = out["soon"]["history"]
     assert [e["state"] for e in history][:2] == ["scheduled", "delivering"], history
     assert history[1]["detail"] == "attempt 1", history  # taken up when due, not minutes late
+
+
+class LastToStart(Component):
+    """Starts after every shipped component: counts the stored occurrences at each of its store calls."""
+
+    name = "last_to_start"
+    seen: ClassVar[list[int]] = []
+
+    @classmethod
+    def section(cls, cfg: Any) -> Section:
+        return Section()
+
+    async def start(self) -> None:
+        for _ in range(3):
+            n = await self.core.store.call(lambda c: c.execute("SELECT COUNT(*) FROM occurrences").fetchone()[0])
+            LastToStart.seen.append(n)
+
+
+def test_the_expansion_at_start_waits_until_every_component_has_started(tmp_path):
+    """With many reminders the expansion's batches fill the store's thread: the components after the reminders
+    would start behind them (100,000 reminders: seconds)."""
+    cfg = load_config(light_config(tmp_path))
+
+    async def before(h: Harness) -> int:
+        await add_places(h)
+        await h.post("/api/v1/residents", ANNA)
+        for i in range(5):
+            assert (await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))).status_code == 201
+        return len((await h.get("/api/v1/reminders/occurrences")).json())
+
+    assert run_app(cfg, before, epoch=EPOCH) == 5  # today's noon doses
+
+    async def next_day(h: Harness) -> int:
+        await h.sleep(3.0)
+        return len((await h.get("/api/v1/reminders/occurrences")).json())
+
+    LastToStart.seen.clear()
+    expanded = run_app(cfg, next_day, components=(*COMPONENTS, LastToStart), epoch=EPOCH + 86400)
+    assert LastToStart.seen == [5, 5, 5]
+    assert expanded == 10  # and once all had started, the next noon's doses were stored

@@ -58,7 +58,9 @@ class Due:
         self._next_waiting = t if self._next_waiting is None else min(self._next_waiting, t)
 
     async def _run_expansion(self) -> None:
-        """The background job: expand the reminders coming within the horizon, a batch at a time."""
+        """The background job: expand the reminders coming within the horizon, a batch at a time, from when every
+        component has started (before, the store's thread is the start-up's)."""
+        await self.core.started()
         while True:
             await self._expand()
             await self.core.sleep(self.cfg.tick)
