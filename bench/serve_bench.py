@@ -9,7 +9,10 @@ Each figure is printed beside a peer measured in the same run:
 - loop lag with 10 scan clients vs. the same daemon with no clients;
 - resident memory at serving and after the clients vs. the bare app.
 
-Usage: .venv/bin/python bench/serve_bench.py [--clients 10] [--seconds 20]
+``--starts N`` starts each N times (after the warm-up) and prints the medians of start-to-serving, CPU and RSS at
+serving (a single start on a loaded machine is mostly the machine's noise).
+
+Usage: .venv/bin/python bench/serve_bench.py [--clients 10] [--seconds 20] [--starts 1]
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import asyncio
 import json
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -81,6 +85,20 @@ def start(cmd: list[str], port: int) -> tuple[subprocess.Popen, float]:
             time.sleep(0.02)
 
 
+def started(cmd: list[str], port: int, starts: int) -> tuple[subprocess.Popen, float, float, float]:
+    """The last of ``starts`` starts, still running, with the medians of wall time, CPU time and RSS at serving."""
+    walls, cpus, rsss = [], [], []
+    for i in range(starts):
+        proc, wall = start(cmd, port)
+        walls.append(wall)
+        cpus.append(cpu_seconds(proc.pid))
+        rsss.append(rss_mib(proc.pid))
+        if i < starts - 1:
+            proc.terminate()
+            proc.wait(timeout=10)
+    return proc, statistics.median(walls), statistics.median(cpus), statistics.median(rsss)
+
+
 def cpu_seconds(pid: int) -> float:
     """[s] user + system CPU time the process has used (/proc/<pid>/stat, fields 14 and 15)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -118,11 +136,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", type=int, default=10)
     ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--starts", type=int, default=1, help="measured starts of each (medians printed)")
     args = ap.parse_args()
+    if args.starts < 1:
+        ap.error(f"--starts must be at least 1, not {args.starts}")
 
     port = free_port()
-    bare, bare_start = start([sys.executable, "-c", BARE_APP, str(port)], port)
-    bare_cpu, bare_rss = cpu_seconds(bare.pid), rss_mib(bare.pid)
+    bare, bare_start, bare_cpu, bare_rss = started([sys.executable, "-c", BARE_APP, str(port)], port, args.starts)
     bare_idle = idle_share(bare.pid, args.seconds / 2)
     bare.terminate()
     bare.wait(timeout=10)
@@ -134,8 +154,7 @@ def main() -> None:
         warm, _ = start(cmd, port)  # writes the bytecode cache an installed package has
         warm.terminate()
         warm.wait(timeout=10)
-        proc, start_s = start(cmd, port)
-        start_cpu, start_rss = cpu_seconds(proc.pid), rss_mib(proc.pid)
+        proc, start_s, start_cpu, start_rss = started(cmd, port, args.starts)
         try:
             time.sleep(2.0)  # the start-up's last work (first costmap, first scans) is not idling
             idle_cpu = idle_share(proc.pid, args.seconds / 2)
