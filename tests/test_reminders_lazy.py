@@ -71,13 +71,13 @@ class LastToStart(Component):
 
     async def start(self) -> None:
         for _ in range(3):
-            n = await self.core.store.call(lambda c: c.execute("SELECT COUNT(*) FROM occurrences").fetchone()[0])
-            LastToStart.seen.append(n)
+            LastToStart.seen.append(await self.core.store.call(
+                lambda c: c.execute("SELECT state, COUNT(*) FROM occurrences GROUP BY state").fetchall()))
 
 
-def test_the_expansion_at_start_waits_until_every_component_has_started(tmp_path):
-    """With many reminders the expansion's batches fill the store's thread: the components after the reminders
-    would start behind them (100,000 reminders: seconds)."""
+def test_the_expansion_and_the_scheduler_wait_until_every_component_has_started(tmp_path):
+    """With many reminders the expansion's batches and a restart's first scheduler step fill the store's thread:
+    the components after the reminders would start behind them (100,000 reminders: seconds)."""
     cfg = load_config(light_config(tmp_path))
 
     async def before(h: Harness) -> int:
@@ -95,5 +95,5 @@ def test_the_expansion_at_start_waits_until_every_component_has_started(tmp_path
 
     LastToStart.seen.clear()
     expanded = run_app(cfg, next_day, components=(*COMPONENTS, LastToStart), epoch=EPOCH + 86400)
-    assert LastToStart.seen == [5, 5, 5]
+    assert LastToStart.seen == [[("scheduled", 5)]] * 3  # yesterday's doses, not missed yet, none of today's stored
     assert expanded == 10  # and once all had started, the next noon's doses were stored

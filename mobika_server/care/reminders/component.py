@@ -89,6 +89,9 @@ class Reminders(Due, Handover, Escalation, Component):
         for job in list(self._jobs):
             job.cancel()
     async def _run(self) -> None:
+        """The scheduler, from when every component has started: a restart's first step may take thousands of due
+        occurrences up, which the later components' start would queue behind in the store's thread."""
+        await self.core.started()
         while True:
             await self.step()
             await self.core.sleep(self.cfg.tick)
