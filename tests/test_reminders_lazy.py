@@ -84,7 +84,8 @@ def test_the_expansion_and_the_scheduler_wait_until_every_component_has_started(
         await add_places(h)
         await h.post("/api/v1/residents", ANNA)
         for i in range(5):
-            assert (await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))).status_code == 201
+            r = await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))
+            assert r.status_code == 201, r.text
         return len((await h.get("/api/v1/reminders/occurrences")).json())
 
     assert run_app(cfg, before, epoch=EPOCH) == 5  # today's noon doses
