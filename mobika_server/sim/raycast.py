@@ -57,8 +57,13 @@ class WallGrid:
         limit = np.minimum(np.minimum(exit_x, exit_y), t_max)
         skip = self._march(x0, y0, dx, dy, limit)
         out = np.full(n, np.inf)
-        _first_crossing_hits(occ, gx, gy, ux, uy, skip, limit, out, along_cols=True)
-        _first_crossing_hits(occ, gy, gx, uy, ux, skip, limit, out, along_cols=False)
+        near = np.nonzero(~(skip > limit))[0]  # a ray marched past its limit provably hits no wall cell
+        if near.size < n:
+            ux, uy, skip, limit = ux[near], uy[near], skip[near], limit[near]
+        hits = np.full(near.size, np.inf)
+        _first_crossing_hits(occ, gx, gy, ux, uy, skip, limit, hits, along_cols=True)
+        _first_crossing_hits(occ, gy, gx, uy, ux, skip, limit, hits, along_cols=False)
+        out[near] = hits
         return out
 
     def _march(self, x0: float, y0: float, dx: np.ndarray, dy: np.ndarray, limit: np.ndarray) -> np.ndarray:
@@ -253,6 +258,17 @@ def pack_cylinders(cylinders: Sequence[Cylinder]) -> np.ndarray:
     return np.array(cylinders, dtype=float).reshape(-1, 5)
 
 
+def _reachable(
+    cyl: np.ndarray, ox: float, oy: float, dx: np.ndarray, dy: np.ndarray, t_max: np.ndarray | float
+) -> np.ndarray:
+    """Cylinders (C, 5) that some ray may enter within its t_max: the farthest horizontal reach of any ray is at
+    least the distance to the cylinder's side, with a margin for rounding (a nan or inf reach keeps every one)."""
+    with np.errstate(invalid="ignore"):
+        reach = float(np.max(np.broadcast_to(t_max, dx.shape) * np.hypot(dx, dy), initial=0.0))
+    gap = np.hypot(cyl[:, 0] - ox, cyl[:, 1] - oy) - cyl[:, 2]
+    return ~(gap > reach + 1e-6 * (1.0 + reach))
+
+
 def cylinder_hits(
     cyl: np.ndarray,
     origin: tuple[float, float, float],
@@ -263,9 +279,11 @@ def cylinder_hits(
 ) -> np.ndarray:
     """First ray parameter t >= 0 at which each ray enters a vertical cylinder (C, 5), inf if none up to t_max."""
     n = dx.shape[0]
+    ox, oy, oz = origin
+    if cyl.shape[0]:
+        cyl = cyl[_reachable(cyl, ox, oy, dx, dy, t_max)]
     if cyl.shape[0] == 0:
         return np.full(n, np.inf)
-    ox, oy, oz = origin
     rx, ry = ox - cyl[:, 0], oy - cyl[:, 1]
     a = (dx * dx + dy * dy)[:, None]
     b = dx[:, None] * rx + dy[:, None] * ry
