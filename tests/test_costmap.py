@@ -52,9 +52,17 @@ def single(shape: tuple[int, int], *cells: tuple[int, int]) -> np.ndarray:
     return inflate(m, RES, R_ROBOT, 0.55, 3.0)
 
 
-def assert_matches_full_inflation(cm: LayeredCostmap) -> None:
+def assert_matches_full_inflation(cm: LayeredCostmap, local_at: Pose2D | None = None, whole: bool = True) -> None:
     expected = inflate_costmap(cm.combined().data, RES, R_ROBOT, cm.cfg.inflation_radius, cm.cfg.cost_scaling_factor)
-    assert np.array_equal(cm.global_costmap().data, expected)
+    if local_at is not None:  # a local read inflates its window only, the rest waits for a read of it
+        local = cm.local_costmap(local_at)
+        n = len(local.data)
+        c0, r0 = round((local.origin[0] - cm.origin[0]) / RES), round((local.origin[1] - cm.origin[1]) / RES)
+        padded = np.full((cm.shape[0] + 2 * n, cm.shape[1] + 2 * n), NO_INFORMATION)
+        padded[n:-n, n:-n] = expected
+        assert np.array_equal(local.data, padded[r0 + n : r0 + 2 * n, c0 + n : c0 + 2 * n])
+    if whole:
+        assert np.array_equal(cm.global_costmap().data, expected)
 
 
 def test_config_defaults_and_validation():
@@ -215,7 +223,7 @@ def test_incremental_inflation_equals_whole_map_inflation():
             cm.mark_lethal(pose.x + 0.3, pose.y, 0.1)
         if i == 15:
             cm.enable_depth(False)
-        assert_matches_full_inflation(cm)
+        assert_matches_full_inflation(cm, local_at=pose, whole=i % 5 == 4)
 
 
 def test_bumper_marks_survive_lidar_clearing_until_a_recovery_clears_them():

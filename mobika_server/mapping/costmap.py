@@ -100,7 +100,7 @@ class LayeredCostmap:
         self._margin = cell_distance(self.cfg.inflation_radius, self.resolution) + 1
         self._base = self._static.copy()
         self._master = self._static.copy()
-        self._stale: Box | None = None  # cells of the master grid whose inflation waits for the next read
+        self._stale = np.zeros(grid.data.shape, dtype=bool)  # master cells whose inflation waits for a read of them
         self._refresh(self._full(), force=True)
 
     @property
@@ -180,7 +180,7 @@ class LayeredCostmap:
 
     def global_costmap(self) -> Costmap:
         """The whole inflated master grid (a copy)."""
-        self._inflate_stale()
+        self._inflate_stale(self._full())
         return Costmap(self._master.copy(), self.resolution, self.origin)
 
     def combined(self) -> Costmap:
@@ -191,7 +191,6 @@ class LayeredCostmap:
         """The rolling window of side local_size [m] centred on ``pose``, aligned to the global cells; cells beyond
         the map read NO_INFORMATION (or free without track_unknown)."""
         res, (ox, oy) = self.resolution, self.origin
-        self._inflate_stale()
         n = max(1, int(round(self.cfg.local_size / res)))
         c0 = int(math.floor((pose.x - ox) / res + 1e-9)) - n // 2
         r0 = int(math.floor((pose.y - oy) / res + 1e-9)) - n // 2
@@ -199,6 +198,7 @@ class LayeredCostmap:
         h, w = self.shape
         rs, re, cs, ce = max(r0, 0), min(r0 + n, h), max(c0, 0), min(c0 + n, w)
         if rs < re and cs < ce:
+            self._inflate_stale((rs, re, cs, ce))
             out[rs - r0 : re - r0, cs - c0 : ce - c0] = self._master[rs:re, cs:ce]
         return Costmap(out, res, (ox + c0 * res, oy + r0 * res))
 
@@ -257,8 +257,9 @@ class LayeredCostmap:
 
     def _refresh(self, box: Box, force: bool = False) -> None:
         """Re-combine the layers in ``box``; mark the cells within R + 1 cells of any changed cell for re-inflation
-        (R = inflation radius [cells]). The inflation itself waits for the next read of the master grid: a standing
-        robot re-marks its noisy returns ten times a second, and nothing reads the costmap until a task moves."""
+        (R = inflation radius [cells]). The inflation itself waits for the next read of those cells: a standing
+        robot re-marks its noisy returns ten times a second, and nothing reads the costmap until a task moves; a
+        moving one reads its local window at every control step and the whole grid only at each replan."""
         r0, r1, c0, c1 = box
         new = self._combine((slice(r0, r1), slice(c0, c1)))
         changed = np.ones(new.shape, dtype=bool) if force else new != self._base[r0:r1, c0:c1]
@@ -267,16 +268,20 @@ class LayeredCostmap:
             return
         self._base[r0:r1, c0:c1] = new
         h, w, m = self.shape[0], self.shape[1], self._margin
-        window = (max(r0 + rows[0] - m, 0), min(r0 + rows[-1] + 1 + m, h),
-                  max(c0 + cols[0] - m, 0), min(c0 + cols[-1] + 1 + m, w))
-        self._stale = _union([b for b in (self._stale, window) if b is not None])
+        self._stale[max(r0 + rows[0] - m, 0) : min(r0 + rows[-1] + 1 + m, h),
+                    max(c0 + cols[0] - m, 0) : min(c0 + cols[-1] + 1 + m, w)] = True
 
-    def _inflate_stale(self) -> None:
-        """Re-inflate the stale window, reading lethal cells up to R + 1 further out, so the result equals a
-        whole-map inflation: a cell's cost depends only on its own combined cost and lethal cells at most R away."""
-        if self._stale is None:
+    def _inflate_stale(self, box: Box) -> None:
+        """Re-inflate the stale cells within ``box`` (their bounding box), reading lethal cells up to R + 1 further
+        out, so the result equals a whole-map inflation: a cell's cost depends only on its own combined cost and
+        lethal cells at most R away. Stale cells outside ``box`` wait for a read of them."""
+        r0, r1, c0, c1 = box
+        stale = self._stale[r0:r1, c0:c1]
+        rows, cols = np.nonzero(stale.any(axis=1))[0], np.nonzero(stale.any(axis=0))[0]
+        if not len(rows):
             return
-        (wr0, wr1, wc0, wc1), self._stale = self._stale, None
+        wr0, wr1, wc0, wc1 = r0 + rows[0], r0 + rows[-1] + 1, c0 + cols[0], c0 + cols[-1] + 1
+        self._stale[wr0:wr1, wc0:wc1] = False
         h, w, m = self.shape[0], self.shape[1], self._margin
         rr0, rr1, rc0, rc1 = max(wr0 - m, 0), min(wr1 + m, h), max(wc0 - m, 0), min(wc1 + m, w)
         sub = self._base[rr0:rr1, rc0:rc1]
