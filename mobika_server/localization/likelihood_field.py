@@ -36,10 +36,10 @@ class LikelihoodField:
         gy, gx = np.gradient(self.distance, res)  # [m/m] d distance / d y (rows), d x (cols)
         self._table = np.ascontiguousarray(np.stack((self.distance, gx, gy), axis=-1).reshape(-1, 3))
 
-    def _cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Flat index of the lower-left neighbouring cell centre, bilinear fractions and the on-grid mask."""
-        u = (xy[..., 0] - self.origin[0]) / self.resolution - 0.5  # [cells] from the centre of column 0
-        v = (xy[..., 1] - self.origin[1]) / self.resolution - 0.5  # [cells] from the centre of row 0
+        u = (x - self.origin[0]) / self.resolution - 0.5  # [cells] from the centre of column 0
+        v = (y - self.origin[1]) / self.resolution - 0.5  # [cells] from the centre of row 0
         inside = (u >= 0.0) & (u <= self.width - 1) & (v >= 0.0) & (v <= self.height - 1)
         mn, mx = np.minimum, np.maximum  # np.clip's Python wrapper costs more than the clipping, at every scan
         c0 = mn(mx(np.floor(u), 0), self.width - 2).astype(np.intp)
@@ -51,11 +51,16 @@ class LikelihoodField:
     def lookup(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Bilinear signed distance [m] (shape (...)) and its gradient [m/m] (shape (..., 2)) at map points xy [m]."""
         xy = np.asarray(xy, dtype=float)
-        idx, fu, fv, inside = self._cells(xy)
+        return self.lookup_xy(xy[..., 0], xy[..., 1])
+
+    def lookup_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lookup` at map points given as separate x and y arrays [m] of one shape."""
+        idx, fu, fv, inside = self._cells(x, y)
         t, w = self._table, self.width
         fu3, fv3 = fu[..., None], fv[..., None]
-        bottom = t[idx] * (1.0 - fu3) + t[idx + 1] * fu3
-        top = t[idx + w] * (1.0 - fu3) + t[idx + w + 1] * fu3
+        gu = 1.0 - fu3
+        bottom = t[idx] * gu + t[idx + 1] * fu3
+        top = t[idx + w] * gu + t[idx + w + 1] * fu3
         vals = bottom * (1.0 - fv3) + top * fv3
         dist = np.where(inside, vals[..., 0], self.max_dist)
         grad = np.where(inside[..., None], vals[..., 1:], 0.0)

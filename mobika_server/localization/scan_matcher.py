@@ -15,6 +15,7 @@ from .likelihood_field import LikelihoodField
 
 MIN_POINTS = 10  # fewer usable returns than this and no match is attempted
 HUGE_VARIANCE = 1.0e4  # [m^2 | rad^2] covariance reported for a failed match
+DAMPING_FLOOR = 1e-9 * np.eye(3)  # added to the damped normal matrix, so that it stays invertible
 
 
 class ScanMatcherConfig(Section):
@@ -119,10 +120,13 @@ class ScanMatcher:
     def residuals(self, points: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Signed field distance [m] of each point at pose x and its (N, 3) Jacobian w.r.t. (x, y, theta)."""
         c, s = math.cos(x[2]), math.sin(x[2])
-        rx = c * points[:, 0] - s * points[:, 1]  # [m] rotated point, relative to the robot
-        ry = s * points[:, 0] + c * points[:, 1]
-        d, g = self.field.lookup(np.column_stack((rx + x[0], ry + x[1])))
-        jac = np.column_stack((g[:, 0], g[:, 1], g[:, 1] * rx - g[:, 0] * ry))  # d(q)/d(theta) = (-ry, rx)
+        px, py = points[:, 0], points[:, 1]
+        rx = c * px - s * py  # [m] rotated point, relative to the robot
+        ry = s * px + c * py
+        d, g = self.field.lookup_xy(rx + x[0], ry + x[1])
+        jac = np.empty((len(d), 3))
+        jac[:, :2] = g
+        jac[:, 2] = g[:, 1] * rx - g[:, 0] * ry  # d(q)/d(theta) = (-ry, rx)
         return d, jac
 
     def refine(self, points: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, int]:
@@ -136,7 +140,7 @@ class ScanMatcher:
             jw = jac * w[:, None]
             hess = jw.T @ jac
             grad = jw.T @ d
-            step = np.linalg.solve(hess + lam * np.diag(np.diag(hess)) + 1e-9 * np.eye(3), -grad)
+            step = np.linalg.solve(hess + np.diag(lam * hess.diagonal()) + DAMPING_FLOOR, -grad)
             x_new = x + step
             d_new, jac_new = self.residuals(points, x_new)
             cost_new, w_new = _huber(d_new, cfg.huber_delta)
