@@ -136,16 +136,18 @@ class ScanMatcher:
         d, jac = self.residuals(points, x)
         cost, w = _huber(d, cfg.huber_delta)
         total, lam, it = float(cost.sum()), 1e-3, 0
+        hess = grad = None  # the normal equations at x, kept while rejected steps only raise the damping
         for it in range(1, cfg.iterations + 1):
-            jw = jac * w[:, None]
-            hess = jw.T @ jac
-            grad = jw.T @ d
+            if hess is None or grad is None:
+                jw = jac * w[:, None]
+                hess, grad = jw.T @ jac, jw.T @ d
             step = np.linalg.solve(hess + np.diag(lam * hess.diagonal()) + DAMPING_FLOOR, -grad)
             x_new = x + step
             d_new, jac_new = self.residuals(points, x_new)
             cost_new, w_new = _huber(d_new, cfg.huber_delta)
-            if float(cost_new.sum()) < total:
-                x, d, jac, w, total = x_new, d_new, jac_new, w_new, float(cost_new.sum())
+            total_new = float(cost_new.sum())
+            if total_new < total:
+                x, d, jac, w, total, hess = x_new, d_new, jac_new, w_new, total_new, None
                 lam = max(lam * 0.1, 1e-7)
                 if abs(step[0]) < 1e-4 and abs(step[1]) < 1e-4 and abs(step[2]) < 1e-4:
                     break
