@@ -93,6 +93,7 @@ def start_pose(ev: EvalRobot) -> Pose2D:
 def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part: str, rnd: int) -> dict[str, Any]:
     """One approach task from wherever the robot stands; the final pose against the person's true pose."""
     c0, t0 = ev.sim.collisions, ev.robot.now()
+    n0, s0 = len(ev.sim.contacts), ev.sim.time
     task = None
     if ev.look_for(person_id):
         task = ev.robot.submit_approach(person_id, mode, None, 50)
@@ -128,9 +129,18 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
         "wait_s": progress.get("person_wait_s", 0.0),
         "relaxed": bool(progress.get("relaxed")),
         "collisions": ev.sim.collisions - c0,
+        "contacts": [dict(c.as_dict(), t=round(c.t - s0, 2)) for c in ev.sim.contacts[n0:]],  # t: into the task
         "recomputes": progress.get("recomputes", 0),
         "relocalized": relocalize(ev),
     }
+
+
+def describe(contact: dict[str, Any]) -> str:
+    """A contact in words: what was touched where, and the robot's true pose then."""
+    what = {"person": f"person {contact['name']}'s {contact['part']}", "object": f"{contact['part']} {contact['name']}",
+            "wall": "a wall"}.get(contact["kind"], "nothing found")
+    (px, py), (x, y, th) = contact["point"], contact["pose"]
+    return f"{what} at ({px:.2f}, {py:.2f}); robot at ({x:.2f}, {y:.2f}) facing {th:.0f} deg"
 
 
 def relocalize(ev: EvalRobot) -> bool:
@@ -290,6 +300,10 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
                 f"{m['orientation_min']:.0f}-{m['orientation_max']:.0f} deg, {m['without_line_of_sight']} hidden"
             )
             lines.append((f"  {key}", figures, ""))
+    for f in result["approaches"]:
+        for c in f.get("contacts", ()):
+            where = f"collision: {f['part']} {f['person']}/{f['mode']}, {c['t']:.1f} s in"
+            lines.append((where, describe(c), ""))
     q = s["sequence"]
     lines.append(("sequence from beside the previous person: waits for persons (median/max)",
                   f"{q['wait_median_s']:.1f} / {q['wait_max_s']:.1f} s ({q['waited']} of {q['approaches']} waited)",

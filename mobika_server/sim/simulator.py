@@ -14,6 +14,7 @@ from ..messages import AxisState, BatteryState, BumperState, DepthFrame, LaserSc
 from .axis import SimAxis
 from .battery import SimBattery
 from .collision import CollisionModel
+from .contact import Contact, touched
 from .depth import SimDepthCamera
 from .kinematics import DiffDrive, WheelOdometry
 from .lidar import SimLidar
@@ -55,6 +56,7 @@ class Simulator:
         self._contact = False
         self._bumped_at = -math.inf
         self.collisions = 0
+        self.contacts: list[Contact] = []  # each contact event: what the candidate pose touched (sim/contact.py)
 
     @classmethod
     def from_config(cls, cfg: Config) -> Simulator:
@@ -90,6 +92,8 @@ class Simulator:
                 if not self._contact:
                     self._contact = True
                     self.collisions += 1
+                    world, height = self._collision.world, self.cfg.robot.height
+                    self.contacts.append(touched(world, Pose2D(*cand), height, self._time))
             else:
                 d.accept(v, w, cand)
         else:
