@@ -1,4 +1,4 @@
-"""The approach tracker against flicker: a cheaper cell must stay cheaper for switch_after, a dropped cell is handed on nearby."""
+"""The approach tracker against flicker: a cheaper cell must stay so for switch_after, a dropped cell goes nearby."""
 
 from __future__ import annotations
 
