@@ -254,7 +254,7 @@ def test_tracker_drops_the_goal_when_it_becomes_invalid_or_the_person_moves() ->
     goal = tracker.update(plan_approach(costmap, Pose2D(5.5, 3.0), person, "standing", CFG))
     block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)
     tracker.update(plan_approach(costmap, Pose2D(5.5, 3.0), person, "standing", CFG))
-    assert tracker.reason == "held goal handed to a neighbour" and (tracker.goal.x, tracker.goal.y) != (goal.x, goal.y)
+    assert tracker.reason == "held goal invalid" and (tracker.goal.x, tracker.goal.y) != (goal.x, goal.y)
     tracker.update(plan_approach(costmap, Pose2D(5.5, 3.0), Pose2D(3.5, 3.0, 0.0), "standing", CFG))
     assert tracker.reason == "person moved"
     tracker.update(plan_approach(costmap, Pose2D(5.5, 3.0), Pose2D(3.5, 3.0, 0.0), "sitting", CFG))
@@ -343,7 +343,7 @@ def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusa
     assert tracker.update(flicker, near, 0.2) == goal and tracker.reason == "held goal briefly unusable"
     assert tracker.update(flicker, near, 0.2 + CFG.hold_invalid - 0.05) == goal
     moved = tracker.update(flicker, near, 0.2 + CFG.hold_invalid + 0.05)
-    assert tracker.reason == "held goal handed to a neighbour" and (moved.x, moved.y) != (goal.x, goal.y)
+    assert tracker.reason == "held goal invalid" and (moved.x, moved.y) != (goal.x, goal.y)
 
 
 def test_a_robot_on_an_inscribed_cell_beside_the_bed_still_finds_a_goal() -> None:
@@ -380,4 +380,4 @@ def test_far_from_its_goal_the_tracker_hands_on_a_goal_that_turns_unusable_at_on
     goal = tracker.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.0)
     block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)  # a mark flickers onto the cell
     moved = tracker.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.1)
-    assert tracker.reason == "held goal handed to a neighbour" and (moved.x, moved.y) != (goal.x, goal.y)
+    assert tracker.reason == "held goal invalid" and (moved.x, moved.y) != (goal.x, goal.y)

@@ -1,4 +1,4 @@
-"""The approach tracker against flicker: a cheaper cell must stay so for switch_after, a dropped cell goes nearby."""
+"""The approach tracker against flicker: a cheaper cell replaces the held goal once cheaper for switch_after."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from mobika_server.mapping.costmap_grid import LETHAL, Costmap
+from mobika_server.mapping.costmap_grid import Costmap
 from mobika_server.messages import Pose2D
 from mobika_server.planning.approach import ApproachConfig, ApproachTracker, plan_approach
 
@@ -36,19 +36,3 @@ def test_a_cheaper_cell_replaces_the_held_goal_only_after_switch_after_without_a
     for t in (1.1, 1.6, 2.05):
         assert tracker.update(plan, other, t) == first and tracker.reason == "kept"
     assert tracker.update(plan, other, 2.1) == plan.goal and tracker.reason == "improved"
-
-
-def test_a_held_cell_dropped_while_the_person_stays_goes_to_a_neighbour_not_to_the_other_side() -> None:
-    costmap, tracker = flat(), ApproachTracker(CFG)
-    first = tracker.update(plan_approach(costmap, BEHIND[0], PERSON, "sitting", CFG), BEHIND[0], 0.0)
-    robot = next(r for r in BEHIND if side(plan_approach(costmap, r, PERSON, "sitting", CFG).goal.x) != side(first.x))
-    r, c = costmap.world_to_cell(first.x, first.y)
-    costmap.data[int(r), int(c)] = LETHAL  # the held cell is no candidate now (as when it leaves the search area)
-    plan = plan_approach(costmap, robot, PERSON, "sitting", CFG)
-    assert side(plan.goal.x) != side(first.x)  # the best of all lies on the person's other side
-    goal = tracker.update(plan, robot, 0.1)
-    assert tracker.reason == "held goal handed to a neighbour"
-    assert 0.0 < math.hypot(goal.x - first.x, goal.y - first.y) <= CFG.handover_radius
-    anywhere = ApproachTracker(ApproachConfig(visibility=False, handover_radius=0.0))  # off: the best of all
-    anywhere.update(plan_approach(flat(), BEHIND[0], PERSON, "sitting", CFG), BEHIND[0], 0.0)
-    assert anywhere.update(plan, robot, 0.1) == plan.goal and anywhere.reason == "held goal invalid"

@@ -163,15 +163,9 @@ class ApproachConfig(Section):
     )
     switch_after: float = Field(
         1.0, ge=0, le=10, description="[s] a cheaper cell (by the hysteresis margin) replaces the held goal only once "
-        "cheaper cells have been found this long without a break (the lidar's marks flicker at the far walls and the "
-        "detector's noise moves the costs: from afar the best cell flipped between the person's two sides, the drive "
-        "turning back each time); 0: at once"
-    )
-    handover_radius: float = Field(
-        0.15, ge=0, le=2.0, description="[m] a held goal whose cell drops out of the search area while the person "
-        "has not moved (the detector's noise moves the area's edges by centimetres) is handed to the best usable "
-        "cell this close to it, if any, not to the best of all (which may lie on the person's other side, the drive "
-        "then turning back); 0: to the best of all"
+        "cheaper cells have been found this long without a break (the lidar's marks flickering at far walls and the "
+        "detector's noise move the costs by more than the margin: from afar the best cell flipped between cells "
+        "reached round either side of the obstacles between, the drive turning back each time); 0: at once"
     )
     reset_move: float = Field(0.25, ge=0, le=10, description="[m] the person moved this far: the held goal is dropped")
     reset_turn_deg: float = Field(
@@ -538,8 +532,6 @@ class ApproachTracker:
             margin = max(self.cfg.switch_abs, self.cfg.switch_rel * abs(float(plan.total[held])))
             why = "improved" if self._improved(plan.total[plan.best] < plan.total[held] - margin, t) else "kept"
         index = held if why == "kept" and held is not None else plan.best
-        if why == "held goal invalid":
-            index, why = self._handover(plan, index)
         if why != "kept":
             self._better_since = None
         self.goal = facing(float(plan.x[index]), float(plan.y[index]), plan.center)
@@ -557,14 +549,6 @@ class ApproachTracker:
         if self._better_since is None:
             self._better_since = t
         return t - self._better_since >= self.cfg.switch_after
-
-    def _handover(self, plan: ApproachPlan, best: int) -> tuple[int, str]:
-        """The best usable cell within handover_radius of the held goal (the reason saying so), else ``best``."""
-        near = np.hypot(plan.x - self.goal.x, plan.y - self.goal.y) <= self.cfg.handover_radius
-        usable = near & np.isfinite(plan.total)
-        if not usable.any():
-            return best, "held goal invalid"
-        return int(np.flatnonzero(usable)[np.argmin(plan.total[usable])]), "held goal handed to a neighbour"
 
     def _holding(self, t: float | None) -> bool:
         """The held cell is unusable now: still within hold_invalid of when it became so?"""
