@@ -20,9 +20,9 @@ from ..planning.approach import (
     facing,
     plan_approach,
 )
+from .approached_body import torso_keepout
 from .manager import Behaviour, Outcome
 from .model import TaskState
-from .approached_body import torso_keepout
 from .still_person import StillEstimate
 
 Mode = Literal["auto", "front", "sides"]
