@@ -18,15 +18,20 @@ DAILY_NOON = {"start": "2026-10-20T12:00", "rrule": "FREQ=DAILY"}
 SOON = {"start": "2026-10-25T07:02"}  # a one-off 70 s after the restart below
 
 
+async def admit_with_noon_doses(h: Harness, n: int) -> None:
+    """Anna admitted with ``n`` daily noon doses, "dose 0" to "dose n-1"."""
+    await add_places(h)
+    await h.post("/api/v1/residents", ANNA)
+    for i in range(n):
+        r = await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))
+        assert r.status_code == 201, r.text
+
+
 def test_a_restart_parses_no_rule_holds_no_waiting_occurrence_and_delivers_the_next_one_on_time(tmp_path, monkeypatch):
     cfg = load_config(light_config(tmp_path))
 
     async def before(h: Harness) -> list:
-        await add_places(h)
-        await h.post("/api/v1/residents", ANNA)
-        for i in range(30):
-            r = await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))
-            assert r.status_code == 201, r.text
+        await admit_with_noon_doses(h, 30)
         assert (await h.post("/api/v1/reminders", reminder(title="soon", schedule=SOON))).status_code == 201
         return (await h.get("/api/v1/reminders/occurrences")).json()
 
@@ -81,11 +86,7 @@ def test_the_expansion_and_the_scheduler_wait_until_every_component_has_started(
     cfg = load_config(light_config(tmp_path))
 
     async def before(h: Harness) -> int:
-        await add_places(h)
-        await h.post("/api/v1/residents", ANNA)
-        for i in range(5):
-            r = await h.post("/api/v1/reminders", reminder(title=f"dose {i}", schedule=DAILY_NOON))
-            assert r.status_code == 201, r.text
+        await admit_with_noon_doses(h, 5)
         return len((await h.get("/api/v1/reminders/occurrences")).json())
 
     assert run_app(cfg, before, epoch=EPOCH) == 5  # today's noon doses
