@@ -196,6 +196,25 @@ def test_corrections_are_rate_limited_and_slower_while_standing_on_a_confirmed_p
     assert ekf.quality == "ok"
 
 
+def test_a_slow_turn_is_corrected_at_the_full_rate_not_the_standing_one(grid: OccupancyGrid, tmp_path: Path) -> None:
+    # 0.02 rad/s turns less than still_angle (0.01 rad) between two 5 Hz corrections: by the odometry moved since the
+    # last correction alone the robot stands, though it will have turned 0.02 rad by the next 1 Hz one
+    sim = new_sim(tmp_path)
+    ekf = EkfLocalizer(grid, LocalizationConfig(match_rate=5.0, still_match_rate=1.0))
+    ekf.set_pose(sim.truth(), sim.odometry())
+    assert ekf.correct(sim.scan(), 0.0).status == "accepted"
+    sim.set_velocity_command(0.0, 0.02)
+    corrected = []
+    for k in range(1, 151):  # 3 s, a scan every 0.1 s
+        sim.step(DT)
+        ekf.predict(sim.odometry())
+        if k % 5 == 0 and sim.time > 1.0:  # turning at the commanded speed
+            if ekf.correct(sim.scan(), sim.time).status != "skipped":
+                corrected.append(round(sim.time, 2))
+    assert np.diff(corrected).max() <= 0.2 + 1e-6, corrected
+    assert ekf.quality == "ok"
+
+
 def test_config_validates_its_options() -> None:
     with pytest.raises(ValidationError):
         LocalizationConfig(min_consistency=0.95, ok_consistency=0.9)

@@ -387,11 +387,20 @@ class EkfLocalizer:
 
     def _standing_confirmed(self) -> bool:
         """True when nothing asks for full-rate corrections: the pose is confirmed, the last match agreed with the
-        map, and the odometry has not moved since the last correction (a standing robot sees the same scan)."""
+        map, the odometry has not moved since the last correction (a standing robot sees the same scan) and its
+        velocity would not move it still_distance / still_angle before the next standing correction (a slow turn
+        is corrected at match_rate, not once it has turned still_angle)."""
         a, b = self._match_odom, self._odom
         if not self._confirmed or self._lost or self._bad_streak or self._rejected_streak:
             return False
+        if b is None or not self._slow(b.twist.linear, b.twist.angular):
+            return False
         return self._still_between(a, b)
+
+    def _slow(self, v: float, w: float) -> bool:
+        """Velocity v [m/s], w [rad/s] moves less than still_distance and still_angle in a standing period."""
+        period, cfg = 1.0 / self.cfg.still_match_rate, self.cfg
+        return abs(v) * period < cfg.still_distance and abs(w) * period < cfg.still_angle
 
     def _still_between(self, a: Odometry | None, b: Odometry | None) -> bool:
         """Odometry ``b`` (not older than ``a``) has moved less than still_distance and still_angle from ``a``."""
