@@ -2,7 +2,8 @@
 
 This is what every lockstep scenario test and eval pays per simulated second while the robot stands, and what the
 real daemon pays per wall second. Printed beside peers run in the same process:
-- the same robot with ``[localization] still_match_rate = 1`` (scan corrections at 1 Hz while standing);
+- the same robot with ``[localization] still_match_rate = 5`` (scan corrections at match_rate while standing too,
+  the default before the standing rate of 1 Hz);
 - the simulator stepped alone at the control rate with a lidar scan and a depth frame at their device rates
   (what the devices cost before any of the robot's processing).
 
@@ -68,11 +69,11 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=30.0, help="[s] simulated idle time measured")
     args = ap.parse_args()
     default = robot_share(args.seconds)
-    still = robot_share(args.seconds, "[localization]\nstill_match_rate = 1.0\n")
+    full = robot_share(args.seconds, "[localization]\nstill_match_rate = 5.0\n")
     devices = simulator_share(args.seconds)
     print(f"{'idle robot, CPU per simulated second':48} {'share of a core':>16} {'ratio':>7}")
     print(f"{'robot, every component on (default)':48} {100 * default:15.1f}% {1.0:7.2f}")
-    print(f"{'robot with still_match_rate = 1 Hz':48} {100 * still:15.1f}% {still / default:7.2f}")
+    print(f"{'robot with still_match_rate = 5 Hz (before)':48} {100 * full:15.1f}% {full / default:7.2f}")
     print(f"{'simulator alone (steps, scans, depth frames)':48} {100 * devices:15.1f}% {devices / default:7.2f}")
 
 

@@ -182,7 +182,7 @@ def test_corrections_are_rate_limited_and_slower_while_standing_on_a_confirmed_p
     grid: OccupancyGrid, tmp_path: Path
 ) -> None:
     sim = new_sim(tmp_path)
-    ekf = EkfLocalizer(grid, LocalizationConfig(match_rate=5.0, still_match_rate=1.0))  # not the default
+    ekf = EkfLocalizer(grid, LocalizationConfig(match_rate=5.0, still_match_rate=1.0))
     ekf.set_pose(sim.truth(), sim.odometry())
     assert ekf.correct(sim.scan(), 0.0).status == "accepted"  # confirms the declared pose
     assert ekf.correct(sim.scan(), 0.1).status == "skipped"

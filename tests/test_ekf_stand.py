@@ -35,8 +35,9 @@ def stand(ekf: EkfLocalizer, sim: Simulator, seconds: float) -> None:
 
 
 def pulled(ekf: EkfLocalizer, sim: Simulator, dx: float) -> str:
-    """One correction whose match is pulled ``dx`` [m] east (beams on a person the map does not hold): status."""
-    for _ in range(10):
+    """One correction whose match is pulled ``dx`` [m] east (beams on a person the map does not hold), a standing
+    period (1 s) after the previous one: status."""
+    for _ in range(50):
         sim.step(DT)
         ekf.predict(sim.odometry())
     job = ekf.prepare(sim.scan(), sim.time + 10.0)  # past any rate limit
@@ -61,7 +62,7 @@ def test_after_minutes_standing_the_covariance_keeps_a_single_matchs_and_a_pulle
         pulled(ekf, sim, 0.03)
     assert ekf.quality == "ok"  # lost before
     p = ekf.pose()
-    assert math.hypot(p.x - before.x, p.y - before.y) <= 0.03  # followed the pull at most
+    assert math.hypot(p.x - before.x, p.y - before.y) <= 0.03 + 0.005  # the pull at most, and a match's noise
 
 
 def test_a_match_pulled_far_while_the_prediction_agrees_with_the_map_is_rejected_not_counted(

@@ -49,9 +49,10 @@ class LocalizationConfig(Section):
     )
     match_rate: float = Field(5.0, gt=0.0, le=50.0, description="[Hz] scan corrections at most this often")
     still_match_rate: float = Field(
-        5.0, gt=0.0, le=50.0,
-        description="[Hz] corrections while standing with a confirmed, agreeing pose (AMCL's update_min_d idea); "
-        "the default keeps match_rate: at 1 Hz one lab approach ended 'person lost' (not yet understood)",
+        1.0, gt=0.0, le=50.0,
+        description="[Hz] corrections while standing with a confirmed, agreeing pose (AMCL's update_min_d idea): "
+        "no odometry motion since the last correction and a velocity that would not reach still_distance / "
+        "still_angle within 1 / still_match_rate; moving or turning, match_rate",
     )
     still_distance: float = Field(
         0.01, ge=0.0, le=1.0, description="[m] odometry travel since the last correction below which the robot stands"
@@ -376,7 +377,7 @@ class EkfLocalizer:
         snapshot, so the runtime can run it in a worker thread while the filter goes on predicting.
         """
         self._see(t)
-        rate = self.cfg.still_match_rate if self._standing_confirmed() else self.cfg.match_rate
+        rate = self._still_rate() if self._standing_confirmed() else self.cfg.match_rate
         if t - self._last_match_t < 0.95 / rate:
             return None
         self._last_match_t, self._match_odom = t, self._odom
@@ -399,8 +400,12 @@ class EkfLocalizer:
 
     def _slow(self, v: float, w: float) -> bool:
         """Velocity v [m/s], w [rad/s] moves less than still_distance and still_angle in a standing period."""
-        period, cfg = 1.0 / self.cfg.still_match_rate, self.cfg
+        period, cfg = 1.0 / self._still_rate(), self.cfg
         return abs(v) * period < cfg.still_distance and abs(w) * period < cfg.still_angle
+
+    def _still_rate(self) -> float:
+        """[Hz] the standing correction rate: still_match_rate, never above match_rate."""
+        return min(self.cfg.still_match_rate, self.cfg.match_rate)
 
     def _still_between(self, a: Odometry | None, b: Odometry | None) -> bool:
         """Odometry ``b`` (not older than ``a``) has moved less than still_distance and still_angle from ``a``."""
