@@ -470,12 +470,17 @@ def _false_alarm(home: _Home, n: int, rng: random.Random) -> dict[str, Any]:
     body = EmergencyBody(kind="sensor", source=f"door_{room}", place={"location": room})
     view, _ = home.run.run(home.comp.report(body, Role.SENSOR))
     home.wait(lambda: home.latest(view["id"])["state"] == "nobody_found", 400.0)  # paged at once, then searched
-    e = home.latest(view["id"])
-    alert = None
-    if e["alert_id"]:
-        alert = home.run.run(home.robot.store.call(
-            lambda c: c.execute("SELECT message FROM alerts WHERE id = ?", (int(e["alert_id"]),)).fetchone()[0]
-        ))
+
+    def page() -> str | None:
+        """The alert's text as staff read it (the state turns nobody_found a store write before the page says so)."""
+        alert_id = home.latest(view["id"])["alert_id"]
+        if not alert_id:
+            return None
+        return home.run.run(home.robot.store.call(
+            lambda c: c.execute("SELECT message FROM alerts WHERE id = ?", (int(alert_id),)).fetchone()[0]))
+
+    home.wait(lambda: "nobody found" in (page() or ""), 5.0)
+    e, alert = home.latest(view["id"]), page()
     home.wait(home.idle, 180.0)
     searched = [x["detail"]["place"] for x in e["timeline"] if x["event"] == "searching"]
     ok = e["state"] == "nobody_found" and bool(alert) and f"nobody found at {room}" in alert  # added to the page
