@@ -334,9 +334,7 @@ def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusa
     assert tracker.update(plan, near, 0.1) == goal and tracker.reason == "locked"
     away = ApproachTracker(CFG)
     away.update(plan_approach(flat(), far, person, "standing", CFG), far, 0.0)
-    dearer = plan_approach(costmap, far, person, "standing", CFG)
-    assert away.update(dearer, far, 0.1) == goal and away.reason == "kept"  # cheaper for less than switch_after
-    assert away.update(dearer, far, 0.1 + CFG.switch_after) != goal  # not near: improved
+    assert away.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.1) != goal  # not near: improved
     assert away.reason == "improved"
     block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)  # a mark flickers onto the cell
     flicker = plan_approach(costmap, near, person, "standing", CFG)

@@ -40,7 +40,6 @@ class NavContext:
     dt: float
     request_plan: Callable[..., asyncio.Future[Any]]
     persons: list[tuple[float, float]] = field(default_factory=list)
-    keepout: list[tuple[float, float, float, float]] = field(default_factory=list)  # more discs for the plan
     notify: Callable[[dict[str, Any]], None] = lambda _event: None
     checking_pose: bool = False  # a declared pose awaits its check against the whole map
 
@@ -117,8 +116,7 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            keepout = self.persons.keepout(ctx.pose, ctx.persons, ctx.radius) + list(ctx.keepout)
-            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=keepout)
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius))
             self._want_plan = False
         if self.path is None:
             self._state = "planning"

@@ -161,12 +161,6 @@ class ApproachConfig(Section):
         "occupied, unreached or hidden is kept this long (a flicker of the lidar's marks around seated persons and "
         "furniture) before another cell replaces it; farther away the best cell of the moment takes over at once"
     )
-    switch_after: float = Field(
-        1.0, ge=0, le=10, description="[s] a cheaper cell (by the hysteresis margin) replaces the held goal only once "
-        "cheaper cells have been found this long without a break (the lidar's marks flickering at far walls and the "
-        "detector's noise move the costs by more than the margin: from afar the best cell flipped between cells "
-        "reached round either side of the obstacles between, the drive turning back each time); 0: at once"
-    )
     reset_move: float = Field(0.25, ge=0, le=10, description="[m] the person moved this far: the held goal is dropped")
     reset_turn_deg: float = Field(
         30.0, ge=0, le=180, description="[deg] the person turned this far: the held goal is dropped"
@@ -497,12 +491,11 @@ class ApproachTracker:
         self._person: Pose2D | None = None
         self._posture = ""
         self._invalid_since: float | None = None
-        self._better_since: float | None = None
 
     def reset(self) -> None:
         """Forget the held goal."""
         self.goal, self._person, self._posture, self.reason = None, None, "", "reset"
-        self._invalid_since, self._better_since = None, None
+        self._invalid_since = None
 
     def update(self, plan: ApproachPlan, robot: Pose2D | None = None, t: float | None = None) -> Pose2D | None:
         """The goal to drive to after ``plan`` (robot pose and time t [s] enable the lock and the hold of an
@@ -530,25 +523,15 @@ class ApproachTracker:
             why = "held goal invalid"
         else:
             margin = max(self.cfg.switch_abs, self.cfg.switch_rel * abs(float(plan.total[held])))
-            why = "improved" if self._improved(plan.total[plan.best] < plan.total[held] - margin, t) else "kept"
+            if plan.total[plan.best] < plan.total[held] - margin:
+                why = "improved"
+            else:
+                why = "kept"
         index = held if why == "kept" and held is not None else plan.best
-        if why != "kept":
-            self._better_since = None
         self.goal = facing(float(plan.x[index]), float(plan.y[index]), plan.center)
         self._person, self._posture, self.reason = plan.person, plan.posture, why
         self._invalid_since = None
         return self.goal
-
-    def _improved(self, cheaper: bool, t: float | None) -> bool:
-        """A cheaper cell now: has there been one for switch_after without a break (at once without ``t``)?"""
-        if not cheaper:
-            self._better_since = None
-            return False
-        if t is None:
-            return True
-        if self._better_since is None:
-            self._better_since = t
-        return t - self._better_since >= self.cfg.switch_after
 
     def _holding(self, t: float | None) -> bool:
         """The held cell is unusable now: still within hold_invalid of when it became so?"""

@@ -20,7 +20,6 @@ from ..planning.approach import (
     facing,
     plan_approach,
 )
-from .approached_body import torso_keepout
 from .manager import Behaviour, Outcome
 from .model import TaskState
 from .still_person import StillEstimate
@@ -77,12 +76,6 @@ class ApproachTaskConfig(Section):
         0.25, gt=0, le=2.0, description="[m] a detection this far from that mean: the person moved, the mean starts "
         "afresh"
     )
-    torso_width: float = Field(
-        0.44, gt=0, le=1.5, description="[m] an approached standing or sitting person's torso across the shoulders: "
-        "the drive's plan keeps the robot off it (the lidar below it sees only the legs; the person's own keep-out "
-        "is left out for the approach, which ends nearer)"
-    )
-    torso_depth: float = Field(0.26, gt=0, le=1.0, description="[m] that torso from chest to back")
     preferred_distances: dict[str, Annotated[float, Field(ge=0.3, le=2.0)]] = Field(
         default_factory=dict, description="[m] per person id: the distance that person likes (c_dist = |r − r_pref|)"
     )
@@ -190,8 +183,6 @@ class ApproachBehaviour(Behaviour):
             return Twist()
         raw = self._raw  # ctx.persons holds the tracks' latest detections, not the mean: leave this person out
         ctx.persons = [p for p in ctx.persons if math.hypot(p[0] - raw.x, p[1] - raw.y) > 0.05]
-        ctx.keepout = torso_keepout(person, d.posture, ctx.pose, self.nav.goal, ctx.radius, self.task_cfg.torso_width,
-                                    self.task_cfg.torso_depth)
         out = self.nav.step(t, ctx)
         if isinstance(out, Outcome) and out.state is TaskState.SUCCEEDED:
             if self._lost_since is not None:  # at the goal round where they were last seen, and not seen: look round
