@@ -25,7 +25,7 @@ CHROMIUM_ARGS = [
 ]
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 READY_TIMEOUT = 60.0  # [s] real time: on the loaded shared machine the daemon may take 20+ s to start
-NAV_TIMEOUT = 25.0  # [s] real time for a 2 m navigate task to succeed
+NAV_TIMEOUT = 60.0  # [s] real time for a 2 m navigate task to succeed (about 10 s quiet; at load 6-10 over 25 s)
 APPROACH_TIMEOUT = 30.0  # [s] real time for the approach to nurse_clara (about 7 m down the corridor)
 PERSONS = {"resident_anna": "sitting", "resident_bernd": "sitting", "nurse_clara": "standing"}  # care_home.toml
 PERSON_MARK = (0x7B, 0x43, 0x97)  # personlayer.js PERSON_COLORS.mark
