@@ -323,6 +323,22 @@ def test_with_the_search_area_blocked_the_fallback_searches_all_round_but_never_
         ApproachConfig(fallback_r_max=0.6)
 
 
+def test_a_cheaper_cell_replaces_the_held_goal_only_after_switch_after_without_a_break() -> None:
+    costmap, person, far = flat(), Pose2D(3.0, 3.0, 0.0), Pose2D(5.5, 3.0)
+    tracker = ApproachTracker(CFG)
+    goal = tracker.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.0)
+    level = plan_approach(costmap, far, person, "standing", CFG)
+    block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01, 200)  # its cell gets dearer by 1.0
+    dearer = plan_approach(costmap, far, person, "standing", CFG)
+    half = 0.6 * CFG.switch_after
+    assert tracker.update(dearer, far, 1.0) == goal  # cheaper cells for a moment (a recompute's noise): kept
+    assert tracker.update(level, far, 1.0 + half) == goal and tracker.reason == "kept"  # the break
+    assert tracker.update(dearer, far, 1.0 + 2 * half) == goal  # found again: the wait starts afresh
+    assert tracker.update(dearer, far, 1.0 + 3 * half) == goal and tracker.reason.startswith("kept (a cheaper")
+    moved = tracker.update(dearer, far, 1.0 + 2 * half + CFG.switch_after)
+    assert tracker.reason == "improved" and (moved.x, moved.y) != (goal.x, goal.y)
+
+
 def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusable() -> None:
     costmap, person = flat(), Pose2D(3.0, 3.0, 0.0)
     tracker = ApproachTracker(CFG)
@@ -334,7 +350,9 @@ def test_near_its_goal_the_tracker_locks_it_and_holds_a_cell_that_flickers_unusa
     assert tracker.update(plan, near, 0.1) == goal and tracker.reason == "locked"
     away = ApproachTracker(CFG)
     away.update(plan_approach(flat(), far, person, "standing", CFG), far, 0.0)
-    assert away.update(plan_approach(costmap, far, person, "standing", CFG), far, 0.1) != goal  # not near: improved
+    dearer = plan_approach(costmap, far, person, "standing", CFG)
+    assert away.update(dearer, far, 0.1) == goal and away.reason.startswith("kept (a cheaper cell")
+    assert away.update(dearer, far, 0.1 + CFG.switch_after) != goal  # cheaper cells all along switch_after: improved
     assert away.reason == "improved"
     block(costmap, goal.x - 0.01, goal.x + 0.01, goal.y - 0.01, goal.y + 0.01)  # a mark flickers onto the cell
     flicker = plan_approach(costmap, near, person, "standing", CFG)

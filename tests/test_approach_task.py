@@ -148,3 +148,4 @@ def test_with_no_cell_in_front_the_robot_comes_beside_the_person_instead() -> No
         assert abs((facing + 180.0) % 360.0 - 180.0) < 5.0
     finally:
         ev.close()
+

@@ -42,6 +42,7 @@ class NavContext:
     persons: list[tuple[float, float]] = field(default_factory=list)
     notify: Callable[[dict[str, Any]], None] = lambda _event: None
     checking_pose: bool = False  # a declared pose awaits its check against the whole map
+    keepout: list[tuple[float, float, float, float]] = field(default_factory=list)  # a behaviour's own discs
 
 
 class NavigateBehaviour(Behaviour):
@@ -116,7 +117,7 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius))
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius) + ctx.keepout)
             self._want_plan = False
         if self.path is None:
             self._state = "planning"

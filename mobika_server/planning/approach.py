@@ -151,6 +151,11 @@ class ApproachConfig(Section):
         "more than max(switch_abs, switch_rel · held total)"
     )
     switch_rel: float = Field(0.05, ge=0, le=1.0, description="relative part of the hysteresis margin")
+    switch_after: float = Field(
+        1.0, ge=0, le=10, description="[s] a cheaper cell replaces a usable held goal only once cells cheaper by the "
+        "margin have been found this long without a break (the costmap round a cell and the detector's noise move "
+        "totals for one recompute; each switch replans the drive, perhaps the other way round an obstacle); 0: at once"
+    )
     lock_distance: float = Field(
         0.4, ge=0, le=5.0, description="[m] with the robot this near the held goal, the goal is locked: no cheaper "
         "cell replaces it (c_path favours the cells around the robot, so the best cell would wander with it) until "
@@ -491,11 +496,12 @@ class ApproachTracker:
         self._person: Pose2D | None = None
         self._posture = ""
         self._invalid_since: float | None = None
+        self._better_since: float | None = None
 
     def reset(self) -> None:
         """Forget the held goal."""
         self.goal, self._person, self._posture, self.reason = None, None, "", "reset"
-        self._invalid_since = None
+        self._invalid_since, self._better_since = None, None
 
     def update(self, plan: ApproachPlan, robot: Pose2D | None = None, t: float | None = None) -> Pose2D | None:
         """The goal to drive to after ``plan`` (robot pose and time t [s] enable the lock and the hold of an
@@ -509,7 +515,7 @@ class ApproachTracker:
                 self.reason = "held goal briefly unusable"
                 return self.goal
             if held is not None and near:
-                self._invalid_since, self.reason = None, "locked"
+                self._invalid_since, self._better_since, self.reason = None, None, "locked"
                 return self.goal
         if plan.best is None:
             self.reset()
@@ -523,15 +529,27 @@ class ApproachTracker:
             why = "held goal invalid"
         else:
             margin = max(self.cfg.switch_abs, self.cfg.switch_rel * abs(float(plan.total[held])))
-            if plan.total[plan.best] < plan.total[held] - margin:
-                why = "improved"
-            else:
-                why = "kept"
-        index = held if why == "kept" and held is not None else plan.best
+            why = "improved" if plan.total[plan.best] < plan.total[held] - margin else "kept"
+            if why == "improved" and not self._better_long_enough(t):
+                why = "kept (a cheaper cell, not yet for switch_after)"
+            elif why == "kept":
+                self._better_since = None
+        if held is not None and why.startswith("kept"):
+            index = held
+        else:
+            index, self._better_since = plan.best, None
         self.goal = facing(float(plan.x[index]), float(plan.y[index]), plan.center)
         self._person, self._posture, self.reason = plan.person, plan.posture, why
         self._invalid_since = None
         return self.goal
+
+    def _better_long_enough(self, t: float | None) -> bool:
+        """Cheaper cells found now: have they been found for switch_after without a break?"""
+        if t is None or self.cfg.switch_after <= 0:
+            return True
+        if self._better_since is None:
+            self._better_since = t
+        return t - self._better_since >= self.cfg.switch_after
 
     def _holding(self, t: float | None) -> bool:
         """The held cell is unusable now: still within hold_invalid of when it became so?"""

@@ -20,8 +20,9 @@ from ..planning.approach import (
     facing,
     plan_approach,
 )
+from .body_keepout import torso_keepout
 from .manager import Behaviour, Outcome
-from .model import TaskState
+from .model import Reason, TaskState
 from .still_person import StillEstimate
 
 Mode = Literal["auto", "front", "sides"]
@@ -59,6 +60,11 @@ class ApproachTaskConfig(Section):
         6.0, ge=0, le=60, description="[s] within [approach] lock_distance of its goals this long without arriving "
         "(the cells of a tight spot flicker between usable and not as the lidar's marks move), the robot stays where "
         "it is if that is within r_min..fallback_r_max of the person, and turns to face them; 0: never"
+    )
+    occupied_retries: int = Field(
+        3, ge=0, le=10, description="times the drive may stop short of its goal because the planner found the "
+        "goal's cell occupied (a mark the approach's own rating did not have yet) before the task fails; within "
+        "r_min..fallback_r_max of the person the robot stays there instead, facing them"
     )
     lost_timeout: float = Field(
         45.0, gt=0, le=600, description="[s] the person unseen this long in all (tracks drop after [persons] timeout), "
@@ -136,6 +142,7 @@ class ApproachBehaviour(Behaviour):
         self._look: LookAround | None = None
         self._recovery: LookAround | None = None  # clearing the sensor layers done, looking all round
         self.recoveries = 0
+        self.occupied = 0  # drives that stopped short at an occupied goal cell
         self.arrived_posture: str | None = None  # the posture whose preset the tablet was sent to on arrival
 
     def progress(self) -> dict[str, Any]:
@@ -152,6 +159,8 @@ class ApproachBehaviour(Behaviour):
             out["looking_around"] = True
         if self.recoveries:
             out["approach_recoveries"] = self.recoveries
+        if self.occupied:
+            out["goals_occupied"] = self.occupied
         if self.nav is not None:
             out.update(self.nav.progress())
         return out
@@ -183,7 +192,10 @@ class ApproachBehaviour(Behaviour):
             return Twist()
         raw = self._raw  # ctx.persons holds the tracks' latest detections, not the mean: leave this person out
         ctx.persons = [p for p in ctx.persons if math.hypot(p[0] - raw.x, p[1] - raw.y) > 0.05]
+        ctx.keepout = torso_keepout(Pose2D(raw.x, raw.y, raw.theta), raw.posture, ctx.radius, ctx.pose, self.nav.goal)
         out = self.nav.step(t, ctx)
+        if isinstance(out, Outcome) and out.state is TaskState.FAILED and out.reason == Reason.GOAL_UNREACHABLE:
+            return self._goal_occupied(ctx.pose, out)
         if isinstance(out, Outcome) and out.state is TaskState.SUCCEEDED:
             if self._lost_since is not None:  # at the goal round where they were last seen, and not seen: look round
                 self._look = LookAround(self.task_cfg.look_around_speed, ctx.pose.theta)
@@ -271,6 +283,29 @@ class ApproachBehaviour(Behaviour):
         self._recovery = LookAround(self.task_cfg.look_around_speed, ctx.pose.theta)
         return None
 
+    def _goal_occupied(self, pose: Pose2D, failed: Outcome) -> Twist | Outcome:
+        """The drive stopped short: its planner found the goal's cell occupied. Near enough to the person, stay and
+        turn to them; else rate the cells afresh from here (occupied_retries times), then fail as the drive did."""
+        self.occupied += 1
+        stay = self._stay_pose(pose)
+        if stay is not None:
+            self._settled = (stay, self.plan.person)
+            self.nav = self.navigate(stay, self.task_cfg.xy_tolerance, self.task_cfg.yaw_tolerance_deg)
+            return Twist()
+        if self.occupied > self.task_cfg.occupied_retries:
+            return failed
+        self.nav, self._near_since, self._last = None, None, -math.inf
+        self.tracker.reset()
+        return Twist()
+
+    def _stay_pose(self, pose: Pose2D) -> Pose2D | None:
+        """Here, facing the person, if here is within r_min..fallback_r_max of them; else None."""
+        center = self.plan.center
+        r = math.hypot(pose.x - center[0], pose.y - center[1])
+        if not self.cfg.r_min - self.task_cfg.xy_tolerance <= r <= max(self.cfg.fallback_r_max, self.cfg.r_max):
+            return None
+        return facing(pose.x, pose.y, center)
+
     def _settle(self, t: float, pose: Pose2D, goal: Pose2D) -> bool:
         """Near the goals for settle_after without arriving: stay here, facing the person, if that is close enough."""
         if math.hypot(pose.x - goal.x, pose.y - goal.y) >= self.cfg.lock_distance:
@@ -280,11 +315,9 @@ class ApproachBehaviour(Behaviour):
             self._near_since = t
         if self.nav is None or self.task_cfg.settle_after <= 0 or t - self._near_since < self.task_cfg.settle_after:
             return False
-        center = self.plan.center
-        r = math.hypot(pose.x - center[0], pose.y - center[1])
-        if not self.cfg.r_min - self.task_cfg.xy_tolerance <= r <= max(self.cfg.fallback_r_max, self.cfg.r_max):
+        stay = self._stay_pose(pose)
+        if stay is None:
             return False
-        stay = facing(pose.x, pose.y, center)
         self._settled = (stay, self.plan.person)
         self.nav.retarget(stay)
         return True

@@ -68,8 +68,11 @@ class DeliveryBehaviour(Behaviour):
 
     def progress(self) -> dict[str, Any]:
         where = self.plan.places[self.place][0] if 0 <= self.place < len(self.plan.places) else None
-        return {"phase": self.phase, "place": where, "searched": list(self.searched), "asks": self.asks,
-                "axis_waited_s": None if self.axis_waited is None else round(self.axis_waited, 2)}
+        out = {"phase": self.phase, "place": where, "searched": list(self.searched), "asks": self.asks,
+               "axis_waited_s": None if self.axis_waited is None else round(self.axis_waited, 2)}
+        if self.inner is not None:  # the drive or approach under way: its goal, state and why
+            out["drive"] = self.inner.progress()
+        return out
 
     def stop(self) -> None:
         self._drop_inner()
