@@ -60,7 +60,7 @@ def run(behaviour: NavigateBehaviour, seconds: float, radius: float = 2.0, path_
         t = k * DT
         a = 0.15 * t
         pose = Pose2D(radius * math.cos(a), radius * math.sin(a), a + math.pi / 2)
-        ctx = NavContext(pose, Twist(), "ok", False, COSTMAP, 0.25, DT, lambda s, g, keepout=(): planned(path_end))
+        ctx = NavContext(pose, Twist(), "ok", False, COSTMAP, 0.25, DT, lambda s, g, keepout=(), current=None: planned(path_end))
         out = behaviour.step(t, ctx)
         if behaviour.recovery is not None and (not recoveries or recoveries[-1][1] != behaviour.recovery.name):
             recoveries.append((t, behaviour.recovery.name))
@@ -85,7 +85,7 @@ def test_a_robot_getting_closer_never_trips_the_watchdog() -> None:
     for k in range(300):  # 30 s spiralling in at 0.06 m/s
         r = 2.0 - 0.006 * k
         ctx = NavContext(Pose2D(r, 0.0, 0.0), Twist(), "ok", False, COSTMAP, 0.25, DT,
-                         lambda s, g, keepout=(): planned((2.0, 0.0)))
+                         lambda s, g, keepout=(), current=None: planned((2.0, 0.0)))
         assert not isinstance(nav.step(k * DT, ctx), Outcome)
 
 
@@ -95,9 +95,31 @@ def test_arrived_at_a_plan_that_ends_away_from_the_goal_is_not_success() -> None
     out = None
     for k in range(5):  # the planner moved the goal 0.45 m (it was occupied); the robot arrives at the plan's end
         ctx = NavContext(Pose2D(0.45, 0.0, 0.0), Twist(), "ok", False, COSTMAP, 0.25, DT,
-                         lambda s, g, keepout=(): planned((0.45, 0.0)))
+                         lambda s, g, keepout=(), current=None: planned((0.45, 0.0)))
         out = nav.step(k * DT, ctx)
         if isinstance(out, Outcome):
             break
     assert isinstance(out, Outcome) and out.state.value == "failed" and out.reason == "goal unreachable"
     assert "0.45 m from the goal" in out.detail
+
+
+def arrive_short(nav: NavigateBehaviour, persons: list, steps: int) -> tuple[Outcome | None, int]:
+    """Step a robot standing at a plan's end 0.45 m short of the goal (the planner moved the occupied goal)."""
+    for k in range(steps):
+        ctx = NavContext(Pose2D(0.45, 0.0, 0.0), Twist(), "ok", False, COSTMAP, 0.25, DT,
+                         lambda s, g, keepout=(), current=None: planned((0.45, 0.0)), persons=list(persons))
+        out = nav.step(k * DT, ctx)
+        if isinstance(out, Outcome):
+            return out, k
+    return None, steps
+
+
+def test_arrived_short_of_the_goal_plans_once_afresh_and_waits_for_a_person_standing_on_it() -> None:
+    cfg = NavigationConfig(person_give_up=3.0)
+    alone = NavigateBehaviour(Pose2D(0.0, 0.0, 0.0), cfg, Circling("arrived"), ProgressChecker(0.3, 12.0))
+    out, k = arrive_short(alone, [], 10)
+    assert out is not None and out.reason == "goal unreachable" and k >= 2  # a fresh plan first, then the failure
+    waiting = NavigateBehaviour(Pose2D(0.0, 0.0, 0.0), cfg, Circling("arrived"), ProgressChecker(0.3, 12.0))
+    out, k = arrive_short(waiting, [(0.1, 0.05)], 100)
+    assert out is not None and out.reason == "blocked by person"  # waited (counted), not 'goal unreachable'
+    assert 2.5 <= k * DT <= 3.5 and waiting.persons.seconds >= 2.9

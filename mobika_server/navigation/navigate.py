@@ -21,7 +21,7 @@ from ..tasks.manager import Behaviour, Outcome
 from ..tasks.model import Reason, TaskState
 from .config import NavigationConfig
 from .perception import CostmapUpdater
-from .person_wait import NO_PATH_NEAR, PersonWait, nearest
+from .person_wait import NO_PATH_NEAR, PERSON_BODY, PersonWait, nearest
 
 GOAL_SLACK = 0.02  # [m] beyond the controller's xy tolerance (the robot coasts a little after the last command)
 from .recovery import SEQUENCE, BackUp, Recovery
@@ -59,6 +59,7 @@ class NavigateBehaviour(Behaviour):
         self._want_plan = True
         self._blocked_since: float | None = None
         self._bumped = False
+        self._replanned_at_end = False  # arrived at a plan's end short of the goal: planned afresh from there once
         self.recovery: Recovery | None = None
         self.recoveries = 0
         self._next_recovery = 0
@@ -117,7 +118,8 @@ class NavigateBehaviour(Behaviour):
         if outcome is not None:
             return outcome
         if self._future is None and (self._want_plan or t - self._plan_t >= self.cfg.replan_period):
-            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius) + ctx.keepout)
+            self._future = ctx.request_plan(ctx.pose, self.goal, keepout=self.persons.keepout(ctx.pose, ctx.persons, ctx.radius) + ctx.keepout,
+                                            current=self.path)
             self._want_plan = False
         if self.path is None:
             self._state = "planning"
@@ -159,6 +161,9 @@ class NavigateBehaviour(Behaviour):
             return self._recover_or_fail(Reason.NO_PATH, str(err))
         self.path = future.result()
         self._plan_t = t
+        end = self.path.points[-1]
+        if math.hypot(end[0] - self.goal.x, end[1] - self.goal.y) <= GOAL_SLACK:
+            self._replanned_at_end = False  # a plan to the goal itself: a later moved end gets its fresh plan again
         self._no_path = None
         return None
 
@@ -195,6 +200,14 @@ class NavigateBehaviour(Behaviour):
         if self._remaining > tol + GOAL_SLACK and stale and (self._future is not None or self._want_plan):
             self._state = "replanning"
             return Twist()
+        if self._remaining > tol + GOAL_SLACK and stale:
+            at_goal = nearest(self.goal, ctx.persons)
+            if at_goal is not None and math.hypot(at_goal[0] - self.goal.x, at_goal[1] - self.goal.y) < ctx.radius + PERSON_BODY:
+                # someone stands where the robot should end: wait for them (counted; replans every replan_period)
+                return self._wait_for_person(ctx, "a person stands at the goal") or Twist()
+            if not self._replanned_at_end:  # the goal was occupied when last planned: one fresh plan from here
+                self._replanned_at_end, self._want_plan, self._state = True, True, "replanning"
+                return Twist()
         if self._remaining > tol + GOAL_SLACK:
             return Outcome(
                 TaskState.FAILED, Reason.GOAL_UNREACHABLE,

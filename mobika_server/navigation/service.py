@@ -66,24 +66,29 @@ class NavigationService:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="planner")
         self.last_path: Path | None = None
 
-    def plan_on(self, costmap: Costmap, start: Pose2D, goal: Pose2D, keepout: Keepout = ()) -> Path:
-        """Plan on a costmap snapshot (blocking; runs in the worker thread) with the persons' ``keepout`` discs."""
+    def plan_on(
+        self, costmap: Costmap, start: Pose2D, goal: Pose2D, keepout: Keepout = (), current: Path | None = None,
+    ) -> Path:
+        """Plan on a costmap snapshot (blocking; runs in the worker thread) with the persons' ``keepout`` discs;
+        the path being followed (``current``) is kept while about as cheap ([planner] keep_ratio)."""
         if keepout:
             costmap = with_keepout(costmap, keepout)
-        path = plan(costmap, start, goal, self.planner_cfg)
+        path = plan(costmap, start, goal, self.planner_cfg, current)
         self.last_path = path
         return path
 
-    def request_plan(self, start: Pose2D, goal: Pose2D, keepout: Keepout = ()) -> asyncio.Future[Any]:
+    def request_plan(
+        self, start: Pose2D, goal: Pose2D, keepout: Keepout = (), current: Path | None = None,
+    ) -> asyncio.Future[Any]:
         """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing); inline
         in lockstep runs, where a worker's result would arrive at a wall-clock moment and make runs differ."""
         snapshot = self.costmap.global_costmap()
         loop = asyncio.get_running_loop()
         if not in_lockstep():
-            return loop.run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout)
+            return loop.run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout, current)
         done = loop.create_future()
         try:
-            done.set_result(self.plan_on(snapshot, start, goal, keepout))
+            done.set_result(self.plan_on(snapshot, start, goal, keepout, current))
         except Exception as err:  # handed to the behaviour exactly as the worker's future would
             done.set_exception(err)
         return done

@@ -12,6 +12,7 @@ from mobika_server.config_base import Section
 from mobika_server.errors import MobikaError
 from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from mobika_server.messages import Pose2D
+from mobika_server.planning.path_keep import keep_if_cheap
 from mobika_server.planning.smoothing import SmoothingConfig, headings, smooth_path
 
 SQRT2 = math.sqrt(2.0)
@@ -45,6 +46,16 @@ class PlannerConfig(Section):
         0.35, ge=0.0, le=2.0, description="[m] from a start on an inscribed cell, paths may cross the inscribed (not "
         "lethal) cells this close to it at the highest traversable cost, as the controller lets the robot; 0: refuse"
     )
+    keep_ratio: float = Field(
+        0.1, ge=0.0, le=10.0, description="a replan keeps the path being followed (to the same goal) while it stays "
+        "passable and costs at most this part more than the new best, plus keep_slack: replans from a robot that has "
+        "turned, and marks that come and go as the cameras look round, flipped drives between two ways round an "
+        "obstacle; with keep_slack 0 too: always the new best"
+    )
+    keep_slack: float = Field(0.3, ge=0.0, le=10.0, description="[m of free travel] added to keep_ratio's allowance")
+    keep_offset: float = Field(
+        0.3, ge=0.0, le=5.0, description="[m] a path is kept only while the robot is this near it"
+    )
     smoothing: SmoothingConfig = Field(default_factory=SmoothingConfig)
 
 
@@ -71,8 +82,10 @@ def plan(
     start: Pose2D | tuple[float, float],
     goal: Pose2D | tuple[float, float],
     cfg: PlannerConfig | None = None,
+    current: Path | None = None,
 ) -> Path:
-    """Minimum-cost path from ``start`` to ``goal`` (map frame [m]); raises :class:`NoPathError`."""
+    """Minimum-cost path from ``start`` to ``goal`` (map frame [m]); raises :class:`NoPathError`. With the path
+    being followed (``current``), that path's remainder instead while it is about as cheap (cfg.keep_ratio)."""
     cfg = cfg or PlannerConfig()
     costs = cell_costs(costmap, cfg)
     sx, sy = _xy(start)
@@ -98,6 +111,11 @@ def plan(
     points = smooth_path(costmap, costs, points, cfg.smoothing)
     yaw = goal.theta if isinstance(goal, Pose2D) else None
     length = float(np.hypot(*np.diff(points, axis=0).T).sum())
+    if current is not None and isinstance(start, Pose2D) and not escape and (cfg.keep_ratio or cfg.keep_slack):
+        kept = keep_if_cheap(costmap, costs, current.points, points, start, yaw, cfg.neutral_cost,
+                             cfg.keep_ratio, cfg.keep_slack, cfg.keep_offset)
+        if kept is not None:
+            return Path(*kept)
     return Path(points, headings(points, yaw), length, raw * costmap.resolution / cfg.neutral_cost)
 
 

@@ -71,7 +71,10 @@ class ResponseBehaviour(Behaviour):
         self.released = True
 
     def progress(self) -> dict[str, Any]:
-        return {"phase": self.phase, "person_id": self.target, "searched": list(self.searched)}
+        out = {"phase": self.phase, "person_id": self.target, "searched": list(self.searched)}
+        if self.inner is not None:  # the drive or approach under way: its goal, state and why
+            out["drive"] = self.inner.progress()
+        return out
 
     def stop(self) -> None:
         self._drop_inner()
