@@ -67,9 +67,9 @@ START_TIMEOUT = 60.0  # [s] a server not serving by then is a failed run
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"} | TOKEN_ENV
 
 
-def start(cmd: list[str], port: int) -> tuple[subprocess.Popen, float]:
+def start(cmd: list[str], port: int, cwd: Path | None = None) -> tuple[subprocess.Popen, float]:
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, env=ENV, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + START_TIMEOUT
     while True:
         if time.monotonic() > deadline:

@@ -11,8 +11,8 @@ from fastapi import APIRouter
 from .config_base import Section
 from .hub import Subscription
 from .scopes import Scope
-from .hardware.interfaces import TOPIC_BATTERY, TOPIC_SCAN
-from .messages import BatteryState, LaserScan, Pose2D
+from .hardware.interfaces import TOPIC_BATTERY, TOPIC_ODOM, TOPIC_SCAN
+from .messages import BatteryState, LaserScan, Odometry, Pose2D
 from .tasks.manager import Behaviour
 from .tasks.model import Reason, Task
 
@@ -215,6 +215,10 @@ class Core:
     def scan(self) -> LaserScan | None:
         """The newest lidar scan (laser frame, with its mount pose)."""
         return self._robot.hub.latest(TOPIC_SCAN)
+
+    def odometry(self) -> Odometry | None:
+        """The newest wheel odometry (odom frame)."""
+        return self._robot.hub.latest(TOPIC_ODOM)
 
     def person(self, person_id: str) -> dict[str, Any] | None:
         """A tracked person's latest detection (id, x, y, theta, posture, confidence), or None."""

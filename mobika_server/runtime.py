@@ -33,7 +33,7 @@ from .hardware.interfaces import (
 )
 from .hub import Hub
 from .localization.ekf import EkfLocalizer
-from .localization.person_mask import PersonMemory, mask_persons
+from .localization.person_mask import MaskedScan, PersonMemory
 from .localization.pose_history import PoseHistory
 from .localization.service import CorrectionService, RelocalizationService
 from .looplag import LoopLagMonitor
@@ -349,14 +349,15 @@ class Robot(TaskCommands, MapCommands, StatusViews):
             self.localization.predict(odom)
             self._last_odom = odom
         new_scan = scan if scan is not None and scan is not self._last_scan and odom is not None else None
-        if new_scan is not None and self.cfg.localization.ignore_persons:
+        masked = None
+        if new_scan is not None and self.cfg.localization.ignore_persons:  # masked only if the EKF or a search takes it
             persons = self._person_memory.update(self.epoch_now(), self.persons.tracks())
-            new_scan = mask_persons(new_scan, self.localization.pose(odom), persons, self.localization.on_map)
+            masked = MaskedScan(new_scan, self.localization.pose(odom), persons, self.localization.on_map)
         if scan is not None and scan is not self._last_scan:
             self._last_scan = scan
             if new_scan is not None:
-                self.correction.offer(new_scan)
-        self.relocalization.update(self.now(), odom, new_scan)
+                self.correction.offer(new_scan, masked)
+        self.relocalization.update(self.now(), odom, new_scan, masked)
 
     async def _control_step(self) -> None:
         bumper: BumperState | None = self.hub.latest(TOPIC_BUMPER)

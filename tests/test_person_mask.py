@@ -7,7 +7,8 @@ import numpy as np
 from conftest import WORLDS
 
 from mobika_server.evaluation.harness import EvalRobot
-from mobika_server.localization.person_mask import PersonMemory, mask_persons
+from mobika_server.localization import person_mask
+from mobika_server.localization.person_mask import MaskedScan, PersonMemory, mask_persons
 from mobika_server.messages import LaserScan, MountPose, Pose2D
 
 BERND = (1.95, 0.6, math.pi / 2)  # eval emergency's fall spot in the arena's east room: along the east wall
@@ -68,3 +69,42 @@ def test_a_beam_on_the_maps_wall_beside_a_person_is_kept() -> None:
     out = mask_persons(scan, Pose2D(0.0, 0.0, 0.0), [lying], lambda xy: xy[:, 0] > 1.0)  # a wall at x = 1.1
     assert list(out.ranges) == [2.0, 1.0, 1.0, 1.0]
 
+
+
+def test_a_standing_robot_masks_only_the_scans_its_corrections_match(monkeypatch) -> None:
+    masked: list[float] = []  # stamps of the scans masked
+    real = person_mask.mask_persons
+    monkeypatch.setattr(person_mask, "mask_persons", lambda scan, *a: masked.append(scan.stamp) or real(scan, *a))
+    ev = EvalRobot(WORLDS / "turtlebot3_world.toml", 1, "")
+    try:
+        ekf, hub = ev.robot.localization, ev.robot.hub
+        matched: list[float] = []
+        prepare = ekf.prepare
+
+        def counted(scan, t, use=None):
+            job = prepare(scan, t, use)
+            if job is not None:
+                matched.append(scan.stamp)
+            return job
+
+        monkeypatch.setattr(ekf, "prepare", counted)
+        ev.run.advance(5.0)  # standing since the start: corrections at still_match_rate (1 Hz)
+        masked.clear(), matched.clear()
+        scans = hub.counts["scan"]
+        ev.run.advance(10.0)
+        scans = hub.counts["scan"] - scans
+        assert ekf.quality == "ok" and ev.robot.relocalization.status()["state"] == "idle"
+        assert masked == matched and 5 <= len(matched) <= 15, (masked, matched)
+        assert scans >= 5 * len(matched)  # the lidar's 10 Hz: the skipped scans were never masked
+    finally:
+        ev.close()
+
+
+def test_a_masked_scan_is_masked_once_and_only_when_taken() -> None:
+    scan = _scan([2.0, 1.0, 1.0, 1.0])
+    lying = {"x": 1.2, "y": 0.8, "theta": math.pi / 2, "posture": "lying"}
+    calls = []
+    lazy = MaskedScan(scan, Pose2D(0.0, 0.0, 0.0), [lying], lambda xy: calls.append(len(xy)) or xy[:, 0] > 9.0)
+    assert calls == [] and lazy.scan is scan
+    first = lazy()
+    assert first.ranges[2] == np.inf and lazy() is first and calls == [1]

@@ -266,3 +266,16 @@ def test_sensor_jobs_render_the_world_as_it_was_when_taken(tmp_path):
     assert scan.stamp == expected_scan.stamp and np.array_equal(scan.ranges, expected_scan.ranges, equal_nan=True)
     assert np.array_equal(frame.depth, expected_frame.depth)
     assert not np.array_equal(sim.scan().ranges, scan.ranges, equal_nan=True)  # the world did move
+
+
+def test_a_sensor_job_says_when_it_only_draws_noise_on_the_still_render(tmp_path):
+    # the device loop runs such a job inline instead of handing it to a worker thread: only new views cast rays
+    sim = sim_for(tmp_path, BOX)
+    first = sim.scan_job(), sim.depth_job()
+    assert [job.still for job in first] == [False, False]
+    [job() for job in first]
+    again = sim.scan_job(), sim.depth_job()
+    assert [job.still for job in again] == [True, True]
+    assert not np.array_equal(again[0]().ranges, sim.scan().ranges, equal_nan=True)  # fresh noise on each
+    sim.world.add_person(SimPerson("p", 2.5, 1.5, 0.0, "standing"))  # something the rays can hit moved
+    assert [job.still for job in (sim.scan_job(), sim.depth_job())] == [False, False]

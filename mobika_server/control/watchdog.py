@@ -31,6 +31,26 @@ def child_command(args: Args) -> list[str]:
     return [sys.executable, "-I", "-S", shm.__file__, *argv(args)]
 
 
+async def _exit_of(proc: subprocess.Popen[bytes], poll: float) -> None:
+    """Return once ``proc`` has exited (reaped): woken by its pidfd where the kernel has them, else polling every
+    ``poll`` [s]."""
+    try:
+        fd = os.pidfd_open(proc.pid)
+    except (AttributeError, OSError):  # no pidfd here (not Linux >= 5.3), or the process is gone already
+        fd = None
+    if fd is not None:
+        loop = asyncio.get_running_loop()
+        exited = loop.create_future()
+        loop.add_reader(fd, lambda: exited.done() or exited.set_result(None))
+        try:
+            await exited
+        finally:
+            loop.remove_reader(fd)
+            os.close(fd)
+    while proc.poll() is None:
+        await asyncio.sleep(poll)
+
+
 class ProcessWatchdog:
     """Stops the drive from another process once the control loop has not ticked for ``timeout`` [s].
 
@@ -107,8 +127,7 @@ class ProcessWatchdog:
         """Start the watchdog process and watch it; raises WatchdogDied when it exits (for the supervisor)."""
         self._spawn()
         proc = self._proc
-        while proc.poll() is None:
-            await asyncio.sleep(self.timeout / 5)
+        await _exit_of(proc, self.timeout / 5)
         self.last_exit = proc.returncode
         self._close_pipe()
         log.error("the drive watchdog process exited (code %s): the drive is held at zero until it runs again",

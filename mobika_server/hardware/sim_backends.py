@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from ..clock import Clock, off_loop
 from .interfaces import (
@@ -23,6 +23,9 @@ from .interfaces import (
 
 if TYPE_CHECKING:
     from ..sim.simulator import Simulator
+    from ..sim.still import RenderJob
+
+T = TypeVar("T")
 
 
 class SimPhysics:
@@ -57,6 +60,11 @@ class SimPhysics:
         while True:
             self.catch_up(self.clock.now() - self._t0)
             await self.clock.sleep(self.dt)
+
+
+async def _render(job: RenderJob[T]) -> T:
+    """A sensor frame: ray cast in a worker thread, or inline when the still render is cached (the noise alone)."""
+    return job() if job.still else await off_loop(job)
 
 
 class _Periodic:
@@ -111,7 +119,7 @@ class SimLidar(_Periodic, LidarDevice):
         return self.sim.scan()
 
     async def acquire(self) -> object:
-        return await off_loop(self.sim.scan_job())  # ~5 ms of ray casting
+        return await _render(self.sim.scan_job())  # ~5 ms of ray casting
 
 
 class SimDepthCamera(_Periodic, DepthCameraDevice):
@@ -125,7 +133,7 @@ class SimDepthCamera(_Periodic, DepthCameraDevice):
         return self.sim.depth_frame()
 
     async def acquire(self) -> object:
-        return await off_loop(self.sim.depth_job())  # ~10 ms of ray casting, 4,800 rays at 80 x 60
+        return await _render(self.sim.depth_job())  # ~10 ms of ray casting, 4,800 rays at 80 x 60
 
 
 class SimAxis(_Periodic, AxisDevice):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -358,23 +359,24 @@ class EkfLocalizer:
         while len(h) > 1 and h[0].stamp < odom.stamp - self.cfg.odometry_history:
             h.popleft()
 
-    def correct(self, scan: LaserScan, t: float) -> Correction:
+    def correct(self, scan: LaserScan, t: float, masked: Callable[[], LaserScan] | None = None) -> Correction:
         """Match ``scan`` around the pose predicted for its stamp and fuse it; at most match_rate times per s of t.
 
         A scan older than the newest odometry (a late correction) is matched at the pose of its own stamp; the
         matched pose is carried to the state's time with the odometry increment in between. The same as
-        ``apply(job, job.measure())`` for ``job = prepare(scan, t)``, all at once.
+        ``apply(job, job.measure())`` for ``job = prepare(scan, t, masked)``, all at once.
         """
-        job = self.prepare(scan, t)
+        job = self.prepare(scan, t, masked)
         if job is None:
             return Correction("skipped")
         return self.apply(job, job.measure())
 
-    def prepare(self, scan: LaserScan, t: float) -> MatchJob | None:
+    def prepare(self, scan: LaserScan, t: float, masked: Callable[[], LaserScan] | None = None) -> MatchJob | None:
         """Snapshot what a correction with ``scan`` needs (None when the match rate skips it), for ``apply``.
 
         The job's ``measure`` (scan match and map consistency, the costly part) reads only the map and the
-        snapshot, so the runtime can run it in a worker thread while the filter goes on predicting.
+        snapshot, so the runtime can run it in a worker thread while the filter goes on predicting. ``masked``:
+        the scan to match instead (``scan`` with beams left out), made only when the rate takes the scan.
         """
         self._see(t)
         rate = self._still_rate() if self._standing_confirmed() else self.cfg.match_rate
@@ -383,7 +385,7 @@ class EkfLocalizer:
         self._last_match_t, self._match_odom = t, self._odom
         u = self._since(scan.stamp)  # odometry increment from the scan's stamp to the state's
         guess = Pose2D(*compose(self._state(), inverse(u)))
-        pts = scan_points(scan, self.cfg.matcher.beams, self.cfg.matcher.max_range)
+        pts = scan_points(scan if masked is None else masked(), self.cfg.matcher.beams, self.cfg.matcher.max_range)
         return MatchJob(self, self._generation, t, self._odom, u, guess, pts, (scan.mount.x, scan.mount.y))
 
     def _standing_confirmed(self) -> bool:

@@ -35,6 +35,24 @@ class PersonMemory:
         return list(self._last.values())
 
 
+class MaskedScan:
+    """A scan and what masking it needs, masked on first call: the robot's pose and the persons are those of the
+    moment it arrived, the beams are tested only if a consumer takes the scan (the EKF at its match rate, a
+    relocalization search), so a standing robot's skipped scans cost nothing."""
+
+    def __init__(
+        self, scan: LaserScan, pose: Pose2D, persons: list[dict], on_map: Callable[[np.ndarray], np.ndarray] | None
+    ) -> None:
+        self.scan = scan
+        self._inputs = (pose, persons, on_map)
+        self._masked: LaserScan | None = None
+
+    def __call__(self) -> LaserScan:
+        if self._masked is None:
+            self._masked = mask_persons(self.scan, *self._inputs)
+        return self._masked
+
+
 def mask_persons(
     scan: LaserScan, pose: Pose2D, persons: list[dict], on_map: Callable[[np.ndarray], np.ndarray] | None = None
 ) -> LaserScan:

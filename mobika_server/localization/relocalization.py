@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -157,10 +159,15 @@ def _same_frame(a: tuple[float, float, float], b: tuple[float, float, float], cf
     return math.hypot(a[0] - b[0], a[1] - b[1]) < cfg.distinct_xy and dth < cfg.distinct_theta
 
 
-@dataclass
 class _Scan:
-    points: np.ndarray
-    odom: Odometry
+    """A remembered scan with the odometry of its stamp; its points are made when a search first merges it."""
+
+    def __init__(self, scan: Callable[[], LaserScan], odom: Odometry, max_range: float) -> None:
+        self._scan, self.odom, self._max_range = scan, odom, max_range
+
+    @cached_property
+    def points(self) -> np.ndarray:
+        return scan_points(self._scan(), MAX_POINTS, self._max_range)
 
 
 @dataclass
@@ -211,14 +218,15 @@ class Relocalizer:
             self.ekf.require_check()
             self.status.state, self.status.message = "checking", "declared pose: checking it against the whole map"
 
-    def add_scan(self, scan: LaserScan) -> None:
-        """Remember a scan with the odometry of its stamp, for merging into the next search."""
+    def add_scan(self, scan: LaserScan, masked: Callable[[], LaserScan] | None = None) -> None:
+        """Remember a scan with the odometry of its stamp, for merging into the next search (``masked``: the scan
+        to merge instead, made only if a search merges it)."""
         if scan.stamp < self._scans_since:
             return
         odom = self.ekf.odometry_at(scan.stamp)
         if odom is None:
             return
-        self._scans.append(_Scan(scan_points(scan, MAX_POINTS, self.ekf.cfg.matcher.max_range), odom))
+        self._scans.append(_Scan(masked or (lambda: scan), odom, self.ekf.cfg.matcher.max_range))
         del self._scans[: -self.cfg.merge_scans]
         self._laser = (scan.mount.x, scan.mount.y)
 

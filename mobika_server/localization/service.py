@@ -30,20 +30,21 @@ class CorrectionService:
     def __init__(self, ekf: EkfLocalizer) -> None:
         self.ekf = ekf
         self._busy = False
-        self._next: LaserScan | None = None
+        self._next: tuple[LaserScan, Callable[[], LaserScan] | None] | None = None
 
-    def offer(self, scan: LaserScan) -> None:
-        """Correct with a new scan (matched at its stamp): now in lockstep, else when no measurement is running."""
+    def offer(self, scan: LaserScan, masked: Callable[[], LaserScan] | None = None) -> None:
+        """Correct with a new scan (matched at its stamp): now in lockstep, else when no measurement is running.
+        ``masked``: the scan to match instead, made only if the EKF's rate takes this one."""
         if in_lockstep():
-            self.ekf.correct(scan, scan.stamp)
+            self.ekf.correct(scan, scan.stamp, masked)
             return
-        self._next = scan
+        self._next = (scan, masked)
         if not self._busy:
             self._start()
 
     def _start(self) -> None:
-        scan, self._next = self._next, None
-        job = self.ekf.prepare(scan, scan.stamp) if scan is not None else None
+        offered, self._next = self._next, None
+        job = self.ekf.prepare(offered[0], offered[0].stamp, offered[1]) if offered is not None else None
         if job is None:
             return
         self._busy = True
@@ -72,11 +73,14 @@ class RelocalizationService:
         self._future_generation = 0
         self._generation = 0  # bumped by reset: a search started before it is ignored
 
-    def update(self, t: float, odom: Odometry | None, new_scan: LaserScan | None) -> None:
-        """Feed a new scan (or None), collect a finished search, start one when due (never blocking)."""
+    def update(
+        self, t: float, odom: Odometry | None, new_scan: LaserScan | None, masked: Callable[[], LaserScan] | None = None
+    ) -> None:
+        """Feed a new scan (or None; ``masked``: the one to search with, made only if a search takes it), collect
+        a finished search, start one when due (never blocking)."""
         r = self.relocalizer
         if new_scan is not None:
-            r.add_scan(new_scan)
+            r.add_scan(new_scan, masked)
         fut = self._future
         if fut is not None:
             if not fut.done():

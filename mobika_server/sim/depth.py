@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from functools import partial
 
 import numpy as np
 
 from ..config import CameraConfig
 from ..messages import CameraIntrinsics, DepthFrame, Pose2D
-from .still import StillFrame
+from .still import RenderJob, StillFrame
 from .raycast import PrismSet, RayFan, WallGrid, cylinder_hits, pack_cylinders, prism_hits
 from .world import World
 
@@ -85,10 +84,11 @@ class SimDepthCamera:
         """One depth frame at robot pose ``pose`` [map frame]; stamp [s]."""
         return self.render_job(pose, stamp)()
 
-    def render_job(self, pose: Pose2D, stamp: float) -> Callable[[], DepthFrame]:
+    def render_job(self, pose: Pose2D, stamp: float) -> RenderJob[DepthFrame]:
         """``render`` as a call that reads no world state: the geometry is packed now, the rays cast when called
         (in a worker thread while the world moves on). Calls must not overlap: they draw from the camera's noise."""
-        return partial(self._render, pose, stamp, self.geometry())
+        geometry = self.geometry()
+        return RenderJob(partial(self._render, pose, stamp, geometry), self._still.holds(pose, geometry))
 
     def _render(self, pose: Pose2D, stamp: float, geometry: tuple[PrismSet, PrismSet, np.ndarray]) -> DepthFrame:
         z = self._still.get(pose, geometry, partial(self.true_depth, pose, geometry))

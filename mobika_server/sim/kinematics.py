@@ -10,6 +10,7 @@ from ..config import RobotConfig
 from ..geometry import wrap_angle
 
 Pose = tuple[float, float, float]  # x [m], y [m], theta [rad]
+NOISE_BLOCK = 256  # physics steps of wheel noise drawn at once
 
 
 def integrate_arc(pose: Pose, v: float, w: float, dt: float) -> Pose:
@@ -85,10 +86,18 @@ class WheelOdometry:
         self.pose: Pose = (0.0, 0.0, 0.0)
         self.v = 0.0  # [m/s] measured
         self.w = 0.0  # [rad/s] measured
+        self._draws: list[tuple[float, float]] = []  # the next steps' wheel noise, newest last
+
+    def _noise(self) -> tuple[float, float]:
+        """The next step's (left, right) wheel noise: the same numbers as a draw of 2 every step (the generator is
+        this odometry's own), drawn NOISE_BLOCK steps at a time."""
+        if not self._draws:
+            self._draws = [tuple(p) for p in self.rng.standard_normal((NOISE_BLOCK, 2)).tolist()[::-1]]
+        return self._draws.pop()
 
     def update(self, v: float, w: float, dt: float) -> None:
         """Advance by one step of dt [s] in which the base truly moved with v [m/s], w [rad/s]."""
-        nl, nr = self.rng.standard_normal(2)
+        nl, nr = self._noise()
         vl = (v - w * self.half_base) * self.scale_l * (1.0 + self.noise * nl)
         vr = (v + w * self.half_base) * self.scale_r * (1.0 + self.noise * nr)
         self.v = 0.5 * (vl + vr)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -18,6 +17,7 @@ from .contact import Contact, touched
 from .depth import SimDepthCamera
 from .kinematics import DiffDrive, WheelOdometry
 from .lidar import SimLidar
+from .still import RenderJob
 from .world import World, load_world
 
 BUMPER_LATCH = 0.2  # [s] the bumper reads pressed this long after the last refused step
@@ -139,14 +139,14 @@ class Simulator:
     def scan(self) -> LaserScan:
         return self._lidar.scan(self.truth(), self._time)
 
-    def scan_job(self) -> Callable[[], LaserScan]:
+    def scan_job(self) -> RenderJob[LaserScan]:
         """The scan of now as a call that may run in another thread (see :meth:`SimLidar.scan_job`)."""
         return self._lidar.scan_job(self.truth(), self._time)
 
     def depth_frame(self) -> DepthFrame:
         return self._camera.render(self.truth(), self._time)
 
-    def depth_job(self) -> Callable[[], DepthFrame]:
+    def depth_job(self) -> RenderJob[DepthFrame]:
         """The depth frame of now as a call that may run in another thread (see :meth:`SimDepthCamera.render_job`)."""
         return self._camera.render_job(self.truth(), self._time)
 

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from ..messages import Pose2D
+
+T = TypeVar("T")
 
 
 class StillFrame:
@@ -27,15 +30,31 @@ class StillFrame:
 
         The array returned is shared: callers must not write into it.
         """
-        key = (pose.x, pose.y, pose.theta)
-        if (
-            self._value is not None
-            and key == self._pose
-            and len(geometry) == len(self._geometry)
-            and all(a is b for a, b in zip(geometry, self._geometry))
-        ):
+        if self.holds(pose, geometry):
             return self._value
         value = render()
         value.setflags(write=False)
-        self._pose, self._geometry, self._value = key, geometry, value
+        self._pose, self._geometry, self._value = (pose.x, pose.y, pose.theta), geometry, value
         return value
+
+    def holds(self, pose: Pose2D, geometry: tuple[Any, ...]) -> bool:
+        """True when the cached render is the one at ``pose`` with ``geometry`` (``get`` would not render)."""
+        return (
+            self._value is not None
+            and (pose.x, pose.y, pose.theta) == self._pose
+            and len(geometry) == len(self._geometry)
+            and all(a is b for a, b in zip(geometry, self._geometry))
+        )
+
+
+@dataclass(frozen=True)
+class RenderJob(Generic[T]):
+    """A sensor's frame as a call that reads no world state (the geometry packed, the rays cast when called).
+    ``still``: its ideal render is the cached one, so the call only draws the noise: too little work to hand to a
+    worker thread."""
+
+    call: Callable[[], T]
+    still: bool
+
+    def __call__(self) -> T:
+        return self.call()

@@ -74,7 +74,6 @@ class MappingComponent(Component):
         self.last_recording: dict[str, Any] | None = None
         self.build: dict[str, Any] = {"stage": None, "done": 0, "total": 0, "error": None, "result": None}
         self._live_png: tuple[int, bytes] | None = None
-        self._latest_odom: Odometry | None = None
         self._odom_at_scan: Odometry | None = None  # the recording's newest odometry
         self._built: tuple[str, np.ndarray, np.ndarray] | None = None  # map name, last scan pose [map], its odom
         self._io = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mapping-io")
@@ -91,7 +90,6 @@ class MappingComponent(Component):
         self.core.spawn("mapping.record", self._record_job)
         self.core.spawn("mapping.online", self._online_job)
         self.core.spawn("mapping.build", self._build_job)
-        self.core.spawn("mapping.odom", self._odom_job)
         self.core.spawn("mapping.prune", self._prune_job)
         self._find_interrupted()
         if self.interrupted:
@@ -247,15 +245,6 @@ class MappingComponent(Component):
 
             await loop.run_in_executor(self._io, virtual)
 
-    async def _odom_job(self) -> None:
-        """Keep the newest odometry, to place the robot in a map built from a recording made in this run."""
-        sub = self.core.subscribe(TOPIC_ODOM, 1)
-        try:
-            while True:
-                self._latest_odom = await sub.get()
-        finally:
-            sub.close()
-
     async def _online_job(self) -> None:
         """Match the newest scan whenever the worker is free; publish progress at most live_rate times a second."""
         loop = asyncio.get_running_loop()
@@ -328,10 +317,11 @@ class MappingComponent(Component):
     def pose_in(self, name: str) -> Pose2D | None:
         """Where the robot is now in a map built from this run's recording: its last scan pose moved on by the
         odometry since (None for other maps)."""
-        if self._built is None or self._built[0] != name or self._latest_odom is None:
+        odom = self.core.odometry()
+        if self._built is None or self._built[0] != name or odom is None:
             return None
         _, last_pose, last_odom = self._built
-        p = compose(last_pose, between(last_odom, np.array(self._latest_odom.pose.as_tuple())))
+        p = compose(last_pose, between(last_odom, np.array(odom.pose.as_tuple())))
         return Pose2D(float(p[0]), float(p[1]), float(p[2]))
 
     def live_grid(self) -> tuple[int, OccupancyGrid] | None:
