@@ -6,7 +6,7 @@ from conftest import WORLDS
 
 from mobika_server.evaluation import navigation_world
 from mobika_server.evaluation.harness import EvalRobot
-from mobika_server.evaluation.world_goals import reachable_free, with_furniture
+from mobika_server.evaluation.world_goals import clear_of_persons, reachable_free, with_furniture
 from mobika_server.mapping.costmap_grid import FREE_SPACE, LETHAL, Costmap
 from mobika_server.planning.global_planner import PlannerConfig, plan
 from mobika_server.sim.shapes import convex_contains
@@ -40,3 +40,18 @@ def test_the_care_homes_drawn_goals_are_under_no_object_and_planned_to_one_after
     for g in goals:
         plan(seen, here, g, PlannerConfig())  # raises NoPathError when the planner cannot get there
         here = g
+
+
+def test_no_goal_is_drawn_on_a_person_standing_sitting_or_lying() -> None:
+    cells = np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [3.0, 0.0], [3.0, 0.95], [3.0, 1.5]])
+    persons = [(0.1, 0.0, 0.0, "standing"), (3.0, 0.0, 0.0, "lying")]  # she lies along x, 1.7 m long
+    kept = clear_of_persons(cells, persons, 0.9)
+    assert kept.tolist() == [[1.0, 0.0], [3.0, 1.5]]  # 0.9 m from his centre and from her body's edge (0.2 m off axis)
+    start, goals, _ = navigation_world.world_goals(WORLDS / "turtlebot3_world.toml", 1, 3)
+    world = EvalRobot(WORLDS / "turtlebot3_world.toml", 1)
+    try:
+        upright = [(p.x, p.y) for p in world.sim.world.persons if p.posture != "lying"]
+    finally:
+        world.close()
+    for g in goals[:-1]:  # the arena's east resident stands where an earlier draw put a goal (0.04 m from her)
+        assert min(np.hypot(g.x - x, g.y - y) for x, y in upright) >= 0.9

@@ -12,9 +12,9 @@ import numpy as np
 from ..messages import Pose2D
 from ..sim.entities import SimPerson
 from .harness import EvalRobot
-from .localization import kidnaps, lying_person
+from .localization import PERSON_REACH, kidnaps, lying_person
 from .navigation import patrol
-from .world_goals import beside_lying, far_goals, reachable_free, with_furniture
+from .world_goals import beside_lying, clear_of_persons, far_goals, reachable_free, with_furniture
 
 DETECTORS = {"camera": "", "omniscient": '[sim.detector]\nmodel = "omniscient"\n'}
 
@@ -26,7 +26,8 @@ Legs = list[tuple[Pose2D, float]]  # goals with the dwell [s] at each
 
 
 def world_goals(world: Path, seed: int, n: int) -> tuple[Pose2D, list[Pose2D], tuple[SimPerson, Legs] | None]:
-    """The world's start, ``n`` seeded far goals among the free cells reachable from it (the last: the start), and
+    """The world's start, ``n`` seeded far goals among the free cells reachable from it and PERSON_REACH from every
+    person (the last: the start), and
     for its first lying person (if any) the person and goals beside their head, beside their feet (each with
     a dwell) and back at the start. Reachable: by the planner's cost model on the costmap as it will be once the
     robot has seen the furniture (no goal under a bed or a table: the depth camera marks them)."""
@@ -36,7 +37,8 @@ def world_goals(world: Path, seed: int, n: int) -> tuple[Pose2D, list[Pose2D], t
         cm, cc = ev.robot.costmap.costmap, ev.cfg.costmap
         polygons = [p for o in ev.sim.world.objects for p in o.polygons]
         seen = with_furniture(cm.combined(), polygons, cm.inscribed_radius, cc.inflation_radius, cc.cost_scaling_factor)
-        cells = reachable_free(seen, start.x, start.y, planner=ev.cfg.planner)
+        persons = [(p.x, p.y, p.theta, p.posture) for p in ev.sim.world.persons]
+        cells = clear_of_persons(reachable_free(seen, start.x, start.y, planner=ev.cfg.planner), persons, PERSON_REACH)
         near = reachable_free(seen, start.x, start.y, BESIDE_COST, ev.cfg.planner)
         lying = [p for p in ev.sim.world.persons if p.posture == "lying"]
     finally:

@@ -131,3 +131,15 @@ def beside_lying(cells: np.ndarray, person: tuple[float, float, float], near: fl
         x, y = float(band[k, 0]), float(band[k, 1])
         out.append(Pose2D(x, y, math.atan2(py - y, px - x)))
     return out
+
+
+def clear_of_persons(cells: np.ndarray, persons: Iterable[tuple[float, float, float, str]], reach: float) -> np.ndarray:
+    """The cells at least ``reach`` [m] from every person (x, y, theta, posture): from a standing or sitting one's
+    centre, from a lying one's body (a far goal is a place to drive to, not a resident's seat)."""
+    keep = np.ones(len(cells), dtype=bool)
+    for x, y, th, posture in persons:
+        if posture == "lying":
+            keep &= body_distance(cells[:, 0], cells[:, 1], (x, y, th)) >= reach
+        else:
+            keep &= np.hypot(cells[:, 0] - x, cells[:, 1] - y) >= reach
+    return cells[keep]
