@@ -73,10 +73,11 @@ class TaskJournal:
         """Write (or, once final, delete) ``task``'s record; writes run in call order on the store's thread.
 
         Callable from outside the loop too (a lockstep runner submits between its steps): the write is a task of
-        the robot's loop and runs when the loop does."""
+        the robot's loop and runs when the loop does. Batched: a scheduler step that queues hundreds of deliveries
+        makes one trip to the store's thread, not one each."""
         if self._loop is None:
             raise RuntimeError("the task journal is not open")
-        fut = self._loop.create_task(self.store.call(_write, task.id, None if task.state.final else _record(task)))
+        fut = self._loop.create_task(self.store.batch(_write, task.id, None if task.state.final else _record(task)))
         self._pending.add(fut)
         fut.add_done_callback(self._done)
 

@@ -20,7 +20,7 @@ from ...tasks.model import TaskState
 from ...wording.say import say
 from . import rows
 from .batch import BATCH, SAVE_BATCH, StepBatch
-from .due import PUBLISH_CHUNK, Due
+from .due import ACT_CHUNK, Due, publish_states
 from .escalation import Escalation
 from .expand import stored_rule
 from .given import record_given
@@ -295,7 +295,7 @@ class Reminders(Due, Handover, Escalation, Component):
                 self._behaviours.pop(occ.id, None)
                 self._awaiting.pop(occ.id, None)
         if batch is None:
-            await self._published([occ.view() for occ, *_ in written])
+            await publish_states(self.core, [occ.view() for occ, *_ in written])
             return
         batch.items.extend(written)
         batch.views.extend(occ.view() for occ, *_ in written)
@@ -307,14 +307,7 @@ class Reminders(Due, Handover, Escalation, Component):
         pending, views, batch.items, batch.views = batch.items, batch.views, [], []
         if pending:
             await self.core.store.call(save_states, pending)
-            await self._published(views)
-
-    async def _published(self, views: list[dict[str, Any]]) -> None:
-        """One 'state' event per saved state, yielding to the loop every PUBLISH_CHUNK events."""
-        for i, view in enumerate(views):
-            self.core.publish("reminders", {"event": "state", "occurrence": view})
-            if i % PUBLISH_CHUNK == PUBLISH_CHUNK - 1:
-                await asyncio.sleep(0)
+            await publish_states(self.core, views)
 
     # ---- the scheduler step ----------------------------------------------------------------------
     async def step(self) -> None:
@@ -325,9 +318,11 @@ class Reminders(Due, Handover, Escalation, Component):
             token = BATCH.set(batch)
             try:
                 await self._take_due(t)
-                for occ in sorted(self._open.values(), key=lambda o: (o.due, o.id)):
+                for i, occ in enumerate(sorted(self._open.values(), key=lambda o: (o.due, o.id))):
                     if occ.id in self._open:
                         await self._act(occ, t)
+                    if i % ACT_CHUNK == ACT_CHUNK - 1:  # thousands held after a restart: the loop runs between
+                        await asyncio.sleep(0)
             finally:
                 BATCH.reset(token)
                 batch.live = False

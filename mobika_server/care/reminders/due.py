@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Iterable
 from typing import Any
 
 from . import rows
@@ -18,7 +19,16 @@ from .store import Occurrence, cancel_waiting, due_waiting, first_waiting
 
 log = logging.getLogger(__name__)
 TAKE = 500  # waiting occurrences taken from the store per scheduler tick at most
-PUBLISH_CHUNK = 100  # 'state' events published between two yields to the loop
+PUBLISH_CHUNK = 25  # 'state' events published between two yields to the loop (each subscriber takes them up)
+ACT_CHUNK = 50  # occurrences a scheduler step acts on between two yields to the loop
+
+
+async def publish_states(core: Any, views: Iterable[dict[str, Any]]) -> None:
+    """One 'state' event per occurrence view (made as it is published), yielding every PUBLISH_CHUNK events."""
+    for i, view in enumerate(views):
+        core.publish("reminders", {"event": "state", "occurrence": view})
+        if i % PUBLISH_CHUNK == PUBLISH_CHUNK - 1:
+            await asyncio.sleep(0)
 
 
 def _expansion(
@@ -76,10 +86,7 @@ class Due:
                 occs, n, self._next_expand, self._next_waiting = await self.core.store.call(
                     _expansion, until, 1 if only else self.cfg.expand_batch, self._zones(), t, only, list(self._open)
                 )
-            for i, occ in enumerate(occs):
-                self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
-                if i % PUBLISH_CHUNK == PUBLISH_CHUNK - 1:
-                    await asyncio.sleep(0)
+            await publish_states(self.core, (occ.view() for occ in occs))
             if only is not None or n < self.cfg.expand_batch:
                 return
 
@@ -111,7 +118,5 @@ class Due:
     async def _cancel_stored(self, rid: str, after: float | None, why: str, by: str) -> None:
         """Cancel the reminder's waiting occurrences in the store that are not held (see ``cancel_waiting``)."""
         t = self.core.epoch_now()
-        for i, occ in enumerate(await self.core.store.call(cancel_waiting, rid, after, list(self._open), t, by, why)):
-            self.core.publish("reminders", {"event": "state", "occurrence": occ.view()})
-            if i % PUBLISH_CHUNK == PUBLISH_CHUNK - 1:
-                await asyncio.sleep(0)
+        canceled = await self.core.store.call(cancel_waiting, rid, after, list(self._open), t, by, why)
+        await publish_states(self.core, (occ.view() for occ in canceled))
