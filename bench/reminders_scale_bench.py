@@ -6,10 +6,15 @@ process so its RSS is its own, with a lag probe on the event loop (a 5 ms sleep;
 
 - ours, first start: the real robot (simulation, light config, real time) on the seeded store: ``robot.start()``
   [s], then until the background expansion has stored every occurrence within the horizon [s], then --seconds of
-  running; the longest stall over all of it [ms] and the RSS once expanded [MiB];
+  running; the longest stall over all of it once started [ms] (and the longest within ``robot.start()``, the
+  empty robot's as much as ours) and the RSS once expanded [MiB];
 - ours, restart: the same store again (expanded: a day of occurrences stored): start-up, stall, RSS;
 - for both: the longest scheduler step (wall time, holding the reminders' lock) with the occurrences it saved and
-  the store writes (transactions) it took;
+  the store writes (transactions) it took; and, once started, where the stalls come from (``loop_watch.LoopWatch``:
+  the loop thread's CPU in its longest iteration and callback and the task it ran, the longest garbage collection,
+  how late the loop's select woke);
+- ours runs as ``serve`` runs the daemon: its GIL switch interval, and the start-up heap frozen out of the
+  garbage collector once started;
 - empty: the same robot without reminders: what the reminders add is ours minus this;
 - peer, the previous approach: every reminder's body validated, its rule parsed and one live dateutil iterator
   per reminder in a heap (``ReminderScheduler``), on the loop as the component did at start: time [s], stall, RSS
@@ -22,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import json
 import logging
 import shutil
@@ -35,6 +41,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "bench"))
 
 ZONES = ("Europe/Berlin", "America/New_York", "Asia/Tokyo")
 RULES = ("FREQ=DAILY", "FREQ=HOURLY;INTERVAL=2", "FREQ=WEEKLY;BYDAY=MO,TU,WE,TH,FR", None)
@@ -129,6 +136,9 @@ def seed(directory: Path, n: int) -> None:
 def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
     from conftest import TOKEN_ENV
 
+    from loop_watch import LoopWatch
+
+    from mobika_server.api.server import GIL_SWITCH_INTERVAL
     from mobika_server.care.reminders import component
     from mobika_server.care.reminders.component import Reminders
     from mobika_server.runtime import Robot
@@ -157,6 +167,10 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
 
     Reminders.start, Reminders.step, component.save_states = timed, timed_step, counted
 
+    watch = LoopWatch()
+    watch.install()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)  # as ``serve`` runs the daemon
+
     async def main() -> dict[str, float]:
         probe = LagProbe()
         rss0 = rss_mib()
@@ -165,6 +179,9 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
         t0 = time.perf_counter()
         await robot.start()
         startup = time.perf_counter() - t0
+        gc.freeze()  # as ``serve`` does once serving: the start-up heap is out of every later collection
+        in_start, probe.worst = probe.worst, 0.0
+        watch.reset()
         comp = robot.components.get("reminders")
         horizon = comp.cfg.horizon if comp is not None else 0.0
         while comp is not None and comp._next_expand is not None and comp._next_expand <= time.time() + horizon:
@@ -172,8 +189,8 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
         expanded = time.perf_counter() - t0
         await asyncio.sleep(seconds)
         out = {"startup": startup, "own": own["start"], "step": own["step"], "step_writes": own["step_writes"],
-               "step_saved": own["step_saved"], "expanded": expanded, "stall": probe.worst, "rss": rss_mib(),
-               "rss0": rss0, "stored": 0}
+               "step_saved": own["step_saved"], "expanded": expanded, "stall": probe.worst, "stall_start": in_start,
+               "rss": rss_mib(), "rss0": rss0, "stored": 0, **watch.report()}
         probe.stop()
         await robot.stop()
         return out
@@ -223,6 +240,8 @@ def child(args: list[str]) -> dict[str, float]:
 
 
 def main() -> None:
+    from loop_watch import LoopWatch
+
     logging.basicConfig(level=logging.ERROR)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reminders", type=int, default=100_000)
@@ -251,13 +270,16 @@ def main() -> None:
     peer = child(["--measure", "peer", "--dir", str(full)])
     ms = 1000.0
     print(f"empty robot:          start-up {base['startup']:.2f} s, RSS {base['rss']:.0f} MiB, "
-          f"longest stall {base['stall'] * ms:.1f} ms")
+          f"longest stall once started {base['stall'] * ms:.1f} ms (in robot.start() {base['stall_start'] * ms:.1f} "
+          f"ms); {LoopWatch.line(base)}")
     for name, r in (("ours, first start", first), ("ours, restart", again)):
         print(f"{name + ':':<21} start-up {r['startup']:.2f} s (+{r['startup'] - base['startup']:.2f}; "
               f"reminders.start() {r['own'] * ms:.1f} ms), all within "
               f"the horizon stored after {r['expanded']:.1f} s ({r['stored']} occurrences), RSS {r['rss']:.0f} MiB "
-              f"(+{r['rss'] - base['rss']:.0f}), longest stall {r['stall'] * ms:.1f} ms; longest scheduler step "
+              f"(+{r['rss'] - base['rss']:.0f}), longest stall once started {r['stall'] * ms:.1f} ms (in robot.start() "
+              f"{r['stall_start'] * ms:.1f} ms); longest scheduler step "
               f"{r['step']:.2f} s ({r['step_saved']} occurrences saved in {r['step_writes']} store writes)")
+        print(f"{'':<22}{LoopWatch.line(r)}")
     print(f"peer (previous start): {peer['startup']:.2f} s on the loop (its stall {peer['stall'] * ms:.0f} ms), "
           f"+{peer['rss'] - peer['rss0']:.0f} MiB for {peer['held']} live iterators and reminders")
     shutil.rmtree(tmp, ignore_errors=True)
