@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import os
@@ -359,6 +360,7 @@ def _run(cfg: Config, host: str, port: int, log_level: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    gc.enable()  # off while ``python -m mobika_server`` imported; a serving run turns it off again
     install_logging(args.log_level)
     try:
         if args.cmd == "check-config":

@@ -91,7 +91,18 @@ def listening_sockets(host: str, port: int) -> list[socket.socket]:
 
 
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
-    """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start."""
+    """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start.
+
+    The garbage collector is off until serving: the start-up (the imports before it too, with ``python -m``)
+    makes few reference cycles, and its collections, each scanning the whole start-up heap, cost 0.15 s of CPU."""
+    gc.disable()
+    try:
+        return _serve(cfg, host, port, log_level, environ)
+    finally:
+        gc.enable()
+
+
+def _serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
     app = create_app(cfg)
     app.state.listen_host = host
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
@@ -140,6 +151,7 @@ def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[st
             # every later collection with it, so that a full collection under connection churn scans only what
             # is new (one took 87 ms of loop time in the abuse bench, against a few ms frozen).
             gc.freeze()
+            gc.enable()
             robot = app.state.robot
             if robot is not None and not self.should_exit:
                 print(login_hint(cfg, host, port, robot.generated_tokens, environ), flush=True)
