@@ -27,6 +27,7 @@ class InvalidArgument(MobikaError):
     """A command-line argument out of range."""
 
 EXIT_USAGE = 2
+SERVING = (None, "run", "record")  # the commands that run the robot and serve
 WORLD_HELP = ("any world file (its map beside it as WORLD.yaml) with a residents file: its residents, rooms, "
               "routines, reminders and fall spots; default: the care home")
 RESIDENTS_HELP = "with --world: the residents file (default: WORLD.residents.toml beside the world)"
@@ -353,14 +354,21 @@ def _map_generate(world: Path, out: Path) -> int:
 
 
 def _run(cfg: Config, host: str, port: int, log_level: str) -> int:
-    from .api.server import serve
+    # No garbage collection until serving (api.server.serve turns it on after gc.freeze): the start-up makes few
+    # reference cycles, and its collections, each scanning the growing start-up heap, cost 0.2 s of CPU.
+    gc.disable()
+    try:
+        from .api.server import serve
 
-    return serve(cfg, host, port, log_level, os.environ)
+        return serve(cfg, host, port, log_level, os.environ)
+    finally:
+        gc.enable()
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    gc.enable()  # off while ``python -m mobika_server`` imported; a serving run turns it off again
+    if args.cmd not in SERVING:
+        gc.enable()  # off while ``python -m mobika_server`` imported; a serving run keeps it off until serving
     install_logging(args.log_level)
     try:
         if args.cmd == "check-config":

@@ -91,18 +91,8 @@ def listening_sockets(host: str, port: int) -> list[socket.socket]:
 
 
 def serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
-    """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start.
-
-    The garbage collector is off until serving: the start-up (the imports before it too, with ``python -m``)
-    makes few reference cycles, and its collections, each scanning the whole start-up heap, cost 0.15 s of CPU."""
-    gc.disable()
-    try:
-        return _serve(cfg, host, port, log_level, environ)
-    finally:
-        gc.enable()
-
-
-def _serve(cfg: Config, host: str, port: int, log_level: str, environ: Mapping[str, str]) -> int:
+    """Run until SIGINT/SIGTERM; 0 after a clean stop, 1 if the server could not start. The garbage collector, if
+    the caller turned it off for the start-up (``cli``), is turned on once serving."""
     app = create_app(cfg)
     app.state.listen_host = host
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
