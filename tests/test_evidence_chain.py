@@ -16,6 +16,7 @@ from test_dashboard_forms import place_room
 
 SCREENS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 START = (1.5, 5.3)  # where the robot starts in care_home.toml (the corridor): her room is placed there
+DUE_MARGIN = 10.0  # [s] real time from choosing the due minute to the form's submit (two fields and a click)
 DUE_WAIT = 240.0  # [s] real time: due within two minutes, then the delivery, on a heavily loaded machine
 
 
@@ -61,15 +62,16 @@ def test_a_dose_scheduled_in_the_dashboard_is_brought_shown_on_the_kiosk_and_con
 
         wait_for(nurse, server, "document.getElementById('reminder-resident').value === 'anna'")
         nurse.click("#reminder-add")
-        now = datetime.now(UTC)
-        due = (now + timedelta(minutes=1 if now.second < 35 else 2)).replace(second=0, microsecond=0)
         nurse.select_option("#mf-kind", "medication")
         nurse.fill("#mf-title", "Ramipril 5 mg")
         nurse.fill("#mf-text", "One tablet with water, please.")
+        nurse.fill("#mf-late", "1")  # a short late window: the robot is near, the test need not wait long
+        # the next whole minute at least DUE_MARGIN ahead: only the time fields and the submit are left to do
+        now = datetime.now(UTC)
+        due = (now + timedelta(seconds=DUE_MARGIN + 60)).replace(second=0, microsecond=0)
         nurse.fill("#mf-date", due.date().isoformat())
         nurse.fill("#mf-times input", due.strftime("%H:%M"))
         nurse.select_option("#mf-repeat", "once")
-        nurse.fill("#mf-late", "1")  # a short late window: the robot is near, the test need not wait long
         nurse.click("#reminder-form button[type=submit]")
         wait_for(nurse, server, "document.querySelectorAll('#reminder-rows li[data-id]').length === 1")
         nurse.evaluate("document.getElementById('reminders-card').scrollIntoView()")
