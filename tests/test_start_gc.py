@@ -54,3 +54,17 @@ def test_a_command_other_than_serving_runs_with_the_collector_on(tmp_path: Path)
         assert gc.isenabled()
     finally:
         gc.enable()
+
+
+def test_the_installed_command_starts_as_python_m_does_with_the_collector_off_through_the_imports() -> None:
+    import tomllib
+
+    scripts = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["mobika-server"] == "mobika_server.launch:main"  # what the systemd unit's ExecStart runs
+    probe = ("import gc, sys; import mobika_server.launch as l; import mobika_server.cli as c; "
+             "c.main = lambda argv=None: print('collector during the command:', gc.isenabled()) or 0; "
+             "sys.exit(l.main())")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False,
+                         env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "collector during the command: False" in out.stdout
