@@ -30,7 +30,8 @@ from conftest import WORLDS, write_sim_config  # noqa: E402
 
 from mobika_server.config import load_config  # noqa: E402
 from mobika_server.geometry import wrap_angle  # noqa: E402
-from mobika_server.localization.ekf import EkfLocalizer, LocalizationConfig  # noqa: E402
+from mobika_server.localization.config import LocalizationConfig  # noqa: E402
+from mobika_server.localization.ekf import EkfLocalizer  # noqa: E402
 from mobika_server.localization.scan_matcher import ScanMatcher, ScanMatcherConfig, scan_points  # noqa: E402
 from mobika_server.mapping.map_io import load_map  # noqa: E402
 from mobika_server.messages import LaserScan, Odometry, Pose2D  # noqa: E402

@@ -11,7 +11,7 @@ from pydantic import Field, ValidationError, model_validator
 
 from .config_base import Metres, NonNegative, Section
 from .errors import ConfigError
-from .localization.ekf import LocalizationConfig
+from .localization.config import LocalizationConfig
 from .mapping.costmap import CostmapConfig
 from .slam.config import MappingConfig
 from .navigation.config import NavigationConfig

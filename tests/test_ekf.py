@@ -13,11 +13,8 @@ from pydantic import ValidationError
 from mobika_server.config import load_config
 from mobika_server.geometry import compose, wrap_angle
 from mobika_server.localization.dead_reckoning import DeadReckoning
-from mobika_server.localization.ekf import (
-    EkfLocalizer,
-    LocalizationConfig,
-    motion_noise,
-)
+from mobika_server.localization.config import LocalizationConfig
+from mobika_server.localization.ekf import EkfLocalizer, motion_noise
 from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Odometry, Pose2D, Twist

@@ -9,7 +9,7 @@ import numpy as np
 from conftest import WORLDS
 
 from mobika_server.config import LidarConfig
-from mobika_server.localization.ekf import LocalizationConfig
+from mobika_server.localization.config import LocalizationConfig
 from mobika_server.localization.likelihood_field import LikelihoodField
 from mobika_server.localization.scan_matcher import ScanMatcher
 from mobika_server.mapping.map_io import load_map

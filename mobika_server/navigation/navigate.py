@@ -195,12 +195,13 @@ class NavigateBehaviour(Behaviour):
         """Succeeded only within the controller's tolerance of the goal itself (the plan may end elsewhere, e.g. when
         the planner moved a goal that became occupied to the nearest free cell)."""
         tol = self.controller.cfg.xy_goal_tolerance
+        if self._remaining <= tol + GOAL_SLACK:
+            return Outcome(TaskState.SUCCEEDED, None, "goal reached")
         end = self.path.points[-1]
-        stale = math.hypot(end[0] - self.goal.x, end[1] - self.goal.y) > GOAL_SLACK
-        if self._remaining > tol + GOAL_SLACK and stale and (self._future is not None or self._want_plan):
-            self._state = "replanning"
-            return Twist()
-        if self._remaining > tol + GOAL_SLACK and stale:
+        if math.hypot(end[0] - self.goal.x, end[1] - self.goal.y) > GOAL_SLACK:  # the plan ended short of the goal
+            if self._future is not None or self._want_plan:
+                self._state = "replanning"
+                return Twist()
             at_goal = nearest(self.goal, ctx.persons)
             if at_goal is not None and math.hypot(at_goal[0] - self.goal.x, at_goal[1] - self.goal.y) < ctx.radius + PERSON_BODY:
                 # someone stands where the robot should end: wait for them (counted; replans every replan_period)
@@ -208,12 +209,10 @@ class NavigateBehaviour(Behaviour):
             if not self._replanned_at_end:  # the goal was occupied when last planned: one fresh plan from here
                 self._replanned_at_end, self._want_plan, self._state = True, True, "replanning"
                 return Twist()
-        if self._remaining > tol + GOAL_SLACK:
-            return Outcome(
-                TaskState.FAILED, Reason.GOAL_UNREACHABLE,
-                f"stopped {self._remaining:.2f} m from the goal (tolerance {tol:.2f} m): the goal is occupied",
-            )
-        return Outcome(TaskState.SUCCEEDED, None, "goal reached")
+        return Outcome(
+            TaskState.FAILED, Reason.GOAL_UNREACHABLE,
+            f"stopped {self._remaining:.2f} m from the goal (tolerance {tol:.2f} m): the goal is occupied",
+        )
 
     def _wait_for_person(self, ctx: NavContext, detail: str) -> Outcome | None:
         """A person stands where the robot must go: wait (counted), ask to pass, try a way around, then give up."""

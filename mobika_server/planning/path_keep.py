@@ -13,7 +13,7 @@ from .smoothing import headings
 END_MATCH = 0.05  # [m] the followed path must end this near the new one's end (the same goal)
 
 
-def polyline_cost(costmap: Costmap, costs: np.ndarray, points: np.ndarray, cfg_neutral: float) -> float:
+def polyline_cost(costmap: Costmap, costs: np.ndarray, points: np.ndarray, neutral: float) -> float:
     """Cost [m of free travel] of driving along ``points`` (sampled every half cell: step length x the cell's cost,
     in the planner's units); inf if a sample lies on a cell the robot centre may not enter or off the map."""
     seg = np.diff(points, axis=0)
@@ -23,14 +23,12 @@ def polyline_cost(costmap: Costmap, costs: np.ndarray, points: np.ndarray, cfg_n
     k = np.repeat(np.arange(len(seg)), n)
     frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
     xy = points[k] + seg[k] * frac[:, None]
-    (ox, oy), res = costmap.origin, costmap.resolution
-    cols = np.floor((xy[:, 0] - ox) / res).astype(int)
-    rows = np.floor((xy[:, 1] - oy) / res).astype(int)
+    rows, cols = costmap.world_to_cell(xy[:, 0], xy[:, 1])
     h, w = costs.shape
     if rows.min() < 0 or cols.min() < 0 or rows.max() >= h or cols.max() >= w:
         return math.inf
     step = (lengths / n)[k]
-    return float((costs[rows, cols] * step).sum() / cfg_neutral)
+    return float((costs[rows, cols] * step).sum() / neutral)
 
 
 def remainder(points: np.ndarray, start: Pose2D, max_offset: float) -> np.ndarray | None:
