@@ -70,10 +70,41 @@ def _kiosk_page(browser, base: str):
     return code["url"]
 
 
+def _console(*pages) -> None:
+    """Keep each page's console lines (the pages' own warnings on signalling) for a failure's message."""
+    for page in pages:
+        page.console_lines = []
+        page.on("console", lambda m, lines=page.console_lines: lines.append(f"{m.type}: {m.text}"))
+
+
+def _until_connected(server: str, guest, kiosk) -> None:
+    """Wait for the guest's call to be connected; on a timeout fail with what both pages and the call log said."""
+    try:
+        guest.wait_for_function("() => window.mobikaCall.state === 'connected'", timeout=WAIT)
+    except sync_api.TimeoutError as err:
+        call = httpx.get(f"{server}/api/v1/calls", headers=OPERATOR).json()[0]
+        raise AssertionError(f"not connected: transitions {call['transitions']}, guest console {guest.console_lines}, "
+                             f"kiosk console {kiosk.console_lines}") from err
+
+
+def _drive_until_moved(server: str, guest) -> tuple[float, dict]:
+    """Hold the forward drive (every 100 ms, as the held button) until the robot moved 0.15 m or 25 s passed; the
+    distance [m] and the status meanwhile."""
+    start = _truth(server)
+    guest.evaluate("() => { window.held = setInterval(() => window.mobikaCall.drive(0.25, 0), 100); }")
+    moved, deadline = 0.0, time.monotonic() + 25
+    while moved < 0.15 and time.monotonic() < deadline:
+        time.sleep(0.25)
+        now = _truth(server)
+        moved = math.hypot(now["x"] - start["x"], now["y"] - start["y"])
+    return moved, httpx.get(f"{server}/api/v1/status", headers=OPERATOR).json()
+
+
 def test_kiosk_and_guest_connect_see_each_other_and_the_guest_drives_until_the_deadman(server, browsers):
     kiosk_browser, guest_browser = browsers
     link = _link(server)
     with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
+        _console(kiosk, guest)
         kiosk.goto(_kiosk_page(kiosk_browser, server))
         kiosk.wait_for_selector("[data-screen=home] .clock")
         guest.goto(link["url"])
@@ -85,7 +116,7 @@ def test_kiosk_and_guest_connect_see_each_other_and_the_guest_drives_until_the_d
         kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
         assert kiosk.text_content("#call-title") == "Maria (daughter) ruft Sie an"  # [tablet] language = de
         kiosk.click("[data-action=call_accept]")
-        guest.wait_for_function("() => window.mobikaCall.state === 'connected'", timeout=WAIT)
+        _until_connected(server, guest, kiosk)
         connected_after = time.monotonic() - t0
         for page, name in ((guest, "mobikaCall"), (kiosk, "mobikaKiosk")):
             page.wait_for_function(f"() => window.{name}.stats && window.{name}.stats.framesDecoded > 0",
@@ -94,13 +125,7 @@ def test_kiosk_and_guest_connect_see_each_other_and_the_guest_drives_until_the_d
         assert states == ["connected", "connected"]
         assert guest.is_visible("#drive") and guest.is_visible("[data-drive=forward]")
 
-        start = _truth(server)
-        guest.evaluate("() => { window.held = setInterval(() => window.mobikaCall.drive(0.25, 0), 100); }")
-        moved, deadline = 0.0, time.monotonic() + 25
-        while moved < 0.15 and time.monotonic() < deadline:
-            time.sleep(0.25)
-            now = _truth(server)
-            moved = math.hypot(now["x"] - start["x"], now["y"] - start["y"])
+        moved, _ = _drive_until_moved(server, guest)
         via = guest.evaluate("() => window.mobikaCall.via")
         diag = httpx.get(f"{server}/api/v1/diagnostics", headers=OPERATOR).json()["components"]["calls"]
         guest.evaluate("() => clearInterval(window.held)")  # the page stops sending (frozen, closed, lost)
@@ -119,6 +144,45 @@ def test_kiosk_and_guest_connect_see_each_other_and_the_guest_drives_until_the_d
     assert math.hypot(still["x"] - rest["x"], still["y"] - rest["y"]) < 0.01
     assert status["command"] == {"linear": 0.0, "angular": 0.0}
     assert after["lease"] is None
+
+
+def test_the_call_connects_and_drives_though_the_guests_socket_drops_as_it_is_answered_and_the_kiosks_then(
+        server, browsers):
+    """The guest's socket drops as the kiosk answers: the page misses 'accepted', its listen on the socket's return
+    gets it and it joins. The kiosk's drops once connected: it joins again, else the drive commands it relays from the
+    data channel are refused ("join call ... first") and the robot stays put."""
+    kiosk_browser, guest_browser = browsers
+    link = _link(server)
+    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
+        _console(kiosk, guest)
+        kiosk.goto(_kiosk_page(kiosk_browser, server))
+        kiosk.wait_for_selector("[data-screen=home] .clock")
+        guest.goto(link["url"])
+        guest.wait_for_selector("#start:not([hidden])")
+        guest.click("#call")
+        kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
+        guest.wait_for_function("() => window.mobikaCall.state === 'ringing'")
+        guest.evaluate("() => window.mobikaCall.dropSocket()")  # the page opens a new one 2 s later
+        kiosk.click("[data-action=call_accept]")
+        kiosk.wait_for_function("() => window.mobikaKiosk.state === 'accepted'")
+        assert guest.evaluate("() => window.mobikaCall.state") == "ringing"  # 'accepted' went to the closed socket
+        _until_connected(server, guest, kiosk)
+
+        before = _drive_count(server)
+        kiosk.evaluate("() => window.mobikaKiosk.dropSocket()")
+        moved, status = _drive_until_moved(server, guest)
+        via = guest.evaluate("() => window.mobikaCall.via")
+        guest.evaluate("() => clearInterval(window.held)")
+        after = _drive_count(server)
+        guest.click("#hangup")
+        kiosk.wait_for_selector("#call-layer", state="hidden", timeout=WAIT)
+    assert via == "datachannel" and after > before, (via, before, after)
+    assert moved >= 0.15, status["mode"]
+
+
+def _drive_count(server: str) -> int:
+    """Drive commands the daemon took from calls."""
+    return httpx.get(f"{server}/api/v1/diagnostics", headers=OPERATOR).json()["components"]["calls"]["drive"]
 
 
 def test_a_declined_and_a_missed_call_reach_the_guest_and_a_revoked_link_is_refused(server, browsers):

@@ -261,6 +261,8 @@ class CallsComponent(Component):
                     raise GuestDenied(403, "only a guest's page listens for calls")
                 self.lines.listen(link["id"], session)
                 await send(session, {"type": "call", "event": "listening", "link": public_guest(link)})
+                for call in [c for c in self.calls.values() if c.remote.get("link") == link["id"]]:
+                    await send(session, {"type": "call", "event": "state", "call": self.view(call)})  # a page back
                 return
             call = self._call(str(msg.get("call")))
             party = self._party(call, session.role, session.device)

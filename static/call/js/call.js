@@ -21,8 +21,10 @@ const token = (location.hash.match(/token=([\w-]+)/) || [])[1] || sessionStorage
 if (token) sessionStorage.setItem('mobika.guest', token);
 history.replaceState(null, '', location.pathname);
 
-const state = { link: null, ws: null, call: null, peer: null, media: null, channel: null, seq: 0, timer: null };
-window.mobikaCall = { stats: null, state: null, via: null }; // for people debugging (and the browser test)
+const state = { link: null, ws: null, call: null, peer: null, joinSent: false, media: null, channel: null, seq: 0,
+  timer: null };
+window.mobikaCall = { // for people debugging (and the browser test): the call, and the socket dropped as by the Wi-Fi
+  stats: null, state: null, via: null, dropSocket: () => state.ws && state.ws.close() };
 
 async function fetchBlob(path) {
   const res = await fetch(path, { headers: { Authorization: `Bearer ${token}` }, cache: 'no-store' });
@@ -132,7 +134,8 @@ async function openSocket() {
   state.ws = ws;
   ws.addEventListener('open', () => {
     send({ op: 'ping' });
-    send({ op: 'call', kind: 'listen' });
+    send({ op: 'call', kind: 'listen' }); // answered with the state of a call of this link that is going on
+    if (state.joinSent && state.call && !FINAL.has(state.call.state)) signal('join'); // the socket dropped
     state.beat = setInterval(() => send({ op: 'ping' }), 3000);
   });
   ws.addEventListener('message', (ev) => onMessage(JSON.parse(ev.data)));
@@ -186,8 +189,10 @@ function onMessage(msg) {
   if (msg.type === 'ping') return send({ op: 'pong' });
   if (msg.type !== 'call') return;
   if (msg.event === 'state') return onState(msg.call);
-  if (msg.event === 'joined' && msg.peer) return connect(msg);
-  if (msg.event === 'joined') state.joined = msg;
+  if (msg.event === 'joined' && msg.peer && state.peer) state.peer.resync(); // we joined again
+  else if (msg.event === 'joined' && msg.peer) connect(msg);
+  else if (msg.event === 'joined') state.joined = msg;
+  else if (msg.event === 'peer_joined' && state.peer) state.peer.resync(); // the kiosk joined again
   else if (msg.event === 'peer_joined' && state.joined) connect(state.joined);
   else if (['offer', 'answer', 'ice'].includes(msg.event) && state.peer) state.peer.receive(msg);
   else if (msg.event === 'bye' && msg.code && t.has(`reason_ended_${msg.code}`)) say(`reason_ended_${msg.code}`);
@@ -204,7 +209,10 @@ function onState(call) {
     $('incoming').hidden = false;
   } else if (call.state === 'accepted') {
     say('connecting');
-    media().then(() => signal('join'));
+    media().then(() => {
+      state.joinSent = true;
+      signal('join');
+    });
   } else if (call.state === 'connected') say('connected');
   else if (call.state === 'reconnecting') say('reconnecting');
   else if (FINAL.has(call.state)) end(call);
@@ -298,6 +306,7 @@ function end(call) {
   if (state.map) state.map.stop();
   if (state.peer) state.peer.close();
   state.peer = null;
+  state.joinSent = false;
   state.channel = null;
   $('live').hidden = true;
   $('status').textContent = endText(call, t) || t(call.state);

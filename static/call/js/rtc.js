@@ -15,6 +15,7 @@ export class CallPeer {
     }
     this.pc.ontrack = ({ track, streams }) => onTrack(streams[0] || new MediaStream([track]));
     this.pc.onicecandidate = ({ candidate }) => { if (candidate) this.signal('ice', { candidate }); };
+    this.onState = onState;
     this.pc.onconnectionstatechange = () => onState(this.pc.connectionState);
     this.pc.ondatachannel = ({ channel }) => onChannel(channel);
     this.pc.onnegotiationneeded = async () => {
@@ -33,6 +34,16 @@ export class CallPeer {
   // the caller's drive commands: unordered, never retransmitted (a late command is worse than none)
   driveChannel() {
     return this.pc.createDataChannel('drive', { ordered: false, maxRetransmits: 0 });
+  }
+
+  // the other party joined again (its socket dropped) or we did: what either sent meanwhile may be lost, so report
+  // our state and offer again when ours is unanswered, else restart ICE (a fresh offer, new candidates); nothing
+  // more once connected
+  resync() {
+    this.onState(this.pc.connectionState);
+    if (this.pc.connectionState === 'connected') return;
+    if (this.pc.signalingState === 'have-local-offer') this.signal('offer', { description: this.pc.localDescription });
+    else this.pc.restartIce();
   }
 
   receive(msg) {

@@ -48,7 +48,7 @@ export default {
   call_connected: 'Verbunden',
   call_reconnecting: 'Die Verbindung ist kurz unterbrochen …',
   call_looking_in: 'Eine Pflegekraft schaut herein',
-  call_no_camera: 'Die Kamera funktioniert nicht.',
+  call_no_camera: 'Die Kamera funktioniert nicht: man kann Sie nicht sehen.',
   call_whom: 'Wen möchten Sie anrufen?',
   call_nurse: 'Die Pflegekraft',
   activities: 'Beschäftigung',

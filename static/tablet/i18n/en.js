@@ -46,7 +46,7 @@ export default {
   call_connected: 'Connected',
   call_reconnecting: 'The connection is lost for a moment…',
   call_looking_in: 'A carer is looking in',
-  call_no_camera: 'The camera does not work.',
+  call_no_camera: 'The camera does not work: the caller cannot see you.',
   call_whom: 'Whom would you like to call?',
   call_nurse: 'The nurse',
   activities: 'Activities',

@@ -9,6 +9,15 @@ import { button, el, icon, speak, t } from './ui.js';
 const FINAL = new Set(['declined', 'missed', 'ended', 'failed']);
 const STAFF_KINDS = new Set(['look_in', 'emergency']);
 
+// the tablet's camera and microphone; without a camera the microphone alone, without both the call still joins and
+// the resident sees and hears the caller
+async function callMedia() {
+  const devices = navigator.mediaDevices;
+  return devices.getUserMedia({ video: true, audio: true })
+    .catch(() => devices.getUserMedia({ audio: true }))
+    .catch(() => new MediaStream());
+}
+
 export class KioskCalls {
   constructor(stream) {
     this.stream = stream; // the kiosk's Stream: .send({op: 'call', ...})
@@ -16,10 +25,12 @@ export class KioskCalls {
     this.peer = null;
     this.media = null;
     this.joined = null;
+    this.joinSent = false;
     this.ring = null;
     this.layer = el('section', { class: 'call-layer', id: 'call-layer', hidden: true, 'aria-live': 'polite' });
     document.body.append(this.layer);
-    window.mobikaKiosk = { state: null, stats: null };
+    window.mobikaKiosk = { // for people debugging (and the browser test): the socket dropped as by the Wi-Fi
+      state: null, stats: null, dropSocket: () => this.stream.ws && this.stream.ws.close() };
   }
 
   active() {
@@ -44,8 +55,10 @@ export class KioskCalls {
   onSignal(msg) {
     const id = msg.call && typeof msg.call === 'object' ? msg.call.id : msg.call; // joined carries the call itself
     if (!this.call || id !== this.call.id) return;
-    if (msg.event === 'joined' && msg.peer) this.connect(msg);
+    if (msg.event === 'joined' && msg.peer && this.peer) this.peer.resync(); // we joined again
+    else if (msg.event === 'joined' && msg.peer) this.connect(msg);
     else if (msg.event === 'joined') this.joined = msg;
+    else if (msg.event === 'peer_joined' && this.peer) this.peer.resync(); // the caller joined again
     else if (msg.event === 'peer_joined' && this.joined) this.connect(this.joined);
     else if (['offer', 'answer', 'ice'].includes(msg.event) && this.peer) this.peer.receive(msg);
   }
@@ -139,13 +152,18 @@ export class KioskCalls {
     this.stopTone();
     this.showLive(call);
     if (STAFF_KINDS.has(call.kind)) speak(t('call_looking_in'));
-    try {
-      if (!this.media) this.media = await navigator.mediaDevices.getUserMedia({ video: true, audio: true });
-    } catch {
-      this.layer.querySelector('.call-state').textContent = t('call_no_camera');
-      return;
-    }
+    if (!this.media) this.media = await callMedia();
+    if (!this.media.getVideoTracks().length) this.layer.querySelector('.call-state').textContent = t('call_no_camera');
+    this.joinSent = true;
     this.signal('join');
+  }
+
+  // the kiosk's socket is back (the Wi-Fi dropped): catch up on the call's state and join it again
+  async reconnected() {
+    if (!this.active()) return;
+    const call = await request('GET', `/calls/${this.call.id}`).catch(() => null);
+    if (call && call.state !== this.call.state) this.onTopic({ event: 'state', call });
+    if (this.joinSent && this.active()) this.signal('join');
   }
 
   connect(joined) {
@@ -182,6 +200,7 @@ export class KioskCalls {
     clearInterval(this.statsTimer);
     if (this.peer) this.peer.close();
     this.peer = null;
+    this.joinSent = false;
     this.remoteStream = null;
     this.remoteVideo = null;
     if (this.media) for (const track of this.media.getTracks()) track.stop();

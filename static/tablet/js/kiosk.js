@@ -105,6 +105,7 @@ function linkChanged(up) {
   if (up) {
     syncEmergencies();
     refreshHome();
+    if (state.calls) state.calls.reconnected();
   }
 }
 
