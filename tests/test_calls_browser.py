@@ -52,6 +52,15 @@ def browsers() -> Iterator[tuple[object, object]]:
             b.close()
 
 
+@pytest.fixture(autouse=True)
+def no_call_left(server: str) -> Iterator[None]:
+    """A test that failed with its call on hangs it up, so that the next one's call is not refused as a second."""
+    yield
+    for call in httpx.get(f"{server}/api/v1/calls", headers=OPERATOR).json():
+        if call["state"] in ("ringing", "accepted", "connected", "reconnecting"):
+            httpx.post(f"{server}/api/v1/calls/{call['id']}/hangup", headers=OPERATOR)
+
+
 def _truth(base: str) -> dict:
     return httpx.get(f"{base}/api/v1/sim/truth", headers=OPERATOR, timeout=5).json()["robot"]
 
