@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import TYPE_CHECKING, TypeVar
 
 from ..clock import Clock, off_loop
@@ -54,11 +55,16 @@ class SimPhysics:
         sim, limit = self.sim, self.auto_stop
         return limit is not None and sim.time - sim.commanded_at > limit and sim.commanded() != (0.0, 0.0)
 
-    async def run(self) -> None:
+    async def run(self, chunk: int = 10, chunks: int = 5) -> None:
+        """Follow the clock: after each ``dt`` the steps due, at most ``chunks`` × ``chunk`` of them, yielding to the
+        loop between chunks (a catch-up after the loop was late stays one short callback at a time)."""
         if self._t0 is None:
             self._t0 = self.clock.now() - self.sim.time
         while True:
-            self.catch_up(self.clock.now() - self._t0)
+            for _ in range(chunks):
+                if self.catch_up(self.clock.now() - self._t0, chunk) < chunk:
+                    break
+                await asyncio.sleep(0)
             await self.clock.sleep(self.dt)
 
 
