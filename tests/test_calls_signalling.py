@@ -169,3 +169,48 @@ def test_signalling_is_relayed_between_the_two_parties_only_and_a_guest_drives_s
     assert out["bye"] == "see you tomorrow" and out["drive_after_end"].endswith("has ended: it is over")
     assert out["log"] == [("ringing", f"guest:{guest['id']}"), ("accepted", "tablet"), ("connected", "robot"),
                           ("ended", "remote")]
+
+
+def test_a_guest_page_back_on_a_new_socket_learns_how_its_call_stands(daemon):
+    """The page's socket was away while the kiosk answered: its listen is answered with the call going on; away
+    while the call ended: a listen naming the call gets its end, one naming none gets only the calls going on."""
+    base = daemon.base
+    url = base.replace("http", "ws") + "/api/v1/ws"
+    op = auth("operator")
+    assert _rest(base, "PUT", "/api/v1/locations/home", op, {"x": 1.0, "y": 5.3, "theta": 0.0}).status_code == 200
+    assert _rest(base, "POST", "/api/v1/residents", op, {"id": "anna", "name": "Anna", "room": "home"}).status_code \
+        in (201, 409)
+    guest = _rest(base, "POST", "/api/v1/guests", op, {**LINK, "name": "Away"}).json()
+    g_auth = {"Authorization": f"Bearer {guest['token']}"}
+    other = _rest(base, "POST", "/api/v1/guests", op, {**LINK, "name": "Other"}).json()
+
+    async def listen(call: str | None = None, token: str = guest["token"]) -> list[tuple[str, str]]:
+        """A new socket of a guest's page: what its listen is answered with, up to the pong of a ping after it."""
+        async with websockets.connect(url, additional_headers={"Authorization": f"Bearer {token}"}) as ws:
+            await ws.send(json.dumps({"op": "call", "kind": "listen", **({"call": call} if call else {})}))
+            await ws.send(json.dumps({"op": "ping"}))
+            got = []
+            while (msg := json.loads(await asyncio.wait_for(ws.recv(), 5.0))).get("type") != "pong":
+                if msg.get("type") == "call":
+                    got.append((msg["event"], msg["call"]["state"] if msg["event"] == "state" else ""))
+            return got
+
+    async def main() -> dict[str, Any]:
+        out: dict[str, Any] = {"before": await listen()}
+        cid = (await asyncio.to_thread(_rest, base, "POST", "/api/v1/calls", g_auth, {})).json()["id"]
+        out["ringing"] = await listen()
+        assert (await asyncio.to_thread(_rest, base, "POST", f"/api/v1/calls/{cid}/accept", auth("tablet"))).is_success
+        out["accepted"] = await listen()
+        assert (await asyncio.to_thread(_rest, base, "POST", f"/api/v1/calls/{cid}/hangup", op)).is_success
+        out["ended_asked"] = await listen(cid)
+        out["other_link_asked"] = await listen(cid, other["token"])
+        out["ended_not_asked"] = await listen()
+        out["unknown_asked"] = await listen("0123456789ab")
+        return out
+
+    out = asyncio.run(main())
+    assert out["before"] == [("listening", "")]
+    assert out["ringing"] == [("listening", ""), ("state", "ringing")]
+    assert out["accepted"] == [("listening", ""), ("state", "accepted")]
+    assert out["ended_asked"] == [("listening", ""), ("state", "ended")]
+    assert out["ended_not_asked"] == out["unknown_asked"] == out["other_link_asked"] == [("listening", "")]

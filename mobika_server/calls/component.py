@@ -220,6 +220,13 @@ class CallsComponent(Component):
             raise CallNotFound(call_id)
         return call
 
+    def _link_calls(self, link_id: str, asked: Any) -> list[Call]:
+        """The calls of a guest link going on, and the one its page asks about (``listen`` with ``call``: the page
+        was away and learns how that call stands, even if it ended meanwhile)."""
+        going = [c for c in self.calls.values() if c.remote.get("link") == link_id]
+        old = self.finished.get(asked) if isinstance(asked, str) else None
+        return going + ([old] if old is not None and old.remote.get("link") == link_id else [])
+
     def _party(self, call: Call, role: Role, device: str | None) -> str:
         """Which side of ``call`` a request or a session speaks for; 403 if neither."""
         if role is Role.TABLET:
@@ -261,7 +268,7 @@ class CallsComponent(Component):
                     raise GuestDenied(403, "only a guest's page listens for calls")
                 self.lines.listen(link["id"], session)
                 await send(session, {"type": "call", "event": "listening", "link": public_guest(link)})
-                for call in [c for c in self.calls.values() if c.remote.get("link") == link["id"]]:
+                for call in self._link_calls(link["id"], msg.get("call")):
                     await send(session, {"type": "call", "event": "state", "call": self.view(call)})  # a page back
                 return
             call = self._call(str(msg.get("call")))

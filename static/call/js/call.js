@@ -134,7 +134,8 @@ async function openSocket() {
   state.ws = ws;
   ws.addEventListener('open', () => {
     send({ op: 'ping' });
-    send({ op: 'call', kind: 'listen' }); // answered with the state of a call of this link that is going on
+    // answered with the state of each call of this link going on, and of the page's own call (it may have ended)
+    send({ op: 'call', kind: 'listen', ...(state.call ? { call: state.call.id } : {}) });
     if (state.joinSent && state.call && !FINAL.has(state.call.state)) signal('join'); // the socket dropped
     state.beat = setInterval(() => send({ op: 'ping' }), 3000);
   });
