@@ -10,9 +10,11 @@ Each figure is printed beside a peer measured in the same run:
 - resident memory at serving and after the clients vs. the bare app.
 
 ``--starts N`` starts each N times (after the warm-up) and prints the medians of start-to-serving, CPU and RSS at
-serving (a single start on a loaded machine is mostly the machine's noise).
+serving (a single start on a loaded machine is mostly the machine's noise). ``--against DIR`` starts DIR's daemon
+(another checkout, e.g. the code before a change) too, its starts taking turns with this checkout's and the bare
+app's, so the three start figures meet the same load.
 
-Usage: .venv/bin/python bench/serve_bench.py [--clients 10] [--seconds 20] [--starts 1]
+Usage: .venv/bin/python bench/serve_bench.py [--clients 10] [--seconds 20] [--starts 1] [--against DIR]
 """
 
 from __future__ import annotations
@@ -85,18 +87,38 @@ def start(cmd: list[str], port: int, cwd: Path | None = None) -> tuple[subproces
             time.sleep(0.02)
 
 
-def started(cmd: list[str], port: int, starts: int) -> tuple[subprocess.Popen, float, float, float]:
-    """The last of ``starts`` starts, still running, with the medians of wall time, CPU time and RSS at serving."""
-    walls, cpus, rsss = [], [], []
+Run = tuple[list[str], int, Path | None]  # a server's command, its port, the directory it starts in
+
+
+def started(runs: dict[str, Run], starts: int) -> tuple[dict[str, subprocess.Popen], dict[str, tuple[float, ...]]]:
+    """``starts`` starts of each run, taking turns: the last start of each, still running, and the medians of its
+    wall time, CPU time and RSS at serving."""
+    figures: dict[str, list[tuple[float, float, float]]] = {name: [] for name in runs}
+    procs: dict[str, subprocess.Popen] = {}
     for i in range(starts):
-        proc, wall = start(cmd, port)
-        walls.append(wall)
-        cpus.append(cpu_seconds(proc.pid))
-        rsss.append(rss_mib(proc.pid))
-        if i < starts - 1:
-            proc.terminate()
-            proc.wait(timeout=10)
-    return proc, statistics.median(walls), statistics.median(cpus), statistics.median(rsss)
+        for name, (cmd, port, cwd) in runs.items():
+            proc, wall = start(cmd, port, cwd)
+            figures[name].append((wall, cpu_seconds(proc.pid), rss_mib(proc.pid)))
+            if i < starts - 1:
+                stop(proc)
+            procs[name] = proc
+    return procs, {name: tuple(statistics.median(f) for f in zip(*fs)) for name, fs in figures.items()}
+
+
+def stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def daemon(root: Path, tmp: Path) -> Run:
+    """``root``'s daemon (this checkout or another) with the tests' simulation config, its data under ``tmp``,
+    warmed up once (it writes the bytecode cache an installed package has)."""
+    tmp.mkdir()
+    port = free_port()
+    cmd = [sys.executable, "-m", "mobika_server", "--config", str(write_sim_config(tmp)), "--port", str(port),
+           "--log-level", "warning"]
+    stop(start(cmd, port, root)[0])
+    return cmd, port, root
 
 
 def cpu_seconds(pid: int) -> float:
@@ -137,24 +159,25 @@ def main() -> None:
     ap.add_argument("--clients", type=int, default=10)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--starts", type=int, default=1, help="measured starts of each (medians printed)")
+    ap.add_argument("--against", type=Path, metavar="DIR", help="also start DIR's daemon, taking turns with this one")
     args = ap.parse_args()
     if args.starts < 1:
         ap.error(f"--starts must be at least 1, not {args.starts}")
 
-    port = free_port()
-    bare, bare_start, bare_cpu, bare_rss = started([sys.executable, "-c", BARE_APP, str(port)], port, args.starts)
-    bare_idle = idle_share(bare.pid, args.seconds / 2)
-    bare.terminate()
-    bare.wait(timeout=10)
-
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = write_sim_config(Path(tmp))
         port = free_port()
-        cmd = [sys.executable, "-m", "mobika_server", "--config", str(cfg), "--port", str(port), "--log-level", "warning"]
-        warm, _ = start(cmd, port)  # writes the bytecode cache an installed package has
-        warm.terminate()
-        warm.wait(timeout=10)
-        proc, start_s, start_cpu, start_rss = started(cmd, port, args.starts)
+        runs = {"bare": ([sys.executable, "-c", BARE_APP, str(port)], port, None)}
+        runs["this"] = daemon(ROOT, Path(tmp) / "this")
+        if args.against is not None:
+            runs["against"] = daemon(args.against.resolve(), Path(tmp) / "against")
+        procs, figures = started(runs, args.starts)
+        bare_start, bare_cpu, bare_rss = figures["bare"]
+        start_s, start_cpu, start_rss = figures["this"]
+        if args.against is not None:
+            stop(procs["against"])
+        bare_idle = idle_share(procs["bare"].pid, args.seconds / 2)
+        stop(procs["bare"])
+        proc, port = procs["this"], runs["this"][1]
         try:
             time.sleep(2.0)  # the start-up's last work (first costmap, first scans) is not idling
             idle_cpu = idle_share(proc.pid, args.seconds / 2)
@@ -163,8 +186,7 @@ def main() -> None:
             loaded = lag(port)
             rss = rss_mib(proc.pid)
         finally:
-            proc.terminate()
-            proc.wait(timeout=10)
+            stop(proc)
 
     rate = sum(counts) / len(counts) / args.seconds
     print(f"{'figure':46} {'mobika-server':>14} {'peer':>10} {'ratio':>7}")
@@ -182,6 +204,13 @@ def main() -> None:
     print(f"{'RSS at serving [MiB] (peer: bare FastAPI app)':46} {start_rss:14.1f} {bare_rss:10.1f} "
           f"{start_rss / bare_rss:7.2f}")
     print(f"{'RSS after the clients [MiB] (peer: bare app)':46} {rss:14.1f} {bare_rss:10.1f} {rss / bare_rss:7.2f}")
+    if args.against is not None:
+        print(f"\n{'starts taking turns, medians of %d' % args.starts:46} {'this':>14} {'against':>10} "
+              f"{'ratio':>7}   (against: {args.against})")
+        for i, (label, digits) in enumerate((("start to serving [s]", 3), ("CPU until serving [s]", 3),
+                                             ("RSS at serving [MiB]", 1))):
+            this, other = figures["this"][i], figures["against"][i]
+            print(f"{label:46} {this:14.{digits}f} {other:10.{digits}f} {this / other:7.2f}")
 
 
 if __name__ == "__main__":

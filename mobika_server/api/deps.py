@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any
+import inspect
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -15,9 +17,28 @@ from .rpc.inprocess import PRINCIPAL_KEY
 if TYPE_CHECKING:  # components import these dependencies while the runtime imports the component registry
     from ..runtime import Robot
 
-_bearer = HTTPBearer(auto_error=False, description="a role token: Authorization: Bearer <token>")
+C = TypeVar("C", bound=Callable[..., Any])
 
 
+def evaluated(call: C) -> C:
+    """``call`` with the signature FastAPI reads, its parameters' annotations evaluated once, kept as its
+    ``__signature__``: FastAPI evaluates a dependency's string annotations at every route using it, and get_robot's
+    twice (its return type is a TYPE_CHECKING import) — 1,060 signatures for 122 routes. The return annotation, which
+    FastAPI reads only of an endpoint, is left as written."""
+    sig = inspect.signature(call)
+    names = getattr(inspect.unwrap(call), "__globals__", {})
+    params = [
+        p.replace(annotation=eval(p.annotation, names)) if isinstance(p.annotation, str) else p
+        for p in sig.parameters.values()
+    ]
+    call.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+    return call
+
+
+_bearer = evaluated(HTTPBearer(auto_error=False, description="a role token: Authorization: Bearer <token>"))
+
+
+@evaluated
 async def get_robot(request: Request) -> Robot:
     robot = getattr(request.app.state, "robot", None)
     if robot is None:
@@ -37,6 +58,7 @@ def principal_for(robot: Any, token: str) -> Principal | None:
     return role_principal(role) if app is None else Principal(Role.APP, app.scopes, app.id, app.name)
 
 
+@evaluated
 async def get_principal(
     request: Request, robot: RobotDep, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
 ) -> Principal:
@@ -56,6 +78,7 @@ async def get_principal(
 PrincipalDep = Annotated[Principal, Depends(get_principal)]
 
 
+@evaluated
 async def get_role(principal: PrincipalDep) -> Role:
     return principal.role
 
@@ -91,6 +114,7 @@ def allow(*scopes: Scope):
     wanted = frozenset(scopes)
     names = ", ".join(sorted(wanted))
 
+    @evaluated
     async def check(request: Request, robot: RobotDep, principal: PrincipalDep) -> Role:
         granted = wanted & principal.scopes
         apps = robot.components.get("apps") if principal.app is not None else None
@@ -114,6 +138,7 @@ def allow(*scopes: Scope):
 def component(name: str):
     """A dependency giving the running component ``name`` (503 while the robot is not running)."""
 
+    @evaluated
     async def get(robot: RobotDep):
         comp = robot.components.get(name)
         if comp is None:
