@@ -66,3 +66,42 @@ class Daemon:
 
     def output(self) -> str:
         return self.log_path.read_text(encoding="utf-8")
+
+
+# the daemon as ``python -m mobika_server`` runs it; once /api/v1/status answers, a thread runs the report (Python
+# lines printing what a test checks, given the list ``data``) in the daemon's process and stops it with SIGINT
+SERVING_SCRIPT = """
+import gc, json, os, signal, sys, threading, time, urllib.request
+port, report, data = sys.argv[2], sys.argv[3], sys.argv[4:]
+
+def ask():
+    auth = {"Authorization": "Bearer " + os.environ["MOBIKA_TOKEN_OPERATOR"]}
+    req = urllib.request.Request(f"http://127.0.0.1:{port}/api/v1/status", headers=auth)
+    while True:
+        try:
+            urllib.request.urlopen(req, timeout=5)
+            break
+        except OSError:
+            time.sleep(0.05)
+    try:
+        exec(report, globals())
+    finally:
+        sys.stdout.flush()
+        os.kill(os.getpid(), signal.SIGINT)
+
+threading.Thread(target=ask, daemon=True).start()
+sys.argv = ["mobika-server", "--config", sys.argv[1], "--port", port, "--log-level", "warning"]
+import runpy
+runpy.run_module("mobika_server", run_name="__main__")
+"""
+
+
+def report_once_serving(config: Path, report: str, *data: str) -> list[str]:
+    """The lines the daemon (``config``, a free port) printed, ``report`` run in it once it served; it exits 0."""
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent), **TOKEN_ENV}
+    out = subprocess.run(
+        [sys.executable, "-c", SERVING_SCRIPT, str(config), str(free_port()), report, *data],
+        capture_output=True, text=True, env=env, timeout=120, check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout.splitlines()

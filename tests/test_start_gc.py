@@ -7,43 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import TOKEN_ENV, free_port, write_sim_config
+from conftest import write_sim_config
+from daemon import report_once_serving
 
 from mobika_server.cli import main
 
-# the daemon as ``python -m mobika_server`` runs it, asked from a thread once /api/v1/status answers
-SCRIPT = """
-import gc, os, signal, sys, threading, time, urllib.request
-port = sys.argv[2]
-
-def ask():
-    auth = {"Authorization": "Bearer " + sys.argv[3]}
-    req = urllib.request.Request(f"http://127.0.0.1:{port}/api/v1/status", headers=auth)
-    while True:
-        try:
-            urllib.request.urlopen(req, timeout=5)
-            break
-        except OSError:
-            time.sleep(0.05)
-    print("serving, collector on:", gc.isenabled(), flush=True)
-    os.kill(os.getpid(), signal.SIGINT)
-
-threading.Thread(target=ask, daemon=True).start()
-sys.argv = ["mobika-server", "--config", sys.argv[1], "--port", port, "--log-level", "warning"]
-import runpy
-runpy.run_module("mobika_server", run_name="__main__")
-"""
-
 
 def test_a_daemon_started_with_python_m_collects_garbage_once_it_serves(tmp_path: Path) -> None:
-    cfg = write_sim_config(tmp_path)
-    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent), **TOKEN_ENV}
-    out = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(cfg), str(free_port()), TOKEN_ENV["MOBIKA_TOKEN_OPERATOR"]],
-        capture_output=True, text=True, env=env, timeout=120, check=False,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert "serving, collector on: True" in out.stdout.splitlines(), out.stdout
+    lines = report_once_serving(write_sim_config(tmp_path), 'print("serving, collector on:", gc.isenabled())')
+    assert "serving, collector on: True" in lines, lines
 
 
 def test_a_command_other_than_serving_runs_with_the_collector_on(tmp_path: Path) -> None:

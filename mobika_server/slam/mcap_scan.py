@@ -15,7 +15,9 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-MAGIC = b"\x89MCAP0\r\n"
+from .recording_check import MAGIC, is_finished
+
+__all__ = ["MAGIC", "ScanReport", "is_finished", "scan_file", "scan_messages"]
 PREFIX = struct.Struct("<BQ")  # opcode, record length
 
 
@@ -125,13 +127,3 @@ def scan_file(path: str | os.PathLike[str]) -> ScanReport:
     for _ in scan_messages(path, report):
         pass
     return report
-
-
-def is_finished(path: str | os.PathLike[str]) -> bool:
-    """Cheap: the file ends with the MCAP magic (a writer that finished it wrote the footer and the magic)."""
-    with open(path, "rb") as fh:
-        size = os.fstat(fh.fileno()).st_size
-        if size < 2 * len(MAGIC):
-            return False
-        fh.seek(size - len(MAGIC))
-        return fh.read(len(MAGIC)) == MAGIC

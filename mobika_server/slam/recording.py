@@ -15,10 +15,10 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.writer import Writer
 
-from ..errors import MobikaError
 from ..geometry import wrap_angles
 from ..messages import LaserScan, Odometry
 from .mcap_scan import ScanReport, scan_messages
+from .recording_check import RecordingError
 from .schemas import (
     LASER_SCAN_SCHEMA,
     POSE_IN_FRAME_SCHEMA,
@@ -30,10 +30,6 @@ from .schemas import (
 )
 
 TOPIC_SCAN, TOPIC_ODOM, TOPIC_VIRTUAL_SCAN = "/scan", "/odom", "/virtual_scan"
-
-
-class RecordingError(MobikaError):
-    """A recording cannot be written or read."""
 
 
 class McapRecorder:

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from mcap.exceptions import McapError
 
 from ..component import Component, Core
 from ..errors import MobikaError
@@ -25,14 +24,16 @@ from ..scopes import Scope
 from ..store.db import utc_now
 from ..store.files import private_dir
 from .config import MappingConfig
-from .mcap_scan import is_finished, scan_file
-from .recording import McapRecorder, RecordingError, read_recording
+from .recording_check import RecordingError, is_finished
 from .retention import prune_recordings
 from .se2 import between, compose
 
-if TYPE_CHECKING:  # the pose-graph optimiser (scipy.optimize, sparse) loads only when a drive is mapped
+if TYPE_CHECKING:  # the pose-graph optimiser (scipy.optimize, sparse) loads only when a drive is mapped, the MCAP
+    # library with the first recording or check of an interrupted one
     from .builder import BuildResult
+    from .mcap_scan import ScanReport
     from .online import OnlineMapper
+    from .recording import McapRecorder
 
 log = logging.getLogger(__name__)
 TOPIC_MAPPING = "mapping"
@@ -46,6 +47,26 @@ def _online_mapper(cfg: Any) -> OnlineMapper:
     from .online import OnlineMapper
 
     return OnlineMapper(cfg)
+
+
+def _recorder(path: Path, flush_interval: float, flush_bytes: int) -> McapRecorder:
+    """A recording's writer, the MCAP library loaded in the calling worker thread."""
+    from .recording import McapRecorder
+
+    return McapRecorder(path, flush_interval, flush_bytes)
+
+
+def _scan(path: str) -> ScanReport:
+    """What an interrupted recording holds, read in the calling worker thread; an MCAP error is a RecordingError
+    with its message."""
+    from mcap.exceptions import McapError
+
+    from .mcap_scan import scan_file
+
+    try:
+        return scan_file(path)
+    except McapError as err:
+        raise RecordingError(str(err)) from err
 
 
 class MappingBusy(MobikaError):
@@ -118,8 +139,8 @@ class MappingComponent(Component):
         loop = asyncio.get_running_loop()
         for key, entry in list(self.interrupted.items()):
             try:
-                report = await loop.run_in_executor(self._io, scan_file, entry["path"])
-            except (OSError, McapError) as err:
+                report = await loop.run_in_executor(self._io, _scan, entry["path"])
+            except (OSError, RecordingError) as err:
                 entry.update(state="unreadable", error=str(err))
                 log.warning("interrupted recording %s cannot be read: %s", entry["path"], err)
             else:
@@ -170,7 +191,7 @@ class MappingComponent(Component):
                 f"a recording {name!r} exists ({path}): choose another name or ask to overwrite it (overwrite: true)"
             )
         self.recorder = await loop.run_in_executor(
-            self._io, McapRecorder, path, self.cfg.flush_interval, self.cfg.flush_bytes
+            self._io, _recorder, path, self.cfg.flush_interval, self.cfg.flush_bytes
         )
         self.interrupted.pop(str(path), None)
         self.online = await loop.run_in_executor(self._io, _online_mapper, self.cfg.slam)
@@ -281,6 +302,7 @@ class MappingComponent(Component):
 
         def work() -> tuple[BuildResult, np.ndarray]:
             from .builder import build_map
+            from .recording import read_recording
 
             recording = read_recording(rec["path"])
             result = build_map(recording.odometry, recording.scans, self.cfg.slam, progress)

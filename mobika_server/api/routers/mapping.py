@@ -15,7 +15,7 @@ from ...mapping.keepout import KeepOut, load_keepout, save_keepout
 from ...mapping.png import render_map_png
 from ...messages import Pose2D
 from ...scopes import Scope
-from ...slam.recording import RecordingError
+from ...slam.recording_check import RecordingError
 from ...slam.service import NAME_RE, MappingBusy, MappingComponent
 from ..deps import RobotDep, allow, component
 from ..schemas import PoseBody, Strict
