@@ -12,7 +12,7 @@ from fastapi import APIRouter
 from fastapi.dependencies.utils import get_typed_signature
 from fastapi.exceptions import PydanticV1NotSupportedError
 
-import mobika_server.api  # noqa: F401  (its FastAPI check in place)
+import mobika_server.api.v1  # noqa: F401  (the FastAPI check every router gets)
 from mobika_server.api.app import create_app
 from mobika_server.config import load_config
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 from conftest import write_sim_config
@@ -27,3 +29,13 @@ print("loaded:", json.dumps(sorted(m for m in json.loads(data[0]) if loaded(m)))
 def test_a_daemon_start_loads_none_of_what_later_requests_need(tmp_path: Path) -> None:
     lines = report_once_serving(write_sim_config(tmp_path), REPORT, json.dumps(LATER))
     assert "loaded: []" in lines, lines
+
+
+def test_the_command_line_alone_loads_no_web_framework() -> None:
+    """A command that does not serve (check-config, map, eval) pays no FastAPI import (the v1 check is applied where
+    the routers import it)."""
+    probe = "import sys, mobika_server.cli; print(sorted(m for m in ('fastapi', 'uvicorn') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False,
+                         env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["[]"]

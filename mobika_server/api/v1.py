@@ -7,6 +7,8 @@ from collections.abc import Iterable
 from fastapi import APIRouter, FastAPI
 from fastapi.routing import APIRoute, APIWebSocketRoute
 
+from . import fastapi_v1_check  # noqa: F401  (in place before any route is built: every router imports V1 from here)
+
 V1 = "/api/v1"
 
 
