@@ -72,5 +72,6 @@ def loaded(name: str) -> bool:
 
 
 def defer_unused_at_start() -> None:
+    """Defer UNUSED_AT_START (``launch.main`` does, before the CLI's imports)."""
     for name in UNUSED_AT_START:
         defer(name)

@@ -18,6 +18,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from .recording_check import MAGIC, is_finished
 
 __all__ = ["MAGIC", "ScanReport", "is_finished", "scan_file", "scan_messages"]
+
 PREFIX = struct.Struct("<BQ")  # opcode, record length
 
 
