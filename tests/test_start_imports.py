@@ -7,36 +7,35 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import TOKEN_ENV, write_sim_config
+from conftest import write_sim_config
+from daemon import report_once_serving
+
+from mobika_server.deferred import UNUSED_AT_START
 
 # loaded with their first use: QR codes (pairing, guest links), the MQTT client (a configured bridge's first
-# connection), the approach's graph search, the map builder's optimiser and trees, the webhook sender's client
-LATER = ("segno", "aiomqtt", "scipy.sparse", "scipy.optimize", "scipy.spatial", "httpx")
+# connection), the approach's graph search, the map builder's optimiser and trees, the webhook sender's client, the
+# MCAP library (the first recording, or the check of an interrupted one);
+# pydantic.v1, which FastAPI imported to refuse v1 models in routes (api/fastapi_v1_check.py), never; and what
+# scipy.ndimage's import pulls in that runs only when used (mobika_server/deferred.py)
+LATER = ("segno", "aiomqtt", "scipy.sparse", "scipy.optimize", "scipy.spatial", "httpx", "mcap", "pydantic.v1",
+         *UNUSED_AT_START)
 
-SCRIPT = """
-import asyncio, json, sys
-from pathlib import Path
-import mobika_server.cli
-from mobika_server.api.server import create_app
-from mobika_server.config import load_config
-
-app = create_app(load_config(Path(sys.argv[1])))
-
-async def main():
-    async with app.router.lifespan_context(app):
-        assert app.state.robot is not None
-        return sorted(m for m in json.loads(sys.argv[2]) if m in sys.modules)
-
-print(json.dumps(asyncio.run(main())))
+REPORT = """
+from mobika_server.deferred import loaded
+print("loaded:", json.dumps(sorted(m for m in json.loads(data[0]) if loaded(m))))
 """
 
 
 def test_a_daemon_start_loads_none_of_what_later_requests_need(tmp_path: Path) -> None:
-    cfg = write_sim_config(tmp_path)
-    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent), **TOKEN_ENV}
-    out = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(cfg), json.dumps(LATER)], capture_output=True, text=True, env=env,
-        timeout=120, check=False,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+    lines = report_once_serving(write_sim_config(tmp_path), REPORT, json.dumps(LATER))
+    assert "loaded: []" in lines, lines
+
+
+def test_the_command_line_alone_loads_no_web_framework() -> None:
+    """A command that does not serve (check-config, map, eval) pays no FastAPI import (the v1 check is applied where
+    the routers import it)."""
+    probe = "import sys, mobika_server.cli; print(sorted(m for m in ('fastapi', 'uvicorn') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=False,
+                         env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(Path(__file__).resolve().parent.parent)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["[]"]
