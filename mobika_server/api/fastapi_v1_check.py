@@ -12,11 +12,12 @@ from typing import Any
 
 from fastapi import utils
 
-_fastapi_check = utils.annotation_is_pydantic_v1
+_fastapi_check = getattr(utils, "annotation_is_pydantic_v1", None)  # absent from older FastAPI: nothing to do
 
 
 def annotation_is_pydantic_v1(annotation: Any) -> bool:
     return "pydantic.v1" in sys.modules and _fastapi_check(annotation)
 
 
-utils.annotation_is_pydantic_v1 = annotation_is_pydantic_v1
+if _fastapi_check is not None:
+    utils.annotation_is_pydantic_v1 = annotation_is_pydantic_v1
