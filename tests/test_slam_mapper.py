@@ -148,3 +148,39 @@ def test_closures_agree_only_when_their_corrections_do() -> None:
     assert consistent(poses, a, b, cfg)
     assert not consistent(poses, a, wrong, cfg)
     assert not consistent(poses, a, far, cfg)  # more than loop_consistency_window keyframes apart
+
+
+def test_the_motion_filter_matches_only_scans_that_moved_enough(drive) -> None:
+    truth, odom, scans = drive
+    cfg = SlamConfig(loop_closure=False, motion_filter_distance=0.5, motion_filter_angle=0.5)
+    slam = GraphSlam(cfg)
+    placed = [slam.update(o, s) for o, s in zip(odom, scans, strict=True)]
+    assert slam.stats.filtered > len(scans) // 2
+    traj, last = slam.trajectory(), 0
+    for k in range(1, len(scans)):
+        moved = between(odom[last], odom[k])
+        step_ok = np.allclose(between(traj[k - 1], traj[k]), between(odom[k - 1], odom[k]), atol=1e-9)
+        if math.hypot(moved[0], moved[1]) < 0.5 and abs(moved[2]) < 0.5:
+            assert step_ok, k  # placed by odometry from the previous scan, not matched
+        else:
+            last = k
+    assert np.allclose(traj, np.array(placed), atol=1e-9)  # without loop closure nothing moves them later
+    every = GraphSlam(SlamConfig(loop_closure=False))
+    for o, s in zip(odom, scans, strict=True):
+        every.update(o, s)
+    assert every.stats.filtered == 0 and every.stats.matched > slam.stats.matched
+    assert _final_error(traj, truth) < _final_error(odom, truth) / 2  # the matched scans still correct the drift
+
+
+def test_keyframe_edges_shaped_by_the_match_are_weak_along_the_corridor(drive) -> None:
+    truth, odom, scans = drive
+    sigmas = {}
+    for mode in ("isotropic", "match"):
+        slam = GraphSlam(SlamConfig(loop_closure=False, odom_information=mode))
+        for o, s in zip(odom[:40], scans[:40], strict=True):  # along the corridor (x), heading 0
+            slam.update(o, s)
+        sigmas[mode] = np.array([np.sqrt(np.diag(np.linalg.inv(e.sqrt_info.T @ e.sqrt_info))) for e in slam.graph.edges])
+    assert np.allclose(sigmas["isotropic"], [0.05, 0.05, 0.02])
+    along, across = sigmas["match"][:, 0], sigmas["match"][:, 1]
+    assert np.allclose(across, 0.05, atol=1e-3)  # the walls fix the pose across the corridor: odom_sigma_xy
+    assert np.median(along) > 1.5 * 0.05  # the corridor's axis is left to the odometry prior and the closures

@@ -28,6 +28,16 @@ class SlamConfig(Section):
     match_resolution: float = Field(
         0.05, ge=0.005, le=0.2, description="[m/cell] of the front end's submap likelihood field"
     )
+    motion_filter_distance: float = Field(
+        0.0, ge=0.0, le=5.0, description="[m] odometry travel since the last matched scan before a scan is matched "
+        "(Cartographer's motion filter); the scans between are placed by odometry, only used for the map; 0: match every scan"
+    )
+    motion_filter_angle: float = Field(
+        0.0, ge=0.0, le=3.2, description="[rad] or this odometry rotation since the last matched scan"
+    )
+    motion_filter_time: float = Field(
+        0.0, ge=0.0, le=600.0, description="[s] or this long since the last matched scan"
+    )
     keyframe_distance: float = Field(0.2, gt=0.0, le=5.0, description="[m] travel that makes a new keyframe")
     keyframe_angle: float = Field(0.2, gt=0.0, le=3.2, description="[rad] rotation that makes a new keyframe")
     submap_keyframes: int = Field(20, ge=1, le=500, description="recent keyframes that form the matching submap")
@@ -56,6 +66,11 @@ class SlamConfig(Section):
     )
     odom_sigma_xy: float = Field(0.05, gt=0.0, le=5.0, description="[m] std dev of a keyframe edge, translation")
     odom_sigma_theta: float = Field(0.02, gt=0.0, le=3.2, description="[rad] std dev of a keyframe edge, heading")
+    odom_information: Literal["isotropic", "match"] = Field(
+        "isotropic", description="a keyframe edge's uncertainty: isotropic (odom_sigma_* in every direction) or shaped "
+        "by the front end's match of the new keyframe (its ICP Hessian plus the motion prior: weak along a "
+        "corridor's axis, odom_sigma_* in its best-fixed directions)"
+    )
     loop_closure: bool = Field(True, description="search for loop closures and optimise the pose graph")
     loop_search_radius: float = Field(4.0, gt=0.0, le=50.0, description="[m] keyframes this near are candidates")
     loop_min_travel: float = Field(8.0, ge=0.0, le=1000.0, description="[m] path travelled since a candidate")

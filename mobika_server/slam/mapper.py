@@ -11,7 +11,7 @@ from ..localization.scan_matcher import scan_points
 from ..messages import LaserScan, Pose2D
 from .config import FRONT_END_MATCHER, SlamConfig
 from .icp import PointToLine
-from .loop_closure import LoopCandidate, candidates, consistent, match_candidate
+from .loop_closure import LoopCandidate, candidates, consistent, match_candidate, match_information
 from .pose_graph import Edge, PoseGraph, sqrt_information
 from .se2 import between, compose
 from .submap import local_matcher
@@ -21,6 +21,7 @@ from .submap import local_matcher
 class MapperStats:
     scans: int = 0
     matched: int = 0
+    filtered: int = 0  # scans the motion filter placed by odometry, unmatched
     keyframes: int = 0
     loop_searches: int = 0
     loop_candidates: int = 0
@@ -33,7 +34,8 @@ class GraphSlam:
     """Feed (odometry pose, scan) pairs with :meth:`update`; every scan gets a pose, keyframes form the graph.
 
     Each scan is matched against a submap of the last ``submap_keyframes`` keyframes around the odometry
-    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior. A scan that
+    prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior; with a motion
+    filter only scans that moved motion_filter_* since the last matched one are matched, the others keep x̂_k. A scan that
     moved keyframe_distance/angle from the last keyframe becomes one, with an edge from it. Every loop_every-th
     keyframe searches closures; a closure that another one nearby in time agrees with is added to the graph with
     its partner and the graph is optimised.
@@ -54,6 +56,7 @@ class GraphSlam:
         self._matcher = None
         self._icp: PointToLine | None = None
         self._last_odom: np.ndarray | None = None
+        self._matched: tuple[np.ndarray, float] | None = None  # odometry pose and time of the last matched scan
         self._pose: np.ndarray | None = None
         self._travel = 0.0
 
@@ -65,35 +68,54 @@ class GraphSlam:
     def update(self, odom: np.ndarray, scan: LaserScan) -> np.ndarray:
         """Integrate one scan taken at odometry pose ``odom`` (x, y, θ) [odom]; returns its pose [map]."""
         odom = np.asarray(odom, dtype=float)
-        cloud = scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range)
         self.stats.scans += 1
         if self._pose is None:
-            self._pose, self._last_odom = self.start.copy(), odom
-            self._add_keyframe(cloud, None)
+            self._pose, self._last_odom, self._matched = self.start.copy(), odom, (odom, scan.stamp)
+            self._add_keyframe(scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range), None)
             return self.pose
         step = between(self._last_odom, odom)
         self._travel += float(np.hypot(step[0], step[1]))
         pred = compose(self._pose, step)
         self._last_odom = odom
-        pose = pred
+        step = between(self._matched[0], odom)
+        if not self._moved_enough(step, scan.stamp - self._matched[1]):
+            self._pose = pred
+            self.stats.filtered += 1
+            self._hang_off_keyframe(pred)
+            return self.pose
+        self._matched = (odom, scan.stamp)
+        cloud = scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range)
+        pose, sigma, matched = pred, self._prior_sigma(step), False
         if self._matcher is not None and len(cloud) >= 10:
             res = self._matcher.match(cloud, Pose2D(*pred))
             if res.score >= self.cfg.min_match_score:
-                sigma = self._prior_sigma(step)
                 pose, _ = self._icp.refine(
                     cloud, np.array(res.pose.as_tuple()), prior=None if sigma is None else pred, prior_sigma=sigma
                 )
                 pose[2] = wrap_angle(pose[2])
                 self.stats.matched += 1
+                matched = True
         self._pose = pose
-        kf = len(self.graph.nodes) - 1
-        rel = between(self.graph.nodes[kf], pose)
+        rel = between(self.graph.nodes[-1], pose)
         if np.hypot(rel[0], rel[1]) >= self.cfg.keyframe_distance or abs(rel[2]) >= self.cfg.keyframe_angle:
-            self._add_keyframe(cloud, rel)
+            info = self._match_information(cloud, pose, sigma) if matched else None
+            self._add_keyframe(cloud, rel, info)
         else:
-            self.scan_keyframe.append(kf)
-            self.scan_offset.append(rel)
+            self._hang_off_keyframe(pose)
         return self.pose
+
+    def _moved_enough(self, step: np.ndarray, elapsed: float) -> bool:
+        """Whether a scan ``step`` (odometry motion) and ``elapsed`` [s] after the last matched one is matched:
+        the motion filter (a threshold of 0 is not checked; all three 0: every scan)."""
+        cfg = self.cfg
+        limits = (cfg.motion_filter_distance, cfg.motion_filter_angle, cfg.motion_filter_time)
+        moved = (float(np.hypot(step[0], step[1])), abs(float(step[2])), elapsed)
+        return not any(limits) or any(lim > 0 and m >= lim for lim, m in zip(limits, moved, strict=True))
+
+    def _hang_off_keyframe(self, pose: np.ndarray) -> None:
+        """Place a scan that makes no keyframe in the latest keyframe's frame (it moves with it)."""
+        self.scan_keyframe.append(len(self.graph.nodes) - 1)
+        self.scan_offset.append(between(self.graph.nodes[-1], pose))
 
     def _prior_sigma(self, step: np.ndarray) -> np.ndarray | None:
         """Std devs (σ_x, σ_y [m], σ_θ [rad]) of the odometry prediction over ``step``, None without a prior."""
@@ -105,11 +127,23 @@ class GraphSlam:
         xy = cfg.prior_sigma_xy + cfg.prior_sigma_rel * moved
         return np.array([xy, xy, theta])
 
-    def _add_keyframe(self, cloud: np.ndarray, rel: np.ndarray | None) -> None:
+    def _match_information(self, cloud: np.ndarray, pose: np.ndarray, sigma: np.ndarray | None) -> np.ndarray | None:
+        """With ``odom_information = "match"``: a keyframe edge's square-root information shaped by the front end's
+        match at ``pose`` (its ICP Hessian plus the motion prior's information ``sigma``), as loop edges' are."""
+        cfg = self.cfg
+        if cfg.odom_information != "match":
+            return None
+        h = self._icp.hessian(cloud, pose)
+        if sigma is not None:
+            h = h + np.diag(1.0 / np.square(sigma))
+        return match_information(h, pose[2], cfg.odom_sigma_xy, cfg.odom_sigma_theta)
+
+    def _add_keyframe(self, cloud: np.ndarray, rel: np.ndarray | None, info: np.ndarray | None = None) -> None:
         cfg = self.cfg
         k = self.graph.add_node(self._pose)
         if rel is not None:
-            self.graph.add_edge(Edge(k - 1, k, rel, sqrt_information(cfg.odom_sigma_xy, cfg.odom_sigma_theta)))
+            iso = sqrt_information(cfg.odom_sigma_xy, cfg.odom_sigma_theta)
+            self.graph.add_edge(Edge(k - 1, k, rel, iso if info is None else info))
         self.clouds.append(cloud)
         self.travel.append(self._travel)
         self.scan_keyframe.append(k)

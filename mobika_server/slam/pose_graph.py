@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.sparse import csr_matrix
+from scipy.sparse import csr_matrix, diags
+from scipy.sparse.linalg import spsolve
 
 from ..geometry import wrap_angles
 from .se2 import between
@@ -47,9 +47,10 @@ class PoseGraph:
         return sum(1 for e in self.edges if e.loop)
 
     def optimise(self, loss: str = "huber", f_scale: float = 1.0, max_nfev: int = 50) -> OptimiseResult:
-        """Minimise Σ ρ(|S_ij e_ij|²) over nodes 1..N-1 (scipy ``least_squares``, 'trf' with a sparse Jacobian).
+        """Minimise Σ ρ(|S_ij e_ij|²) over nodes 1..N-1: Levenberg-Marquardt on the sparse normal equations with
+        the robust loss as iteratively reweighted least squares (as g2o; scipy's 'trf' with lsmr took 3x as long).
 
-        e_ij = (R_z^T (R_i^T (t_j - t_i) - t_z), wrap(θ_j - θ_i - θ_z)); ρ is scipy's robust loss with scale
+        e_ij = (R_z^T (R_i^T (t_j - t_i) - t_z), wrap(θ_j - θ_i - θ_z)); ρ is scipy's robust loss, per residual, with scale
         ``f_scale`` in units of the whitened residual (1 = one standard deviation of the edge). From a start
         drifted by tens of σ a robust loss barely moves (true closures look like outliers), so the scale is
         graduated (GNC-style): solved at 100, 10 and then 1 times ``f_scale``, each from the last result.
@@ -67,11 +68,8 @@ class PoseGraph:
         cost0 = 0.5 * float(np.sum(problem.residuals(v) ** 2))
         nfev, success = 0, True
         for scale in (100.0 * f_scale, 10.0 * f_scale, f_scale) if loss != "linear" else (f_scale,):
-            res = least_squares(
-                problem.residuals, v, jac=problem.jacobian, method="trf", loss=loss, f_scale=scale,
-                x_scale="jac", max_nfev=max_nfev, tr_solver="lsmr",
-            )
-            v, nfev, success = res.x, nfev + int(res.nfev), bool(res.success)
+            v, evaluations, success = _levenberg_marquardt(problem, v, loss, scale, max_nfev)
+            nfev += evaluations
         x = v.reshape(-1, 3)
         x[:, 2] = wrap_angles(x[:, 2])
         for k in range(1, n):
@@ -86,6 +84,50 @@ class PoseGraph:
             err = between(e.z, between(x[e.i], x[e.j]))
             out.append(float(np.linalg.norm(e.sqrt_info @ err)))
         return np.array(out)
+
+
+def _rho(z: np.ndarray, loss: str) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's robust losses ρ(z) of squared whitened residuals z and their derivatives ρ'(z) (the IRLS weights)."""
+    if loss == "huber":
+        root = np.sqrt(np.maximum(z, 1.0))
+        return np.where(z <= 1.0, z, 2.0 * root - 1.0), 1.0 / root
+    if loss == "cauchy":
+        return np.log1p(z), 1.0 / (1.0 + z)
+    if loss == "soft_l1":
+        root = np.sqrt(1.0 + z)
+        return 2.0 * (root - 1.0), 1.0 / root
+    return z, np.ones_like(z)
+
+
+def _levenberg_marquardt(
+    problem: _Problem, v: np.ndarray, loss: str, scale: float, max_nfev: int
+) -> tuple[np.ndarray, int, bool]:
+    """Minimise Σ scale² ρ(r²/scale²) from ``v``; returns (solution, residual evaluations, converged)."""
+    def cost(r: np.ndarray) -> float:
+        return float(np.sum(_rho(r**2 / scale**2, loss)[0])) * scale**2
+
+    r = problem.residuals(v)
+    f, lam, nfev = cost(r), 1e-4, 1
+    while nfev < max_nfev:
+        jac = problem.jacobian(v)
+        w = _rho(r**2 / scale**2, loss)[1]
+        h = (jac.T @ diags(w) @ jac).tocsc()
+        g = jac.T @ (w * r)
+        d = h.diagonal()
+        while nfev < max_nfev:
+            step = spsolve(h + diags(lam * d + 1e-12), -g, permc_spec="MMD_AT_PLUS_A")
+            r_new = problem.residuals(v + step)
+            f_new, nfev = cost(r_new), nfev + 1
+            if f_new <= f:
+                break
+            lam *= 10.0
+        if f_new > f:
+            return v, nfev, False
+        v, r, done = v + step, r_new, f - f_new <= 1e-6 * f or np.abs(step).max() < 1e-8
+        f, lam = f_new, max(lam / 10.0, 1e-9)
+        if done:
+            return v, nfev, True
+    return v, nfev, False
 
 
 @dataclass(frozen=True, slots=True)
