@@ -29,15 +29,16 @@ class SlamConfig(Section):
         0.05, ge=0.005, le=0.2, description="[m/cell] of the front end's submap likelihood field"
     )
     motion_filter_distance: float = Field(
-        0.1, ge=0.0, le=5.0, description="[m] odometry travel since the last matched scan before a scan is matched "
-        "(Cartographer's motion filter; 0.25 m measured worse on Freiburg 079); the scans between are placed by "
-        "odometry, only used for the map; all three 0: match every scan"
+        0.0, ge=0.0, le=5.0, description="[m] odometry travel since the last matched scan before a scan is matched "
+        "(Cartographer's motion filter; 0.1 m helped Freiburg 079, 0.25 m did not, and with either Intel's map "
+        "broke: see the README); the scans between are placed by odometry, only used for the map; all three 0 "
+        "(default): match every scan"
     )
     motion_filter_angle: float = Field(
-        0.05, ge=0.0, le=3.2, description="[rad] or this odometry rotation since the last matched scan (0: not checked)"
+        0.0, ge=0.0, le=3.2, description="[rad] or this odometry rotation since the last matched scan (0: not checked)"
     )
     motion_filter_time: float = Field(
-        5.0, ge=0.0, le=600.0, description="[s] or this long since the last matched scan (0: not checked)"
+        0.0, ge=0.0, le=600.0, description="[s] or this long since the last matched scan (0: not checked)"
     )
     keyframe_distance: float = Field(0.2, gt=0.0, le=5.0, description="[m] travel that makes a new keyframe")
     keyframe_angle: float = Field(0.2, gt=0.0, le=3.2, description="[rad] rotation that makes a new keyframe")
