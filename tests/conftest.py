@@ -124,3 +124,27 @@ def free_port() -> int:
 
 def auth(role: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {TOKENS[role]}"}
+
+
+# The files that take longest (a full run's setup + call + teardown seconds per file, longest first). xdist's loadfile
+# hands out whole files in collection order (pyproject's --no-loadscope-reorder: not by test count), so these start
+# first and the short files fill in at the end: the two workers finish together instead of one running a long file
+# alone.
+LONGEST_FILES = ("test_calls_browser.py", "test_navigation_scenarios.py", "test_calls_browser_guests.py",
+    "test_approach_eval.py", "test_kiosk.py", "test_reminders.py", "test_dashboard.py", "test_dashboard_tasks.py",
+    "test_ward.py", "test_kill9_safety.py", "test_kiosk_emergency.py", "test_navigation_localization.py",
+    "test_rmf_adapter.py", "test_emergency_eval.py", "test_kiosk_offline.py", "test_tablet_presence.py",
+    "test_kiosk_apps.py", "test_emergency_home.py", "test_services_eval.py", "test_dashboard_forms.py",
+    "test_evidence_chain.py", "test_mqtt.py", "test_care_eval.py", "test_guests_dashboard.py",
+    "test_reminders_given.py", "test_reminders_dashboard.py", "test_daemon.py", "test_emergencies.py",
+    "test_ward_given.py", "test_person_waits.py", "test_approach_task.py", "test_eval_home.py",
+    "test_dashboard_axe.py", "test_calls_signalling.py", "test_scope_matrix.py", "test_ward_guests.py",
+    "test_dashboard_mapping.py", "test_recording_kill.py", "test_navigation_world.py",
+    "test_emergencies_dashboard.py", "test_emergency_rounds.py", "test_hil.py", "test_dashboard_services.py",
+    "test_reminder_on_dock.py", "test_alerts.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(LONGEST_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))

@@ -2,23 +2,27 @@
 eval navigation` (kidnaps, a lying person, a loaded loop); the drive ones are in test_navigation_scenarios.py."""
 
 import re
+from functools import cache
 
 import pytest
 
 from mobika_server.evaluation import localization as loc
 from mobika_server.evaluation import navigation as nav
 
+# one seeded kidnap run answers both the lost-and-stopped and the relocalized checks (deterministic: lockstep, seeded)
+kidnap = cache(lambda seed: nav.kidnap(None, seed=seed))
+
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_a_kidnapped_robot_reports_lost_and_stops(seed: int) -> None:
-    r = nav.kidnap(None, seed=seed)
+    r = kidnap(seed)
     assert r["reported_lost_after_s"] is not None and r["reported_lost_after_s"] <= 3.0
     assert r["task_state"] == "failed" and r["task_reason"] == "localization lost"
     assert r["moved_after_lost_m"] < 0.05
 
 
 def test_after_a_kidnap_the_robot_relocalizes_by_itself_old_task_failed_new_task_succeeds() -> None:
-    r = nav.kidnap(None, seed=1)
+    r = kidnap(1)
     assert r["relocalized_after_s"] is not None and r["relocalized_after_s"] <= 20.0
     assert r["old_task_state"] == "failed" and r["new_task_state"] == "succeeded"
 

@@ -4,7 +4,7 @@ import math
 from datetime import UTC, datetime
 
 from apiharness import Harness, run_app
-from conftest import write_sim_config
+from conftest import BUILDING_CAMERAS, write_sim_config
 from test_residents import ANNA, add_places
 
 from mobika_server.config import load_config
@@ -18,7 +18,9 @@ FAST_LOOK = "[reminders]\nlook_around_speed = 1.5"
 
 
 def care_config(tmp_path):
-    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK, rates="day"))
+    # the building's cameras see Anna in the lounge: the robot goes straight to her (222 -> 135 virtual s for the
+    # escalation test); searching her places is test_camera_search.py's part, and Greta's below
+    return load_config(write_sim_config(tmp_path, extra=FAST_LOOK + BUILDING_CAMERAS, rates="day"))
 
 
 def reminder(**kw):
