@@ -5,6 +5,7 @@ sending, the call's end releases the lease; a declined and a missed call arrive 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Iterator
@@ -86,6 +87,20 @@ def _console(*pages) -> None:
         page.on("console", lambda m, lines=page.console_lines: lines.append(f"{m.type}: {m.text}"))
 
 
+@contextlib.contextmanager
+def _call_pages(server: str, browsers: tuple[object, object]) -> Iterator[tuple[object, object, dict]]:
+    """The kiosk on its home screen and a new guest link's page ready to call, their console lines kept."""
+    kiosk_browser, guest_browser = browsers
+    link = _link(server)
+    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
+        _console(kiosk, guest)
+        kiosk.goto(_kiosk_page(kiosk_browser, server))
+        kiosk.wait_for_selector("[data-screen=home] .clock")
+        guest.goto(link["url"])
+        guest.wait_for_selector("#start:not([hidden])")
+        yield kiosk, guest, link
+
+
 def _until_connected(server: str, guest, kiosk) -> None:
     """Wait for the guest's call to be connected; on a timeout fail with what both pages and the call log said."""
     try:
@@ -110,14 +125,7 @@ def _drive_until_moved(server: str, guest) -> tuple[float, dict]:
 
 
 def test_kiosk_and_guest_connect_see_each_other_and_the_guest_drives_until_the_deadman(server, browsers):
-    kiosk_browser, guest_browser = browsers
-    link = _link(server)
-    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
-        _console(kiosk, guest)
-        kiosk.goto(_kiosk_page(kiosk_browser, server))
-        kiosk.wait_for_selector("[data-screen=home] .clock")
-        guest.goto(link["url"])
-        guest.wait_for_selector("#start:not([hidden])")
+    with _call_pages(server, browsers) as (kiosk, guest, link):
         assert guest.text_content("#who").startswith("You are Maria (daughter).")
 
         t0 = time.monotonic()
@@ -160,14 +168,7 @@ def test_the_call_connects_and_drives_though_the_guests_socket_drops_as_it_is_an
     """The guest's socket drops as the kiosk answers: the page misses 'accepted', its listen on the socket's return
     gets it and it joins. The kiosk's drops once connected: it joins again, else the drive commands it relays from the
     data channel are refused ("join call ... first") and the robot stays put."""
-    kiosk_browser, guest_browser = browsers
-    link = _link(server)
-    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
-        _console(kiosk, guest)
-        kiosk.goto(_kiosk_page(kiosk_browser, server))
-        kiosk.wait_for_selector("[data-screen=home] .clock")
-        guest.goto(link["url"])
-        guest.wait_for_selector("#start:not([hidden])")
+    with _call_pages(server, browsers) as (kiosk, guest, link):
         guest.click("#call")
         kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
         guest.wait_for_function("() => window.mobikaCall.state === 'ringing'")
@@ -195,13 +196,7 @@ def _drive_count(server: str) -> int:
 
 
 def test_a_declined_and_a_missed_call_reach_the_guest_and_a_revoked_link_is_refused(server, browsers):
-    kiosk_browser, guest_browser = browsers
-    link = _link(server)
-    with open_page(kiosk_browser, timezone_id="UTC") as kiosk, open_page(guest_browser) as guest:
-        kiosk.goto(_kiosk_page(kiosk_browser, server))
-        kiosk.wait_for_selector("[data-screen=home] .clock")
-        guest.goto(link["url"])
-        guest.wait_for_selector("#start:not([hidden])")
+    with _call_pages(server, browsers) as (kiosk, guest, link):
         guest.click("#call")
         kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
         kiosk.click("[data-action=call_decline]")
