@@ -6,6 +6,7 @@ sending, the call's end releases the lease; a declined and a missed call arrive 
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import time
 from collections.abc import Iterator
@@ -17,6 +18,7 @@ from browserharness import CHROMIUM, CHROMIUM_ARGS, open_page
 from conftest import TOKENS, write_sim_config
 from daemon import Daemon
 from playwright import sync_api
+from websockets.sync.client import connect
 
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 MEDIA_ARGS = ["--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream",
@@ -251,5 +253,43 @@ def test_the_kiosks_call_screens_keep_the_rules_for_old_eyes_and_hands(server, b
         kiosk.click("[data-action=call_accept]")
         kiosk.wait_for_selector("[data-screen=call_live]", timeout=WAIT)
         check(kiosk, "call-live")
+        assert httpx.post(f"{server}/api/v1/calls/{call.json()['id']}/hangup", headers=OPERATOR).status_code == 200
+        kiosk.wait_for_selector("#call-layer", state="hidden", timeout=WAIT)
+
+
+# the tablet's camera broken: getUserMedia refuses video (as Chrome does with NotReadableError), audio still works
+BROKEN_CAMERA = """(() => {
+  const md = navigator.mediaDevices, original = md.getUserMedia.bind(md);
+  md.getUserMedia = (c) => (c && c.video ? Promise.reject(new DOMException('camera busy', 'NotReadableError'))
+                                        : original(c));
+})();"""
+
+
+def _staff_joins(server: str, call_id: str) -> bool:
+    """Join the call as its staff party over the daemon's WebSocket; whether the kiosk has joined it too."""
+    with connect(server.replace("http", "ws") + "/api/v1/ws", additional_headers=OPERATOR) as ws:
+        ws.send(json.dumps({"op": "call", "kind": "join", "call": call_id}))
+        while (msg := json.loads(ws.recv(timeout=10.0))).get("event") != "joined":
+            pass
+        return msg["peer"]
+
+
+def test_a_kiosk_whose_camera_fails_joins_with_its_microphone_and_says_so_in_the_rules(server, browsers, tmp_path):
+    from test_kiosk import check
+
+    kiosk_browser, _ = browsers
+    with open_page(kiosk_browser, timezone_id="UTC") as kiosk:
+        kiosk.tmp = tmp_path
+        kiosk.add_init_script(BROKEN_CAMERA)
+        kiosk.goto(_kiosk_page(kiosk_browser, server))
+        kiosk.wait_for_selector("[data-screen=home] .clock")
+        call = httpx.post(f"{server}/api/v1/calls", headers=OPERATOR, json={"kind": "staff", "name": "Schwester Maria"})
+        kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
+        kiosk.click("[data-action=call_accept]")
+        kiosk.wait_for_function("() => document.querySelector('.call-state').textContent"
+                                ".startsWith('Die Kamera funktioniert nicht')", timeout=WAIT)
+        assert kiosk.text_content(".call-state") == "Die Kamera funktioniert nicht: man kann Sie nicht sehen."
+        check(kiosk, "call-live-no-camera")
+        assert _staff_joins(server, call.json()["id"])  # the kiosk has joined: the call can connect
         assert httpx.post(f"{server}/api/v1/calls/{call.json()['id']}/hangup", headers=OPERATOR).status_code == 200
         kiosk.wait_for_selector("#call-layer", state="hidden", timeout=WAIT)

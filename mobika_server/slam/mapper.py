@@ -77,15 +77,15 @@ class GraphSlam:
         self._travel += float(np.hypot(step[0], step[1]))
         pred = compose(self._pose, step)
         self._last_odom = odom
-        step = between(self._matched[0], odom)
-        if not self._moved_enough(step, scan.stamp - self._matched[1]):
+        since_matched = between(self._matched[0], odom)
+        if not self._moved_enough(since_matched, scan.stamp - self._matched[1]):
             self._pose = pred
             self.stats.filtered += 1
             self._hang_off_keyframe(pred)
             return self.pose
         self._matched = (odom, scan.stamp)
         cloud = scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range)
-        pose, sigma, matched = pred, self._prior_sigma(step), False
+        pose, sigma, matched = pred, self._prior_sigma(since_matched), False
         if self._matcher is not None and len(cloud) >= 10:
             res = self._matcher.match(cloud, Pose2D(*pred))
             if res.score >= self.cfg.min_match_score:
