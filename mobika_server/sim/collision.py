@@ -39,13 +39,21 @@ def prism_distance(ps: PrismSet, x: float, y: float) -> float:
 class CollisionModel:
     """Clearance [m] of a point (the robot centre) to everything that a body of ``height`` [m] would touch.
 
-    Static rasters are rebuilt only when the world's objects change, person geometry when persons change.
+    Static rasters are built here (the first moving step would otherwise stall the loop ~12 ms for a home) and
+    rebuilt only when the world's objects change, person geometry when persons change.
     """
 
     def __init__(self, world: World, height: float) -> None:
         self.world, self.height = world, height
         self._static_version = -1
         self._persons_version = -1
+        self._refresh_static()
+        self._refresh_persons()
+
+    @property
+    def built_for(self) -> tuple[int, int]:
+        """The world's (static_version, persons_version) the rasters and person geometry were last built for."""
+        return self._static_version, self._persons_version
 
     def _refresh_static(self) -> None:
         w = self.world
