@@ -29,9 +29,9 @@ def where(handle: asyncio.Handle) -> str:
 class LoopWatch:
     """Installed for the whole process. The loop thread's CPU time [s] is its own work, whatever the machine's load:
     the longest iteration's (the callbacks a lag probe waits behind) with its costliest callback, and the costliest
-    callback's; the wall time [s] also counts waits for the GIL and a CPU: the longest garbage collection (its
-    generation and thread; and the longest on the loop's thread) and the longest wait of the loop's select past its
-    timeout."""
+    callback's; so is the longest garbage collection's, in CPU time of the thread it ran on (its generation and
+    thread; and the longest on the loop's thread); the wall time [s] also counts waits for the GIL and a CPU: the
+    longest wait of the loop's select past its timeout."""
 
     def __init__(self) -> None:
         self._gc_t0: dict[int, float] = {}
@@ -81,9 +81,9 @@ class LoopWatch:
     def _collected(self, phase: str, info: dict[str, int]) -> None:
         ident = threading.get_ident()
         if phase == "start":
-            self._gc_t0[ident] = time.perf_counter()
+            self._gc_t0[ident] = time.thread_time()
             return
-        took = time.perf_counter() - self._gc_t0.pop(ident, time.perf_counter())
+        took = time.thread_time() - self._gc_t0.pop(ident, time.thread_time())
         if took > self.collection[0]:
             self.collection = (took, info["generation"], threading.current_thread().name)
         if ident == self._loop_thread:
@@ -99,6 +99,6 @@ class LoopWatch:
         ms = 1000.0
         return (f"the loop's own work: longest iteration {r['iteration'] * ms:.1f} ms CPU (most in "
                 f"{r['iteration_where'] or '-'}), longest callback {r['callback'] * ms:.1f} ms CPU "
-                f"({r['callback_where'] or '-'}); longest collection {r['gc'] * ms:.1f} ms (gen {r['gc_gen']}, "
+                f"({r['callback_where'] or '-'}); longest collection {r['gc'] * ms:.1f} ms CPU (gen {r['gc_gen']}, "
                 f"{r['gc_thread'] or '-'}; on the loop's thread {r['gc_loop'] * ms:.1f} ms); select woke "
                 f"{r['late'] * ms:.1f} ms late at most")
