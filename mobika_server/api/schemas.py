@@ -4,21 +4,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ..text import check_field
+from ..text_checked import TextChecked
 
 
-class Strict(BaseModel):
+class Strict(BaseModel, metaclass=TextChecked):
     """A request body: unknown fields, NaN/inf, coercion (bool or string to number) and control characters in
     any string (see :mod:`mobika_server.text`; LF only in :data:`~mobika_server.text.Lines` fields) are rejected."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
-
-    @field_validator("*", mode="after")
-    @classmethod
-    def _text_is_text(cls, value: Any, info: ValidationInfo) -> Any:
-        return check_field(cls, value, info)
 
 
 class TeleopRequest(Strict):
