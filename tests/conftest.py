@@ -51,11 +51,14 @@ range_max = 10.0
 # services, presence) run at these; rate-sensitive tests (watchdog, wire protocols, control-loop lag, teleop, bumper,
 # localization) keep the shipped ones.
 DAY_SERVER, DAY_SIM = "control_rate = 10.0", "physics_rate = 20.0"
-DAY_SECTIONS = {"lidar": "rate = 2.0", "camera": "rate = 1.0"}
+SENSOR_SECTIONS = {"lidar": "rate = 2.0", "camera": "rate = 1.0"}
+# an approach's goal rated afresh 5 times a second, not at every control step: a care scenario's approach is to a
+# resident sitting still (the plan was 37 % of a reminder test's CPU at 10 Hz); the approach tests keep their rates
+DAY_SECTIONS = {**SENSOR_SECTIONS, "approach_task": "rate = 5.0"}
 RATES = ("full", "day")
 # the lidar's and the camera's day rates as sections of their own, for an EvalRobot's overrides (it writes [server]
 # and [sim] itself): the sensors are most of a lockstep run's CPU
-DAY_SENSORS = "".join(f"[{section}]\n{line}\n" for section, line in DAY_SECTIONS.items())
+DAY_SENSORS = "".join(f"[{section}]\n{line}\n" for section, line in SENSOR_SECTIONS.items())
 
 
 def _with_day_rates(extra: str) -> str:

@@ -1,4 +1,4 @@
-"""The kiosk when the link goes (headless Chromium, the real daemon): offline for 30 s it shows its stale state and
+"""The kiosk when the link goes (headless Chromium, the real daemon): offline for 20 s it shows its stale state and
 a Help that explains the nurse call, a reminder due meanwhile is never 'shown' but escalated as 'tablet offline',
 'tablet offline' is raised and resolved; reloaded while the daemon is down it comes up from its service worker's
 app shell and reconnects by itself when the daemon is back. Screenshots go to var/screenshots/."""
@@ -24,10 +24,12 @@ OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 SHOTS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 CONFIG = """
 [tablet]
-offline_alert_after = 10
+offline_alert_after = 5
 redeem_per_client = 50
 """
-OFFLINE = 30.0  # [s] the kiosk's network is down this long
+# [s] the kiosk's network is down at least this long: its banner (the kiosk's heartbeat, 9 s), Help, the alert (the
+# server's heartbeat, 9 s, then offline_alert_after) and a reminder due 5 s later escalated, all while offline
+OFFLINE = 20.0
 
 
 def api(base: str, method: str, path: str, **kw) -> httpx.Response:
@@ -88,7 +90,7 @@ def daemon(tmp_path: Path) -> Iterator[Daemon]:
         d.stop()
 
 
-def test_a_kiosk_offline_for_30_s_shows_it_a_reminder_due_is_not_shown_and_tablet_offline_is_raised(
+def test_a_kiosk_offline_for_20_s_shows_it_a_reminder_due_is_not_shown_and_tablet_offline_is_raised(
     browser, daemon: Daemon, tmp_path: Path
 ) -> None:
     base = daemon.base
@@ -122,7 +124,7 @@ def test_a_kiosk_offline_for_30_s_shows_it_a_reminder_due_is_not_shown_and_table
         occs = lambda: api(base, "GET", "/reminders/occurrences?resident=anna").json()  # noqa: E731
         occ = until(lambda: next((o for o in occs() if o["state"] == "escalated"), None), 20, "the reminder escalated")
         time.sleep(max(0.0, OFFLINE - (time.monotonic() - went)))
-        assert banner(page)["shown"]  # still offline after 30 s, never shown as live
+        assert banner(page)["shown"]  # still offline after 20 s, never shown as live
         page.context.set_offline(False)
         page.wait_for_function("() => document.getElementById('offline').hidden", timeout=20_000)
         back = banner(page)
