@@ -156,7 +156,7 @@ def test_the_robot_keeps_driving_while_the_broker_is_unreachable_and_a_wrong_pas
 def test_a_zigbee2mqtt_fall_mat_message_raises_one_emergency_and_the_robot_goes_there(tmp_path, broker):
     mat = ('\n[[mqtt.sensors]]\nname = "fall_mat_2"\ntopic = "zigbee2mqtt/fall_mat_2"\nmatch = {occupancy = true}\n'
            'kind = "fall"\nlocation = "room_2"\n')
-    cfg = load_config(write_sim_config(tmp_path, extra=broker.section() + mat))
+    cfg = load_config(write_sim_config(tmp_path, extra=broker.section() + mat, rates="day"))
     z2m = Listener(broker)
     room_2 = {"x": 7.5, "y": 7.3, "theta": 1.57}
 
