@@ -36,17 +36,11 @@ PERSON_BODY = (0xE9, 0xDC, 0xF1)  # personlayer.js PERSON_COLORS.body (a lying p
 # ---- fixtures --------------------------------------------------------------------------------------
 
 
-# A drive clicked in the dashboard, in robot time 3× faster than wall time at the day rates (tests/conftest.py): what
-# is under test is the page and the task it makes, not the drive's real-time pace (a 7 m approach took 30 s)
-FAST = {"server_extra": "time_scale = 3.0", "rates": "day"}
-
-
 @contextmanager
-def run_daemon(tmp: Path, **config: str) -> Iterator[str]:
-    """The real daemon (``python -m mobika_server``) on a free port; its output goes to a file, not a pipe.
-    ``config``: more of write_sim_config's arguments."""
+def run_daemon(tmp: Path) -> Iterator[str]:
+    """The real daemon (``python -m mobika_server``) on a free port; its output goes to a file, not a pipe."""
     # the bundled persons are seen by the building's cameras (camera model), so the pages list and draw them
-    cfg = write_sim_config(tmp, extra=BUILDING_CAMERAS, **config)
+    cfg = write_sim_config(tmp, extra=BUILDING_CAMERAS)
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     log_path = tmp / "daemon.log"
@@ -80,13 +74,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def fresh_server(tmp_path: Path) -> Iterator[str]:
     """A daemon for one test: the robot at its start pose, no tasks, no locations."""
     with run_daemon(tmp_path) as base:
-        yield base
-
-
-@pytest.fixture
-def fast_server(tmp_path: Path) -> Iterator[str]:
-    """A fresh_server whose robot time runs 3× faster (FAST)."""
-    with run_daemon(tmp_path, **FAST) as base:
         yield base
 
 

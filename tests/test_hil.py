@@ -15,6 +15,8 @@ def hil_config(tmp_path: Path):
     text = text.replace('data_dir = "../var/hil"', f'data_dir = "{tmp_path}"').replace("generate = true", "generate = false")
     text = text.replace('world = "worlds/', f'world = "{PACKAGE_ROOT}/config/worlds/')
     text = text.replace('file = "worlds/', f'file = "{PACKAGE_ROOT}/config/worlds/')
+    # the simulated carriage at 0.3 m/s (0.08 shipped): the drivers' moves and homing are under test, not their pace
+    text = text.replace('[axis]\nbackend = "grbl"\n', '[axis]\nbackend = "grbl"\nspeed = 0.3\n')
     path = tmp_path / "hil.toml"
     path.write_text(text)
     return load_config(path)

@@ -16,7 +16,7 @@ from mobika_server.staff import UserStore
 SCREENS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 ZONE = "Europe/Berlin"
 DUE_WAIT = 150.0  # [s] real time: the dose falls due within seconds; the loaded machine may be slow to notice
-LEAD = 15.0  # [s] real time from now to the doses' start (to the second): the reminders are stored long before
+LEAD = 8.0  # [s] real time from now to the doses' start (to the second): the reminders are stored long before
 
 
 def _post(server: str, path: str, body: dict) -> dict:
