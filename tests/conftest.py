@@ -53,7 +53,8 @@ range_max = 10.0
 DAY_SERVER, DAY_SIM = "control_rate = 10.0", "physics_rate = 20.0"
 SENSOR_SECTIONS = {"lidar": "rate = 2.0", "camera": "rate = 1.0"}
 # an approach's goal rated afresh 5 times a second, not at every control step: a care scenario's approach is to a
-# resident sitting still (the plan was 37 % of a reminder test's CPU at 10 Hz); the approach tests keep their rates
+# resident sitting still (the plan was 37 % of a reminder test's CPU at 10 Hz; at 2 Hz the declined test's dose was
+# never shown, not traced); the approach tests keep their rates
 DAY_SECTIONS = {**SENSOR_SECTIONS, "approach_task": "rate = 5.0"}
 RATES = ("full", "day")
 # the lidar's and the camera's day rates as sections of their own, for an EvalRobot's overrides (it writes [server]
