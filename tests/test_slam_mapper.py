@@ -184,3 +184,16 @@ def test_keyframe_edges_shaped_by_the_match_are_weak_along_the_corridor(drive) -
     along, across = sigmas["match"][:, 0], sigmas["match"][:, 1]
     assert np.allclose(across, 0.05, atol=1e-3)  # the walls fix the pose across the corridor: odom_sigma_xy
     assert np.median(along) > 1.5 * 0.05  # the corridor's axis is left to the odometry prior and the closures
+
+
+def test_closures_that_agree_with_the_poses_wait_for_the_next_optimisation(drive) -> None:
+    truth, odom, scans = drive
+    runs = {}
+    for every in (1, 10):
+        slam = GraphSlam(SlamConfig(loop_min_travel=6.0, optimise_every=every))
+        for o, s in zip(odom, scans, strict=True):
+            slam.update(o, s)
+        slam.optimise()
+        runs[every] = (slam.stats.optimisations, slam.graph.loop_edges, _final_error(slam.trajectory(), truth))
+    assert runs[10][1] >= 2 and runs[10][0] < runs[1][0], runs  # the same drive closes with fewer optimisations
+    assert runs[10][2] < 0.05, runs

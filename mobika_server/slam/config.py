@@ -91,6 +91,11 @@ class SlamConfig(Section):
         "by its match (weak along a corridor's axis, loop_sigma_* in its best-fixed directions; measured worse on "
         "Freiburg 079, see the README)"
     )
+    optimise_every: int = Field(
+        10, ge=1, le=1000, description="[keyframes] between two optimisations of the pose graph while new closures "
+        "agree with the current poses (each within robust_scale std devs); one that disagrees is optimised at "
+        "once; 1: after every search that closed a loop (Freiburg 079: 277 optimisations, 10: 110)"
+    )
     robust_loss: Literal["huber", "cauchy", "soft_l1", "linear"] = Field("huber", description="scipy loss of edges")
     robust_scale: float = Field(3.0, gt=0.0, le=100.0, description="[std devs] where the robust loss bends")
     p_hit: float = Field(0.7, gt=0.5, lt=1.0, description="probability a beam's end cell is occupied")

@@ -7,10 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..messages import Pose2D
-from .config import LOOP_MATCHER, SlamConfig
-from .icp import PointToLine
+from .config import SlamConfig
+from .loop_maps import LoopMaps
 from .se2 import between, compose, inverse
-from .submap import local_matcher
 
 MAX_SIGMA = 1.0  # [m, rad] a loop edge's std dev in its least fixed direction at most
 
@@ -45,20 +44,21 @@ def candidates(poses: np.ndarray, travel: np.ndarray, i: int, cfg: SlamConfig) -
 
 
 def match_candidate(
-    poses: np.ndarray, clouds: list[np.ndarray], i: int, j: int, cfg: SlamConfig
+    poses: np.ndarray, clouds: list[np.ndarray], i: int, j: int, cfg: SlamConfig, maps: LoopMaps
 ) -> LoopCandidate | None:
-    """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes): the wide correlative
-    search and robust refinement on the likelihood field, gated by score and inliers, then point-to-line ICP."""
-    lo, hi = max(0, j - cfg.loop_window), min(len(clouds), j + cfg.loop_window + 1, i - cfg.loop_window)
-    if hi <= lo:
+    """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes, from ``maps``): the wide
+    correlative search and robust refinement on the likelihood field, gated by score and inliers, then
+    point-to-line ICP; in the map's frame (its first keyframe's)."""
+    lo, hi = maps.window(i, j, cfg.loop_window)
+    if hi <= j or lo > j:
         return None
-    matcher, points = local_matcher(poses[lo:hi], clouds[lo:hi], cfg.resolution, LOOP_MATCHER)
-    res = matcher.match(clouds[i], Pose2D(*poses[i]))
+    m = maps.get(poses, clouds, lo, hi)
+    res = m.matcher.match(clouds[i], Pose2D(*between(poses[lo], poses[i])))
     if res.score < cfg.loop_min_score or res.inlier_fraction < cfg.loop_min_inliers:
         return None
-    icp = PointToLine(points)
+    icp = m.point_to_line()
     pose, _ = icp.refine(clouds[i], np.array(res.pose.as_tuple()))  # sub-cell, as the front end
-    z = between(poses[j], pose)
+    z = between(m.shape[j - lo], pose)
     info = match_information(icp.hessian(clouds[i], pose), pose[2], cfg.loop_sigma_xy, cfg.loop_sigma_theta)
     return LoopCandidate(i, j, z, res.score, res.inlier_fraction, info)
 

@@ -9,9 +9,10 @@ import numpy as np
 from ..geometry import wrap_angle
 from ..localization.scan_matcher import scan_points
 from ..messages import LaserScan, Pose2D
-from .config import FRONT_END_MATCHER, SlamConfig
+from .config import FRONT_END_MATCHER, LOOP_MATCHER, SlamConfig
 from .icp import PointToLine
 from .loop_closure import LoopCandidate, candidates, consistent, match_candidate, match_information
+from .loop_maps import LoopMaps
 from .pose_graph import Edge, PoseGraph, sqrt_information
 from .se2 import between, compose
 from .submap import local_matcher
@@ -26,6 +27,7 @@ class MapperStats:
     loop_searches: int = 0
     loop_candidates: int = 0
     loop_closures: int = 0
+    loop_maps: int = 0  # local maps the loop search built (the other candidates reused one)
     optimisations: int = 0
     rejected: list[LoopCandidate] = field(default_factory=list)
 
@@ -53,12 +55,14 @@ class GraphSlam:
         self.scan_offset: list[np.ndarray] = []  # pose of each scan in its keyframe's frame
         self.stats = MapperStats()
         self._pending: list[LoopCandidate] = []
+        self.loop_maps = LoopMaps(self.cfg.resolution, LOOP_MATCHER)
         self._matcher = None
         self._icp: PointToLine | None = None
         self._last_odom: np.ndarray | None = None
         self._matched: tuple[np.ndarray, float] | None = None  # odometry pose and time of the last matched scan
         self._pose: np.ndarray | None = None
         self._travel = 0.0
+        self._optimised_at = 0  # keyframe at the last optimisation
 
     @property
     def pose(self) -> np.ndarray | None:
@@ -171,7 +175,7 @@ class GraphSlam:
         accepted = []
         for j in candidates(poses, travel, k, cfg):
             self.stats.loop_candidates += 1
-            c = match_candidate(poses, self.clouds, k, j, cfg)
+            c = match_candidate(poses, self.clouds, k, j, cfg, self.loop_maps)
             if c is None:
                 continue
             partners = [p for p in self._pending if consistent(poses, p, c, cfg)]
@@ -180,19 +184,37 @@ class GraphSlam:
                 accepted.append(c)
             else:
                 self._pending.append(c)
+        self.stats.loop_maps = self.loop_maps.built
         self._pending = [p for p in self._pending if k - p.i <= cfg.loop_consistency_window and p not in accepted]
         if accepted:
             iso = sqrt_information(cfg.loop_sigma_xy, cfg.loop_sigma_theta)
+            new = []
             for c in accepted:
                 info = c.sqrt_info if cfg.loop_information == "match" and c.sqrt_info is not None else iso
-                self.graph.add_edge(Edge(c.j, c.i, c.z, info, loop=True))
+                new.append(Edge(c.j, c.i, c.z, info, loop=True))
+                self.graph.add_edge(new[-1])
             self.stats.loop_closures += len(accepted)
-            self.optimise()
+            if self._needs_optimising(k, new):
+                self.optimise()
+
+    def _needs_optimising(self, k: int, new: list[Edge]) -> bool:
+        """Whether closures ``new``, just added at keyframe k, are optimised now: always with optimise_every 1, else
+        once optimise_every keyframes passed since the last optimisation or when one of them disagrees with the
+        current poses by more than robust_scale std devs (it would move them)."""
+        every = self.cfg.optimise_every
+        if every <= 1 or k - self._optimised_at >= every:
+            return True
+        nodes = self.graph.nodes
+        return any(
+            float(np.linalg.norm(e.sqrt_info @ between(e.z, between(nodes[e.i], nodes[e.j])))) > self.cfg.robust_scale
+            for e in new
+        )
 
     def optimise(self) -> None:
         """Solve the pose graph and move the latest scan's pose with its keyframe."""
         self.graph.optimise(self.cfg.robust_loss, self.cfg.robust_scale)
         self.stats.optimisations += 1
+        self._optimised_at = len(self.graph.nodes) - 1
         if self.scan_keyframe:
             self._pose = compose(self.graph.nodes[self.scan_keyframe[-1]], self.scan_offset[-1])
 
