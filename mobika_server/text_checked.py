@@ -7,8 +7,7 @@ import types
 import typing
 from typing import Any
 
-from pydantic import ValidationInfo, field_validator
-from pydantic._internal._model_construction import ModelMetaclass
+from pydantic import BaseModel, ValidationInfo, field_validator
 
 from .text import check_field
 
@@ -34,6 +33,9 @@ def may_hold_text(annotation: Any) -> bool:
     if origin in (typing.Union, types.UnionType):
         return any(may_hold_text(a) for a in typing.get_args(annotation))
     return True
+
+
+ModelMetaclass = type(BaseModel)  # pydantic's own metaclass, without importing it from its private module
 
 
 def _text_is_text(cls: type, value: Any, info: ValidationInfo) -> Any:
