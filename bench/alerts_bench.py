@@ -9,14 +9,14 @@
    (tests/apiharness.py run_app, lockstep virtual time): every step's sent time minus its due time (must be 0),
    steps sent, and the wall time it took (the simulator's physics and sensors dominate it).
 
-3. Escalation lateness with a webhook target, real time: --many alerts raised one after another on a ladder of
-   dashboard at 0 s and the webhook at 10 s; a receiver in a process of its own (so it takes no time from the
-   robot's) notes when each step arrives. Lateness = arrival - (created + 10 s) [ms], p50/p99/max, for ours
-   ([alerts.targets.hook] concurrency = 8, store writes batched), the same with concurrency = 1 (one request after
-   another, as before), and a direct implementation in the same run: bare httpx POSTs from 8 threads at the same
-   due times (no store, no signing) — what the network and the receiver alone cost.
+3. Escalation lateness with a webhook target, real time: --many alerts raised one after another (evenly over
+   --over s) on a ladder of dashboard at 0 s and the webhook at 10 s; a receiver in a process of its own (so it
+   takes no time from the robot's) notes when each step arrives. Lateness = arrival - (created + 10 s) [ms],
+   p50/p99/max, for ours ([alerts.targets.hook] concurrency = 8, store writes batched), the same with concurrency
+   = 1 (one request after another, as before), and a direct implementation in the same run: bare httpx POSTs from
+   8 threads at the same due times (no store, no signing) — what the network and the receiver alone cost.
 
-Usage: .venv/bin/python bench/alerts_bench.py [--alerts 50] [--open 50] [--many 1000]
+Usage: .venv/bin/python bench/alerts_bench.py [--alerts 50] [--open 50] [--many 1000] [--over 0]
 """
 
 from __future__ import annotations
@@ -199,8 +199,9 @@ class ProcessReceiver:
         self.proc.wait(5)
 
 
-def lateness_robot(n: int, concurrency: int, after: float = 10.0) -> tuple[list[float], float]:
-    """Lateness of each alert's webhook step [s], and the time it took to raise them all [s]."""
+def lateness_robot(n: int, concurrency: int, over: float = 0.0, after: float = 10.0) -> tuple[list[float], float]:
+    """Lateness of each alert's webhook step [s], and the time it took to raise them all [s] (evenly over ``over``
+    [s], or as fast as the robot takes them with 0)."""
     rx = ProcessReceiver()
     tmp = Path(tempfile.mkdtemp(prefix="alerts-bench-"))
     extra = (
@@ -217,7 +218,9 @@ def lateness_robot(n: int, concurrency: int, after: float = 10.0) -> tuple[list[
         offset = time.time() - robot.epoch_now()
         due = {}
         try:
+            t0 = time.time()
             for i in range(n):
+                await asyncio.sleep(max(0.0, t0 + over * i / n - time.time()))
                 a = await alerts.raise_alert("help", "warning", f"bench {i}")
                 due[a["id"]] = a["created"] + offset + after
             t_end = time.time() + after + 60.0
@@ -260,7 +263,7 @@ def lateness_bare(n: int, spread: float, threads: int = 8) -> list[float]:
     return [t - due[aid] for aid, _, t in rx.arrived]
 
 
-def escalation_lateness(n: int) -> None:
+def escalation_lateness(n: int, over: float) -> None:
     ms = 1000.0
 
     def line(name: str, late: list[float]) -> str:
@@ -269,10 +272,10 @@ def escalation_lateness(n: int) -> None:
         return (f"{name}: {len(late)}/{n} arrived, late p50 {statistics.median(late) * ms:.1f} ms, "
                 f"p99 {pct(late, 0.99) * ms:.1f} ms, max {max(late) * ms:.1f} ms")
 
-    ours, spread = lateness_robot(n, 8)
+    ours, spread = lateness_robot(n, 8, over)
     print(f"{n} alerts raised in {spread:.2f} s, each escalating to the webhook 10 s after it was raised")
     print(line("ours (concurrency 8, batched writes)", ours))
-    print(line("the same, concurrency 1 (one request after another)", lateness_robot(n, 1)[0]))
+    print(line("the same, concurrency 1 (one request after another)", lateness_robot(n, 1, over)[0]))
     print(line("peer: bare POSTs at the same due times from 8 threads, no store", lateness_bare(n, spread)))
 
 
@@ -282,6 +285,8 @@ def main() -> None:
     ap.add_argument("--alerts", type=int, default=50)
     ap.add_argument("--open", type=int, default=50)
     ap.add_argument("--many", type=int, default=1000, help="alerts escalating to a webhook at about the same time")
+    ap.add_argument("--over", type=float, default=0.0,
+                    help="[s] over which the --many alerts are raised (0: as fast as the robot takes them)")
     ap.add_argument("--only", choices=("latency", "timing", "lateness"), help="run one part")
     args = ap.parse_args()
     if args.only in (None, "latency"):
@@ -289,7 +294,7 @@ def main() -> None:
     if args.only in (None, "timing"):
         escalation_timing(args.open)
     if args.only in (None, "lateness"):
-        escalation_lateness(args.many)
+        escalation_lateness(args.many, args.over)
 
 
 if __name__ == "__main__":

@@ -46,6 +46,11 @@ sys.path.insert(0, str(ROOT / "bench"))
 ZONES = ("Europe/Berlin", "America/New_York", "Asia/Tokyo")
 RULES = ("FREQ=DAILY", "FREQ=HOURLY;INTERVAL=2", "FREQ=WEEKLY;BYDAY=MO,TU,WE,TH,FR", None)
 RESIDENTS = 20
+# The robot's clock is pinned, so that every run sees the same reminders fall due: the first start at
+# 2026-02-10 09:59:30 UTC (10:59:30 in Berlin, 18:59:30 in Tokyo, 04:59:30 in New York; no DST change near), the
+# restart a quarter of an hour later. The schedules start 30 days before the first start.
+EPOCH = 1_770_717_570.0
+RESTART_AFTER = 900.0  # [s]
 
 
 def rss_mib() -> float:
@@ -110,7 +115,7 @@ def seed(directory: Path, n: int) -> None:
     from mobika_server.runtime import Robot
 
     async def main() -> None:
-        robot = Robot(config(directory), environ=TOKEN_ENV)
+        robot = Robot(config(directory), environ=TOKEN_ENV, epoch=EPOCH - 60.0)
         await robot.start()
         try:
             await robot.put_location("room_1", 1.0, 1.0, 0.0)
@@ -122,7 +127,7 @@ def seed(directory: Path, n: int) -> None:
             await robot.stop()
 
     asyncio.run(main())
-    now = time.time()
+    now = EPOCH - 60.0
     conn = sqlite3.connect(directory / "data" / "mobika.sqlite3")
     with conn:
         conn.executemany(
@@ -133,7 +138,7 @@ def seed(directory: Path, n: int) -> None:
     conn.close()
 
 
-def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
+def measure_ours(directory: Path, seconds: float, epoch: float) -> dict[str, float]:
     from conftest import TOKEN_ENV
 
     from loop_watch import LoopWatch
@@ -175,7 +180,7 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
         probe = LagProbe()
         rss0 = rss_mib()
         probe.start()
-        robot = Robot(config(directory), environ=TOKEN_ENV)
+        robot = Robot(config(directory), environ=TOKEN_ENV, epoch=epoch)
         t0 = time.perf_counter()
         await robot.start()
         startup = time.perf_counter() - t0
@@ -184,7 +189,7 @@ def measure_ours(directory: Path, seconds: float) -> dict[str, float]:
         watch.reset()
         comp = robot.components.get("reminders")
         horizon = comp.cfg.horizon if comp is not None else 0.0
-        while comp is not None and comp._next_expand is not None and comp._next_expand <= time.time() + horizon:
+        while comp is not None and comp._next_expand is not None and comp._next_expand <= robot.epoch_now() + horizon:
             await asyncio.sleep(0.1)
         expanded = time.perf_counter() - t0
         await asyncio.sleep(seconds)
@@ -248,9 +253,10 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="[s] of running after the expansion")
     ap.add_argument("--measure", choices=("ours", "peer"), help=argparse.SUPPRESS)
     ap.add_argument("--dir", type=Path, help=argparse.SUPPRESS)
+    ap.add_argument("--epoch", type=float, default=EPOCH, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure == "ours":
-        print(json.dumps(measure_ours(args.dir, args.seconds)))
+        print(json.dumps(measure_ours(args.dir, args.seconds, args.epoch)))
         return
     if args.measure == "peer":
         print(json.dumps(measure_peer(args.dir)))
@@ -266,7 +272,7 @@ def main() -> None:
     secs = ["--seconds", str(args.seconds)]
     base = child(["--measure", "ours", "--dir", str(empty), *secs])
     first = child(["--measure", "ours", "--dir", str(full), *secs])
-    again = child(["--measure", "ours", "--dir", str(full), *secs])
+    again = child(["--measure", "ours", "--dir", str(full), "--epoch", str(EPOCH + RESTART_AFTER), *secs])
     peer = child(["--measure", "peer", "--dir", str(full)])
     ms = 1000.0
     print(f"empty robot:          start-up {base['startup']:.2f} s, RSS {base['rss']:.0f} MiB, "

@@ -29,7 +29,8 @@ from mobika_server.store.db import _statements
 
 DAY = 86400.0
 T0 = 1_767_225_600.0  # 2026-01-01T00:00Z
-NEW_INDEXES = ("occurrences_state_due", "occurrences_resident_due", "occurrences_waiting", "alerts_state_id",
+# the peer keeps occurrences_waiting: the scheduler's queries name it (INDEXED BY)
+NEW_INDEXES = ("occurrences_state_due", "occurrences_resident_due", "alerts_state_id",
                "alerts_kind_id", "alerts_created", "alert_deliveries_alert", "alert_deliveries_type",
                "alert_deliveries_target", "alert_deliveries_updated", "webhook_attempts_delivery")
 
@@ -51,10 +52,12 @@ def build(path: Path, residents: int, per_day: int, alerts_per_day: int) -> None
                 due = T0 + d * DAY + 7 * 3600 + k * 5400
                 state = "scheduled" if d == 364 else rng.choice(states)
                 conn.execute(
-                    "INSERT INTO occurrences VALUES (?, ?, ?, 'medication', 'dose', ?, ?, ?, 1, 1, NULL, NULL, NULL, ?)",
+                    f"INSERT INTO occurrences({rem_store.OCC_COLUMNS}) VALUES"
+                    " (?, ?, ?, 'medication', 'dose', ?, ?, ?, 1, 1, NULL, NULL, NULL, ?)",
                     (oid, f"rem{r}-{k}", f"res{r}", due, state, due, due + 600),
                 )
-                conn.executemany("INSERT INTO occurrence_history VALUES (?, ?, ?, 'scheduler', '')",
+                conn.executemany("INSERT INTO occurrence_history(occurrence_id, at, state, by, detail)"
+                                 " VALUES (?, ?, ?, 'scheduler', '')",
                                  [(oid, due + i * 300, s) for i, s in enumerate(("scheduled", "delivering", state))])
         for a in range(alerts_per_day):
             created = T0 + d * DAY + a * (DAY / alerts_per_day)
