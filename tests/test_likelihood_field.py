@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.ndimage import distance_transform_edt
 
 from mobika_server.config import PACKAGE_ROOT
-from mobika_server.localization.likelihood_field import LikelihoodField
+from mobika_server.localization.likelihood_field import LikelihoodField, _inside_distance
 from mobika_server.mapping.grid import OCCUPIED, OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 
@@ -76,3 +77,10 @@ def test_care_home_surfaces_lie_near_zero() -> None:
     assert d[0] == pytest.approx(0.0, abs=1e-9)
     assert d[1] == pytest.approx(0.5)  # 0.75 m from either wall, capped at the default 0.5 m
     assert d[2] < 0.0
+
+
+def test_the_inside_distance_is_scipys_transform_exactly() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(500):  # thin and thick blobs, cells on the grid's edge, empty and full grids
+        occ = rng.random(tuple(rng.integers(1, 12, 2))) < rng.uniform(0.0, 1.0)
+        assert np.array_equal(_inside_distance(occ), distance_transform_edt(occ))

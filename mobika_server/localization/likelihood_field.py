@@ -31,7 +31,7 @@ class LikelihoodField:
         self.height, self.width = grid.height, grid.width
         occ = grid.occupied_mask(occupied_threshold)
         outside = distance_transform_edt(~occ) * res - 0.5 * res if occ.any() else np.full(occ.shape, max_dist)
-        inside = distance_transform_edt(occ) * res - 0.5 * res
+        inside = _inside_distance(occ) * res - 0.5 * res
         self.distance = np.clip(np.where(occ, -inside, outside), -max_dist, max_dist)  # [m] per cell centre
         gy, gx = np.gradient(self.distance, res)  # [m/m] d distance / d y (rows), d x (cols)
         self._table = np.ascontiguousarray(np.stack((self.distance, gx, gy), axis=-1).reshape(-1, 3))
@@ -73,6 +73,20 @@ class LikelihoodField:
     def nearest_table(self, values: np.ndarray) -> NearestLookup:
         """A nearest-cell lookup of a per-cell array derived from :attr:`distance` (e.g. a score grid)."""
         return NearestLookup(values, self.resolution, self.origin)
+
+
+def _inside_distance(occ: np.ndarray) -> np.ndarray:
+    """[cells] scipy's Euclidean distance transform of ``occ`` (to the nearest free cell), exactly, without it where
+    it is plain: if every occupied cell has a free 4-neighbour (walls one or two cells thick, as rasterised
+    scans are), each is 1 cell from free and the rest 0 (cells off the grid are not free, as for scipy)."""
+    inner = occ.copy()
+    inner[1:, :] &= occ[:-1, :]
+    inner[:-1, :] &= occ[1:, :]
+    inner[:, 1:] &= occ[:, :-1]
+    inner[:, :-1] &= occ[:, 1:]
+    if inner.any():
+        return distance_transform_edt(occ)
+    return occ.astype(float)
 
 
 class NearestLookup:

@@ -13,6 +13,7 @@ from ..messages import LaserScan
 from .config import SlamConfig
 from .mapper import GraphSlam, MapperStats
 from .occupancy import LogOddsGrid
+from .pipelined import PipelinedSlam
 
 Progress = Callable[[str, int, int], None]  # (stage, done, total)
 
@@ -49,10 +50,16 @@ def build_map(
     ``start`` is the first scan's pose in the map to build (default the origin)."""
     cfg = cfg or SlamConfig()
     t0 = time.perf_counter()
-    slam = GraphSlam(cfg, start)
-    for k, (odom, scan) in enumerate(zip(odometry, scans, strict=True)):
-        slam.update(odom, scan)
-        progress("scan matching", k + 1, len(scans))
+    slam = PipelinedSlam(cfg, start) if cfg.loop_closure and cfg.loop_workers else GraphSlam(cfg, start)
+    try:
+        for k, (odom, scan) in enumerate(zip(odometry, scans, strict=True)):
+            slam.update(odom, scan)
+            progress("scan matching", k + 1, len(scans))
+        if isinstance(slam, PipelinedSlam):
+            slam.finish()
+    finally:
+        if isinstance(slam, PipelinedSlam):
+            slam.close()
     if cfg.loop_closure and slam.graph.loop_edges:
         slam.optimise()
     poses = slam.trajectory()

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..messages import Pose2D
-from .config import SlamConfig
+from .config import LOOP_MATCHER, SlamConfig
 from .loop_maps import LoopMaps
 from .se2 import between, compose, inverse
 
@@ -91,3 +91,43 @@ def consistent(poses: np.ndarray, a: LoopCandidate, b: LoopCandidate, cfg: SlamC
     k = max(a.i, b.i)
     d = between(compose(correction(poses, a), poses[k]), compose(correction(poses, b), poses[k]))
     return bool(np.hypot(d[0], d[1]) <= cfg.loop_consistency_xy and abs(d[2]) <= cfg.loop_consistency_theta)
+
+
+@dataclass(frozen=True, slots=True)
+class LoopSearch:
+    """What one keyframe's loop search found: the closures it accepts, the candidates it tried, maps built so far."""
+
+    accepted: list[LoopCandidate]
+    tried: int
+    maps_built: int
+
+
+class LoopSearcher:
+    """The loop search with its own state (closures waiting for a partner, the local maps) over keyframe clouds
+    (base_link) ``clouds``, a list the mapper appends to; it may run beside the front end, in a thread or another
+    process (:mod:`.pipelined`)."""
+
+    def __init__(self, cfg: SlamConfig, clouds: list[np.ndarray]) -> None:
+        self.cfg, self.clouds = cfg, clouds
+        self.maps = LoopMaps(cfg.resolution, LOOP_MATCHER)
+        self.pending: list[LoopCandidate] = []
+
+    def search(self, k: int, poses: np.ndarray, travel: np.ndarray) -> LoopSearch:
+        """Keyframe k's search at ``poses`` (N, 3) [map] and ``travel`` (N,) [m]: a closure that another one nearby
+        in time agrees with is accepted with its partner, the others wait loop_consistency_window keyframes."""
+        cfg = self.cfg
+        accepted: list[LoopCandidate] = []
+        tried = 0
+        for j in candidates(poses, travel, k, cfg):
+            tried += 1
+            c = match_candidate(poses, self.clouds, k, j, cfg, self.maps)
+            if c is None:
+                continue
+            partners = [p for p in self.pending if consistent(poses, p, c, cfg)]
+            if partners or any(consistent(poses, a, c, cfg) for a in accepted):
+                accepted.extend(p for p in partners if p not in accepted)
+                accepted.append(c)
+            else:
+                self.pending.append(c)
+        self.pending = [p for p in self.pending if k - p.i <= cfg.loop_consistency_window and p not in accepted]
+        return LoopSearch(accepted, tried, self.maps.built)

@@ -9,10 +9,9 @@ import numpy as np
 from ..geometry import wrap_angle
 from ..localization.scan_matcher import scan_points
 from ..messages import LaserScan, Pose2D
-from .config import FRONT_END_MATCHER, LOOP_MATCHER, SlamConfig
+from .config import FRONT_END_MATCHER, SlamConfig
 from .icp import PointToLine
-from .loop_closure import LoopCandidate, candidates, consistent, match_candidate, match_information
-from .loop_maps import LoopMaps
+from .loop_closure import LoopCandidate, LoopSearch, LoopSearcher, match_information
 from .pose_graph import Edge, PoseGraph, sqrt_information
 from .se2 import between, compose
 from .submap import local_matcher
@@ -54,8 +53,7 @@ class GraphSlam:
         self.scan_keyframe: list[int] = []  # keyframe each scan hangs off
         self.scan_offset: list[np.ndarray] = []  # pose of each scan in its keyframe's frame
         self.stats = MapperStats()
-        self._pending: list[LoopCandidate] = []
-        self.loop_maps = LoopMaps(self.cfg.resolution, LOOP_MATCHER)
+        self.searcher = LoopSearcher(self.cfg, self.clouds)
         self._matcher = None
         self._icp: PointToLine | None = None
         self._last_odom: np.ndarray | None = None
@@ -168,34 +166,32 @@ class GraphSlam:
         self._icp = PointToLine(pts)
 
     def _search_loops(self, k: int) -> None:
+        self._apply_closures(k, self.searcher.search(k, np.array(self.graph.nodes), np.array(self.travel)))
+
+    def _closure_edges(self, search: LoopSearch) -> list[Edge]:
+        """The graph edges of a search's closures."""
         cfg = self.cfg
-        poses = np.array(self.graph.nodes)
-        travel = np.array(self.travel)
-        self.stats.loop_searches += 1
-        accepted = []
-        for j in candidates(poses, travel, k, cfg):
-            self.stats.loop_candidates += 1
-            c = match_candidate(poses, self.clouds, k, j, cfg, self.loop_maps)
-            if c is None:
-                continue
-            partners = [p for p in self._pending if consistent(poses, p, c, cfg)]
-            if partners or any(consistent(poses, a, c, cfg) for a in accepted):
-                accepted.extend(p for p in partners if p not in accepted)
-                accepted.append(c)
-            else:
-                self._pending.append(c)
-        self.stats.loop_maps = self.loop_maps.built
-        self._pending = [p for p in self._pending if k - p.i <= cfg.loop_consistency_window and p not in accepted]
-        if accepted:
-            iso = sqrt_information(cfg.loop_sigma_xy, cfg.loop_sigma_theta)
-            new = []
-            for c in accepted:
-                info = c.sqrt_info if cfg.loop_information == "match" and c.sqrt_info is not None else iso
-                new.append(Edge(c.j, c.i, c.z, info, loop=True))
-                self.graph.add_edge(new[-1])
-            self.stats.loop_closures += len(accepted)
-            if self._needs_optimising(k, new):
-                self.optimise()
+        iso = sqrt_information(cfg.loop_sigma_xy, cfg.loop_sigma_theta)
+        return [
+            Edge(c.j, c.i, c.z, c.sqrt_info if cfg.loop_information == "match" and c.sqrt_info is not None else iso,
+                 loop=True)
+            for c in search.accepted
+        ]
+
+    def _count(self, search: LoopSearch) -> None:
+        st = self.stats
+        st.loop_searches += 1
+        st.loop_candidates += search.tried
+        st.loop_maps = search.maps_built
+        st.loop_closures += len(search.accepted)
+
+    def _apply_closures(self, k: int, search: LoopSearch) -> None:
+        """Add keyframe k's closures to the graph and optimise it if they call for it."""
+        self._count(search)
+        new = self._closure_edges(search)
+        self.graph.edges.extend(new)
+        if new and self._needs_optimising(k, new):
+            self.optimise()
 
     def _needs_optimising(self, k: int, new: list[Edge]) -> bool:
         """Whether closures ``new``, just added at keyframe k, are optimised now: always with optimise_every 1, else

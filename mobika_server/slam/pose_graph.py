@@ -144,6 +144,7 @@ class _Problem:
     def __init__(self, ii: np.ndarray, jj: np.ndarray, z: np.ndarray, s: np.ndarray, anchor: np.ndarray) -> None:
         self.ii, self.jj, self.z, self.s, self.anchor = ii, jj, z, s, anchor
         self.m, self.nvar = len(ii), 0
+        self._layout: tuple[np.ndarray, ...] | None = None
         cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
         self.rzt = np.stack((np.stack((cz, sz), -1), np.stack((-sz, cz), -1)), axis=1)  # (M, 2, 2) R_z^T
 
@@ -179,15 +180,23 @@ class _Problem:
         jj[:, 2, 2] = 1.0
         ji = np.einsum("mab,mbc->mac", self.s, ji)
         jj = np.einsum("mab,mbc->mac", self.s, jj)
+        if self._layout is None:
+            self._layout = self._csr_layout(len(v))
+        keep_i, keep_j, order, indices, indptr = self._layout
+        data = np.concatenate((ji[keep_i].ravel(), jj[keep_j].ravel()))[order]
+        return csr_matrix((data, indices, indptr), shape=(3 * self.m, len(v)))
+
+    def _csr_layout(self, nvar: int) -> tuple[np.ndarray, ...]:
+        """The Jacobian's sparsity, the same at every evaluation: its blocks' kept rows, and where each of their
+        entries goes in the CSR arrays."""
         rows = (np.arange(self.m)[:, None] * 3 + np.arange(3)[None, :])[:, :, None].repeat(3, axis=2)
-        data, r_idx, c_idx = [], [], []
-        for blocks, nodes in ((ji, self.ii), (jj, self.jj)):
+        r_idx, c_idx, keeps = [], [], []
+        for nodes in (self.ii, self.jj):
             keep = nodes > 0
             cols = ((nodes[:, None] - 1) * 3 + np.arange(3)[None, :])[:, None, :].repeat(3, axis=1)
-            data.append(blocks[keep].ravel())
             r_idx.append(rows[keep].ravel())
             c_idx.append(cols[keep].ravel())
-        nvar = len(v)
-        return csr_matrix(
-            (np.concatenate(data), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(3 * self.m, nvar)
-        )
+            keeps.append(keep)
+        r, c = np.concatenate(r_idx), np.concatenate(c_idx)
+        pattern = csr_matrix((np.arange(1, len(r) + 1, dtype=float), (r, c)), shape=(3 * self.m, nvar))
+        return keeps[0], keeps[1], pattern.data.astype(np.intp) - 1, pattern.indices, pattern.indptr
