@@ -5,7 +5,7 @@ those poses are the reference (``--seed`` picks the odometry's noise); CPU time 
 worker's apart; ``--scans N`` maps the first N scans; ``--set KEY=VALUE`` overrides a
 ``[mapping.slam]`` option (JSON value), e.g. ``--set odom_sigma_xy=0.02``. One JSON line is printed.
 
-Usage: .venv/bin/python bench/slam_log_bench.py LOG [--scans N] [--set KEY=VALUE ...]
+Usage: .venv/bin/python bench/slam_log_bench.py LOG [--scans N] [--seed S] [--png OUT.png] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from mobika_server.evaluation.mapping import write_png  # noqa: E402
 from mobika_server.slam.accuracy import against_reference  # noqa: E402
 from mobika_server.slam.builder import build_map  # noqa: E402
 from mobika_server.slam.carmen import read_carmen  # noqa: E402
@@ -33,6 +34,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("log", type=Path)
     ap.add_argument("--scans", type=int, default=0, help="the first N scans only (0: all)")
+    ap.add_argument("--png", type=Path, help="write the map's image here")
     ap.add_argument("--seed", type=int, default=1, help="seed of the synthetic odometry's noise")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE: a [mapping.slam] option (JSON value)")
     args = ap.parse_args()
@@ -45,6 +47,8 @@ def main() -> None:
     r = build_map(odom, scans, SlamConfig(**over))
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     acc = against_reference(r.trajectory, ref, np.random.default_rng(1))
+    if args.png:
+        write_png(r.grid, args.png)
     child = resource.getrusage(resource.RUSAGE_CHILDREN)  # the loop-search worker ([mapping.slam] loop_workers)
     print(json.dumps({
         "log": args.log.name, "scans": n, "seed": args.seed, "set": over, "per_step": acc["rpe"], "far": acc["rpe_far"],

@@ -7,7 +7,7 @@ import pytest
 from scipy.ndimage import distance_transform_edt
 
 from mobika_server.config import PACKAGE_ROOT
-from mobika_server.localization.likelihood_field import LikelihoodField, _inside_distance
+from mobika_server.localization.likelihood_field import LikelihoodField
 from mobika_server.mapping.grid import OCCUPIED, OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 
@@ -79,8 +79,17 @@ def test_care_home_surfaces_lie_near_zero() -> None:
     assert d[2] < 0.0
 
 
-def test_the_inside_distance_is_scipys_transform_exactly() -> None:
+def test_the_field_is_the_plain_transforms_exactly() -> None:
+    """The transforms are cut to the occupied cells' surroundings and skipped where plain: the same field."""
     rng = np.random.default_rng(0)
-    for _ in range(500):  # thin and thick blobs, cells on the grid's edge, empty and full grids
-        occ = rng.random(tuple(rng.integers(1, 12, 2))) < rng.uniform(0.0, 1.0)
-        assert np.array_equal(_inside_distance(occ), distance_transform_edt(occ))
+    for _ in range(400):  # thin walls and thick blobs, cells on the grid's edge, empty grids; several caps
+        data = np.zeros(tuple(rng.integers(2, 40, 2)), dtype=np.int8)
+        data[rng.integers(0, data.shape[0], 20), rng.integers(0, data.shape[1], 20)] = OCCUPIED * (rng.random() < 0.9)
+        r, c = rng.integers(0, data.shape[0]), rng.integers(0, data.shape[1])
+        data[r : r + rng.integers(0, 5), c : c + rng.integers(0, 5)] = OCCUPIED
+        res, cap = float(rng.choice([0.02, 0.05, 0.1])), float(rng.choice([0.05, 0.3, 1.0]))
+        occ = data == OCCUPIED
+        outside = distance_transform_edt(~occ) * res - 0.5 * res if occ.any() else np.full(occ.shape, cap)
+        plain = np.clip(np.where(occ, -(distance_transform_edt(occ) * res - 0.5 * res), outside), -cap, cap)
+        field = LikelihoodField(OccupancyGrid(data, res, (0.0, 0.0, 0.0)), cap)
+        assert np.array_equal(field.distance, plain)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
@@ -30,7 +32,10 @@ class LikelihoodField:
         self.max_dist = float(max_dist)  # [m]
         self.height, self.width = grid.height, grid.width
         occ = grid.occupied_mask(occupied_threshold)
-        outside = distance_transform_edt(~occ) * res - 0.5 * res if occ.any() else np.full(occ.shape, max_dist)
+        if occ.any():  # beyond the cap every distance reads max_dist: the transform only around the occupied cells
+            outside = _edt_near(~occ, occ, math.ceil(max_dist / res + 0.5) + 1) * res - 0.5 * res
+        else:
+            outside = np.full(occ.shape, max_dist)
         inside = _inside_distance(occ) * res - 0.5 * res
         self.distance = np.clip(np.where(occ, -inside, outside), -max_dist, max_dist)  # [m] per cell centre
         gy, gx = np.gradient(self.distance, res)  # [m/m] d distance / d y (rows), d x (cols)
@@ -75,6 +80,17 @@ class LikelihoodField:
         return NearestLookup(values, self.resolution, self.origin)
 
 
+def _edt_near(mask: np.ndarray, occ: np.ndarray, pad: int) -> np.ndarray:
+    """[cells] scipy's Euclidean distance transform of ``mask`` within ``pad`` cells of the box around ``occ``'s
+    cells (exact there when ``mask``'s zeros lie in that box), infinite farther out."""
+    rows, cols = np.flatnonzero(occ.any(axis=1)), np.flatnonzero(occ.any(axis=0))
+    r0, r1 = max(int(rows[0]) - pad, 0), int(rows[-1]) + pad + 1
+    c0, c1 = max(int(cols[0]) - pad, 0), int(cols[-1]) + pad + 1
+    out = np.full(mask.shape, np.inf)
+    out[r0:r1, c0:c1] = distance_transform_edt(mask[r0:r1, c0:c1])
+    return out
+
+
 def _inside_distance(occ: np.ndarray) -> np.ndarray:
     """[cells] scipy's Euclidean distance transform of ``occ`` (to the nearest free cell), exactly, without it where
     it is plain: if every occupied cell has a free 4-neighbour (walls one or two cells thick, as rasterised
@@ -84,8 +100,8 @@ def _inside_distance(occ: np.ndarray) -> np.ndarray:
     inner[:-1, :] &= occ[1:, :]
     inner[:, 1:] &= occ[:, :-1]
     inner[:, :-1] &= occ[:, 1:]
-    if inner.any():
-        return distance_transform_edt(occ)
+    if inner.any():  # the nearest free cell of an occupied one lies within a cell of their box
+        return _edt_near(occ, occ, 1)
     return occ.astype(float)
 
 
