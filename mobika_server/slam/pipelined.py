@@ -8,7 +8,7 @@ import numpy as np
 
 from ..messages import LaserScan
 from .config import SlamConfig
-from .loop_closure import LoopSearch
+from .loop_closure import LoopSearch, candidates
 from .loop_worker import LoopWorker
 from .mapper import GraphSlam
 
@@ -75,13 +75,17 @@ class PipelinedSlam(GraphSlam):
 
     def _search_loops(self, k: int) -> None:
         g, st = self.graph, self.stats
+        poses, travel = np.array(g.nodes), np.array(self.travel)
+        if not self._sent and not candidates(poses, travel, k, self.cfg):
+            self._count(LoopSearch([], 0, 0))  # nothing to try yet, nothing pending: while the worker starts up
+            return
         mark = _Mark(
             k, (len(g.nodes), len(g.edges), len(self.clouds), len(self.travel), len(self.scan_keyframe),
                 len(self.scan_offset)),
             (self._matcher, self._icp, self._last_odom, self._matched, self._pose, self._travel),
             (st.scans, st.matched, st.filtered, st.keyframes),
         )
-        self._worker.submit(k, np.array(g.nodes), np.array(self.travel), self.clouds[self._sent:])
+        self._worker.submit(k, poses, travel, self.clouds[self._sent:])
         self._sent = len(self.clouds)
         self._inflight, self._since = mark, []
 
