@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.ndimage import distance_transform_edt
 
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.localization.likelihood_field import LikelihoodField
@@ -76,3 +77,19 @@ def test_care_home_surfaces_lie_near_zero() -> None:
     assert d[0] == pytest.approx(0.0, abs=1e-9)
     assert d[1] == pytest.approx(0.5)  # 0.75 m from either wall, capped at the default 0.5 m
     assert d[2] < 0.0
+
+
+def test_the_field_is_the_plain_transforms_exactly() -> None:
+    """The transforms are cut to the occupied cells' surroundings and skipped where plain: the same field."""
+    rng = np.random.default_rng(0)
+    for _ in range(400):  # thin walls and thick blobs, cells on the grid's edge, empty grids; several caps
+        data = np.zeros(tuple(rng.integers(2, 40, 2)), dtype=np.int8)
+        data[rng.integers(0, data.shape[0], 20), rng.integers(0, data.shape[1], 20)] = OCCUPIED * (rng.random() < 0.9)
+        r, c = rng.integers(0, data.shape[0]), rng.integers(0, data.shape[1])
+        data[r : r + rng.integers(0, 5), c : c + rng.integers(0, 5)] = OCCUPIED
+        res, cap = float(rng.choice([0.02, 0.05, 0.1])), float(rng.choice([0.05, 0.3, 1.0]))
+        occ = data == OCCUPIED
+        outside = distance_transform_edt(~occ) * res - 0.5 * res if occ.any() else np.full(occ.shape, cap)
+        plain = np.clip(np.where(occ, -(distance_transform_edt(occ) * res - 0.5 * res), outside), -cap, cap)
+        field = LikelihoodField(OccupancyGrid(data, res, (0.0, 0.0, 0.0)), cap)
+        assert np.array_equal(field.distance, plain)

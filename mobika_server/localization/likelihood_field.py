@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
@@ -30,8 +32,11 @@ class LikelihoodField:
         self.max_dist = float(max_dist)  # [m]
         self.height, self.width = grid.height, grid.width
         occ = grid.occupied_mask(occupied_threshold)
-        outside = distance_transform_edt(~occ) * res - 0.5 * res if occ.any() else np.full(occ.shape, max_dist)
-        inside = distance_transform_edt(occ) * res - 0.5 * res
+        if occ.any():  # beyond the cap every distance reads max_dist: the transform only around the occupied cells
+            outside = _edt_near(~occ, occ, math.ceil(max_dist / res + 0.5) + 1) * res - 0.5 * res
+        else:
+            outside = np.full(occ.shape, max_dist)
+        inside = _inside_distance(occ) * res - 0.5 * res
         self.distance = np.clip(np.where(occ, -inside, outside), -max_dist, max_dist)  # [m] per cell centre
         gy, gx = np.gradient(self.distance, res)  # [m/m] d distance / d y (rows), d x (cols)
         self._table = np.ascontiguousarray(np.stack((self.distance, gx, gy), axis=-1).reshape(-1, 3))
@@ -73,6 +78,31 @@ class LikelihoodField:
     def nearest_table(self, values: np.ndarray) -> NearestLookup:
         """A nearest-cell lookup of a per-cell array derived from :attr:`distance` (e.g. a score grid)."""
         return NearestLookup(values, self.resolution, self.origin)
+
+
+def _edt_near(mask: np.ndarray, occ: np.ndarray, pad: int) -> np.ndarray:
+    """[cells] scipy's Euclidean distance transform of ``mask`` within ``pad`` cells of the box around ``occ``'s
+    cells (exact there when ``mask``'s zeros lie in that box), infinite farther out."""
+    rows, cols = np.flatnonzero(occ.any(axis=1)), np.flatnonzero(occ.any(axis=0))
+    r0, r1 = max(int(rows[0]) - pad, 0), int(rows[-1]) + pad + 1
+    c0, c1 = max(int(cols[0]) - pad, 0), int(cols[-1]) + pad + 1
+    out = np.full(mask.shape, np.inf)
+    out[r0:r1, c0:c1] = distance_transform_edt(mask[r0:r1, c0:c1])
+    return out
+
+
+def _inside_distance(occ: np.ndarray) -> np.ndarray:
+    """[cells] scipy's Euclidean distance transform of ``occ`` (to the nearest free cell), exactly, without it where
+    it is plain: if every occupied cell has a free 4-neighbour (walls one or two cells thick, as rasterised
+    scans are), each is 1 cell from free and the rest 0 (cells off the grid are not free, as for scipy)."""
+    inner = occ.copy()
+    inner[1:, :] &= occ[:-1, :]
+    inner[:-1, :] &= occ[1:, :]
+    inner[:, 1:] &= occ[:, :-1]
+    inner[:, :-1] &= occ[:, 1:]
+    if inner.any():  # the nearest free cell of an occupied one lies within a cell of their box
+        return _edt_near(occ, occ, 1)
+    return occ.astype(float)
 
 
 class NearestLookup:
