@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 from pydantic import ValidationError
@@ -61,6 +63,15 @@ def test_a_worker_that_fails_raises_its_error_in_the_build() -> None:
             worker.result()
     finally:
         worker.close()
+
+
+def test_a_build_stopped_while_a_search_runs_ends_its_worker_at_once() -> None:
+    worker = LoopWorker(SlamConfig())
+    clouds = [np.random.default_rng(1).uniform(-5.0, 5.0, (400, 2)) for _ in range(60)]
+    poses = np.column_stack((np.linspace(0.0, 30.0, 60), np.zeros(60), np.zeros(60)))
+    worker.submit(59, poses, np.linspace(0.0, 30.0, 60), clouds)  # its answer is never read
+    worker.close()
+    assert worker._proc.returncode == -signal.SIGKILL
 
 
 @pytest.mark.parametrize("bad", [-1, 2])

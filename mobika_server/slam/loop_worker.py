@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import select
@@ -16,6 +17,7 @@ from .config import SlamConfig
 from .loop_closure import LoopSearch, LoopSearcher
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]  # where this mobika_server is imported from
+CLOSE_TIMEOUT = 5.0  # [s] for an idle worker to end once its input is closed, before it is killed
 
 
 class LoopWorker:
@@ -54,9 +56,20 @@ class LoopWorker:
         return out
 
     def close(self) -> None:
+        """End the worker, bounded: at once while a search runs (a build stopped halfway wants no answer, and one
+        left unread would block the child's write), else by closing its input."""
         if self._proc.poll() is None:
+            if self.busy:
+                self._proc.kill()
+            with contextlib.suppress(OSError):
+                self._proc.stdin.close()
+            try:
+                self._proc.wait(CLOSE_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+        with contextlib.suppress(OSError):
             self._proc.stdin.close()
-            self._proc.wait()
         self._proc.stdout.close()
 
     def _send(self, obj: object) -> None:
