@@ -34,6 +34,10 @@ class Clock:
         """Robot time since the clock's first use [s]."""
         return (self._loop_time() - (self._t0_loop or 0.0)) * self.scale
 
+    def host_now(self) -> float:
+        """The host's monotonic time since the clock's first use [s], unscaled (virtual in lockstep runs)."""
+        return self._loop_time() - (self._t0_loop or 0.0)
+
     async def sleep(self, seconds: float) -> None:
         """Sleep ``seconds`` of robot time."""
         await asyncio.sleep(max(0.0, seconds) / self.scale)

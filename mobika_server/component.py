@@ -74,6 +74,15 @@ class Core:
         """The robot's monotonic clock [s] (virtual in lockstep runs)."""
         return self._robot.now()
 
+    def host_now(self) -> float:
+        """The host's monotonic clock [s], whatever [server] time_scale (virtual in lockstep runs): what happens in
+        wall time, such as a tablet's heartbeats, is judged in it."""
+        return self._robot.clock.host_now()
+
+    def time_scale(self) -> float:
+        """Robot seconds per host second."""
+        return self._robot.clock.scale
+
     def epoch_now(self) -> float:
         """UNIX time [s] as the robot counts it (scaled or virtual in simulation)."""
         return self._robot.epoch_now()

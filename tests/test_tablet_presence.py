@@ -20,6 +20,7 @@ from test_residents import ANNA, add_places
 from mobika_server.care.tablet.presence import Presence
 from mobika_server.config import load_config
 
+TIME_SCALE = 4.0
 KIOSK_CONFIG = FAST_LOOK + "\n[tablet]\noffline_alert_after = {offline}\nack_timeout = 5\n"
 
 
@@ -169,7 +170,9 @@ def test_no_kiosk_online_raises_tablet_offline_escalates_reminders_as_such_and_r
 
 @pytest.fixture(scope="module")
 def daemon(tmp_path_factory: pytest.TempPathFactory):
-    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra="[tablet]\n", rates="day"))
+    """The robot's clock 4 times as fast as the host's: a tablet's heartbeats still come in wall time."""
+    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra="[tablet]\n", rates="day",
+                                server_extra=f"time_scale = {TIME_SCALE}"))
     yield d
     d.stop()
 
@@ -203,3 +206,28 @@ def test_the_websocket_heartbeats_both_ways_and_a_silent_kiosk_is_closed_and_off
 def _tablet_presence(base: str) -> list[str]:
     r = httpx.get(f"{base}/api/v1/diagnostics", headers={"Authorization": f"Bearer {TOKENS['operator']}"})
     return r.json()["components"]["tablet"]["online"]
+
+
+def test_at_time_scale_4_a_kiosk_silent_for_4_wall_seconds_is_online_as_its_heartbeat_allows(daemon):
+    """Presence is judged in the host's time: 4 s of silence is 16 s of robot time, over the 9 s of stale_after."""
+    url = daemon.base.replace("http", "ws") + "/api/v1/ws"
+
+    async def main() -> dict:
+        async with websockets.connect(url, additional_headers=auth("tablet")) as ws:
+            await ws.send(json.dumps({"op": "ping"}))
+            while json.loads(await asyncio.wait_for(ws.recv(), 5))["type"] != "pong":
+                pass
+            await asyncio.sleep(4.0)
+            online = await asyncio.to_thread(_tablet_presence, daemon.base)
+            tablets = await asyncio.to_thread(_tablets, daemon.base)
+            await ws.send(json.dumps({"op": "ping"}))
+            return {"online": online, "tablets": tablets}
+
+    out = asyncio.run(main())
+    assert out["online"] == ["tablet"], out
+    assert out["tablets"]["offline_for"] == 0.0, out
+
+
+def _tablets(base: str) -> dict:
+    r = httpx.get(f"{base}/api/v1/diagnostics", headers={"Authorization": f"Bearer {TOKENS['operator']}"})
+    return r.json()["components"]["tablet"]

@@ -43,7 +43,7 @@ class TabletComponent(KioskPresence, Component):
         self._last_shown: tuple[str, float] | None = None  # (resident id, robot monotonic time [s])
         self._interrupted_until = -math.inf  # [s] robot time
         self.stats = {"codes": 0, "paired": 0, "refused": 0, "limited": 0, "activities": 0}
-        self.presence = Presence(core.cfg.websocket.stale_after, core.now())
+        self.presence = Presence(core.cfg.websocket.stale_after, core.host_now())  # host time
         self._alerted = None
 
     @classmethod
@@ -73,7 +73,7 @@ class TabletComponent(KioskPresence, Component):
     def diagnostics(self) -> dict[str, Any]:
         return {
             **self.stats, "open_codes": self.codes.open_count(self.core.now()), "tablets": len(self.tablets()),
-            "online": self.presence.online(self.core.now()), "offline_for": round(self.offline_for(), 1),
+            "online": self.presence.online(self.core.host_now()), "offline_for": round(self.offline_for(), 1),
         }
 
     # ---- pairing ---------------------------------------------------------------------------------
@@ -124,7 +124,7 @@ class TabletComponent(KioskPresence, Component):
     def revoke(self, device_id: str) -> dict[str, Any] | None:
         device = self.core.tokens.revoke_device(device_id)
         if device is not None:
-            self.presence.forget(device_id, self.core.now())
+            self.presence.forget(device_id, self.core.host_now())
         return None if device is None else device.view()
 
     # ---- the home screen -------------------------------------------------------------------------

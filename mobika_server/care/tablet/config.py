@@ -44,7 +44,8 @@ class TabletConfig(Section):
         "(a robot run without the kiosk) and no 'tablet offline' alert is raised",
     )
     offline_alert_after: float = Field(
-        60.0, ge=5, le=3600, description="[s] no kiosk online this long: alert 'tablet offline' (device_fault), and "
+        60.0, ge=5, le=3600, description="[s] host time (the kiosk heartbeats in wall time, whatever [server] "
+        "time_scale) no kiosk online this long: alert 'tablet offline' (device_fault), and "
         "reminders due meanwhile are escalated as 'tablet offline'",
     )
     ack_timeout: float = Field(

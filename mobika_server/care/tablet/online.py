@@ -23,37 +23,41 @@ class KioskPresence:
     presence: Presence
     _alerted: bool | None  # the 'tablet offline' alert is up (None: not known since the start)
 
-    # ---- the WebSocket's hooks (robot time) ------------------------------------------------------
+    # ---- the WebSocket's hooks (host time: a tablet heartbeats in wall time, whatever [server] time_scale) ----
     def kiosk_connected(self, device: str) -> None:
-        self.presence.connected(device, self.core.now())
+        self.presence.connected(device, self.core.host_now())
 
     def kiosk_seen(self, device: str) -> None:
-        self.presence.seen(device, self.core.now())
+        self.presence.seen(device, self.core.host_now())
 
     def kiosk_gone(self, device: str) -> None:
-        self.presence.disconnected(device, self.core.now())
+        self.presence.disconnected(device, self.core.host_now())
 
     # ---- what others ask -------------------------------------------------------------------------
     def kiosk_online(self) -> bool:
-        return bool(self.presence.online(self.core.now()))
+        return bool(self.presence.online(self.core.host_now()))
 
     def offline_for(self) -> float:
-        """[s] since no kiosk is online (0 while one is)."""
-        return self.presence.offline_for(self.core.now())
+        """[s] host time since no kiosk is online (0 while one is)."""
+        return self.presence.offline_for(self.core.host_now())
 
     def kiosk_view(self, device: str) -> dict[str, Any]:
         """online and last_seen (UTC ISO, None if never) of one kiosk."""
-        t = self.core.now()
+        t = self.core.host_now()
         seen = self.presence.last_seen(device)
         return {
             "online": self.presence.is_online(device, t),
-            "last_seen": None if seen is None else iso(self.core.epoch_now() - (t - seen)),
+            "last_seen": None if seen is None else iso(self._epoch_at(seen)),
         }
+
+    def _epoch_at(self, host_t: float) -> float:
+        """The robot's UNIX time [s] at host time ``host_t`` (its clock runs time_scale times as fast)."""
+        return self.core.epoch_now() - (self.core.host_now() - host_t) * self.core.time_scale()
 
     async def seen(self, occurrence_id: int, ask: int, device: str | None) -> dict[str, Any]:
         """The kiosk shows a reminder: only now does the occurrence count as shown."""
         key = device or "tablet"
-        self.presence.seen(key, self.core.now())
+        self.presence.seen(key, self.core.host_now())
         label = next((d.label for d in self.core.tokens.devices() if d.id == device), key)
         return await self.core.component("reminders").seen(occurrence_id, ask, f"tablet '{label}'")
 
@@ -74,7 +78,7 @@ class KioskPresence:
             minutes = max(1, round(offline / 60))
             words = say("tablet.offline", minutes=minutes)
             if last is not None:
-                seen = self.core.epoch_now() - (self.core.now() - last)
+                seen = self._epoch_at(last)
                 message += f" (last seen {iso(seen)})"
                 words = say("tablet.offline_seen", minutes=minutes, at=At(seen))
             try:
