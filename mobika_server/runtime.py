@@ -140,6 +140,10 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self._last_odom: Odometry | None = None
         self._last_scan: LaserScan | None = None
         self._scan_arrived = 0.0  # [s] robot time the newest scan was published
+        # [s] robot time odometry with a newer stamp than before was published: a simulator stamps in its own time,
+        # which trails the robot clock by the start-up before its physics first ran (at time_scale 3 on a loaded
+        # machine over odom_stale: the drive counted stale for good); a drive that stops counting still goes stale
+        self._odom_arrived: tuple[float, float] | None = None  # (stamp, arrival)
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
         self.drive_lost_at: float | None = None
@@ -333,6 +337,8 @@ class Robot(TaskCommands, MapCommands, StatusViews):
     def _publish(self, topic: str, msg: Any) -> None:
         if topic == TOPIC_SCAN:
             self._scan_arrived = self.clock.now()  # the gate measures lidar staleness from arrival
+        elif topic == TOPIC_ODOM and (self._odom_arrived is None or msg.stamp > self._odom_arrived[0]):
+            self._odom_arrived = (msg.stamp, self.clock.now())  # and the drive's from a new sample's arrival
         self.hub.publish(topic, msg)
 
     async def _control_loop(self) -> None:
@@ -371,7 +377,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         inputs = GateInputs(
             bumper_pressed=None if bumper is None else bumper.pressed,
             last_scan=self._scan_arrived if scan else None,
-            last_odom=odom.stamp if odom else None,
+            last_odom=self._odom_arrived[1] if odom and self._odom_arrived else None,
             scan_period=scan.scan_time if scan else 0.0,
             watchdog_armed=self.watchdog is None or self.watchdog.armed(),
         )

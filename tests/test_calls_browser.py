@@ -286,7 +286,9 @@ def test_a_kiosk_whose_camera_fails_joins_with_its_microphone_and_says_so_in_the
         call = httpx.post(f"{server}/api/v1/calls", headers=OPERATOR, json={"kind": "staff", "name": "Schwester Maria"})
         kiosk.wait_for_selector("[data-screen=call_ringing]", timeout=WAIT)
         kiosk.click("[data-action=call_accept]")
-        kiosk.wait_for_function("() => document.querySelector('.call-state').textContent"
+        # the live screen (and its .call-state) comes when the server has the call accepted, after the click's POST:
+        # until then there is no element (a predicate that throws fails the wait at once)
+        kiosk.wait_for_function("() => document.querySelector('.call-state')?.textContent"
                                 ".startsWith('Die Kamera funktioniert nicht')", timeout=WAIT)
         assert kiosk.text_content(".call-state") == "Die Kamera funktioniert nicht: man kann Sie nicht sehen."
         check(kiosk, "call-live-no-camera")
