@@ -26,6 +26,7 @@ CHROMIUM_ARGS = [
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 READY_TIMEOUT = 60.0  # [s] real time: on the loaded shared machine the daemon may take 20+ s to start
 NAV_TIMEOUT = 60.0  # [s] real time for a 2 m navigate task to succeed (about 10 s quiet; at load 6-10 over 25 s)
+FAST_SCALE = 3.0  # [server] time_scale of fast_server
 APPROACH_TIMEOUT = 30.0  # [s] real time for the approach to nurse_clara (about 7 m down the corridor)
 PERSONS = {"resident_anna": "sitting", "resident_bernd": "sitting", "nurse_clara": "standing"}  # care_home.toml
 PERSON_MARK = (0x7B, 0x43, 0x97)  # personlayer.js PERSON_COLORS.mark
@@ -37,10 +38,10 @@ PERSON_BODY = (0xE9, 0xDC, 0xF1)  # personlayer.js PERSON_COLORS.body (a lying p
 
 
 @contextmanager
-def run_daemon(tmp: Path) -> Iterator[str]:
+def run_daemon(tmp: Path, server_extra: str = "", rates: str = "full") -> Iterator[str]:
     """The real daemon (``python -m mobika_server``) on a free port; its output goes to a file, not a pipe."""
     # the bundled persons are seen by the building's cameras (camera model), so the pages list and draw them
-    cfg = write_sim_config(tmp, extra=BUILDING_CAMERAS)
+    cfg = write_sim_config(tmp, extra=BUILDING_CAMERAS, server_extra=server_extra, rates=rates)
     port = free_port()
     base = f"http://127.0.0.1:{port}"
     log_path = tmp / "daemon.log"
@@ -74,6 +75,15 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def fresh_server(tmp_path: Path) -> Iterator[str]:
     """A daemon for one test: the robot at its start pose, no tasks, no locations."""
     with run_daemon(tmp_path) as base:
+        yield base
+
+
+@pytest.fixture
+def fast_server(tmp_path: Path) -> Iterator[str]:
+    """fresh_server for a test that waits for the robot (to drive somewhere, a dose to fall due): the robot's clock
+    FAST_SCALE times as fast as the host's, at the day rates (conftest.DAY_SECTIONS: the CPU a scaled simulation
+    needs stays within a loaded machine's). The pages and the test's waits keep wall time."""
+    with run_daemon(tmp_path, server_extra=f"time_scale = {FAST_SCALE}", rates="day") as base:
         yield base
 
 

@@ -1,8 +1,9 @@
 """The dashboard's tasks and persons in a real headless Chromium against the real daemon: go-to by click, cancel from
 the list, persons drawn with their postures, the approach cost field and the approach button.
 
-The tests that let the robot drive by itself get a daemon of their own (``fresh_server``), so the robot starts at the
-same place (x 1.5, y 5.3 in the corridor running east along y = 5.3) and the other tests see an idle robot.
+The tests that let the robot drive by itself get a daemon of their own (``fresh_server``; ``fast_server``, at time
+scale 3, where the test waits for the drive to end), so the robot starts at the same place (x 1.5, y 5.3 in the
+corridor running east along y = 5.3) and the other tests see an idle robot.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from browserharness import (  # noqa: F401 - browser, fresh_server, page and ser
     PERSONS,
     browser,
     changed_pixels,
+    fast_server,
     fresh_server,
     login,
     map_meta,
@@ -40,8 +42,8 @@ from browserharness import (  # noqa: F401 - browser, fresh_server, page and ser
 )
 
 
-def test_go_to_click_creates_a_task_and_the_robot_drives_there(fresh_server: str, page) -> None:
-    server = fresh_server
+def test_go_to_click_creates_a_task_and_the_robot_drives_there(fast_server: str, page) -> None:
+    server = fast_server
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     wait_for(page, server, "document.getElementById('task-list').textContent.includes('No tasks')")
@@ -226,8 +228,8 @@ def test_approach_cost_field_is_drawn_and_follows_the_term(page, server: str) ->
     assert len(plans) <= n + 1, "the cost field is still being fetched while hidden"
 
 
-def test_approach_button_sends_the_robot_to_the_person(fresh_server: str, page) -> None:
-    server = fresh_server
+def test_approach_button_sends_the_robot_to_the_person(fast_server: str, page) -> None:
+    server = fast_server
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     wait_for(page, server, "document.getElementById('task-list').textContent.includes('No tasks')")

@@ -10,13 +10,15 @@ from pathlib import Path
 
 import httpx
 import pytest
-from browserharness import OPERATOR, browser, fresh_server, login, open_page, wait_for  # noqa: F401 - fixtures
+from browserharness import FAST_SCALE, OPERATOR, browser, fast_server, login, open_page, wait_for  # noqa: F401
 from conftest import TOKENS
 from test_dashboard_forms import place_room
 
 SCREENS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 START = (1.5, 5.3)  # where the robot starts in care_home.toml (the corridor): her room is placed there
 DUE_MARGIN = 10.0  # [s] real time from choosing the due minute to the form's submit (two fields and a click)
+# the robot's clock runs FAST_SCALE times as fast (fast_server): the whole minute the dose is due at comes within
+# 10-30 s of real time instead of 10-70 s
 DUE_WAIT = 240.0  # [s] real time: due within two minutes, then the delivery, on a heavily loaded machine
 
 
@@ -36,9 +38,9 @@ def _until(fn, timeout: float, what: str):
 
 
 def test_a_dose_scheduled_in_the_dashboard_is_brought_shown_on_the_kiosk_and_confirmed(
-    browser, fresh_server: str  # noqa: F811
+    browser, fast_server: str  # noqa: F811
 ) -> None:
-    server = fresh_server
+    server = fast_server
     SCREENS.mkdir(parents=True, exist_ok=True)
     with open_page(browser, timezone_id="UTC") as nurse, open_page(browser, timezone_id="UTC") as kiosk:
         r = httpx.post(f"{server}/api/v1/pairing/codes", json={"label": "Anna's tablet"}, headers=OPERATOR)
@@ -66,9 +68,10 @@ def test_a_dose_scheduled_in_the_dashboard_is_brought_shown_on_the_kiosk_and_con
         nurse.fill("#mf-title", "Ramipril 5 mg")
         nurse.fill("#mf-text", "One tablet with water, please.")
         nurse.fill("#mf-late", "1")  # a short late window: the robot is near, the test need not wait long
-        # the next whole minute at least DUE_MARGIN ahead: only the time fields and the submit are left to do
-        now = datetime.now(UTC)
-        due = (now + timedelta(seconds=DUE_MARGIN + 60)).replace(second=0, microsecond=0)
+        # the next whole minute of the robot's clock at least DUE_MARGIN of real time ahead: only the time fields and
+        # the submit are left to do
+        now = datetime.fromisoformat(_api(server, "/status")["time"].replace("Z", "+00:00"))
+        due = (now + timedelta(seconds=DUE_MARGIN * FAST_SCALE + 60)).replace(second=0, microsecond=0)
         nurse.fill("#mf-date", due.date().isoformat())
         nurse.fill("#mf-times input", due.strftime("%H:%M"))
         nurse.select_option("#mf-repeat", "once")

@@ -105,8 +105,8 @@ def _rounds(config: Path, seed: int, rounds: int, latched_after_kill: bool | Non
 
 
 def test_kill_9_at_random_points_never_releases_the_latch_nor_loses_or_resumes_a_task(tmp_path: Path) -> None:
-    _rounds(write_sim_config(tmp_path, extra="[safety]\nstart_latched = 'never'"), 22, 5, None)
+    _rounds(write_sim_config(tmp_path, extra="[safety]\nstart_latched = 'never'", rates="day"), 22, 5, None)
 
 
 def test_with_the_default_every_kill_9_comes_back_latched(tmp_path: Path) -> None:
-    _rounds(write_sim_config(tmp_path), 23, 2, True)
+    _rounds(write_sim_config(tmp_path, rates="day"), 23, 2, True)

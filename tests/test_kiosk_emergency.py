@@ -18,7 +18,8 @@ from daemon import Daemon
 from test_kiosk import LANDSCAPE, OPERATOR, _code, api, check, until, wait_screen
 
 browser = browserharness.browser
-ANSWER_TIMEOUT = 6.0  # [s] the dialogue's countdown in this test (the default is 30 s)
+ANSWER_TIMEOUT = 6.0  # [s] real time: the dialogue's countdown in this test (the default is 30 s)
+SCALE = 3.0  # [server] time_scale: the robot drives to Erna 3 times as fast; its dialogue's timeouts are scaled with it
 # Erna lies along the corridor's south wall, 2 m ahead of the robot (which starts at x 1.5, y 5.3)
 ERNA = """
 [[persons]]
@@ -37,9 +38,9 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     world.write_text((WORLDS / "care_home.toml").read_text(encoding="utf-8") + ERNA, encoding="utf-8")
     cfg = write_sim_config(tmp, extra=f"""
 [emergencies]
-answer_timeout = {ANSWER_TIMEOUT}
-confirm_timeout = 5.0
-""")
+answer_timeout = {ANSWER_TIMEOUT * SCALE}
+confirm_timeout = {5.0 * SCALE}
+""", server_extra=f"time_scale = {SCALE}", rates="day")
     cfg.write_text(cfg.read_text().replace(str(WORLDS / "care_home.toml"), str(world)), encoding="utf-8")
     daemon = Daemon(cfg)
     try:

@@ -21,6 +21,7 @@ from mobika_server.care.tablet.presence import Presence
 from mobika_server.config import load_config
 
 TIME_SCALE = 4.0
+STALE_AFTER = 4.0  # [s] [websocket] stale_after of the daemon below
 KIOSK_CONFIG = FAST_LOOK + "\n[tablet]\noffline_alert_after = {offline}\nack_timeout = 5\n"
 
 
@@ -170,8 +171,10 @@ def test_no_kiosk_online_raises_tablet_offline_escalates_reminders_as_such_and_r
 
 @pytest.fixture(scope="module")
 def daemon(tmp_path_factory: pytest.TempPathFactory):
-    """The robot's clock 4 times as fast as the host's: a tablet's heartbeats still come in wall time."""
-    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra="[tablet]\n", rates="day",
+    """The robot's clock 4 times as fast as the host's: a tablet's heartbeats still come in wall time. A silent client
+    is closed after 4 s (the default is 9), pinged every 1.5 s (3)."""
+    extra = f"[tablet]\n[websocket]\nstale_after = {STALE_AFTER}\nping_interval = 1.5\n"
+    d = Daemon(write_sim_config(tmp_path_factory.mktemp("heartbeat"), extra=extra, rates="day",
                                 server_extra=f"time_scale = {TIME_SCALE}"))
     yield d
     d.stop()
@@ -208,8 +211,8 @@ def _tablet_presence(base: str) -> list[str]:
     return r.json()["components"]["tablet"]["online"]
 
 
-def test_at_time_scale_4_a_kiosk_silent_for_4_wall_seconds_is_online_as_its_heartbeat_allows(daemon):
-    """Presence is judged in the host's time: 4 s of silence is 16 s of robot time, over the 9 s of stale_after."""
+def test_at_time_scale_4_a_kiosk_silent_for_2_wall_seconds_is_online_as_its_heartbeat_allows(daemon):
+    """Presence is judged in the host's time: 2 s of silence is 8 s of robot time, over the 4 s of stale_after."""
     url = daemon.base.replace("http", "ws") + "/api/v1/ws"
 
     async def main() -> dict:
@@ -217,7 +220,7 @@ def test_at_time_scale_4_a_kiosk_silent_for_4_wall_seconds_is_online_as_its_hear
             await ws.send(json.dumps({"op": "ping"}))
             while json.loads(await asyncio.wait_for(ws.recv(), 5))["type"] != "pong":
                 pass
-            await asyncio.sleep(4.0)
+            await asyncio.sleep(STALE_AFTER / 2)
             online = await asyncio.to_thread(_tablet_presence, daemon.base)
             tablets = await asyncio.to_thread(_tablets, daemon.base)
             await ws.send(json.dumps({"op": "ping"}))
