@@ -140,9 +140,9 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self._last_odom: Odometry | None = None
         self._last_scan: LaserScan | None = None
         self._scan_arrived = 0.0  # [s] robot time the newest scan was published
-        # [s] robot time odometry with a newer stamp than before was published: a simulator stamps in its own time,
+        # [s] robot time odometry with another stamp than the last was published: a simulator stamps in its own time,
         # which trails the robot clock by the start-up before its physics first ran (at time_scale 3 on a loaded
-        # machine over odom_stale: the drive counted stale for good); a drive that stops counting still goes stale
+        # machine over odom_stale: the drive counted stale for good); a drive whose stamp stops moving still goes stale
         self._odom_arrived: tuple[float, float] | None = None  # (stamp, arrival)
         self._zero_task: asyncio.Future[None] | None = None
         self._axis_task: asyncio.Future[None] | None = None
@@ -337,7 +337,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
     def _publish(self, topic: str, msg: Any) -> None:
         if topic == TOPIC_SCAN:
             self._scan_arrived = self.clock.now()  # the gate measures lidar staleness from arrival
-        elif topic == TOPIC_ODOM and (self._odom_arrived is None or msg.stamp > self._odom_arrived[0]):
+        elif topic == TOPIC_ODOM and (self._odom_arrived is None or msg.stamp != self._odom_arrived[0]):
             self._odom_arrived = (msg.stamp, self.clock.now())  # and the drive's from a new sample's arrival
         self.hub.publish(topic, msg)
 
