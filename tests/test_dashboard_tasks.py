@@ -112,9 +112,11 @@ def test_persons_are_listed_with_postures_and_drawn_on_the_map(page, server: str
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     for pid, posture in PERSONS.items():  # the simulated detector reports them within about a second
+        # the item with the posture and its text saying so, read at once: the camera model's posture may flip between
+        # detections (bernd read 'standing · 91 %' just after his item had said 'sitting')
         sel = f"{person_item(pid)}[data-posture='{posture}']"
-        wait_for(page, server, "sel => document.querySelector(sel) !== null", sel)
-        assert posture in page.text_content(person_item(pid))
+        wait_for(page, server, "([sel, p]) => document.querySelector(sel)?.textContent.includes(p) === true",
+                 [sel, posture])
     wait_for(page, server, "Number(document.getElementById('map').dataset.persons) >= 3")
     meta = map_meta(server)
     tracks = {p["id"]: p for p in httpx.get(server + "/api/v1/persons", headers=OPERATOR).json()["persons"]}
