@@ -23,7 +23,6 @@ from conftest import TOKENS, WORLDS, write_sim_config
 from daemon import Daemon
 
 browser = browserharness.browser
-SCALE = 3.0  # [server] time_scale
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 SCREENS = Path(__file__).resolve().parent.parent / "screens"
 # Erna lies along the corridor's south wall, 2 m ahead of the robot (as in test_kiosk_emergency)
@@ -103,9 +102,7 @@ def setup(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFacto
         tmp = tmp_path_factory.mktemp(f"kiosk-apps-{lang}")
         world = tmp / "care_home_erna.toml"
         world.write_text((WORLDS / "care_home.toml").read_text(encoding="utf-8") + ERNA, encoding="utf-8")
-        # the robot's clock 3 times as fast: it reaches Erna sooner; the dialogue still waits 30 s of real time
-        cfg = write_sim_config(tmp, extra=extra + f"[emergencies]\nanswer_timeout = {30.0 * SCALE}\n",
-                               server_extra=f"time_scale = {SCALE}", rates="day")
+        cfg = write_sim_config(tmp, extra=extra + "[emergencies]\nanswer_timeout = 30.0\n")
         cfg.write_text(cfg.read_text().replace(str(WORLDS / "care_home.toml"), str(world)), encoding="utf-8")
         daemon = Daemon(cfg)
         try:
