@@ -1,8 +1,9 @@
 """The dashboard's tasks and persons in a real headless Chromium against the real daemon: go-to by click, cancel from
 the list, persons drawn with their postures, the approach cost field and the approach button.
 
-The tests that let the robot drive by itself get a daemon of their own (``fresh_server``), so the robot starts at the
-same place (x 1.5, y 5.3 in the corridor running east along y = 5.3) and the other tests see an idle robot.
+The tests that let the robot drive by itself get a daemon of their own (``fresh_server``; ``fast_server``, at time
+scale 3, where the test waits for the drive to end), so the robot starts at the same place (x 1.5, y 5.3 in the
+corridor running east along y = 5.3) and the other tests see an idle robot.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from browserharness import (  # noqa: F401 - browser, fresh_server, page and ser
     PERSONS,
     browser,
     changed_pixels,
+    fast_server,
     fresh_server,
     login,
     map_meta,
@@ -40,8 +42,8 @@ from browserharness import (  # noqa: F401 - browser, fresh_server, page and ser
 )
 
 
-def test_go_to_click_creates_a_task_and_the_robot_drives_there(fresh_server: str, page) -> None:
-    server = fresh_server
+def test_go_to_click_creates_a_task_and_the_robot_drives_there(fast_server: str, page) -> None:
+    server = fast_server
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     wait_for(page, server, "document.getElementById('task-list').textContent.includes('No tasks')")
@@ -110,9 +112,11 @@ def test_persons_are_listed_with_postures_and_drawn_on_the_map(page, server: str
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     for pid, posture in PERSONS.items():  # the simulated detector reports them within about a second
+        # the item with the posture and its text saying so, read at once: the camera model's posture may flip between
+        # detections (bernd read 'standing · 91 %' just after his item had said 'sitting')
         sel = f"{person_item(pid)}[data-posture='{posture}']"
-        wait_for(page, server, "sel => document.querySelector(sel) !== null", sel)
-        assert posture in page.text_content(person_item(pid))
+        wait_for(page, server, "([sel, p]) => document.querySelector(sel)?.textContent.includes(p) === true",
+                 [sel, posture])
     wait_for(page, server, "Number(document.getElementById('map').dataset.persons) >= 3")
     meta = map_meta(server)
     tracks = {p["id"]: p for p in httpx.get(server + "/api/v1/persons", headers=OPERATOR).json()["persons"]}
@@ -226,8 +230,8 @@ def test_approach_cost_field_is_drawn_and_follows_the_term(page, server: str) ->
     assert len(plans) <= n + 1, "the cost field is still being fetched while hidden"
 
 
-def test_approach_button_sends_the_robot_to_the_person(fresh_server: str, page) -> None:
-    server = fresh_server
+def test_approach_button_sends_the_robot_to_the_person(fast_server: str, page) -> None:
+    server = fast_server
     login(page, server)
     wait_for(page, server, "document.getElementById('map').dataset.map === 'loaded'")
     wait_for(page, server, "document.getElementById('task-list').textContent.includes('No tasks')")
