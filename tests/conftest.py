@@ -132,7 +132,7 @@ def auth(role: str) -> dict[str, str]:
 
 # The files that take longest (a full run's setup + call + teardown seconds per file, longest first). xdist's loadfile
 # hands out whole files in collection order (pyproject's --no-loadscope-reorder: not by test count), so these start
-# first and the short files fill in at the end: the two workers finish together instead of one running a long file
+# first and the short files fill in at the end: the workers finish together instead of one running a long file
 # alone.
 LONGEST_FILES = ("test_calls_browser.py", "test_navigation_scenarios.py", "test_calls_browser_guests.py",
     "test_approach_eval.py", "test_kiosk.py", "test_reminders.py", "test_dashboard.py", "test_dashboard_tasks.py",
