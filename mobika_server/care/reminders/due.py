@@ -20,7 +20,7 @@ from .store import Occurrence, cancel_waiting, due_waiting, first_waiting
 log = logging.getLogger(__name__)
 TAKE = 500  # waiting occurrences taken from the store per scheduler tick at most
 PUBLISH_CHUNK = 25  # 'state' events published between two yields to the loop (each subscriber takes them up)
-ACT_CHUNK = 50  # occurrences a scheduler step acts on between two yields to the loop
+ACT_CHUNK = 20  # occurrences a scheduler step acts on between two yields to the loop (~150 us each)
 
 
 async def publish_states(core: Any, views: Iterable[dict[str, Any]]) -> None:
