@@ -97,9 +97,9 @@ class SlamConfig(Section):
         "once; 1: after every search that closed a loop (Freiburg 079: 277 optimisations, 10: 110)"
     )
     loop_workers: int = Field(
-        1, ge=0, le=1, description="worker threads that run an offline build's loop search beside its front end "
+        1, ge=0, le=1, description="worker processes that run an offline build's loop search beside its front end "
         "(the scans after a search that optimises the graph are matched again: the map is the same as with 0, "
-        "in turn; 1 suits 2 cores)"
+        "all in one process; 1 suits 2 cores)"
     )
     robust_loss: Literal["huber", "cauchy", "soft_l1", "linear"] = Field("huber", description="scipy loss of edges")
     robust_scale: float = Field(3.0, gt=0.0, le=100.0, description="[std devs] where the robust loss bends")
