@@ -143,8 +143,9 @@ def test_a_nurse_places_a_room_admits_a_resident_and_schedules_a_daily_dose_in_t
         axe_clean(page, "the resident form with an error")
         page.fill("[data-field='contacts.0.email']", "petra@example.org")
         page.click("#resident-form button[type=submit]")
-        wait_for(page, server, "document.querySelector('#resident-rows li[data-id=\"anna\"]') !== null")
-        assert page.is_hidden("#resident-form")
+        # the list may show her (pushed over the stream) a moment before the form closes on the POST's answer
+        wait_for(page, server, "document.querySelector('#resident-rows li[data-id=\"anna\"]') !== null"
+                 " && document.getElementById('resident-form').hidden")
         anna = api(server, "/residents/anna").json()
         assert anna["name"] == "Anna Schmidt" and anna["room"] == "Room 12" and anna["timezone"] == "UTC"
         assert anna["preferred_distance"] == 0.8 and anna["mode"] == "front" and anna["tablet_preset"] == "sitting"
