@@ -7,6 +7,8 @@ import base64
 import hashlib
 import hmac
 import itertools
+import json
+import sqlite3
 from datetime import datetime
 
 import pytest
@@ -20,10 +22,12 @@ from alerts_receivers import (
 from apiharness import run_app
 from standardwebhooks.webhooks import Webhook
 
+from mobika_server.care.alerts import store as alerts_store
 from mobika_server.config import load_config
 from mobika_server.errors import ConfigError
 from mobika_server.integrations.webhooks.retry import backoff, outcome, retry_after
 from mobika_server.integrations.webhooks.signing import headers, sign
+from mobika_server.store.db import _statements
 
 
 def _t(iso: str) -> float:
@@ -71,6 +75,7 @@ def test_delivery_is_signed_retried_with_backoff_stored_listed_and_replayed(tmp_
         + webhook_target("hook", receiver.url, backoff_initial=5.0, backoff_factor=4.0, jitter=0.0)
     )
     cfg = load_config(light_config(tmp_path, extra))
+    steps = []
 
     async def scenario(h):
         alert = await h.robot.components["alerts"].raise_alert("help", "critical", "Anna pressed help")
@@ -82,6 +87,7 @@ def test_delivery_is_signed_retried_with_backoff_stored_listed_and_replayed(tmp_
         assert r.status_code == 202, r.text
         await h.sleep(1.0)
         again = (await h.get(f"/api/v1/webhooks/deliveries/{listed[0]['id']}")).json()
+        steps.extend((await h.get(f"/api/v1/alerts/{alert['id']}")).json()["steps"])
         assert (await h.post("/api/v1/webhooks/deliveries/999/replay")).status_code == 404
         assert (await h.post(f"/api/v1/webhooks/deliveries/{listed[0]['id']}/replay", role="tablet")).status_code == 403
         return alert, one, again
@@ -99,6 +105,31 @@ def test_delivery_is_signed_retried_with_backoff_stored_listed_and_replayed(tmp_
     gaps = [round(_t(b["at"]) - _t(a["at"]), 1) for a, b in itertools.pairwise(log)]
     assert gaps == [5.0, 20.0]  # backoff_initial, then ×4, in virtual time
     assert again["state"] == "delivered" and [a["status"] for a in again["attempts_log"]] == [503, 500, 200, 200]
+    assert one["msg_id"] == receiver.requests[0]["id"]  # fixed when the ladder stored the step: its sent time
+    assert body["timestamp"] == json.loads(one["payload"])["timestamp"] == steps[0]["sent_at"]
+
+
+def test_the_ladder_stores_a_webhooks_message_with_its_step_in_one_transaction(tmp_path):
+    conn = sqlite3.connect(tmp_path / "alerts.db", isolation_level=None)
+    for script in alerts_store.MIGRATIONS:
+        for statement in _statements(script):
+            conn.execute(statement)
+    aid = conn.execute("INSERT INTO alerts(kind, severity, message, created) VALUES ('help', 'critical', 'x', 1.0)"
+                       ).lastrowid
+    made = []
+
+    def message(target, alert, step, at):
+        made.append((target, alert["id"], step["n"], at))
+        return (f"msg_{target}", "{}") if target == "hook" else None
+
+    step = (aid, 0, 0, 0, 1.0, 2.0, [("dashboard", "dashboard"), ("hook", "webhook")])
+    (_, view, (dash, hook)), = alerts_store.insert_steps(conn, [step], message)
+    assert made == [("dashboard", aid, 0, 2.0), ("hook", aid, 0, 2.0)] and view["sent_at"] == alerts_store.iso(2.0)
+    assert (hook["msg_id"], hook["payload"], hook["attempts"], hook["state"]) == ("msg_hook", "{}", 0, "pending")
+    assert dash["msg_id"] is None and dash["payload"] is None
+    with pytest.raises(sqlite3.IntegrityError):  # the same step again: nothing of it is stored
+        alerts_store.insert_steps(conn, [step], message)
+    assert conn.execute("SELECT COUNT(*) FROM alert_deliveries").fetchone()[0] == 2
 
 
 def test_410_gone_disables_the_endpoint_until_an_operator_enables_it(tmp_path):

@@ -313,7 +313,7 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
             rows = [(alert_id, s.n, s.step, s.repeat, s.due, now,
                      [(name, self.senders[name].type) for name in self.cfg.ladder[s.step].targets])
                     for alert_id, s in due]
-            sent = await self.core.store.call(store.insert_steps, rows)
+            sent = await self.core.store.call(store.insert_steps, rows, self._message)
             for alert_id, step in due:
                 if alert_id in self._open:
                     self._open[alert_id][1] = step.n + 1
@@ -324,6 +324,9 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
                      ", ".join(step["targets"]))
             for delivery in deliveries:
                 self._launch(delivery, alert, step)
+
+    def _message(self, target: str, alert: dict[str, Any], step: dict[str, Any], at: float) -> tuple[str, str] | None:
+        return self.senders[target].message(alert, step, at)
 
     def _launch(
         self, delivery: dict[str, Any], alert: dict[str, Any] | None = None, step: dict[str, Any] | None = None

@@ -25,6 +25,11 @@ class Sender:
     async def close(self) -> None:
         """Release it; bounded."""
 
+    def message(self, alert: dict[str, Any], step: dict[str, Any], at: float) -> tuple[str, str] | None:
+        """The (message id, payload) this target fixes when the ladder stores a delivery, or None; runs in the
+        store's thread inside that transaction, so it must be pure."""
+        return None
+
     async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
         raise NotImplementedError
 

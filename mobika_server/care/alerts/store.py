@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sqlite3
+from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any
 
@@ -194,11 +195,14 @@ def open_alerts(conn: sqlite3.Connection) -> list[tuple[dict[str, Any], int]]:
 
 
 def insert_steps(
-    conn: sqlite3.Connection, steps: list[tuple[int, int, int, int, float, float, list[tuple[str, str]]]],
+    conn: sqlite3.Connection,
+    steps: list[tuple[int, int, int, int, float, float, list[tuple[str, str]]]],
+    message: Callable[[str, dict[str, Any], dict[str, Any], float], tuple[str, str] | None] | None = None,
 ) -> list[tuple[dict[str, Any], dict[str, Any], list[dict[str, Any]]]]:
     """Record ladder steps (alert, n, step, repeat, due, sent, [(target, type)]) and one pending delivery per target,
     all in one transaction (UNIQUE(alert, n): no step twice); returns (alert, step, deliveries) of each, as the
-    senders need them."""
+    senders need them. ``message(target, alert, step, sent)`` gives the (message id, payload) a target fixes with
+    the delivery, or None (a webhook's: so its first attempt need not store them before it POSTs)."""
     out = []
     conn.execute("BEGIN IMMEDIATE")
     try:
@@ -208,17 +212,19 @@ def insert_steps(
                 "INSERT INTO alert_steps(alert_id, n, step, repeat, due, sent, targets) VALUES (?, ?, ?, ?, ?, ?, ?)",
                 (alert_id, n, step, repeat, due, sent, json.dumps(names)),
             ).lastrowid
-            ids = [
-                conn.execute(
-                    "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated)"
-                    " VALUES (?, ?, ?, ?, ?, ?)",
-                    (alert_id, step_id, target, kind, sent, sent),
-                ).lastrowid
-                for target, kind in targets
-            ]
+            alert = get_alert(conn, alert_id)
             view = {"id": step_id, "n": n, "step": step, "repeat": repeat, "due_at": iso(due), "sent_at": iso(sent),
                     "targets": names}
-            out.append((get_alert(conn, alert_id), view, [get_delivery(conn, i) for i in ids]))
+            ids = []
+            for target, kind in targets:
+                fixed = None if message is None or alert is None else message(target, alert, view, sent)
+                msg_id, body = fixed or (None, None)
+                ids.append(conn.execute(
+                    "INSERT INTO alert_deliveries(alert_id, step_id, target, type, created, updated, msg_id, payload)"
+                    " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    (alert_id, step_id, target, kind, sent, sent, msg_id, body),
+                ).lastrowid)
+            out.append((alert, view, [get_delivery(conn, i) for i in ids]))
         conn.execute("COMMIT")
     except BaseException:
         conn.execute("ROLLBACK")

@@ -122,15 +122,18 @@ class WebhookSender(Sender):
             raise Conflict(f"webhook endpoint {self.name!r} is disabled ({disabled['reason']}): enable it first")
         await self.record(delivery["id"], state="pending", attempts=0, next_attempt=None, detail="replay requested")
 
+    def message(self, alert: dict[str, Any], step: dict[str, Any], at: float, event: str = "escalated") -> tuple[str, str]:
+        """A fresh message id and the bytes to sign, fixed with the delivery so retries and replays send the same."""
+        return f"msg_{uuid.uuid4().hex}", payload(alert, step, store.iso(at), event, self.language).decode()
+
     async def deliver(self, delivery: dict[str, Any], alert: dict[str, Any], step: dict[str, Any]) -> None:
-        fresh = delivery.get("msg_id") is None and delivery.get("attempts") == 0 and delivery.get("state") == "pending"
-        if fresh:  # just stored by the ladder: nothing to read back
+        fresh = delivery.get("attempts") == 0 and delivery.get("state") == "pending"
+        if fresh and delivery.get("next_attempt_at") is None:  # as just stored or queued again: nothing to read back
             d = {**delivery, "next_attempt": None}
         else:
             d = await self.core.store.batch(store.delivery_row, delivery["id"])
-        if d["msg_id"] is None:  # first time: fix the message id and the bytes, so retries and replays send the same
-            d["msg_id"] = f"msg_{uuid.uuid4().hex}"
-            d["payload"] = payload(alert, step, store.iso(self.core.epoch_now()), d["event"], self.language).decode()
+        if d["msg_id"] is None:  # a notice (acknowledged, resolved): its message is fixed before the first POST
+            d["msg_id"], d["payload"] = self.message(alert, step, self.core.epoch_now(), d["event"])
             await self.record(d["id"], msg_id=d["msg_id"], payload=d["payload"])
         body = d["payload"].encode()
         attempts = d["attempts"]
