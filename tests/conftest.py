@@ -110,6 +110,18 @@ file = "{WORLDS / 'care_home.yaml'}"
     return path
 
 
+@pytest.fixture(params=["compiled", "numpy"])
+def grid_search(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Runs a test on the compiled grid searches (``_gridsearch.c``) and again on the numpy/scipy fallback."""
+    from mobika_server.planning import compiled
+
+    if request.param == "compiled" and compiled.gridsearch is None:
+        pytest.skip("the _gridsearch extension is not built (tests/test_gridsearch.py fails in CI then)")
+    if request.param == "numpy":
+        monkeypatch.setattr(compiled, "gridsearch", None)
+    return request.param
+
+
 @pytest.fixture
 def sim_config_path(tmp_path: Path) -> Path:
     return write_sim_config(tmp_path)

@@ -87,6 +87,7 @@ def world(costmap: Costmap, cell: tuple[int, int]) -> tuple[float, float]:
     return float(x), float(y)
 
 
+@pytest.mark.usefixtures("grid_search")
 def test_random_grids_are_solved_optimally_like_scipy_dijkstra():
     rng = np.random.default_rng(3)
     for _ in range(60):
@@ -111,6 +112,7 @@ def test_random_grids_are_solved_optimally_like_scipy_dijkstra():
             assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
 
 
+@pytest.mark.usefixtures("grid_search")
 def test_hand_built_grid_takes_the_cheaper_detour():
     data = np.zeros((5, 9), np.uint8)
     data[1:4, 4] = 200  # a costly band straight ahead, free around it
@@ -227,6 +229,7 @@ def test_turtlebot3_world_around_the_pillars():
     assert raw.cost == pytest.approx(expected * costmap.resolution / RAW.neutral_cost, rel=1e-12)
 
 
+@pytest.mark.usefixtures("grid_search")
 @pytest.mark.parametrize("path", [TURTLEBOT3, WILLOW], ids=["turtlebot3", "willow"])
 def test_random_queries_on_real_maps_cost_what_scipy_finds(path: FsPath) -> None:
     """Ends on free and on inflated cells of the map's largest free area, and goals in areas it does not reach (a
@@ -292,3 +295,44 @@ def test_the_escape_zone_reaches_its_radius_and_a_goal_in_it_still_moves_to_free
     goal = world(costmap, (18, 20))  # inscribed, inside the start's escape zone
     path = plan(costmap, start, goal, PlannerConfig(goal_tolerance=0.5))
     assert costmap.cost_at(*path.points[-1]) < INSCRIBED  # moved to the nearest free cell, as any inscribed goal
+
+
+@pytest.mark.parametrize(
+    "shape, blocked, start, goal",
+    [
+        ((1, 12), [], (0, 0), (0, 11)),  # one row
+        ((12, 1), [], (11, 0), (0, 0)),  # one column
+        ((1, 12), [(0, 5)], (0, 0), (0, 11)),  # one row cut: unreachable
+        ((9, 9), [(r, c) for r in range(1, 9) for c in range(1, 9) if (r, c) != (8, 8)], (0, 8), (8, 0)),  # the rim
+        ((9, 9), [(7, 7), (7, 8), (8, 7)], (0, 0), (8, 8)),  # a walled-off corner: unreachable
+        ((6, 7), [], (3, 3), (3, 3)),  # start == goal
+    ],
+    ids=["row", "column", "row-cut", "rim", "corner-walled-off", "start-is-goal"],
+)
+def test_edge_cases_cost_what_scipy_finds_on_both_searches(
+    grid_search: str, monkeypatch: pytest.MonkeyPatch, shape, blocked, start, goal
+) -> None:
+    from mobika_server.planning import global_planner
+
+    numpy_runs = []
+    bidirectional = global_planner._bidirectional
+    monkeypatch.setattr(global_planner, "_bidirectional", lambda *a: numpy_runs.append(a) or bidirectional(*a))
+    data = np.zeros(shape, np.uint8)
+    data[tuple(np.array(blocked, dtype=np.int64).reshape(-1, 2).T)] = LETHAL
+    data[data == 0] = np.arange(int((data == 0).sum())) % 200  # uneven costs: one cheapest path
+    costs = cell_costs(Costmap(data, 0.05), RAW)
+    expected = scipy_cost(costs, start, goal)
+    if math.isinf(expected):
+        with pytest.raises(NoPathError, match="no path"):
+            search(costs, start, goal)
+    else:
+        cells, cost = search(costs, start, goal)
+        assert cost == pytest.approx(expected, rel=1e-12)
+        assert cells.dtype == np.int64 and cells.shape[1] == 2
+        assert tuple(cells[0]) == start and tuple(cells[-1]) == goal
+        if start == goal:
+            assert cost == 0.0 and len(cells) == 2
+        else:
+            assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+            assert np.isfinite(costs[cells[:, 0], cells[:, 1]]).all()
+    assert bool(numpy_runs) == (grid_search == "numpy" and start != goal)

@@ -12,6 +12,7 @@ from mobika_server.config_base import Section
 from mobika_server.errors import MobikaError
 from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, NO_INFORMATION, Costmap
 from mobika_server.messages import Pose2D
+from mobika_server.planning import compiled
 from mobika_server.planning.path_keep import keep_if_cheap
 from mobika_server.planning.smoothing import SmoothingConfig, headings, smooth_path
 
@@ -122,9 +123,10 @@ def plan(
 def search(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> tuple[np.ndarray, float]:
     """Optimal 8-connected path of (row, col) cells and its cost; a step costs length [cells] x entered cell's cost.
 
-    Bidirectional label-setting search vectorised with numpy: each round settles, on both sides at once, every open
-    cell within one cheapest step of the smallest open distance (no step costs less, so all of them are final). The
-    Python-level rounds number about half the path's cost in cheapest steps, not the number of cells searched.
+    With the compiled extension: A* with the octile distance x the smallest cell cost as its heuristic
+    (``_gridsearch.c``). Without it, a bidirectional label-setting search vectorised with numpy: each round settles,
+    on both sides at once, every open cell within one cheapest step of the smallest open distance (no step costs
+    less, so all of them are final); its Python-level rounds number about half the path's cost in cheapest steps.
     """
     start, goal = (int(start[0]), int(start[1])), (int(goal[0]), int(goal[1]))
     for what, cell in (("start", start), ("goal", goal)):
@@ -133,19 +135,35 @@ def search(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> 
     delta = float(costs.min())
     if not delta > 0.0:
         raise ValueError("cell costs must be positive")
+    if start == goal:
+        return np.array([start, goal], dtype=np.int64), 0.0
+    if compiled.gridsearch is not None:
+        best, path = compiled.gridsearch.astar(np.ascontiguousarray(costs, dtype=np.float64), start, goal, delta)
+        flat_cells = np.frombuffer(path, dtype=np.int64)
+        width = costs.shape[1]
+        cells = np.column_stack((flat_cells // width, flat_cells % width))
+    else:
+        best, cells = _bidirectional(costs, start, goal, delta)
+    if best == math.inf:
+        raise NoPathError("no path", f"cell {goal} is not reachable from {start}")
+    return cells, best
+
+
+def _bidirectional(
+    costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int], delta: float
+) -> tuple[float, np.ndarray]:
+    """The numpy search of :func:`search` on a padded copy of ``costs``: its cost (inf if none) and cells."""
     rows, cols = costs.shape
     width = cols + 2
     padded = np.full((rows + 2, width), np.inf)
     padded[1:-1, 1:-1] = costs
     s = (start[0] + 1) * width + start[1] + 1
     t = (goal[0] + 1) * width + goal[1] + 1
-    if s == t:
-        return np.array([start, goal], dtype=np.int64), 0.0
     offsets = np.array([1, -1, width, -width, width + 1, width - 1, -width + 1, -width - 1])
     with np.errstate(invalid="ignore"):
         best, meet, parent = _meet(padded.ravel(), s, t, offsets, delta)
     if best == math.inf:
-        raise NoPathError("no path", f"cell {goal} is not reachable from {start}")
+        return best, np.zeros((0, 2), dtype=np.int64)
     n = padded.size
     step = offsets.tolist()
     chain = [meet]
@@ -157,7 +175,7 @@ def search(costs: np.ndarray, start: tuple[int, int], goal: tuple[int, int]) -> 
         node -= step[parent[node]]
         chain.append(node - n)
     flat_cells = np.array(chain, dtype=np.int64)
-    return np.column_stack((flat_cells // width - 1, flat_cells % width - 1)), best
+    return best, np.column_stack((flat_cells // width - 1, flat_cells % width - 1))
 
 
 def _meet(flat: np.ndarray, s: int, t: int, offsets: np.ndarray, delta: float) -> tuple[float, int, np.ndarray]:

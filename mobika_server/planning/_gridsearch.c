@@ -1,0 +1,344 @@
+/* Compiled 8-connected grid searches: A* for the global planner, a bounded Dijkstra for the approach wavefront.
+ *
+ * Both run on a row-major grid of h x w cells with a binary min-heap of (key, tie, cell) entries and lazy
+ * deletion: a cell is pushed again whenever its length improves, and stale entries are skipped when popped
+ * because the cell is closed by then. Arrays come in through the buffer protocol (no numpy headers) and the
+ * search runs without the GIL.
+ *
+ * astar(costs, start, goal, delta) -> (cost, path): costs is float64 (h, w); a step from u to a neighbour v
+ * costs its length (1 or sqrt 2 cells) times costs[v], inf = blocked. The heuristic is the octile distance times
+ * delta, the smallest cell cost (the caller's costs.min()): admissible and consistent, so the first time the goal
+ * is popped its length is optimal (a closed cell is never reopened). Equal keys pop the entry nearer the goal
+ * first (smaller heuristic), then the smaller cell index: deterministic. Returns (inf, b"") if the goal is
+ * unreachable, otherwise the path's flat cell indices start..goal as int64 bytes.
+ *
+ * dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): lengths of the shortest 8-connected paths
+ * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
+ * their given lengths; a step weighs straight or diagonal; lengths above limit stay inf. Writes the float64
+ * (h, w) out. Seeds need not be ok cells: paths leave them but never enter a cell that is not ok.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const int DR[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
+static const int DC[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
+
+typedef struct {
+    double key, tie;
+    Py_ssize_t cell;
+} Entry;
+
+typedef struct {
+    Entry *items;
+    Py_ssize_t size, cap;
+} Heap;
+
+static int before(const Entry *a, const Entry *b)
+{
+    if (a->key != b->key)
+        return a->key < b->key;
+    if (a->tie != b->tie)
+        return a->tie < b->tie;
+    return a->cell < b->cell;
+}
+
+/* Sift the new entry up from the end; returns -1 if memory ran out. */
+static int heap_push(Heap *heap, double key, double tie, Py_ssize_t cell)
+{
+    if (heap->size == heap->cap) {
+        Py_ssize_t cap = heap->cap ? 2 * heap->cap : 1024;
+        Entry *items = realloc(heap->items, (size_t)cap * sizeof(Entry));
+        if (!items)
+            return -1;
+        heap->items = items;
+        heap->cap = cap;
+    }
+    Entry e = {key, tie, cell};
+    Py_ssize_t i = heap->size++;
+    while (i > 0) {
+        Py_ssize_t up = (i - 1) / 2;
+        if (!before(&e, &heap->items[up]))
+            break;
+        heap->items[i] = heap->items[up];
+        i = up;
+    }
+    heap->items[i] = e;
+    return 0;
+}
+
+/* Remove the smallest entry into *out: move the last entry to the root and sift it down. */
+static void heap_pop(Heap *heap, Entry *out)
+{
+    *out = heap->items[0];
+    Entry last = heap->items[--heap->size];
+    Py_ssize_t i = 0, n = heap->size;
+    for (;;) {
+        Py_ssize_t child = 2 * i + 1;
+        if (child >= n)
+            break;
+        if (child + 1 < n && before(&heap->items[child + 1], &heap->items[child]))
+            child++;
+        if (!before(&heap->items[child], &last))
+            break;
+        heap->items[i] = heap->items[child];
+        i = child;
+    }
+    if (n)
+        heap->items[i] = last;
+}
+
+/* Get a C-contiguous buffer of ndim dimensions whose format is one of `formats` with this itemsize. */
+static int get_array(PyObject *obj, Py_buffer *view, const char *name, const char *formats, Py_ssize_t itemsize,
+                     int ndim, int writable)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0) {
+        PyErr_Format(PyExc_TypeError, "%s must be a C-contiguous%s array", name, writable ? " writable" : "");
+        return -1;
+    }
+    const char *fmt = view->format ? view->format : "B";
+    if (*fmt == '<' || *fmt == '=' || *fmt == '@')
+        fmt++;
+    if (view->itemsize != itemsize || strlen(fmt) != 1 || !strchr(formats, *fmt)) {
+        PyErr_Format(PyExc_TypeError, "%s must hold %zd-byte items of format '%s' (got '%s')", name, itemsize,
+                     formats, view->format ? view->format : "B");
+        PyBuffer_Release(view);
+        return -1;
+    }
+    if (view->ndim != ndim) {
+        PyErr_Format(PyExc_ValueError, "%s must have %d dimension(s) (got %d)", name, ndim, view->ndim);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+/* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
+static double astar_run(const double *costs, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
+                        double delta, double *g, int8_t *from)
+{
+    const double sqrt2 = 1.41421356237309504880, octile = sqrt2 - 1.0;
+    Py_ssize_t gr = goal / w, gc = goal % w;
+    /* from[i]: -1 unseen, 0..7 the direction it was last reached by (open), that + 8 once closed */
+    memset(from, -1, (size_t)(h * w));
+    Heap heap = {NULL, 0, 0};
+    g[start] = 0.0;
+    from[start] = 0; /* its direction is never read: the path walk stops at the start */
+    if (heap_push(&heap, 0.0, 0.0, start) < 0)
+        return -1.0;
+    double found = INFINITY;
+    Entry top;
+    while (heap.size) {
+        heap_pop(&heap, &top);
+        Py_ssize_t u = top.cell;
+        if (u == goal) {
+            found = g[u];
+            break;
+        }
+        if (from[u] >= 8)
+            continue;
+        from[u] = (int8_t)(from[u] + 8);
+        Py_ssize_t r = u / w, c = u % w;
+        for (int k = 0; k < 8; k++) {
+            Py_ssize_t vr = r + DR[k], vc = c + DC[k];
+            if (vr < 0 || vr >= h || vc < 0 || vc >= w)
+                continue;
+            Py_ssize_t v = vr * w + vc;
+            double cost = costs[v];
+            if (!(cost < INFINITY) || from[v] >= 8)
+                continue;
+            double gv = g[u] + ((DR[k] && DC[k]) ? sqrt2 : 1.0) * cost;
+            if (from[v] >= 0 && gv >= g[v])
+                continue;
+            g[v] = gv;
+            from[v] = (int8_t)k;
+            Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
+            double hv = delta * ((double)(dr > dc ? dr : dc) + octile * (double)(dr > dc ? dc : dr));
+            if (heap_push(&heap, gv + hv, hv, v) < 0) {
+                free(heap.items);
+                return -1.0;
+            }
+        }
+    }
+    free(heap.items);
+    return found;
+}
+
+static PyObject *astar(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *costs_obj;
+    Py_ssize_t sr, sc, gr, gc;
+    double delta;
+    if (!PyArg_ParseTuple(args, "O(nn)(nn)d:astar", &costs_obj, &sr, &sc, &gr, &gc, &delta))
+        return NULL;
+    if (!(delta > 0.0))
+        return PyErr_Format(PyExc_ValueError, "delta (the smallest cell cost) must be positive");
+    Py_buffer costs;
+    if (get_array(costs_obj, &costs, "costs", "d", 8, 2, 0) < 0)
+        return NULL;
+    Py_ssize_t h = costs.shape[0], w = costs.shape[1];
+    if (sr < 0 || sr >= h || sc < 0 || sc >= w || gr < 0 || gr >= h || gc < 0 || gc >= w) {
+        PyBuffer_Release(&costs);
+        return PyErr_Format(PyExc_ValueError, "start and goal must be cells of the %zd x %zd costs", h, w);
+    }
+    Py_ssize_t n = h * w, start = sr * w + sc, goal = gr * w + gc;
+    double *g = malloc((size_t)n * sizeof(double));
+    int8_t *from = malloc((size_t)n);
+    double found = -1.0;
+    if (g && from) {
+        Py_BEGIN_ALLOW_THREADS
+        found = astar_run(costs.buf, h, w, start, goal, delta, g, from);
+        Py_END_ALLOW_THREADS
+    }
+    PyBuffer_Release(&costs);
+    free(g);
+    PyObject *result = NULL;
+    if (found < 0.0) {
+        PyErr_NoMemory();
+    } else if (!(found < INFINITY)) {
+        result = Py_BuildValue("(dy#)", found, "", (Py_ssize_t)0);
+    } else {
+        /* walk the directions back from the goal, then reverse into start..goal */
+        Py_ssize_t steps = 0;
+        for (Py_ssize_t v = goal; v != start; v -= DR[from[v] & 7] * w + DC[from[v] & 7])
+            steps++;
+        PyObject *path = PyBytes_FromStringAndSize(NULL, (steps + 1) * (Py_ssize_t)sizeof(int64_t));
+        if (path) {
+            int64_t *cells = (int64_t *)PyBytes_AS_STRING(path);
+            Py_ssize_t v = goal;
+            for (Py_ssize_t i = steps; i >= 0; i--) {
+                cells[i] = v;
+                if (i)
+                    v -= DR[from[v] & 7] * w + DC[from[v] & 7];
+            }
+            result = Py_BuildValue("(dN)", found, path);
+        }
+    }
+    free(from);
+    return result;
+}
+
+/* The bounded Dijkstra described at the top; returns -1 if memory ran out. */
+static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_t w, const int64_t *seeds,
+                        const double *lengths, Py_ssize_t count, double straight, double diagonal, double limit)
+{
+    Py_ssize_t n = h * w;
+    uint8_t *closed = calloc((size_t)n, 1);
+    if (!closed)
+        return -1;
+    for (Py_ssize_t i = 0; i < n; i++)
+        dist[i] = INFINITY;
+    Heap heap = {NULL, 0, 0};
+    int status = 0;
+    for (Py_ssize_t i = 0; i < count && status == 0; i++) {
+        Py_ssize_t s = (Py_ssize_t)seeds[i];
+        if (lengths[i] <= limit && lengths[i] < dist[s]) {
+            dist[s] = lengths[i];
+            status = heap_push(&heap, lengths[i], 0.0, s);
+        }
+    }
+    Entry top;
+    while (heap.size && status == 0) {
+        heap_pop(&heap, &top);
+        Py_ssize_t u = top.cell;
+        if (closed[u])
+            continue;
+        closed[u] = 1;
+        Py_ssize_t r = u / w, c = u % w;
+        for (int k = 0; k < 8; k++) {
+            Py_ssize_t vr = r + DR[k], vc = c + DC[k];
+            if (vr < 0 || vr >= h || vc < 0 || vc >= w)
+                continue;
+            Py_ssize_t v = vr * w + vc;
+            if (!ok[v] || closed[v])
+                continue;
+            double dv = dist[u] + ((DR[k] && DC[k]) ? diagonal : straight);
+            if (dv <= limit && dv < dist[v]) {
+                dist[v] = dv;
+                if (heap_push(&heap, dv, 0.0, v) < 0) {
+                    status = -1;
+                    break;
+                }
+            }
+        }
+    }
+    free(heap.items);
+    free(closed);
+    return status;
+}
+
+static PyObject *dijkstra(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *ok_obj, *out_obj, *seeds_obj, *lengths_obj;
+    double straight, diagonal, limit;
+    if (!PyArg_ParseTuple(args, "OOOOddd:dijkstra", &ok_obj, &out_obj, &seeds_obj, &lengths_obj, &straight,
+                          &diagonal, &limit))
+        return NULL;
+    if (!(straight > 0.0) || !(diagonal > 0.0))
+        return PyErr_Format(PyExc_ValueError, "straight and diagonal step lengths must be positive");
+    Py_buffer ok, out, seeds, lengths;
+    if (get_array(ok_obj, &ok, "ok", "?B", 1, 2, 0) < 0)
+        return NULL;
+    if (get_array(out_obj, &out, "out", "d", 8, 2, 1) < 0)
+        goto release_ok;
+    if (get_array(seeds_obj, &seeds, "seeds", "qlQL", 8, 1, 0) < 0)
+        goto release_out;
+    if (get_array(lengths_obj, &lengths, "lengths", "d", 8, 1, 0) < 0)
+        goto release_seeds;
+    Py_ssize_t h = ok.shape[0], w = ok.shape[1], count = seeds.shape[0];
+    if (out.shape[0] != h || out.shape[1] != w) {
+        PyErr_Format(PyExc_ValueError, "out must have ok's shape (%zd, %zd)", h, w);
+        goto release_all;
+    }
+    if (lengths.shape[0] != count) {
+        PyErr_Format(PyExc_ValueError, "lengths must have one entry per seed (%zd)", count);
+        goto release_all;
+    }
+    const int64_t *cells = seeds.buf;
+    for (Py_ssize_t i = 0; i < count; i++) {
+        if (cells[i] < 0 || cells[i] >= h * w) {
+            PyErr_Format(PyExc_ValueError, "seeds must be flat indices of ok's %zd cells", h * w);
+            goto release_all;
+        }
+    }
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = dijkstra_run(ok.buf, out.buf, h, w, cells, lengths.buf, count, straight, diagonal, limit);
+    Py_END_ALLOW_THREADS
+    if (status < 0)
+        PyErr_NoMemory();
+release_all:
+    PyBuffer_Release(&lengths);
+release_seeds:
+    PyBuffer_Release(&seeds);
+release_out:
+    PyBuffer_Release(&out);
+release_ok:
+    PyBuffer_Release(&ok);
+    if (PyErr_Occurred())
+        return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef methods[] = {
+    {"astar", astar, METH_VARARGS, "astar(costs, start, goal, delta) -> (cost, path bytes of int64 flat cells)"},
+    {"dijkstra", dijkstra, METH_VARARGS,
+     "dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): bounded 8-connected path lengths into out"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches: A* and a bounded Dijkstra.", -1,
+    methods, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__gridsearch(void)
+{
+    return PyModule_Create(&module);
+}
