@@ -134,6 +134,7 @@ def test_candidates_walled_off_are_dropped_by_the_one_shot_wavefront() -> None:
     assert not ((3.5 < plan.goal.x < 4.15) and (2.05 < plan.goal.y < 2.95))
 
 
+@pytest.mark.usefixtures("grid_search")
 def test_wavefront_equals_scipy_on_the_whole_grid_when_paths_detour() -> None:
     costmap = flat(8.0, 8.0)
     block(costmap, 1.0, 7.0, 4.0, 4.1)  # a long wall between the robot and the person: the path goes round
@@ -147,6 +148,7 @@ def test_wavefront_equals_scipy_on_the_whole_grid_when_paths_detour() -> None:
     assert plan.path_length[plan.best] > 2 * 3.0  # around the wall's west end, not through it
 
 
+@pytest.mark.usefixtures("grid_search")
 def test_wavefront_is_exact_on_random_grids() -> None:
     rng = np.random.default_rng(3)
     for _ in range(40):
@@ -263,6 +265,7 @@ def test_tracker_drops_the_goal_when_it_becomes_invalid_or_the_person_moves() ->
     assert tracker.goal is None and tracker.reason == ROBOT_OUTSIDE
 
 
+@pytest.mark.usefixtures("grid_search")
 def test_care_home_residents_and_nurse(care_home: Costmap) -> None:
     robot = Pose2D(4.7, 5.3)  # in the corridor, by the lounge door
     nurse = plan_approach(care_home, robot, Pose2D(8.5, 4.95, 0.0), "standing", CFG)
@@ -278,6 +281,7 @@ def test_care_home_residents_and_nurse(care_home: Costmap) -> None:
     assert lying.goal is not None and abs(abs(bearing(lying)[1]) - 90.0) <= 30.0 + 1e-9
 
 
+@pytest.mark.usefixtures("grid_search")
 @pytest.mark.parametrize(
     ("robot", "person", "posture"),
     [

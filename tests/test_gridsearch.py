@@ -1,4 +1,4 @@
-"""The compiled grid searches (_gridsearch.c): built where CI runs, refusing arrays they cannot read."""
+"""The compiled grid searches (_gridsearch.c): built where CI runs, the wavefront's lengths bit for bit scipy's."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from mobika_server.planning import compiled
+from mobika_server.planning import compiled, wavefront
 
 FALLBACK_ENV = "MOBIKA_GRIDSEARCH_FALLBACK"  # set to 1 where running without the extension is intended
 
@@ -16,6 +16,47 @@ FALLBACK_ENV = "MOBIKA_GRIDSEARCH_FALLBACK"  # set to 1 where running without th
 @pytest.mark.skipif(os.environ.get(FALLBACK_ENV) == "1", reason=f"{FALLBACK_ENV}=1: the numpy fallback is intended")
 def test_the_extension_is_built() -> None:
     assert compiled.gridsearch is not None, "pip install -e . built no _gridsearch: is a C compiler installed?"
+
+
+def random_case(rng: np.random.Generator, with_known: bool):
+    """A random box of the free mask, Ω a random part of it, a source, and a previous pass's final cells."""
+    h, w = (int(v) for v in rng.integers(1, 60, size=2))
+    free = rng.random((h + 4, w + 4)) > rng.uniform(0.0, 0.4)
+    box = (2, h + 2, 2, w + 2)
+    inside = rng.random((h, w)) > rng.uniform(0.0, 0.2)
+    source = (int(rng.integers(2, h + 2)), int(rng.integers(2, w + 2)))
+    known = None
+    if with_known:
+        rr, cc = np.mgrid[0:h, 0:w]
+        mask = np.hypot(rr - (source[0] - 2), cc - (source[1] - 2)) <= rng.uniform(0.0, 20.0)
+        mask &= rng.random((h, w)) > 0.1
+        lengths = np.where(mask, np.hypot(rr - (source[0] - 2), cc - (source[1] - 2)) * rng.uniform(1.0, 1.2), np.inf)
+        known = (mask, lengths)
+    return free, box, inside, source, float(rng.uniform(0.0, 80.0)), known
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+@pytest.mark.parametrize("with_known", [False, True], ids=["from-source", "from-known"])
+@pytest.mark.parametrize("steps", ["octile", "unit"])
+def test_bounded_dijkstra_gives_exactly_the_scipy_wavefronts_lengths(steps: str, with_known: bool) -> None:
+    rng = np.random.default_rng(11 + with_known)
+    step_lengths = wavefront._LENGTHS if steps == "octile" else wavefront._UNIT
+    for _ in range(60):
+        args = random_case(rng, with_known)
+        ours = wavefront._distances(*args, step_lengths)
+        ref = wavefront._scipy_distances(*args, step_lengths)
+        assert ours.shape == ref.shape and ours.dtype == np.float64
+        np.testing.assert_array_equal(ours, ref)
+
+
+def test_the_fallback_runs_scipy(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(compiled, "gridsearch", None)
+    runs = []
+    scipy_distances = wavefront._scipy_distances
+    monkeypatch.setattr(wavefront, "_scipy_distances", lambda *a: runs.append(a) or scipy_distances(*a))
+    free = np.ones((30, 30), dtype=bool)
+    lengths = wavefront.path_lengths(free, (5, 5), np.array([5, 20]), np.array([25, 25]), 100.0, 2.0).lengths
+    assert runs and lengths == pytest.approx([20.0, 5.0 + 15.0 * math.sqrt(2.0)])
 
 
 @pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")

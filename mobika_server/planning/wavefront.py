@@ -9,6 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import label
 
+from mobika_server.planning import compiled
+
 _STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _LENGTHS = np.array([math.hypot(dr, dc) for dr, dc in _STEPS])
 _UNIT = np.ones(len(_STEPS))  # the paper's Lee/BFS: every step, diagonal too, counts 1
@@ -34,15 +36,15 @@ def path_lengths(
     """Shortest 8-connected path lengths [cells] (straight step 1, diagonal √2) from ``source`` to the cells
     (rows, cols) through ``free`` cells, from one wavefront for all of them; lengths above ``limit`` [cells] are inf.
 
-    The source may itself be non-free (the robot is where it is). The wavefront is scipy's compiled Dijkstra, cut
-    at ``limit``, on the free cells of a region Ω: the union of a few ellipses {p : |source − p| + |p − m| <= S},
-    one per group of nearby targets (m: the group's centre). A path no longer than S − |target − m| lies inside
-    its ellipse, so a target whose length is that short is final, and so is one whose connected component (in
-    the region's bounding box) neither leaves Ω nor touches an open side of the box. S starts where every target
-    is final in free space (its length there is its octile distance) plus ``slack`` [cells] for detours. Where a
-    target is not yet final, its group's S grows to the length found (or doubles if none was, at most up to the
-    limit) and the next pass continues from the final cells, so the result always equals a wavefront over the
-    whole grid.
+    The source may itself be non-free (the robot is where it is). The wavefront is a bounded Dijkstra (compiled, or
+    scipy's without the extension), cut at ``limit``, on the free cells of a region Ω: the union of a few ellipses
+    {p : |source − p| + |p − m| <= S}, one per group of nearby targets (m: the group's centre). A path no longer
+    than S − |target − m| lies inside its ellipse, so a target whose length is that short is final, and so is one
+    whose connected component (in the region's bounding box) neither leaves Ω nor touches an open side of the box. S
+    starts where every target is final in free space (its length there is its octile distance) plus ``slack``
+    [cells] for detours. Where a target is not yet final, its group's S grows to the length found (or doubles if
+    none was, at most up to the limit) and the next pass continues from the final cells, so the result always equals
+    a wavefront over the whole grid.
     """
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     sr, sc = int(source[0]), int(source[1])
@@ -164,12 +166,44 @@ def _distances(
     known: tuple[np.ndarray, np.ndarray] | None,
     step_lengths: np.ndarray = _LENGTHS,
 ) -> np.ndarray:
-    """Dijkstra from ``source`` over the 8-connected graph of the free cells of Ω [cells, inf unreached], laid out
-    on the padded box: every cell is a node with eight edge slots, a slot into a blocked cell weighs inf.
+    """Dijkstra from ``source`` over the 8-connected graph of the free cells of Ω [cells, inf unreached].
 
-    With ``known`` (a mask of cells whose lengths are already final, and those lengths) the search starts from a
-    virtual node joined to the known cells next to unknown ones by their lengths and never re-enters known cells.
+    With ``known`` (a mask of cells whose lengths are already final, and those lengths) the search starts from the
+    known cells at their lengths and never re-enters them. The compiled bounded Dijkstra (``_gridsearch.c``) when
+    built, else scipy's on a graph built here (:func:`_scipy_distances`): the same lengths to the last bit.
     """
+    if compiled.gridsearch is None:
+        return _scipy_distances(free, box, inside, source, limit, known, step_lengths)
+    r0, r1, c0, c1 = box
+    ok = free[r0:r1, c0:c1] & inside
+    dist = np.empty(ok.shape)
+    if known is None:
+        ok[source[0] - r0, source[1] - c0] = True
+        seeds = np.array([(source[0] - r0) * ok.shape[1] + source[1] - c0], dtype=np.int64)
+        lengths = np.zeros(1)
+    else:
+        ok &= ~known[0]
+        seeds = np.flatnonzero(known[0])
+        lengths = known[1].ravel()[seeds]
+    compiled.gridsearch.dijkstra(ok, dist, seeds, lengths, float(step_lengths[1]), float(step_lengths[0]),
+                                 limit + 1e-9)
+    if known is not None:
+        np.copyto(dist, known[1], where=known[0])
+    return dist
+
+
+def _scipy_distances(
+    free: np.ndarray,
+    box: Box,
+    inside: np.ndarray,
+    source: tuple[int, int],
+    limit: float,
+    known: tuple[np.ndarray, np.ndarray] | None,
+    step_lengths: np.ndarray = _LENGTHS,
+) -> np.ndarray:
+    """:func:`_distances` by scipy's Dijkstra, laid out on the padded box: every cell is a node with eight edge
+    slots, a slot into a blocked cell weighs inf; with ``known``, a virtual start node is joined to the known cells
+    next to unknown ones by their lengths."""
     r0, r1, c0, c1 = box
     h, w = r1 - r0, c1 - c0
     stride = w + 2
