@@ -1,16 +1,17 @@
 /* Compiled 8-connected grid searches: A* for the global planner, a bounded Dijkstra for the approach wavefront.
  *
- * Both run on a row-major grid of h x w cells with a binary min-heap of (key, tie, cell) entries and lazy
- * deletion: a cell is pushed again whenever its length improves, and stale entries are skipped when popped
- * because the cell is closed by then. Arrays come in through the buffer protocol (no numpy headers) and the
- * search runs without the GIL.
+ * Both run on a row-major grid of h x w cells with an indexed binary min-heap of (key, tie, cell) entries: a
+ * cell whose length improves while queued moves up in place (decrease-key), so every pop closes a cell (with
+ * lazy deletion instead, 43 % of the pops on willow were stale). Arrays come in through the buffer protocol
+ * (no numpy headers) and the search runs without the GIL.
  *
  * astar(costs, start, goal, delta) -> (cost, path): costs is float64 (h, w); a step from u to a neighbour v
  * costs its length (1 or sqrt 2 cells) times costs[v], inf = blocked. The heuristic is the octile distance times
  * delta, the smallest cell cost (the caller's costs.min()): admissible and consistent, so the first time the goal
- * is popped its length is optimal (a closed cell is never reopened). Equal keys pop the entry nearer the goal
- * first (smaller heuristic), then the smaller cell index: deterministic. Returns (inf, b"") if the goal is
- * unreachable, otherwise the path's flat cell indices start..goal as int64 bytes.
+ * is popped its length is optimal (a closed cell is never reopened). Equal keys pop the cell nearer the straight
+ * start-goal line first, then the smaller cell index: deterministic, and of equally cheap paths the one found
+ * keeps near that line instead of running diagonal first. Returns (inf, b"") if the goal is unreachable,
+ * otherwise the path's flat cell indices start..goal as int64 bytes.
  *
  * dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): lengths of the shortest 8-connected paths
  * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
@@ -28,16 +29,20 @@ static const int DR[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
 static const int DC[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
 
 typedef struct {
-    double key, tie;
-    Py_ssize_t cell;
+    double key;
+    float tie; /* equal keys pop the smaller tie first, then the smaller cell */
+    int32_t cell;
 } Entry;
 
+/* An indexed binary min-heap: pos[cell] is the cell's slot while it is in the heap, so a shorter length found
+ * for a queued cell moves its entry up (decrease-key) instead of queueing it again. */
 typedef struct {
     Entry *items;
+    int32_t *pos;
     Py_ssize_t size, cap;
 } Heap;
 
-static int before(const Entry *a, const Entry *b)
+static inline int before(const Entry *a, const Entry *b)
 {
     if (a->key != b->key)
         return a->key < b->key;
@@ -46,9 +51,29 @@ static int before(const Entry *a, const Entry *b)
     return a->cell < b->cell;
 }
 
-/* Sift the new entry up from the end; returns -1 if memory ran out. */
-static int heap_push(Heap *heap, double key, double tie, Py_ssize_t cell)
+/* Place e at slot i or above it, moving larger parents down. */
+static void sift_up(Heap *heap, Py_ssize_t i, Entry e)
 {
+    while (i > 0) {
+        Py_ssize_t up = (i - 1) / 2;
+        if (!before(&e, &heap->items[up]))
+            break;
+        heap->items[i] = heap->items[up];
+        heap->pos[heap->items[i].cell] = (int32_t)i;
+        i = up;
+    }
+    heap->items[i] = e;
+    heap->pos[e.cell] = (int32_t)i;
+}
+
+/* Queue a cell (queued = 0) or lower the key of a queued one (queued = 1); returns -1 if memory ran out. */
+static int heap_set(Heap *heap, double key, float tie, Py_ssize_t cell, int queued)
+{
+    Entry e = {key, tie, (int32_t)cell};
+    if (queued) {
+        sift_up(heap, heap->pos[cell], e);
+        return 0;
+    }
     if (heap->size == heap->cap) {
         Py_ssize_t cap = heap->cap ? 2 * heap->cap : 1024;
         Entry *items = realloc(heap->items, (size_t)cap * sizeof(Entry));
@@ -57,25 +82,18 @@ static int heap_push(Heap *heap, double key, double tie, Py_ssize_t cell)
         heap->items = items;
         heap->cap = cap;
     }
-    Entry e = {key, tie, cell};
-    Py_ssize_t i = heap->size++;
-    while (i > 0) {
-        Py_ssize_t up = (i - 1) / 2;
-        if (!before(&e, &heap->items[up]))
-            break;
-        heap->items[i] = heap->items[up];
-        i = up;
-    }
-    heap->items[i] = e;
+    sift_up(heap, heap->size++, e);
     return 0;
 }
 
-/* Remove the smallest entry into *out: move the last entry to the root and sift it down. */
-static void heap_pop(Heap *heap, Entry *out)
+/* Remove the smallest entry and return its cell: move the last entry to the root and sift it down. */
+static Py_ssize_t heap_pop(Heap *heap)
 {
-    *out = heap->items[0];
+    Py_ssize_t top = heap->items[0].cell;
     Entry last = heap->items[--heap->size];
     Py_ssize_t i = 0, n = heap->size;
+    if (!n)
+        return top;
     for (;;) {
         Py_ssize_t child = 2 * i + 1;
         if (child >= n)
@@ -85,10 +103,12 @@ static void heap_pop(Heap *heap, Entry *out)
         if (!before(&heap->items[child], &last))
             break;
         heap->items[i] = heap->items[child];
+        heap->pos[heap->items[i].cell] = (int32_t)i;
         i = child;
     }
-    if (n)
-        heap->items[i] = last;
+    heap->items[i] = last;
+    heap->pos[last.cell] = (int32_t)i;
+    return top;
 }
 
 /* Get a C-contiguous buffer of ndim dimensions whose format is one of `formats` with this itemsize. */
@@ -119,46 +139,47 @@ static int get_array(PyObject *obj, Py_buffer *view, const char *name, const cha
 
 /* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
 static double astar_run(const double *costs, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
-                        double delta, double *g, int8_t *from)
+                        double delta, double *g, int8_t *from, int32_t *pos)
 {
     const double sqrt2 = 1.41421356237309504880, octile = sqrt2 - 1.0;
-    Py_ssize_t gr = goal / w, gc = goal % w;
+    Py_ssize_t gr = goal / w, gc = goal % w, sr = start / w, sc = start % w;
+    double across = start == goal ? 0.0 : 1.0 / hypot((double)(gr - sr), (double)(gc - sc));
     /* from[i]: -1 unseen, 0..7 the direction it was last reached by (open), that + 8 once closed */
     memset(from, -1, (size_t)(h * w));
-    Heap heap = {NULL, 0, 0};
+    Heap heap = {NULL, pos, 0, 0};
     g[start] = 0.0;
     from[start] = 0; /* its direction is never read: the path walk stops at the start */
-    if (heap_push(&heap, 0.0, 0.0, start) < 0)
+    if (heap_set(&heap, 0.0, 0.0f, start, 0) < 0)
         return -1.0;
     double found = INFINITY;
-    Entry top;
     while (heap.size) {
-        heap_pop(&heap, &top);
-        Py_ssize_t u = top.cell;
+        Py_ssize_t u = heap_pop(&heap);
         if (u == goal) {
             found = g[u];
             break;
         }
-        if (from[u] >= 8)
-            continue;
         from[u] = (int8_t)(from[u] + 8);
         Py_ssize_t r = u / w, c = u % w;
+        int inner = r > 0 && r < h - 1 && c > 0 && c < w - 1;
+        double gu = g[u];
         for (int k = 0; k < 8; k++) {
             Py_ssize_t vr = r + DR[k], vc = c + DC[k];
-            if (vr < 0 || vr >= h || vc < 0 || vc >= w)
+            if (!inner && (vr < 0 || vr >= h || vc < 0 || vc >= w))
                 continue;
-            Py_ssize_t v = vr * w + vc;
+            Py_ssize_t v = u + DR[k] * w + DC[k];
             double cost = costs[v];
             if (!(cost < INFINITY) || from[v] >= 8)
                 continue;
-            double gv = g[u] + ((DR[k] && DC[k]) ? sqrt2 : 1.0) * cost;
-            if (from[v] >= 0 && gv >= g[v])
+            double gv = gu + ((DR[k] && DC[k]) ? sqrt2 : 1.0) * cost;
+            int queued = from[v] >= 0;
+            if (queued && gv >= g[v])
                 continue;
             g[v] = gv;
             from[v] = (int8_t)k;
             Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
             double hv = delta * ((double)(dr > dc ? dr : dc) + octile * (double)(dr > dc ? dc : dr));
-            if (heap_push(&heap, gv + hv, hv, v) < 0) {
+            double off = fabs((double)((vr - sr) * (gc - sc) - (vc - sc) * (gr - sr))) * across;
+            if (heap_set(&heap, gv + hv, (float)off, v, queued) < 0) {
                 free(heap.items);
                 return -1.0;
             }
@@ -182,6 +203,10 @@ static PyObject *astar(PyObject *self, PyObject *args)
     if (get_array(costs_obj, &costs, "costs", "d", 8, 2, 0) < 0)
         return NULL;
     Py_ssize_t h = costs.shape[0], w = costs.shape[1];
+    if (h * w > INT32_MAX) {
+        PyBuffer_Release(&costs);
+        return PyErr_Format(PyExc_ValueError, "costs has more than 2**31 - 1 cells");
+    }
     if (sr < 0 || sr >= h || sc < 0 || sc >= w || gr < 0 || gr >= h || gc < 0 || gc >= w) {
         PyBuffer_Release(&costs);
         return PyErr_Format(PyExc_ValueError, "start and goal must be cells of the %zd x %zd costs", h, w);
@@ -189,14 +214,16 @@ static PyObject *astar(PyObject *self, PyObject *args)
     Py_ssize_t n = h * w, start = sr * w + sc, goal = gr * w + gc;
     double *g = malloc((size_t)n * sizeof(double));
     int8_t *from = malloc((size_t)n);
+    int32_t *pos = malloc((size_t)n * sizeof(int32_t));
     double found = -1.0;
-    if (g && from) {
+    if (g && from && pos) {
         Py_BEGIN_ALLOW_THREADS
-        found = astar_run(costs.buf, h, w, start, goal, delta, g, from);
+        found = astar_run(costs.buf, h, w, start, goal, delta, g, from, pos);
         Py_END_ALLOW_THREADS
     }
     PyBuffer_Release(&costs);
     free(g);
+    free(pos);
     PyObject *result = NULL;
     if (found < 0.0) {
         PyErr_NoMemory();
@@ -229,25 +256,25 @@ static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_
 {
     Py_ssize_t n = h * w;
     uint8_t *closed = calloc((size_t)n, 1);
-    if (!closed)
+    int32_t *pos = malloc((size_t)n * sizeof(int32_t));
+    if (!closed || !pos) {
+        free(closed);
+        free(pos);
         return -1;
+    }
     for (Py_ssize_t i = 0; i < n; i++)
         dist[i] = INFINITY;
-    Heap heap = {NULL, 0, 0};
+    Heap heap = {NULL, pos, 0, 0};
     int status = 0;
     for (Py_ssize_t i = 0; i < count && status == 0; i++) {
         Py_ssize_t s = (Py_ssize_t)seeds[i];
         if (lengths[i] <= limit && lengths[i] < dist[s]) {
+            status = heap_set(&heap, lengths[i], 0.0f, s, dist[s] < INFINITY);
             dist[s] = lengths[i];
-            status = heap_push(&heap, lengths[i], 0.0, s);
         }
     }
-    Entry top;
     while (heap.size && status == 0) {
-        heap_pop(&heap, &top);
-        Py_ssize_t u = top.cell;
-        if (closed[u])
-            continue;
+        Py_ssize_t u = heap_pop(&heap);
         closed[u] = 1;
         Py_ssize_t r = u / w, c = u % w;
         for (int k = 0; k < 8; k++) {
@@ -259,8 +286,9 @@ static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_
                 continue;
             double dv = dist[u] + ((DR[k] && DC[k]) ? diagonal : straight);
             if (dv <= limit && dv < dist[v]) {
+                int queued = dist[v] < INFINITY;
                 dist[v] = dv;
-                if (heap_push(&heap, dv, 0.0, v) < 0) {
+                if (heap_set(&heap, dv, 0.0f, v, queued) < 0) {
                     status = -1;
                     break;
                 }
@@ -269,6 +297,7 @@ static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_
     }
     free(heap.items);
     free(closed);
+    free(pos);
     return status;
 }
 
@@ -292,6 +321,10 @@ static PyObject *dijkstra(PyObject *self, PyObject *args)
     if (get_array(lengths_obj, &lengths, "lengths", "d", 8, 1, 0) < 0)
         goto release_seeds;
     Py_ssize_t h = ok.shape[0], w = ok.shape[1], count = seeds.shape[0];
+    if (h * w > INT32_MAX) {
+        PyErr_Format(PyExc_ValueError, "ok has more than 2**31 - 1 cells");
+        goto release_all;
+    }
     if (out.shape[0] != h || out.shape[1] != w) {
         PyErr_Format(PyExc_ValueError, "out must have ok's shape (%zd, %zd)", h, w);
         goto release_all;
