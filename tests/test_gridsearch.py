@@ -90,5 +90,11 @@ def test_bad_arrays_are_refused_naming_the_argument() -> None:
         gs.dijkstra(ok, out, np.array([20]), lengths, 1.0, 1.5, 9.0)
     with pytest.raises(ValueError, match="lengths"):
         gs.dijkstra(ok, out, seeds, np.zeros(2), 1.0, 1.5, 9.0)
+    with pytest.raises(ValueError, match="lengths"):
+        gs.dijkstra(ok, out, seeds, np.array([-1.0]), 1.0, 1.5, 9.0)
+    with pytest.raises(ValueError, match="limit"):
+        gs.dijkstra(ok, out, seeds, lengths, 1.0, 1.5, math.inf)
+    with pytest.raises(ValueError, match="step lengths"):
+        gs.dijkstra(ok, out, seeds, lengths, 0.0, 1.5, 9.0)
     gs.dijkstra(ok, out, seeds, lengths, 1.0, 1.5, 2.0)
     assert out[0, :4].tolist() == [0.0, 1.0, 2.0, math.inf] and out[1, 1] == 1.5

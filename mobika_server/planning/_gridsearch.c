@@ -1,9 +1,7 @@
 /* Compiled 8-connected grid searches: A* for the global planner, a bounded Dijkstra for the approach wavefront.
  *
- * Both run on a row-major grid of h x w cells with an indexed binary min-heap of (key, tie, cell) entries: a
- * cell whose length improves while queued moves up in place (decrease-key), so every pop closes a cell (with
- * lazy deletion instead, 43 % of the pops on willow were stale). Arrays come in through the buffer protocol
- * (no numpy headers) and the search runs without the GIL.
+ * Both run on a row-major grid of h x w cells. Arrays come in through the buffer protocol (no numpy headers)
+ * and the search runs without the GIL.
  *
  * astar(costs, start, goal, delta) -> (cost, path): costs is float64 (h, w); a step from u to a neighbour v
  * costs its length (1 or sqrt 2 cells) times costs[v], inf = blocked. The heuristic is the octile distance times
@@ -28,14 +26,28 @@
 static const int DR[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
 static const int DC[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
 
+/* An array with room for one more item after `size`: `items` itself, or grown twofold (NULL if memory ran out,
+ * `items` then still valid). */
+static void *room(void *items, Py_ssize_t *cap, Py_ssize_t size, size_t item)
+{
+    if (size < *cap)
+        return items;
+    Py_ssize_t more = *cap ? 2 * *cap : 256;
+    void *grown = realloc(items, (size_t)more * item);
+    if (grown)
+        *cap = more;
+    return grown;
+}
+
 typedef struct {
     double key;
     float tie; /* equal keys pop the smaller tie first, then the smaller cell */
     int32_t cell;
 } Entry;
 
-/* An indexed binary min-heap: pos[cell] is the cell's slot while it is in the heap, so a shorter length found
- * for a queued cell moves its entry up (decrease-key) instead of queueing it again. */
+/* The A*'s open set, an indexed binary min-heap of (key, tie, cell): pos[cell] is the cell's slot while it is
+ * queued, so a shorter length found for a queued cell moves its entry up (decrease-key) instead of queueing it
+ * again (with lazy deletion, 43 % of the pops on willow were stale entries). */
 typedef struct {
     Entry *items;
     int32_t *pos;
@@ -51,19 +63,18 @@ static inline int before(const Entry *a, const Entry *b)
     return a->cell < b->cell;
 }
 
+static inline void place(Heap *heap, Py_ssize_t i, Entry e)
+{
+    heap->items[i] = e;
+    heap->pos[e.cell] = (int32_t)i;
+}
+
 /* Place e at slot i or above it, moving larger parents down. */
 static void sift_up(Heap *heap, Py_ssize_t i, Entry e)
 {
-    while (i > 0) {
-        Py_ssize_t up = (i - 1) / 2;
-        if (!before(&e, &heap->items[up]))
-            break;
-        heap->items[i] = heap->items[up];
-        heap->pos[heap->items[i].cell] = (int32_t)i;
-        i = up;
-    }
-    heap->items[i] = e;
-    heap->pos[e.cell] = (int32_t)i;
+    for (Py_ssize_t up; i > 0 && before(&e, &heap->items[up = (i - 1) / 2]); i = up)
+        place(heap, i, heap->items[up]);
+    place(heap, i, e);
 }
 
 /* Queue a cell (queued = 0) or lower the key of a queued one (queued = 1); returns -1 if memory ran out. */
@@ -74,14 +85,10 @@ static int heap_set(Heap *heap, double key, float tie, Py_ssize_t cell, int queu
         sift_up(heap, heap->pos[cell], e);
         return 0;
     }
-    if (heap->size == heap->cap) {
-        Py_ssize_t cap = heap->cap ? 2 * heap->cap : 1024;
-        Entry *items = realloc(heap->items, (size_t)cap * sizeof(Entry));
-        if (!items)
-            return -1;
-        heap->items = items;
-        heap->cap = cap;
-    }
+    Entry *items = room(heap->items, &heap->cap, heap->size, sizeof(Entry));
+    if (!items)
+        return -1;
+    heap->items = items;
     sift_up(heap, heap->size++, e);
     return 0;
 }
@@ -102,12 +109,10 @@ static Py_ssize_t heap_pop(Heap *heap)
             child++;
         if (!before(&heap->items[child], &last))
             break;
-        heap->items[i] = heap->items[child];
-        heap->pos[heap->items[i].cell] = (int32_t)i;
+        place(heap, i, heap->items[child]);
         i = child;
     }
-    heap->items[i] = last;
-    heap->pos[last.cell] = (int32_t)i;
+    place(heap, i, last);
     return top;
 }
 
@@ -250,54 +255,101 @@ static PyObject *astar(PyObject *self, PyObject *args)
     return result;
 }
 
-/* The bounded Dijkstra described at the top; returns -1 if memory ran out. */
+typedef struct {
+    double length;
+    int32_t cell;
+} Seed;
+
+static int seed_order(const void *a, const void *b)
+{
+    const Seed *x = a, *y = b;
+    if (x->length != y->length)
+        return x->length < y->length ? -1 : 1;
+    return (x->cell > y->cell) - (x->cell < y->cell);
+}
+
+typedef struct {
+    int32_t *cells;
+    Py_ssize_t size, cap;
+} Bucket;
+
+static int bucket_add(Bucket *bucket, Py_ssize_t cell)
+{
+    int32_t *cells = room(bucket->cells, &bucket->cap, bucket->size, sizeof(int32_t));
+    if (!cells)
+        return -1;
+    bucket->cells = cells;
+    bucket->cells[bucket->size++] = (int32_t)cell;
+    return 0;
+}
+
+/* The bounded Dijkstra described at the top, on Dial's bucket queue: bucket b holds the cells whose length lies in
+ * [b, b + 1) x width, width just under the shorter step. A cell of the lowest open bucket is final: a path into it
+ * through a cell not yet settled (one of at least b x width) adds a step, so it ends at or beyond (b + 1) x width.
+ * The bucket's cells are settled in the order they came, each length the smallest of its settled neighbours'
+ * lengths plus the step, as in any Dijkstra (the same floating-point values). A ring of a few buckets holds
+ * every length a step can reach; the seeds, sorted, join as the sweep reaches their buckets. Returns -1 if
+ * memory ran out. */
 static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_t w, const int64_t *seeds,
                         const double *lengths, Py_ssize_t count, double straight, double diagonal, double limit)
 {
-    Py_ssize_t n = h * w;
+    const double width = (straight < diagonal ? straight : diagonal) * (1.0 - 1e-9);
+    const Py_ssize_t ring = (Py_ssize_t)ceil((straight > diagonal ? straight : diagonal) / width) + 2;
+    Py_ssize_t n = h * w, m = 0, next = 0, queued = 0;
     uint8_t *closed = calloc((size_t)n, 1);
-    int32_t *pos = malloc((size_t)n * sizeof(int32_t));
-    if (!closed || !pos) {
-        free(closed);
-        free(pos);
-        return -1;
-    }
+    Seed *order = malloc((size_t)(count ? count : 1) * sizeof(Seed));
+    Bucket *buckets = calloc((size_t)ring, sizeof(Bucket));
+    int status = closed && order && buckets ? 0 : -1;
     for (Py_ssize_t i = 0; i < n; i++)
         dist[i] = INFINITY;
-    Heap heap = {NULL, pos, 0, 0};
-    int status = 0;
-    for (Py_ssize_t i = 0; i < count && status == 0; i++) {
-        Py_ssize_t s = (Py_ssize_t)seeds[i];
-        if (lengths[i] <= limit && lengths[i] < dist[s]) {
-            status = heap_set(&heap, lengths[i], 0.0f, s, dist[s] < INFINITY);
-            dist[s] = lengths[i];
+    for (Py_ssize_t i = 0; i < count && status == 0; i++)
+        if (lengths[i] <= limit)
+            order[m++] = (Seed){lengths[i], (int32_t)seeds[i]};
+    if (status == 0)
+        qsort(order, (size_t)m, sizeof(Seed), seed_order);
+    int64_t b = 0;
+    while (status == 0 && (next < m || queued)) {
+        if (!queued)
+            b = (int64_t)floor(order[next].length / width);
+        for (; next < m && (int64_t)floor(order[next].length / width) <= b; next++) {
+            Py_ssize_t s = order[next].cell;
+            if (order[next].length < dist[s]) {
+                dist[s] = order[next].length;
+                status |= bucket_add(&buckets[b % ring], s);
+                queued++;
+            }
         }
-    }
-    while (heap.size && status == 0) {
-        Py_ssize_t u = heap_pop(&heap);
-        closed[u] = 1;
-        Py_ssize_t r = u / w, c = u % w;
-        for (int k = 0; k < 8; k++) {
-            Py_ssize_t vr = r + DR[k], vc = c + DC[k];
-            if (vr < 0 || vr >= h || vc < 0 || vc >= w)
+        Bucket *current = &buckets[b % ring];
+        for (Py_ssize_t i = 0; i < current->size && status == 0; i++) {
+            Py_ssize_t u = current->cells[i];
+            if (closed[u])
                 continue;
-            Py_ssize_t v = vr * w + vc;
-            if (!ok[v] || closed[v])
-                continue;
-            double dv = dist[u] + ((DR[k] && DC[k]) ? diagonal : straight);
-            if (dv <= limit && dv < dist[v]) {
-                int queued = dist[v] < INFINITY;
-                dist[v] = dv;
-                if (heap_set(&heap, dv, 0.0f, v, queued) < 0) {
-                    status = -1;
-                    break;
+            closed[u] = 1;
+            Py_ssize_t r = u / w, c = u % w;
+            for (int k = 0; k < 8; k++) {
+                Py_ssize_t vr = r + DR[k], vc = c + DC[k];
+                if (vr < 0 || vr >= h || vc < 0 || vc >= w)
+                    continue;
+                Py_ssize_t v = vr * w + vc;
+                if (!ok[v] || closed[v])
+                    continue;
+                double dv = dist[u] + ((DR[k] && DC[k]) ? diagonal : straight);
+                if (dv <= limit && dv < dist[v]) {
+                    dist[v] = dv;
+                    status |= bucket_add(&buckets[(int64_t)floor(dv / width) % ring], v);
+                    queued++;
                 }
             }
         }
+        queued -= current->size;
+        current->size = 0;
+        b++;
     }
-    free(heap.items);
+    for (Py_ssize_t i = 0; buckets && i < ring; i++)
+        free(buckets[i].cells);
+    free(buckets);
+    free(order);
     free(closed);
-    free(pos);
     return status;
 }
 
@@ -309,8 +361,10 @@ static PyObject *dijkstra(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOOddd:dijkstra", &ok_obj, &out_obj, &seeds_obj, &lengths_obj, &straight,
                           &diagonal, &limit))
         return NULL;
-    if (!(straight > 0.0) || !(diagonal > 0.0))
-        return PyErr_Format(PyExc_ValueError, "straight and diagonal step lengths must be positive");
+    if (!(straight > 0.0) || !(diagonal > 0.0) || !(straight < INFINITY) || !(diagonal < INFINITY))
+        return PyErr_Format(PyExc_ValueError, "straight and diagonal step lengths must be positive and finite");
+    if (!(limit >= 0.0) || !(limit / (straight < diagonal ? straight : diagonal) < 1e15))
+        return PyErr_Format(PyExc_ValueError, "limit must be >= 0 and below 1e15 shorter steps");
     Py_buffer ok, out, seeds, lengths;
     if (get_array(ok_obj, &ok, "ok", "?B", 1, 2, 0) < 0)
         return NULL;
@@ -334,15 +388,20 @@ static PyObject *dijkstra(PyObject *self, PyObject *args)
         goto release_all;
     }
     const int64_t *cells = seeds.buf;
+    const double *starts = lengths.buf;
     for (Py_ssize_t i = 0; i < count; i++) {
         if (cells[i] < 0 || cells[i] >= h * w) {
             PyErr_Format(PyExc_ValueError, "seeds must be flat indices of ok's %zd cells", h * w);
             goto release_all;
         }
+        if (!(starts[i] >= 0.0)) {
+            PyErr_Format(PyExc_ValueError, "lengths must be >= 0 (seed %zd)", i);
+            goto release_all;
+        }
     }
     int status;
     Py_BEGIN_ALLOW_THREADS
-    status = dijkstra_run(ok.buf, out.buf, h, w, cells, lengths.buf, count, straight, diagonal, limit);
+    status = dijkstra_run(ok.buf, out.buf, h, w, cells, starts, count, straight, diagonal, limit);
     Py_END_ALLOW_THREADS
     if (status < 0)
         PyErr_NoMemory();

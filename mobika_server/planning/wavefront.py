@@ -192,15 +192,8 @@ def _distances(
     return dist
 
 
-def _scipy_distances(
-    free: np.ndarray,
-    box: Box,
-    inside: np.ndarray,
-    source: tuple[int, int],
-    limit: float,
-    known: tuple[np.ndarray, np.ndarray] | None,
-    step_lengths: np.ndarray = _LENGTHS,
-) -> np.ndarray:
+def _scipy_distances(free: np.ndarray, box: Box, inside: np.ndarray, source: tuple[int, int], limit: float,
+                     known: tuple[np.ndarray, np.ndarray] | None, step_lengths: np.ndarray = _LENGTHS) -> np.ndarray:
     """:func:`_distances` by scipy's Dijkstra, laid out on the padded box: every cell is a node with eight edge
     slots, a slot into a blocked cell weighs inf; with ``known``, a virtual start node is joined to the known cells
     next to unknown ones by their lengths."""
