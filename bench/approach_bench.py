@@ -5,7 +5,9 @@ to the east joined to both corridors by doors — inflated by the layered costma
 robot about 6 m from a standing, a sitting, a lying person (in front of, behind and beside furniture). Solvers,
 timed in this process on the same inputs:
 
-- ours: ``plan_approach`` (vectorised search area and costs, one wavefront bounded to ellipses around the paths);
+- ours: ``plan_approach`` (vectorised search area and costs, one wavefront bounded to ellipses around the paths:
+  the compiled bounded Dijkstra of ``_gridsearch.c`` when built); in the daemon's table also without the extension
+  (the same wavefront on scipy's Dijkstra, a graph built per call);
 - scipy: ``plan_approach`` with the wavefront swapped for scipy.sparse.csgraph.dijkstra on the whole map's
   8-connected grid graph, built every call (the costmap changes between calls), cut at the same depth limit;
 - paper: a direct transcription of the pseudo-code: Algorithm 1 ring by ring in Python loops, the costs cell by
@@ -48,6 +50,7 @@ from mobika_server.mapping.costmap_grid import LETHAL, Costmap
 from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
+from mobika_server.planning import compiled
 from mobika_server.planning.approach import (
     EPS,
     TIE,
@@ -258,7 +261,7 @@ def main() -> None:
     ap.add_argument("--paper-repeat", type=int, default=3, help="runs of the paper transcription per scene")
     ap.add_argument("--profile", action="store_true", help="cProfile's top entries of the recompute (sight on)")
     args = ap.parse_args()
-    print(f"load average {os.getloadavg()[0]:.2f}")
+    print(f"load average {os.getloadavg()[0]:.2f}; grid search: {compiled.name()}")
     costmap = care_home_flat()
     cfg = ApproachConfig(visibility=False)  # the paper's four terms, as the transcription computes them
     print(
@@ -338,22 +341,29 @@ def sight(costmap: Costmap, cfg: ApproachConfig, args: argparse.Namespace) -> No
 def daemon(costmap: Costmap, view: np.ndarray, seeing: ApproachConfig, args: argparse.Namespace) -> None:
     """The recompute as the daemon runs it (line of sight on) against the paper's transcription (its four terms),
     with the robot about 6 m and 4 m from the person; the paper's cell must be ours where every cell sees them."""
-    print(f"\n{'line of sight on':26} {'D [m]':>5} {'ours med/max':>14} {'paper med':>10} {'same cell':>9}")
+    print(f"\n{'line of sight on':26} {'D [m]':>5} {'ours med/max':>14} {'no ext. med':>11} {'paper med':>10}"
+          f" {'same cell':>9}")
     for label, scenes in (("6 m", SCENES), ("4 m", NEAR)):
-        ours_all, paper_all = [], []
+        ours_all, fallback_all, paper_all = [], [], []
         for name, robot, person, posture in scenes:
             scene = (costmap, robot, person, posture)
             ours_t, plan = timed(lambda a=scene: plan_approach(*a, seeing, view=view), args.repeat)
+            with compiled.fallback():
+                fallback_t, _ = timed(lambda a=scene: plan_approach(*a, seeing, view=view), args.peer_repeat)
             paper_t, (cell, _) = timed(lambda a=scene: paper_plan(*a, seeing), args.paper_repeat)
             ours_all += ours_t
+            fallback_all += fallback_t
             paper_all += paper_t
             mine = None if plan.best is None else (int(plan.rows[plan.best]), int(plan.cols[plan.best]))
             same = "yes" if mine == cell else ("hidden" if not plan.visible.all() else "NO")
             print(f"{name:26} {math.hypot(robot.x - person.x, robot.y - person.y):5.1f}"
-                  f" {statistics.median(ours_t):6.2f}/{max(ours_t):6.2f} {statistics.median(paper_t):10.1f} {same:>9}")
+                  f" {statistics.median(ours_t):6.2f}/{max(ours_t):6.2f} {statistics.median(fallback_t):11.2f}"
+                  f" {statistics.median(paper_t):10.1f} {same:>9}")
         med, top, paper = statistics.median(ours_all), max(ours_all), statistics.median(paper_all)
-        print(f"robot {label} away: ours {med:.2f} ms median, {top:.2f} ms max; paper {paper:.1f} ms;"
-              f" paper / ours = {paper / med:.0f}× (medians)")
+        fallback = statistics.median(fallback_all)
+        print(f"robot {label} away: ours {med:.2f} ms median, {top:.2f} ms max; without the extension {fallback:.2f} ms;"
+              f" paper {paper:.1f} ms; paper / ours = {paper / med:.0f}×, without / with = {fallback / med:.1f}×"
+              " (medians)")
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()

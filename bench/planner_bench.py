@@ -8,7 +8,8 @@ furniture, 0.05 m cells) of 400×400 and 1000×1000 cells, and the bundled care 
 880×1280), each with a long query (free cells nearest two opposite corners) and a medium one (centre → a third of
 the way). Every solver gets the planner's per-cell costs (neutral + weight·cost/252, inf = blocked):
 
-- ours: ``search`` (the grid search) and ``plan`` (cell costs from the uint8 costmap + search + smoothing);
+- ours: ``search`` (the grid search: the compiled A* of ``_gridsearch.c`` when built) and ``plan`` (cell costs
+  from the uint8 costmap + search + smoothing); ``search`` without the extension (the numpy bidirectional search);
 - scipy.sparse.csgraph.dijkstra on the same directed 8-connected graph, prebuilt, with an oracle early exit
   (``limit`` = the optimal cost, which a planner does not know beforehand), prebuilt without it, and with the
   graph build included (the costmap changes between plans, so a planner would pay it every time);
@@ -44,6 +45,7 @@ from mobika_server.mapping.costmap_grid import Costmap
 from mobika_server.mapping.grid import OccupancyGrid
 from mobika_server.mapping.inflation import inflate
 from mobika_server.mapping.map_io import load_map
+from mobika_server.planning import compiled
 from mobika_server.planning.global_planner import PlannerConfig, cell_costs, plan, search
 
 try:
@@ -133,23 +135,27 @@ def bench_willow(n: int, profile: bool) -> None:
     w = costs.shape[1]
     print(f"\nwillow: {costs.shape[0]}×{w} at {costmap.resolution} m, {np.isfinite(costs).mean():.0%} traversable,"
           f" {n} long queries")
-    ours, oracle, full, agree = [], [], [], 0
+    ours, numpy_, oracle, full, agree = [], [], [], [], 0
     for a, b in long_queries(costs, n):
         t0 = time.perf_counter()
         _, cost = search(costs, a, b)
         t1 = time.perf_counter()
-        ref = dijkstra(graph, indices=a[0] * w + a[1], limit=cost * (1 + 1e-9))[b[0] * w + b[1]]
+        with compiled.fallback():
+            _, numpy_cost = search(costs, a, b)
         t2 = time.perf_counter()
-        dijkstra(graph, indices=a[0] * w + a[1])
+        ref = dijkstra(graph, indices=a[0] * w + a[1], limit=cost * (1 + 1e-9))[b[0] * w + b[1]]
         t3 = time.perf_counter()
+        dijkstra(graph, indices=a[0] * w + a[1])
+        t4 = time.perf_counter()
         ours.append(t1 - t0)
-        oracle.append(t2 - t1)
-        full.append(t3 - t2)
-        agree += math.isclose(cost, ref, rel_tol=1e-9)
-    print(f"  optimal cost agrees with scipy on {agree} of {n} queries")
+        numpy_.append(t2 - t1)
+        oracle.append(t3 - t2)
+        full.append(t4 - t3)
+        agree += math.isclose(cost, ref, rel_tol=1e-9) and math.isclose(numpy_cost, ref, rel_tol=1e-9)
+    print(f"  optimal cost agrees with scipy on {agree} of {n} queries (both of our searches)")
     base = statistics.median(ours)
-    for what, times in (("ours: search", ours), ("scipy dijkstra prebuilt, oracle exit", oracle),
-                        ("scipy dijkstra prebuilt, no exit", full)):
+    for what, times in ((f"ours: search ({compiled.name()})", ours), ("ours without the extension (numpy)", numpy_),
+                        ("scipy dijkstra prebuilt, oracle exit", oracle), ("scipy dijkstra prebuilt, no exit", full)):
         med = statistics.median(times)
         print(f"    {what:<38} {med * 1e3:9.1f} ms   ×{med / base:6.2f}   (max {max(times) * 1e3:.1f} ms)")
     if profile:
@@ -271,23 +277,26 @@ def run_query(
     start, goal = (float(wa[0]), float(wa[1])), (float(wb[0]), float(wb[1]))
     mcp_costs = np.where(np.isfinite(costs), costs, -1.0)
     ours, (cells, cost), _ = timed(lambda: search(costs, a, b), repeat, budget)
+    with compiled.fallback():
+        numpy_, (_, numpy_cost), _ = timed(lambda: search(costs, a, b), repeat, budget)
     full, path, _ = timed(lambda: plan(costmap, start, goal, CFG), repeat, budget)
     source, target = a[0] * w + a[1], b[0] * w + b[1]
     oracle, ref, _ = timed(lambda: dijkstra(graph, indices=source, limit=cost * (1 + 1e-9))[target], repeat, budget)
     dij, _, _ = timed(lambda: dijkstra(graph, indices=source)[target], repeat, budget)
     built, _, _ = timed(lambda: dijkstra(build_graph(costs), indices=source), repeat, budget)
     slow, astar_cost, runs = timed(lambda: heapq_astar(costs, a, b, CFG.neutral_cost), repeat, budget)
-    agree = math.isclose(cost, ref, rel_tol=1e-9) and math.isclose(cost, astar_cost, rel_tol=1e-9)
+    agree = all(math.isclose(cost, c, rel_tol=1e-9) for c in (ref, astar_cost, numpy_cost))
     mcp_note, rows = " (scikit-image not installed: no MCP_Geometric)", []
     if MCP_Geometric is not None:
         mcp, mcp_cost, _ = timed(lambda: MCP_Geometric(mcp_costs).find_costs([a], [b])[0][b], repeat, budget)
         mcp_note, rows = f" (MCP_Geometric {mcp_cost / cost - 1:+.2%})", [("skimage MCP_Geometric", mcp)]
     print(
         f"  {label} query {a}→{b}: path {path.length:.1f} m, {len(cells)} cells;"
-        f" optimal cost agrees with scipy and heapq A*: {'yes' if agree else 'NO'}{mcp_note}"
+        f" optimal cost agrees with scipy, heapq A* and ours without the extension: {'yes' if agree else 'NO'}{mcp_note}"
     )
     rows = [
-        ("ours: search", ours),
+        (f"ours: search ({compiled.name()})", ours),
+        ("ours without the extension (numpy)", numpy_),
         ("ours: plan (costs+search+smoothing)", full),
         ("scipy dijkstra prebuilt, oracle exit", oracle),
         ("scipy dijkstra, graph prebuilt", dij),
@@ -306,7 +315,8 @@ def main() -> None:
     ap.add_argument("--queries", type=int, default=20, help="long queries on willow")
     ap.add_argument("--profile", action="store_true", help="cProfile's top entries for our search on willow")
     args = ap.parse_args()
-    print(f"ratio = peer time / our search time (> 1: ours is faster); load average {os.getloadavg()[0]:.2f}")
+    print(f"ratio = peer time / our search time (> 1: ours is faster); load average {os.getloadavg()[0]:.2f};"
+          f" grid search: {compiled.name()}")
     bench_willow(args.queries, args.profile)
     bench("office 400", costmap_of(office(400), 0.05), args.repeat, args.budget)
     bench("office 1000", costmap_of(office(1000), 0.05), args.repeat, args.budget)
