@@ -1,5 +1,6 @@
-"""The accuracy measures: far pairs sampled without bias, the scale error, relations files matched by time, the
-TUM trajectory, and ``eval slam`` on a log excerpt with a relations file."""
+"""The accuracy measures: far pairs sampled without bias, the scale error, keyframe edges along and across the
+heading, relations files matched by time, the TUM trajectory, and ``eval slam`` on a log excerpt with a relations
+file."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 
 from mobika_server.cli import main
 from mobika_server.slam.carmen import read_carmen
-from mobika_server.slam.rpe import distant_pairs, far_pairs, scale_error
+from mobika_server.slam.rpe import distant_pairs, edge_components, far_pairs, scale_error
 from mobika_server.slam.se2 import between, compose
 from mobika_server.slam.trajectory_io import RelationsError, match_stamps, read_relations, relation_errors, write_tum
 
@@ -38,6 +39,19 @@ def test_distant_pairs_lie_far_apart_in_the_reference_and_the_scale_error_has_it
     moved = compose(np.array([3.0, -2.0, 0.7]), ref * np.array([0.9, 0.9, 1.0]))  # 10 % too small, moved, turned
     assert scale_error(moved, ref) == pytest.approx(-0.1)
     assert scale_error(ref, ref) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_edge_components_split_each_motion_along_and_across_the_heading() -> None:
+    """A drive north then west; the estimate's steps are 1 % short and its heading 0.01 rad off to the right (so
+    its motion turns up 0.01 rad to the left of its own heading)."""
+    ref = np.array([[0.0, 0.0, np.pi / 2], [0.0, 0.2, np.pi / 2], [0.0, 0.4, np.pi], [-0.2, 0.4, np.pi]])
+    est = ref.copy()
+    est[:, :2] *= 0.99
+    est[:, 2] -= 0.01
+    along, across, turn = edge_components(est, ref, np.array([0, 1, 3]))
+    assert along[1] == pytest.approx([0.2, 0.2]) and across[1] == pytest.approx([0.0, 0.2])
+    assert along[0, 0] == pytest.approx(0.198 * np.cos(0.01)) and across[0, 0] == pytest.approx(0.198 * np.sin(0.01))
+    assert turn == pytest.approx([0.0, np.pi / 2])
 
 
 def test_relations_are_matched_to_scans_by_time(tmp_path: Path) -> None:

@@ -83,3 +83,14 @@ def scale_error(estimate: np.ndarray, reference: np.ndarray) -> float:
     sign = np.diag([1.0, np.sign(np.linalg.det(u @ vt))])
     var_b = float((b**2).sum() / len(b))
     return float(np.trace(np.diag(d) @ sign) / var_b - 1.0) if var_b > 0 else 0.0
+
+
+def edge_components(
+    estimate: np.ndarray, reference: np.ndarray, keys: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The motions between consecutive ``keys`` (scan indices) of ``estimate`` and ``reference`` (both (N, 3)), each
+    in its own frame of the earlier scan: along its heading (2, E) [m] (row 0 the estimate's, row 1 the
+    reference's), across it (2, E) [m] (to the left) and the reference's turn (E,) [rad]."""
+    a, b = keys[:-1], keys[1:]
+    est, ref = between(estimate[a], estimate[b]), between(reference[a], reference[b])
+    return np.stack((est[:, 0], ref[:, 0])), np.stack((est[:, 1], ref[:, 1])), ref[:, 2]
