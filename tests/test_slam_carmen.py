@@ -26,21 +26,38 @@ def test_csail_361_beams_over_180_degrees_are_half_a_degree_apart_edge_to_edge()
     assert log.odom[0].tolist() == [0.0, 0.154, 0.068, 0.562729]
 
 
-def test_fr079_360_beams_at_half_a_degree_are_centred_and_the_laser_offset_is_the_mount() -> None:
+def test_fr079_360_beams_at_half_a_degree_start_at_minus_90_and_the_lines_laser_pose_is_the_mount() -> None:
+    """As CARMEN reads a FLASER line: the first beam at -90°, 360 beams to +89.5°; the corrected log writes one
+    pose as the laser's and the robot's, so the laser is there (PARAM's -0.04 m offset is the raw log's)."""
     log = read_carmen(DATA / "freiburg-079-excerpt.log")
     s = log.scans[0]
     assert len(s.ranges) == 360 and s.angle_increment == pytest.approx(math.radians(0.5))
-    assert s.angle_min == pytest.approx(math.radians(-89.75)) and s.angle_max == pytest.approx(math.radians(89.75))
-    assert s.mount.x == -0.04 and s.range_max == 80.0
-    assert log.geometry == ["0.5° apart from -89.75°, max 80 m (PARAM)"]
+    assert s.angle_min == pytest.approx(math.radians(-90.0)) and s.angle_max == pytest.approx(math.radians(89.5))
+    assert s.mount.x == 0.0 and s.mount.y == 0.0 and s.range_max == 80.0
+    assert log.geometry == ["0.5° apart from -90.00°, max 80 m (PARAM)"]
 
 
-def test_aces_without_geometry_params_is_180_beams_1_degree_apart() -> None:
+def test_aces_without_geometry_params_is_180_beams_1_degree_apart_from_minus_90() -> None:
     log = read_carmen(DATA / "aces-excerpt.log")
     s = log.scans[0]
     assert len(s.ranges) == 180 and s.angle_increment == pytest.approx(math.radians(1.0))
-    assert s.angle_min == pytest.approx(math.radians(-89.5))
+    assert s.angle_min == pytest.approx(math.radians(-90.0)) and s.angle_max == pytest.approx(math.radians(89.0))
     assert "180° assumed" in log.geometry[0]
+
+
+def test_the_laser_pose_of_a_raw_line_gives_the_mount_and_without_one_param_does(tmp_path: Path) -> None:
+    ranges = " ".join(["2.0"] * 180)
+    f = tmp_path / "raw.log"
+    f.write_text(  # heading 90°: the laser 0.04 m behind the robot is 0.04 m below it in y
+        "PARAM robot_frontlaser_offset 0.25 0 h 0\n"
+        f"FLASER 180 {ranges} 1.0 1.96 1.5707963 1.0 2.0 1.5707963 1.0 h 1.0\n"
+        f"FLASER 180 {ranges} 0 0 0 1.0 2.0 1.5707963 2.0 h 2.0\n"
+    )
+    log = read_carmen(f)
+    mount = log.scans[0].mount
+    assert mount.x == pytest.approx(-0.04, abs=1e-6) and mount.y == pytest.approx(0.0, abs=1e-6)
+    assert log.scans[1].mount.x == 0.25  # no laser pose on the line: PARAM's offset
+    assert log.poses[0] == pytest.approx([1.0, 2.0, 1.5707963])
 
 
 def test_a_beam_count_that_fits_no_param_geometry_is_an_error_naming_the_line(tmp_path: Path) -> None:

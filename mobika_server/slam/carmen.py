@@ -36,8 +36,9 @@ def read_carmen(path: str | os.PathLike[str], laser: str | None = None) -> Carme
     """Read a (gzipped) CARMEN log's ``laser`` lines (default: ROBOTLASER1 if the log has any, else FLASER).
 
     ``FLASER n r1..rn x y θ odom_x odom_y odom_θ t host t_log`` (RLASER alike) takes its beam geometry from the PARAM
-    lines before it (``laser_front_laser_fov``/``_resolution``, ``robot_front_laser_max``, ``robot_frontlaser_offset``;
-    ``rear`` for RLASER), checked against n; the robot pose is the odometry fields (x y θ is the laser's pose). A
+    lines before it (``laser_front_laser_fov``/``_resolution``, ``robot_front_laser_max``; ``rear`` for RLASER),
+    checked against n; the robot pose is the odometry fields, x y θ is the laser's pose, so the laser's mount is
+    where that lies from the robot's (``robot_frontlaser_offset`` only when the line's laser pose is all zero). A
     ROBOTLASER line carries its own start angle, field of view, resolution, max range, laser and robot pose.
     Readings ≥ the max range become +inf (no return)."""
     p = Path(path)
@@ -105,8 +106,14 @@ def _flaser(f: list[str], params: LaserParams, side: str, where: str):
     n = _count(f, 1, where)
     v = _numbers(f, 2, 2 + n + 7, where, f"{n} readings, two poses and a time")
     geo = beam_geometry(params, n, where)
-    mount = MountPose(x=params.offset) if side == "front" else MountPose(x=-params.offset, yaw=math.pi)
-    return _scan(v[:n], geo, v[n + 6], mount), v[n + 3 : n + 6], geo.describe()
+    laser_pose, robot_pose = v[n : n + 3], v[n + 3 : n + 6]
+    yaw = 0.0 if side == "front" else math.pi
+    if laser_pose.any():  # the line's own laser pose: where the laser was (a corrected log writes one pose twice)
+        rel = np.round(between(robot_pose, laser_pose), 9)  # one pose written twice: 0, not round-off
+        mount = MountPose(x=float(rel[0]), y=float(rel[1]), yaw=yaw)
+    else:
+        mount = MountPose(x=params.offset if side == "front" else -params.offset, yaw=yaw)
+    return _scan(v[:n], geo, v[n + 6], mount), robot_pose, geo.describe()
 
 
 def _robotlaser(f: list[str], params: LaserParams, side: str, where: str):

@@ -73,10 +73,11 @@ def _replace(p: LaserParams, **kw: float) -> LaserParams:
 
 
 def beam_geometry(params: LaserParams, n: int, where: str) -> BeamGeometry:
-    """The geometry of an n-beam line: the beams span the field of view, either edge to edge (n = fov/res + 1,
-    e.g. 361 beams over 180° at 0.5°) or centred in n equal sectors (n = fov/res, e.g. 180 beams at 1°: -89.5°..
-    +89.5°). Without a field of view PARAM it is 180°; without a resolution an odd count is edge to edge and an
-    even one centred. A count that fits neither with the PARAM resolution is an error naming the line."""
+    """The geometry of an n-beam line as CARMEN reads it (``carmen_string_to_robot_laser_message_orig``): the first
+    beam at -fov/2, then one every res, either edge to edge (n = fov/res + 1, e.g. 361 beams over 180° at 0.5°) or
+    with the last edge beam left out (n = fov/res, e.g. 180 beams at 1°: -90°..+89°; 360 at 0.5°: -90°..+89.5°).
+    Without a field of view PARAM it is 180°; without a resolution an odd count is edge to edge and an even one
+    is one short. A count that fits neither with the PARAM resolution is an error naming the line."""
     fov = DEFAULT_FOV if params.fov is None else params.fov
     source = "PARAM" if params.fov is not None or params.resolution is not None else "no PARAM: 180° assumed"
     max_range = NO_RETURN if params.max_range is None else min(params.max_range, NO_RETURN)
@@ -92,8 +93,7 @@ def beam_geometry(params: LaserParams, n: int, where: str) -> BeamGeometry:
             )
         edge_to_edge = n == round(sectors) + 1
     inc = fov / (n - 1) if edge_to_edge else fov / n
-    start = -0.5 * fov if edge_to_edge else -0.5 * fov + 0.5 * inc
-    return BeamGeometry(start, inc, max_range, source)
+    return BeamGeometry(-0.5 * fov, inc, max_range, source)
 
 
 def line_geometry(start: float, fov: float, resolution: float, max_range: float, n: int, where: str) -> BeamGeometry:
