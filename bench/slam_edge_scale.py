@@ -15,7 +15,6 @@ Usage: .venv/bin/python bench/slam_edge_scale.py LOG [--scans N] [--seed S] [--b
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -26,13 +25,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from mobika_server.slam.carmen import read_carmen  # noqa: E402
 from mobika_server.slam.config import SlamConfig  # noqa: E402
 from mobika_server.slam.icp import PointToLine  # noqa: E402
 from mobika_server.slam.mapper import GraphSlam  # noqa: E402
 from mobika_server.slam.rpe import edge_components  # noqa: E402
 from mobika_server.slam.se2 import between  # noqa: E402
-from mobika_server.slam.synthetic_odometry import synthetic_odometry  # noqa: E402
+from slam_log_bench import load_log, log_arguments  # noqa: E402
 
 TURN = 0.05  # [rad] an edge turning more than this is a turn
 
@@ -88,20 +86,12 @@ def loop_summary(slam: GraphSlam, ref: np.ndarray, keys: np.ndarray) -> dict[str
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("log", type=Path)
-    ap.add_argument("--scans", type=int, default=0, help="the first N scans only (0: all)")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the synthetic odometry's noise")
+    ap = log_arguments(__doc__)
     ap.add_argument("--bins", type=int, default=8, help="slices of the log reported apart")
     ap.add_argument("--flat", type=float, default=0.1, help="corridor: weakest / strongest Hessian eigenvalue below")
     ap.add_argument("--loop-closure", action="store_true", help="graph SLAM: also its loop edges and optimised chain")
-    ap.add_argument("--set", action="append", default=[], help="KEY=VALUE: a [mapping.slam] option (JSON value)")
     args = ap.parse_args()
-    over = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
-    log = read_carmen(args.log, None)
-    n = args.scans or len(log.scans)
-    scans, ref = log.scans[:n], log.poses[:n]
-    odom = synthetic_odometry(ref, np.random.default_rng(args.seed), 0.1, 0.02)
+    over, n, scans, ref, odom = load_log(args)
     cpu0 = time.process_time()
     slam = GraphSlam(SlamConfig(**{**over, "loop_closure": args.loop_closure}))
     for o, s in zip(odom, scans, strict=True):

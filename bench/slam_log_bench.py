@@ -30,19 +30,30 @@ from mobika_server.slam.config import SlamConfig  # noqa: E402
 from mobika_server.slam.synthetic_odometry import synthetic_odometry  # noqa: E402
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def log_arguments(doc: str) -> argparse.ArgumentParser:
+    """The arguments of a bench on one log: LOG, --scans, --seed and --set."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("log", type=Path)
     ap.add_argument("--scans", type=int, default=0, help="the first N scans only (0: all)")
-    ap.add_argument("--png", type=Path, help="write the map's image here")
     ap.add_argument("--seed", type=int, default=1, help="seed of the synthetic odometry's noise")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE: a [mapping.slam] option (JSON value)")
-    args = ap.parse_args()
+    return ap
+
+
+def load_log(args: argparse.Namespace) -> tuple[dict, int, list, np.ndarray, np.ndarray]:
+    """The options set, the scan count, the scans, their reference poses and the synthetic odometry of them."""
     over = {k: json.loads(v) for k, v in (item.split("=", 1) for item in args.set)}
     log = read_carmen(args.log, None)
     n = args.scans or len(log.scans)
     scans, ref = log.scans[:n], log.poses[:n]
-    odom = synthetic_odometry(ref, np.random.default_rng(args.seed), 0.1, 0.02)
+    return over, n, scans, ref, synthetic_odometry(ref, np.random.default_rng(args.seed), 0.1, 0.02)
+
+
+def main() -> None:
+    ap = log_arguments(__doc__)
+    ap.add_argument("--png", type=Path, help="write the map's image here")
+    args = ap.parse_args()
+    over, n, scans, ref, odom = load_log(args)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     r = build_map(odom, scans, SlamConfig(**over))
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0

@@ -21,6 +21,7 @@ from mobika_server.sim.world import load_world
 from mobika_server.slam.agreement import map_agreement
 from mobika_server.slam.synthetic_odometry import synthetic_odometry
 from mobika_server.slam.config import SlamConfig
+from mobika_server.slam import loop_closure
 from mobika_server.slam.loop_closure import LoopCandidate, consistent
 from mobika_server.slam.mapper import GraphSlam
 from mobika_server.slam.recording import McapRecorder
@@ -148,6 +149,22 @@ def test_closures_agree_only_when_their_corrections_do() -> None:
     assert consistent(poses, a, b, cfg)
     assert not consistent(poses, a, wrong, cfg)
     assert not consistent(poses, a, far, cfg)  # more than loop_consistency_window keyframes apart
+
+
+def test_two_closures_of_one_keyframe_do_not_confirm_each_other(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same scan matched in two overlapping windows agrees with itself, right or wrong: keyframe 50's two
+    closures wait; keyframe 52's, agreeing with them, confirms both."""
+    cfg = SlamConfig()
+    poses = np.array([[0.1 * k, 0.0, 0.0] for k in range(60)])
+    shift = np.array([0.0, 0.5, 0.0])
+    found = {(i, j): LoopCandidate(i, j, between(poses[j], poses[i] - shift), 0.9, 0.9) for i, j in
+             [(50, 2), (50, 14), (52, 4)]}
+    monkeypatch.setattr(loop_closure, "candidates", lambda p, t, k, c: [j for i, j in found if i == k])
+    monkeypatch.setattr(loop_closure, "match_candidate", lambda p, cl, k, j, c, m: found[(k, j)])
+    searcher = loop_closure.LoopSearcher(cfg, [])
+    travel = np.arange(60.0)
+    assert searcher.search(50, poses, travel).accepted == []
+    assert {(c.i, c.j) for c in searcher.search(52, poses, travel).accepted} == {(50, 2), (50, 14), (52, 4)}
 
 
 def test_the_motion_filter_matches_only_scans_that_moved_enough(drive) -> None:

@@ -92,15 +92,26 @@ class ScanMatcher:
 
     def match(self, points: np.ndarray, guess: Pose2D) -> MatchResult:
         """Match (N, 2) base_link points [m] around ``guess`` [map]: coarse search, then robust LM refinement."""
+        return self.match_unique(points, guess, math.inf)[0]
+
+    def match_unique(self, points: np.ndarray, guess: Pose2D, distance: float) -> tuple[MatchResult, float]:
+        """:meth:`match` and its coarse search's uniqueness at ``distance`` [m] (:meth:`coarse_unique`; 0 without
+        a match)."""
         n = len(points)
         if n < MIN_POINTS:
-            return MatchResult(guess, np.eye(3) * HUGE_VARIANCE, 0.0, math.inf, 0.0, n, 0)
-        start = self.coarse(points, guess)
+            return MatchResult(guess, np.eye(3) * HUGE_VARIANCE, 0.0, math.inf, 0.0, n, 0), 0.0
+        start, gap = self.coarse_unique(points, guess, distance)
         pose, iters = self.refine(points, start)
-        return self._evaluate(points, pose, iters)
+        return self._evaluate(points, pose, iters), gap
 
     def coarse(self, points: np.ndarray, guess: Pose2D) -> np.ndarray:
         """Best (x, y, theta) of the correlative grid around ``guess``; the guess itself unless beaten by the margin."""
+        return self.coarse_unique(points, guess, math.inf)[0]
+
+    def coarse_unique(self, points: np.ndarray, guess: Pose2D, distance: float) -> tuple[np.ndarray, float]:
+        """:meth:`coarse` and how much its score beats the best of the grid's positions farther than ``distance``
+        [m] from it (any heading; 1 when there are none): near 0 the match is ambiguous, e.g. a corridor's doors
+        repeating, or a scan looking back along a corridor sliding into the part of the map it overlaps."""
         th = guess.theta + self._dth  # (T,) [rad]
         c, s = np.cos(th)[:, None], np.sin(th)[:, None]
         bx, by = points[:, 0], points[:, 1]
@@ -115,7 +126,11 @@ class ScanMatcher:
         best = np.unravel_index(int(np.argmax(scores)), scores.shape)
         if scores[best] <= scores[centre] + self.cfg.coarse_margin:
             best = centre
-        return np.array([xs[best[1]], ys[best[2]], th[best[0]]])
+        pose = np.array([xs[best[1]], ys[best[2]], th[best[0]]])
+        if math.isinf(distance):
+            return pose, 1.0
+        far = np.hypot(*np.meshgrid(xs - pose[0], ys - pose[1], indexing="ij")) > distance
+        return pose, float(scores[best] - scores.max(axis=0)[far].max()) if far.any() else 1.0
 
     def residuals(self, points: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Signed field distance [m] of each point at pose x and its (N, 3) Jacobian w.r.t. (x, y, theta)."""

@@ -81,6 +81,15 @@ class SlamConfig(Section):
     loop_window: int = Field(10, ge=1, le=200, description="keyframes either side of a candidate in its local map")
     loop_min_score: float = Field(0.6, ge=0.0, le=1.0, description="match score a loop closure must reach")
     loop_min_inliers: float = Field(0.75, ge=0.0, le=1.0, description="inlier fraction a loop closure must reach")
+    loop_min_unique: float = Field(
+        0.05, ge=0.0, le=1.0, description="score by which a loop match's correlative search must beat its best "
+        "position loop_unique_distance away: ambiguous matches (a corridor's repeating doors, a scan looking back "
+        "along a corridor sliding into the map's part it overlaps) are refused; 0: not checked (Freiburg 079's "
+        "closures 0.8-1.8 m off beat their rival by 0.005-0.034, those within 5 cm by a median of 0.23: README)"
+    )
+    loop_unique_distance: float = Field(
+        0.4, gt=0.0, le=5.0, description="[m] positions this far from a loop match's best compete for uniqueness"
+    )
     loop_consistency_xy: float = Field(0.3, gt=0.0, le=5.0, description="[m] two closures agree within this")
     loop_consistency_theta: float = Field(0.06, gt=0.0, le=3.2, description="[rad] two closures agree within this")
     loop_consistency_window: int = Field(15, ge=1, le=500, description="keyframes between two agreeing closures")

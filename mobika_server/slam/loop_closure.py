@@ -47,14 +47,16 @@ def match_candidate(
     poses: np.ndarray, clouds: list[np.ndarray], i: int, j: int, cfg: SlamConfig, maps: LoopMaps
 ) -> LoopCandidate | None:
     """Match keyframe i's cloud in the local map around keyframe j (±loop_window keyframes, from ``maps``): the wide
-    correlative search and robust refinement on the likelihood field, gated by score and inliers, then
+    correlative search and robust refinement on the likelihood field, gated by score, inliers and the search's
+    uniqueness (its best score must beat every position loop_unique_distance away by loop_min_unique), then
     point-to-line ICP; in the map's frame (its first keyframe's)."""
     lo, hi = maps.window(i, j, cfg.loop_window)
     if hi <= j or lo > j:
         return None
     m = maps.get(poses, clouds, lo, hi)
-    res = m.matcher.match(clouds[i], Pose2D(*between(poses[lo], poses[i])))
-    if res.score < cfg.loop_min_score or res.inlier_fraction < cfg.loop_min_inliers:
+    res, unique = m.matcher.match_unique(clouds[i], Pose2D(*between(poses[lo], poses[i])), cfg.loop_unique_distance)
+    ambiguous = cfg.loop_min_unique > 0 and unique < cfg.loop_min_unique
+    if res.score < cfg.loop_min_score or res.inlier_fraction < cfg.loop_min_inliers or ambiguous:
         return None
     icp = m.point_to_line()
     pose, _ = icp.refine(clouds[i], np.array(res.pose.as_tuple()))  # sub-cell, as the front end
@@ -114,7 +116,9 @@ class LoopSearcher:
 
     def search(self, k: int, poses: np.ndarray, travel: np.ndarray) -> LoopSearch:
         """Keyframe k's search at ``poses`` (N, 3) [map] and ``travel`` (N,) [m]: a closure that another one nearby
-        in time agrees with is accepted with its partner, the others wait loop_consistency_window keyframes."""
+        in time agrees with is accepted with its partner, the others wait loop_consistency_window keyframes. A
+        waiting partner must be another keyframe's: the same scan matched in two overlapping windows agrees with
+        itself, right or wrong (Intel: keyframe 288 closed twice, both 52° off)."""
         cfg = self.cfg
         accepted: list[LoopCandidate] = []
         tried = 0
@@ -123,7 +127,7 @@ class LoopSearcher:
             c = match_candidate(poses, self.clouds, k, j, cfg, self.maps)
             if c is None:
                 continue
-            partners = [p for p in self.pending if consistent(poses, p, c, cfg)]
+            partners = [p for p in self.pending if p.i != c.i and consistent(poses, p, c, cfg)]
             if partners or any(consistent(poses, a, c, cfg) for a in accepted):
                 accepted.extend(p for p in partners if p not in accepted)
                 accepted.append(c)
