@@ -21,6 +21,7 @@ from mobika_server.mapping.costmap_grid import (
 )
 from mobika_server.mapping.map_io import load_map
 from mobika_server.messages import Pose2D
+from mobika_server.planning import compiled
 from mobika_server.planning.global_planner import (
     NoPathError,
     PlannerConfig,
@@ -336,3 +337,20 @@ def test_edge_cases_cost_what_scipy_finds_on_both_searches(
             assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
             assert np.isfinite(costs[cells[:, 0], cells[:, 1]]).all()
     assert bool(numpy_runs) == (grid_search == "numpy" and start != goal)
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+def test_costs_of_more_than_255_values_are_searched_as_doubles_like_scipy():
+    """The A* reads a byte per cell where the costs hold at most 255 finite values; beyond that, the doubles."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        h, w = (int(v) for v in rng.integers(20, 40, 2))
+        costs = np.where(rng.random((h, w)) < 0.2, np.inf, rng.uniform(1.0, 9.0, (h, w)))
+        free = np.argwhere(np.isfinite(costs))
+        a, b = (tuple(int(v) for v in free[i]) for i in rng.integers(len(free), size=2))
+        expected = scipy_cost(costs, a, b)
+        if math.isinf(expected) or a == b:
+            continue
+        cells, cost = search(costs, a, b)
+        assert cost == pytest.approx(expected, rel=1e-12)
+        assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)

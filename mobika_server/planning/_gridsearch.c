@@ -9,7 +9,10 @@
  * is popped its length is optimal (a closed cell is never reopened). Equal keys pop the cell nearer the straight
  * start-goal line first, then the smaller cell index: deterministic, and of equally cheap paths the one found
  * keeps near that line instead of running diagonal first. Returns (inf, b"") if the goal is unreachable,
- * otherwise the path's flat cell indices start..goal as int64 bytes.
+ * otherwise the path's flat cell indices start..goal as int64 bytes. On a corner-to-corner query of a 1000²
+ * office the A* pops 88 % of the traversable cells (the walls between rooms and corridors make the octile bound
+ * weak; scipy's oracle-exit Dijkstra settles 99.5 %, a bidirectional Dijkstra would settle 88 % too), so the
+ * time is per pop: a 4-ary heap of 128-bit keys, and the costs read as one byte a cell.
  *
  * dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): lengths of the shortest 8-connected paths
  * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
@@ -39,80 +42,110 @@ static void *room(void *items, Py_ssize_t *cap, Py_ssize_t size, size_t item)
     return grown;
 }
 
-typedef struct {
-    double key;
-    float tie; /* equal keys pop the smaller tie first, then the smaller cell */
-    int32_t cell;
-} Entry;
+/* A queued cell: (key, tie, cell) packed into one unsigned 128-bit number whose order is theirs. Keys and ties
+ * are never negative, and the bits of a non-negative double or float order as its value does, so the key's bits
+ * are the high 64 bits, the tie's the next 32, the cell the low 32: one comparison, where three branched. Equal
+ * keys pop the smaller tie first, then the smaller cell. */
+typedef unsigned __int128 Entry;
 
-/* The A*'s open set, an indexed binary min-heap of (key, tie, cell): pos[cell] is the cell's slot while it is
- * queued, so a shorter length found for a queued cell moves its entry up (decrease-key) instead of queueing it
- * again (with lazy deletion, 43 % of the pops on willow were stale entries). */
+static inline Entry entry(double key, float tie, Py_ssize_t cell)
+{
+    uint64_t k;
+    uint32_t t;
+    memcpy(&k, &key, sizeof k);
+    memcpy(&t, &tie, sizeof t);
+    return (Entry)k << 64 | (Entry)t << 32 | (uint32_t)cell;
+}
+
+static inline Py_ssize_t entry_cell(Entry e)
+{
+    return (Py_ssize_t)(uint32_t)e;
+}
+
+/* What the A* keeps of a seen cell: its length and, while it is queued, its slot in the heap. */
 typedef struct {
-    Entry *items;
-    int32_t *pos;
+    double g;
+    int32_t pos;
+} Seen;
+
+/* The A*'s open set, an indexed 4-ary min-heap of (key, tie, cell): seen[cell].pos is the cell's slot while it
+ * is queued, so a shorter length found for a queued cell moves its entry up (decrease-key) instead of queueing it
+ * again (with lazy deletion, 43 % of the pops on willow were stale entries). Slot i's children are 4i+1..4i+4,
+ * one 64-byte cache line (the array starts 3 entries past an aligned address): half the levels of a binary heap,
+ * so half the moves, each of which writes a cell's slot at a scattered address. Keys are totally ordered
+ * (key, tie, cell), so any heap pops them in the same order. */
+typedef struct {
+    Entry *items, *base;
+    Seen *seen;
     Py_ssize_t size, cap;
 } Heap;
-
-static inline int before(const Entry *a, const Entry *b)
-{
-    if (a->key != b->key)
-        return a->key < b->key;
-    if (a->tie != b->tie)
-        return a->tie < b->tie;
-    return a->cell < b->cell;
-}
 
 static inline void place(Heap *heap, Py_ssize_t i, Entry e)
 {
     heap->items[i] = e;
-    heap->pos[e.cell] = (int32_t)i;
+    heap->seen[entry_cell(e)].pos = (int32_t)i;
 }
 
 /* Place e at slot i or above it, moving larger parents down. */
 static void sift_up(Heap *heap, Py_ssize_t i, Entry e)
 {
-    for (Py_ssize_t up; i > 0 && before(&e, &heap->items[up = (i - 1) / 2]); i = up)
+    for (Py_ssize_t up; i > 0 && e < heap->items[up = (i - 1) / 4]; i = up)
         place(heap, i, heap->items[up]);
     place(heap, i, e);
+}
+
+/* Room for one more entry, the array kept 3 entries past a 64-byte boundary; -1 if memory ran out. */
+static int heap_room(Heap *heap)
+{
+    if (heap->size < heap->cap)
+        return 0;
+    Py_ssize_t more = heap->cap ? 2 * heap->cap : 1024;
+    Entry *base = aligned_alloc(64, (size_t)(more + 4) * sizeof(Entry));
+    if (!base)
+        return -1;
+    if (heap->size)
+        memcpy(base + 3, heap->items, (size_t)heap->size * sizeof(Entry));
+    free(heap->base);
+    heap->base = base;
+    heap->items = base + 3;
+    heap->cap = more;
+    return 0;
 }
 
 /* Queue a cell (queued = 0) or lower the key of a queued one (queued = 1); returns -1 if memory ran out. */
 static int heap_set(Heap *heap, double key, float tie, Py_ssize_t cell, int queued)
 {
-    Entry e = {key, tie, (int32_t)cell};
+    Entry e = entry(key, tie, cell);
     if (queued) {
-        sift_up(heap, heap->pos[cell], e);
+        sift_up(heap, heap->seen[cell].pos, e);
         return 0;
     }
-    Entry *items = room(heap->items, &heap->cap, heap->size, sizeof(Entry));
-    if (!items)
+    if (heap_room(heap) < 0)
         return -1;
-    heap->items = items;
     sift_up(heap, heap->size++, e);
     return 0;
 }
 
-/* Remove the smallest entry and return its cell: move the last entry to the root and sift it down. */
+/* Remove the smallest entry and return its cell: move the hole at the root down along the smallest children to
+ * the bottom, then the last entry up from there into it (it belongs near the bottom: fewer comparisons than
+ * sifting it down from the root). */
 static Py_ssize_t heap_pop(Heap *heap)
 {
-    Py_ssize_t top = heap->items[0].cell;
-    Entry last = heap->items[--heap->size];
+    Entry *items = heap->items;
+    Py_ssize_t top = entry_cell(items[0]);
+    Entry last = items[--heap->size];
     Py_ssize_t i = 0, n = heap->size;
     if (!n)
         return top;
-    for (;;) {
-        Py_ssize_t child = 2 * i + 1;
-        if (child >= n)
-            break;
-        if (child + 1 < n && before(&heap->items[child + 1], &heap->items[child]))
-            child++;
-        if (!before(&heap->items[child], &last))
-            break;
-        place(heap, i, heap->items[child]);
+    for (Py_ssize_t first; (first = 4 * i + 1) < n;) {
+        Py_ssize_t child = first, end = first + 4 < n ? first + 4 : n;
+        for (Py_ssize_t k = first + 1; k < end; k++)
+            if (items[k] < items[child])
+                child = k;
+        place(heap, i, items[child]);
         i = child;
     }
-    place(heap, i, last);
+    sift_up(heap, i, last);
     return top;
 }
 
@@ -142,17 +175,58 @@ static int get_array(PyObject *obj, Py_buffer *view, const char *name, const cha
     return 0;
 }
 
+/* The costs as one byte a cell: code[i] indexes lut, 255 where blocked (not below inf). The planner's costs come
+ * from a table of 256 values, so a byte holds them: the search then reads 1 MB for a million cells, not 8.
+ * Returns 0, or -1 if more than 255 finite values occur (the search then reads the doubles). */
+static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut)
+{
+    uint64_t keys[512];
+    uint8_t slots[512];
+    memset(slots, 0xff, sizeof slots);
+    int count = 0;
+    uint64_t last_bits = 0;
+    uint8_t last = 255;
+    int have_last = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double c = costs[i];
+        if (!(c < INFINITY)) {
+            code[i] = 255;
+            continue;
+        }
+        uint64_t bits;
+        memcpy(&bits, &c, sizeof bits);
+        if (have_last && bits == last_bits) {
+            code[i] = last;
+            continue;
+        }
+        unsigned slot = (unsigned)((bits * 0x9E3779B97F4A7C15ull) >> 55);
+        while (slots[slot] != 255 && keys[slot] != bits)
+            slot = (slot + 1) & 511;
+        if (slots[slot] == 255) {
+            if (count == 255)
+                return -1;
+            keys[slot] = bits;
+            slots[slot] = (uint8_t)count;
+            lut[count++] = c;
+        }
+        code[i] = last = slots[slot];
+        last_bits = bits;
+        have_last = 1;
+    }
+    return 0;
+}
+
 /* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
-static double astar_run(const double *costs, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
-                        double delta, double *g, int8_t *from, int32_t *pos)
+static double astar_run(const double *costs, const uint8_t *code, const double *lut, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
+                        double delta, Seen *seen, int8_t *from)
 {
     const double sqrt2 = 1.41421356237309504880, octile = sqrt2 - 1.0;
     Py_ssize_t gr = goal / w, gc = goal % w, sr = start / w, sc = start % w;
     double across = start == goal ? 0.0 : 1.0 / hypot((double)(gr - sr), (double)(gc - sc));
     /* from[i]: -1 unseen, 0..7 the direction it was last reached by (open), that + 8 once closed */
     memset(from, -1, (size_t)(h * w));
-    Heap heap = {NULL, pos, 0, 0};
-    g[start] = 0.0;
+    Heap heap = {NULL, NULL, seen, 0, 0};
+    seen[start].g = 0.0;
     from[start] = 0; /* its direction is never read: the path walk stops at the start */
     if (heap_set(&heap, 0.0, 0.0f, start, 0) < 0)
         return -1.0;
@@ -160,37 +234,44 @@ static double astar_run(const double *costs, Py_ssize_t h, Py_ssize_t w, Py_ssiz
     while (heap.size) {
         Py_ssize_t u = heap_pop(&heap);
         if (u == goal) {
-            found = g[u];
+            found = seen[u].g;
             break;
         }
         from[u] = (int8_t)(from[u] + 8);
         Py_ssize_t r = u / w, c = u % w;
         int inner = r > 0 && r < h - 1 && c > 0 && c < w - 1;
-        double gu = g[u];
+        double gu = seen[u].g;
         for (int k = 0; k < 8; k++) {
             Py_ssize_t vr = r + DR[k], vc = c + DC[k];
             if (!inner && (vr < 0 || vr >= h || vc < 0 || vc >= w))
                 continue;
             Py_ssize_t v = u + DR[k] * w + DC[k];
-            double cost = costs[v];
-            if (!(cost < INFINITY) || from[v] >= 8)
-                continue;
+            double cost;
+            if (code) {
+                if (code[v] == 255 || from[v] >= 8)
+                    continue;
+                cost = lut[code[v]];
+            } else {
+                cost = costs[v];
+                if (!(cost < INFINITY) || from[v] >= 8)
+                    continue;
+            }
             double gv = gu + ((DR[k] && DC[k]) ? sqrt2 : 1.0) * cost;
             int queued = from[v] >= 0;
-            if (queued && gv >= g[v])
+            if (queued && gv >= seen[v].g)
                 continue;
-            g[v] = gv;
+            seen[v].g = gv;
             from[v] = (int8_t)k;
             Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
             double hv = delta * ((double)(dr > dc ? dr : dc) + octile * (double)(dr > dc ? dc : dr));
             double off = fabs((double)((vr - sr) * (gc - sc) - (vc - sc) * (gr - sr))) * across;
             if (heap_set(&heap, gv + hv, (float)off, v, queued) < 0) {
-                free(heap.items);
+                free(heap.base);
                 return -1.0;
             }
         }
     }
-    free(heap.items);
+    free(heap.base);
     return found;
 }
 
@@ -217,18 +298,22 @@ static PyObject *astar(PyObject *self, PyObject *args)
         return PyErr_Format(PyExc_ValueError, "start and goal must be cells of the %zd x %zd costs", h, w);
     }
     Py_ssize_t n = h * w, start = sr * w + sc, goal = gr * w + gc;
-    double *g = malloc((size_t)n * sizeof(double));
+    Seen *seen = malloc((size_t)n * sizeof(Seen));
     int8_t *from = malloc((size_t)n);
-    int32_t *pos = malloc((size_t)n * sizeof(int32_t));
-    double found = -1.0;
-    if (g && from && pos) {
+    uint8_t *code = malloc((size_t)n);
+    double lut[255], found = -1.0;
+    if (seen && from && code) {
         Py_BEGIN_ALLOW_THREADS
-        found = astar_run(costs.buf, h, w, start, goal, delta, g, from, pos);
+        if (encode(costs.buf, n, code, lut) < 0) {
+            free(code);
+            code = NULL;
+        }
+        found = astar_run(costs.buf, code, lut, h, w, start, goal, delta, seen, from);
         Py_END_ALLOW_THREADS
     }
     PyBuffer_Release(&costs);
-    free(g);
-    free(pos);
+    free(code);
+    free(seen);
     PyObject *result = NULL;
     if (found < 0.0) {
         PyErr_NoMemory();
