@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from mobika_server.planning import compiled, wavefront
+from mobika_server.planning import compiled, sight, wavefront
 
 FALLBACK_ENV = "MOBIKA_GRIDSEARCH_FALLBACK"  # set to 1 where running without the extension is intended
 
@@ -98,3 +98,26 @@ def test_bad_arrays_are_refused_naming_the_argument() -> None:
         gs.dijkstra(ok, out, seeds, lengths, 0.0, 1.5, 9.0)
     gs.dijkstra(ok, out, seeds, lengths, 1.0, 1.5, 2.0)
     assert out[0, :4].tolist() == [0.0, 1.0, 2.0, math.inf] and out[1, 1] == 1.5
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+@pytest.mark.parametrize("with_feet", [False, True], ids=["no-feet", "feet"])
+def test_compiled_ray_cast_gives_exactly_the_numpy_casts_answers(with_feet: bool) -> None:
+    rng = np.random.default_rng(21 + with_feet)
+    for _ in range(200):
+        h, w = (int(v) for v in rng.integers(1, 50, size=2))
+        window = rng.random((h, w)) < rng.uniform(0.0, 0.3)
+        corner = (int(rng.integers(0, 100)), int(rng.integers(0, 100)))
+        n = int(rng.integers(1, 40))
+        rows = rng.integers(corner[0] - 5, corner[0] + h + 5, size=n).astype(np.int64)
+        cols = rng.integers(corner[1] - 5, corner[1] + w + 5, size=n).astype(np.int64)
+        cr, cc = corner[0] + rng.uniform(0.0, h), corner[1] + rng.uniform(0.0, w)
+        dr, dc = cr - rows, cc - cols
+        length = np.hypot(dr, dc)
+        u = np.linspace(0.0, 1.0, math.ceil(float(length.max()) * 4.0) + 1)[None, :]
+        feet = (cr + rng.uniform(-5, 5), cc + rng.uniform(-5, 5), float(rng.uniform(0.0, 4.0))) if with_feet else (
+            0.0, 0.0, -1.0)
+        ignore = float(rng.uniform(0.0, 8.0))
+        ours = np.empty(n, dtype=bool)
+        compiled.gridsearch.cast(window, rows, cols, length, u[0], ours, corner, (cr, cc), ignore, feet)
+        np.testing.assert_array_equal(ours, sight._cast(window, rows, cols, dr, dc, length, u, corner, ignore, feet))

@@ -503,15 +503,83 @@ release_ok:
     Py_RETURN_NONE;
 }
 
+/* The ray cast of sight.line_of_sight, its arithmetic step for step: for candidate i at (rows[i], cols[i]) and
+ * sample fraction u[k], the point (row + (cr - row) u, col + (cc - col) u) counts where (1 - u) length[i] >
+ * ignore and, with feet_radius >= 0, it lies farther than feet_radius from (fr, fc); it is blocked where the
+ * window cell nearest it (clamped into the window, whose cell (0, 0) is (r0, c0)) is set. */
+static void cast_run(const uint8_t *window, Py_ssize_t h, Py_ssize_t w, const int64_t *rows, const int64_t *cols,
+                     const double *length, Py_ssize_t count, const double *u, Py_ssize_t steps, uint8_t *out,
+                     Py_ssize_t r0, Py_ssize_t c0, double cr, double cc, double ignore, double fr, double fc,
+                     double feet_radius)
+{
+    for (Py_ssize_t i = 0; i < count; i++) {
+        double row = (double)rows[i], col = (double)cols[i], dr = cr - row, dc = cc - col;
+        uint8_t blocked = 0;
+        for (Py_ssize_t k = 0; k < steps && !blocked; k++) {
+            if (!((1.0 - u[k]) * length[i] > ignore))
+                continue;
+            double sr = row + dr * u[k], sc = col + dc * u[k];
+            if (feet_radius >= 0.0 && !(hypot(sr - fr, sc - fc) > feet_radius))
+                continue;
+            Py_ssize_t ir = (Py_ssize_t)floor(sr + 0.5) - r0, ic = (Py_ssize_t)floor(sc + 0.5) - c0;
+            ir = ir < 0 ? 0 : (ir > h - 1 ? h - 1 : ir);
+            ic = ic < 0 ? 0 : (ic > w - 1 ? w - 1 : ic);
+            blocked = window[ir * w + ic] != 0;
+        }
+        out[i] = blocked;
+    }
+}
+
+static PyObject *cast(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *window_obj, *rows_obj, *cols_obj, *length_obj, *u_obj, *out_obj;
+    Py_ssize_t r0, c0;
+    double cr, cc, ignore, fr, fc, feet_radius;
+    if (!PyArg_ParseTuple(args, "OOOOOO(nn)(dd)d(ddd):cast", &window_obj, &rows_obj, &cols_obj, &length_obj,
+                          &u_obj, &out_obj, &r0, &c0, &cr, &cc, &ignore, &fr, &fc, &feet_radius))
+        return NULL;
+    Py_buffer views[6];
+    const char *names[6] = {"window", "rows", "cols", "length", "u", "out"};
+    const char *formats[6] = {"?B", "qlQL", "qlQL", "d", "d", "?B"};
+    const Py_ssize_t sizes[6] = {1, 8, 8, 8, 8, 1};
+    PyObject *objs[6] = {window_obj, rows_obj, cols_obj, length_obj, u_obj, out_obj};
+    int got = 0;
+    for (; got < 6; got++)
+        if (get_array(objs[got], &views[got], names[got], formats[got], sizes[got], got ? 1 : 2, got == 5) < 0)
+            break;
+    if (got == 6) {
+        Py_ssize_t count = views[1].shape[0];
+        if (views[0].shape[0] < 1 || views[0].shape[1] < 1)
+            PyErr_Format(PyExc_ValueError, "window must not be empty");
+        else if (views[2].shape[0] != count || views[3].shape[0] != count || views[5].shape[0] != count)
+            PyErr_Format(PyExc_ValueError, "rows, cols, length and out must have one entry per candidate");
+        else {
+            Py_BEGIN_ALLOW_THREADS
+            cast_run(views[0].buf, views[0].shape[0], views[0].shape[1], views[1].buf, views[2].buf, views[3].buf,
+                     count, views[4].buf, views[4].shape[0], views[5].buf, r0, c0, cr, cc, ignore, fr, fc,
+                     feet_radius);
+            Py_END_ALLOW_THREADS
+        }
+    }
+    while (got--)
+        PyBuffer_Release(&views[got]);
+    if (PyErr_Occurred())
+        return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"astar", astar, METH_VARARGS, "astar(costs, start, goal, delta) -> (cost, path bytes of int64 flat cells)"},
     {"dijkstra", dijkstra, METH_VARARGS,
      "dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): bounded 8-connected path lengths into out"},
+    {"cast", cast, METH_VARARGS,
+     "cast(window, rows, cols, length, u, out, (r0, c0), (cr, cc), ignore, (fr, fc, feet_radius)): blocked rays"},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches: A* and a bounded Dijkstra.", -1,
+    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches (A* and a bounded Dijkstra) and the line-of-sight ray cast.", -1,
     methods, NULL, NULL, NULL, NULL,
 };
 

@@ -9,6 +9,7 @@ import numpy as np
 from scipy.ndimage import label
 
 from mobika_server.mapping.traverse import segment_cells
+from mobika_server.planning import compiled
 
 if TYPE_CHECKING:
     from mobika_server.planning.approach import ApproachConfig
@@ -39,7 +40,7 @@ def line_of_sight(
     segment enters (:func:`segment_cells`), except the patch the person is on (their seat or bed: the 8-connected
     patch of a wall cell within view_seat_radius of the centre); a wall 0.3 m from a standing person no longer lets
     the cells behind it see them."""
-    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    rows, cols = np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(cols, dtype=np.int64)
     h, w = view.shape
     cc = (center[0] - origin[0]) / resolution - 0.5  # the centre in (fractional) cell-index coordinates
     cr = (center[1] - origin[1]) / resolution - 0.5
@@ -59,16 +60,18 @@ def line_of_sight(
     ignore = cfg.view_ignore_radius / resolution
     steps = math.ceil(float(length.max(initial=0.0)) * 4.0) + 1
     u = np.linspace(0.0, 1.0, steps)[None, :]
-    sr = rows[:, None] + dr[:, None] * u
-    sc = cols[:, None] + dc[:, None] * u
-    counted = (1.0 - u) * length[:, None] > ignore
+    fr = fc = 0.0
+    feet_radius = -1.0  # none
     if feet is not None:
         fc = (feet[0] - origin[0]) / resolution - 0.5
         fr = (feet[1] - origin[1]) / resolution - 0.5
-        counted &= np.hypot(sr - fr, sc - fc) > cfg.view_feet_radius / resolution
-    ir = np.minimum(np.maximum(np.floor(sr + 0.5).astype(np.int64) - r0, 0), window.shape[0] - 1)  # not np.clip:
-    ic = np.minimum(np.maximum(np.floor(sc + 0.5).astype(np.int64) - c0, 0), window.shape[1] - 1)  # its wrapper costs
-    blocked = (window[ir, ic] & counted).any(axis=1)
+        feet_radius = cfg.view_feet_radius / resolution
+    if compiled.gridsearch is not None:  # the same arithmetic in C, without the (candidates × samples) arrays
+        blocked = np.empty(rows.size, dtype=bool)
+        compiled.gridsearch.cast(np.ascontiguousarray(window), rows, cols, length, u[0], blocked, (r0, c0),
+                                 (cr, cc), ignore, (fr, fc, feet_radius))
+    else:
+        blocked = _cast(window, rows, cols, dr, dc, length, u, (r0, c0), ignore, (fr, fc, feet_radius))
     if walls is not None:
         wall = np.asarray(walls[r0:r1, c0:c1], dtype=bool) & window
         wall &= ~_own_patch(wall, cr - r0, cc - c0, cfg.view_seat_radius / resolution)
@@ -76,6 +79,23 @@ def line_of_sight(
                               np.full(rows.size, cr - r0 + 0.5))
         blocked |= cells.hits(wall)
     return ~blocked
+
+
+def _cast(
+    window: np.ndarray, rows: np.ndarray, cols: np.ndarray, dr: np.ndarray, dc: np.ndarray, length: np.ndarray,
+    u: np.ndarray, corner: tuple[int, int], ignore: float, feet: tuple[float, float, float],
+) -> np.ndarray:
+    """The ray cast of :func:`line_of_sight` in numpy (without the extension): whether each candidate's segment
+    meets a set cell of ``window`` (its cell (0, 0) at ``corner``) at a sample that counts."""
+    sr = rows[:, None] + dr[:, None] * u
+    sc = cols[:, None] + dc[:, None] * u
+    counted = (1.0 - u) * length[:, None] > ignore
+    fr, fc, feet_radius = feet
+    if feet_radius >= 0.0:
+        counted &= np.hypot(sr - fr, sc - fc) > feet_radius
+    ir = np.minimum(np.maximum(np.floor(sr + 0.5).astype(np.int64) - corner[0], 0), window.shape[0] - 1)  # not
+    ic = np.minimum(np.maximum(np.floor(sc + 0.5).astype(np.int64) - corner[1], 0), window.shape[1] - 1)  # np.clip
+    return (window[ir, ic] & counted).any(axis=1)
 
 
 def _own_patch(wall: np.ndarray, cr: float, cc: float, radius: float) -> np.ndarray:
