@@ -12,7 +12,8 @@
  * otherwise the path's flat cell indices start..goal as int64 bytes. On a corner-to-corner query of a 1000²
  * office the A* pops 88 % of the traversable cells (the walls between rooms and corridors make the octile bound
  * weak; scipy's oracle-exit Dijkstra settles 99.5 %, a bidirectional Dijkstra would settle 88 % too), so the
- * time is per pop: a 4-ary heap of 128-bit keys, and the costs read as one byte a cell.
+ * time is per pop: the open set is a ring of buckets a sixteenth of delta wide in front of a 4-ary heap of
+ * 128-bit keys that holds only the lowest buckets, and the costs are read as one byte a cell.
  *
  * dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): lengths of the shortest 8-connected paths
  * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
@@ -149,6 +150,65 @@ static Py_ssize_t heap_pop(Heap *heap)
     return top;
 }
 
+/* The A*'s open set as a whole: the heap holds the entries of keys up to bucket `now` (buckets `width` wide), the
+ * later ones wait unsorted in a ring of buckets (a step raises the key by at most `span`, so `ring` buckets hold
+ * every key a pop can queue) and join the heap when the heap runs dry, so the heap stays small and a far key is
+ * queued without comparisons. A lowered key that moves to another bucket leaves its old entry behind, skipped when
+ * its bucket joins (the cell is closed or in the heap, or its key is no longer that entry's). Keys of different
+ * buckets are ordered as the buckets, so the heap's first is the first of all: the pops are the heap's alone. */
+typedef struct {
+    Heap heap;
+    Entry **buckets;
+    Py_ssize_t *sizes, *caps;
+    int64_t now, ring, waiting;
+    double width;
+} Queue;
+
+static inline int64_t bucket_of(const Queue *q, double key)
+{
+    return (int64_t)(key / q->width);
+}
+
+static int queue_init(Queue *q, Seen *seen, double width, double span, double first)
+{
+    memset(q, 0, sizeof *q);
+    q->heap.seen = seen;
+    q->width = width;
+    q->ring = (int64_t)ceil(span / width) + 3;
+    q->now = bucket_of(q, first);
+    q->buckets = calloc((size_t)q->ring, sizeof(Entry *));
+    q->sizes = calloc((size_t)q->ring, sizeof(Py_ssize_t));
+    q->caps = calloc((size_t)q->ring, sizeof(Py_ssize_t));
+    return q->buckets && q->sizes && q->caps ? 0 : -1;
+}
+
+static void queue_free(Queue *q)
+{
+    for (int64_t i = 0; q->buckets && i < q->ring; i++)
+        free(q->buckets[i]);
+    free(q->buckets);
+    free(q->sizes);
+    free(q->caps);
+    free(q->heap.base);
+}
+
+/* Queue a cell or lower its key (queued = 1); -1 if memory ran out. */
+static int queue_set(Queue *q, double key, float tie, Py_ssize_t cell, int queued)
+{
+    int64_t b = bucket_of(q, key);
+    if (b <= q->now)
+        return heap_set(&q->heap, key, tie, cell, queued && q->heap.seen[cell].pos >= 0);
+    int64_t slot = b % q->ring;
+    Entry *items = room(q->buckets[slot], &q->caps[slot], q->sizes[slot], sizeof(Entry));
+    if (!items)
+        return -1;
+    q->buckets[slot] = items;
+    items[q->sizes[slot]++] = entry(key, tie, cell);
+    q->heap.seen[cell].pos = -1;
+    q->waiting++;
+    return 0;
+}
+
 /* Get a C-contiguous buffer of ndim dimensions whose format is one of `formats` with this itemsize. */
 static int get_array(PyObject *obj, Py_buffer *view, const char *name, const char *formats, Py_ssize_t itemsize,
                      int ndim, int writable)
@@ -177,8 +237,9 @@ static int get_array(PyObject *obj, Py_buffer *view, const char *name, const cha
 
 /* The costs as one byte a cell: code[i] indexes lut, 255 where blocked (not below inf). The planner's costs come
  * from a table of 256 values, so a byte holds them: the search then reads 1 MB for a million cells, not 8.
- * Returns 0, or -1 if more than 255 finite values occur (the search then reads the doubles). */
-static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut)
+ * *top becomes the largest finite cost. Returns 0, or -1 if more than 255 finite values occur (the search then
+ * reads the doubles). */
+static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut, double *top)
 {
     uint64_t keys[512];
     uint8_t slots[512];
@@ -208,6 +269,7 @@ static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut)
             keys[slot] = bits;
             slots[slot] = (uint8_t)count;
             lut[count++] = c;
+            *top = c > *top ? c : *top;
         }
         code[i] = last = slots[slot];
         last_bits = bits;
@@ -217,22 +279,51 @@ static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut)
 }
 
 /* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
-static double astar_run(const double *costs, const uint8_t *code, const double *lut, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
-                        double delta, Seen *seen, int8_t *from)
+/* The heuristic: the octile distance from (vr, vc) to the goal (gr, gc) times delta. */
+static inline double octile_h(Py_ssize_t vr, Py_ssize_t vc, Py_ssize_t gr, Py_ssize_t gc, double delta)
 {
-    const double sqrt2 = 1.41421356237309504880, octile = sqrt2 - 1.0;
+    Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
+    return delta * ((double)(dr > dc ? dr : dc) + (1.41421356237309504880 - 1.0) * (double)(dr > dc ? dc : dr));
+}
+
+static double astar_run(const double *costs, const uint8_t *code, const double *lut, double top, Py_ssize_t h,
+                        Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal, double delta, Seen *seen, int8_t *from)
+{
+    const double sqrt2 = 1.41421356237309504880;
     Py_ssize_t gr = goal / w, gc = goal % w, sr = start / w, sc = start % w;
     double across = start == goal ? 0.0 : 1.0 / hypot((double)(gr - sr), (double)(gc - sc));
     /* from[i]: -1 unseen, 0..7 the direction it was last reached by (open), that + 8 once closed */
     memset(from, -1, (size_t)(h * w));
-    Heap heap = {NULL, NULL, seen, 0, 0};
+    Queue q;
+    double found = -1.0;
+    if (queue_init(&q, seen, delta / 16.0, sqrt2 * (top + delta), octile_h(sr, sc, gr, gc, delta)) < 0)
+        goto done;
     seen[start].g = 0.0;
     from[start] = 0; /* its direction is never read: the path walk stops at the start */
-    if (heap_set(&heap, 0.0, 0.0f, start, 0) < 0)
-        return -1.0;
-    double found = INFINITY;
-    while (heap.size) {
-        Py_ssize_t u = heap_pop(&heap);
+    if (heap_set(&q.heap, 0.0, 0.0f, start, 0) < 0)
+        goto done;
+    found = INFINITY;
+    for (;;) {
+        while (!q.heap.size && q.waiting) { /* the next bucket joins the heap */
+            int64_t slot = ++q.now % q.ring;
+            Entry *items = q.buckets[slot];
+            for (Py_ssize_t i = 0, n = q.sizes[slot]; i < n; i++) {
+                Py_ssize_t v = entry_cell(items[i]);
+                q.waiting--;
+                if (from[v] >= 8 || seen[v].pos >= 0 || entry(seen[v].g + octile_h(v / w, v % w, gr, gc, delta), 0.0f, 0) >> 64 !=
+                    items[i] >> 64)
+                    continue;
+                if (heap_room(&q.heap) < 0) {
+                    found = -1.0;
+                    goto done;
+                }
+                sift_up(&q.heap, q.heap.size++, items[i]);
+            }
+            q.sizes[slot] = 0;
+        }
+        if (!q.heap.size)
+            break;
+        Py_ssize_t u = heap_pop(&q.heap);
         if (u == goal) {
             found = seen[u].g;
             break;
@@ -262,16 +353,15 @@ static double astar_run(const double *costs, const uint8_t *code, const double *
                 continue;
             seen[v].g = gv;
             from[v] = (int8_t)k;
-            Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
-            double hv = delta * ((double)(dr > dc ? dr : dc) + octile * (double)(dr > dc ? dc : dr));
             double off = fabs((double)((vr - sr) * (gc - sc) - (vc - sc) * (gr - sr))) * across;
-            if (heap_set(&heap, gv + hv, (float)off, v, queued) < 0) {
-                free(heap.base);
-                return -1.0;
+            if (queue_set(&q, gv + octile_h(vr, vc, gr, gc, delta), (float)off, v, queued) < 0) {
+                found = -1.0;
+                goto done;
             }
         }
     }
-    free(heap.base);
+done:
+    queue_free(&q);
     return found;
 }
 
@@ -301,14 +391,17 @@ static PyObject *astar(PyObject *self, PyObject *args)
     Seen *seen = malloc((size_t)n * sizeof(Seen));
     int8_t *from = malloc((size_t)n);
     uint8_t *code = malloc((size_t)n);
-    double lut[255], found = -1.0;
+    double lut[255], top = 0.0, found = -1.0;
     if (seen && from && code) {
         Py_BEGIN_ALLOW_THREADS
-        if (encode(costs.buf, n, code, lut) < 0) {
+        if (encode(costs.buf, n, code, lut, &top) < 0) {
             free(code);
             code = NULL;
+            for (Py_ssize_t i = 0; i < n; i++)
+                if (((const double *)costs.buf)[i] < INFINITY && ((const double *)costs.buf)[i] > top)
+                    top = ((const double *)costs.buf)[i];
         }
-        found = astar_run(costs.buf, code, lut, h, w, start, goal, delta, seen, from);
+        found = astar_run(costs.buf, code, lut, top, h, w, start, goal, delta, seen, from);
         Py_END_ALLOW_THREADS
     }
     PyBuffer_Release(&costs);
