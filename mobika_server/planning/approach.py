@@ -473,15 +473,15 @@ def _search_area(
     if r0 >= r1 or c0 >= c1:
         empty = np.zeros(0)
         return empty.astype(np.int64), empty.astype(np.int64), empty, empty, empty, 0
-    rows, cols = np.mgrid[r0:r1, c0:c1]
-    x, y = costmap.cell_to_world(rows, cols)
+    x, y = costmap.cell_to_world(np.arange(r0, r1), np.arange(c0, c1))  # y per row, x per column
     dx, dy = x - cx, y - cy
-    r = np.hypot(dx, dy)
+    r = np.hypot(dx[None, :], dy[:, None])
+    rows, cols = np.nonzero((r >= cfg.r_min - EPS) & (r <= r_max + EPS))  # the ring first: angles only there
+    r, dx, dy = r[rows, cols], dx[cols], dy[rows]
     alpha = wrap_angles(np.arctan2(dy, dx) - geo.reference)
     error = np.min([np.abs(wrap_angles(alpha - m)) for m in geo.means], axis=0)
-    inside = (r >= cfg.r_min - EPS) & (r <= r_max + EPS) & (error <= geo.half_width + EPS)
-    inside &= np.abs(alpha) <= geo.max_bearing + EPS
-    return rows[inside], cols[inside], r[inside], alpha[inside], error[inside], int(np.count_nonzero(inside))
+    inside = (error <= geo.half_width + EPS) & (np.abs(alpha) <= geo.max_bearing + EPS)
+    return rows[inside] + r0, cols[inside] + c0, r[inside], alpha[inside], error[inside], int(np.count_nonzero(inside))
 
 
 class ApproachTracker:
