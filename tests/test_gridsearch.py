@@ -121,3 +121,22 @@ def test_compiled_ray_cast_gives_exactly_the_numpy_casts_answers(with_feet: bool
         ours = np.empty(n, dtype=bool)
         compiled.gridsearch.cast(window, rows, cols, length, u[0], ours, corner, (cr, cc), ignore, feet)
         np.testing.assert_array_equal(ours, sight._cast(window, rows, cols, dr, dc, length, u, corner, ignore, feet))
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+def test_compiled_ellipse_spans_give_exactly_the_numpy_region(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(31)
+    cases = []
+    for _ in range(200):
+        shape = (int(rng.integers(1, 120)), int(rng.integers(1, 120)))
+        source = (int(rng.integers(0, shape[0])), int(rng.integers(0, shape[1])))
+        k = int(rng.integers(1, 4))
+        centers = np.column_stack((rng.uniform(-10, shape[0] + 10, k), rng.uniform(-10, shape[1] + 10, k)))
+        reach = rng.uniform(0.0, 150.0, k)
+        cases.append((shape, source, centers, reach))
+    ours = [wavefront._region(*case) for case in cases]
+    monkeypatch.setattr(compiled, "gridsearch", None)
+    for (box, inside), case in zip(ours, cases):
+        ref_box, ref_inside = wavefront._region(*case)
+        assert box == ref_box
+        np.testing.assert_array_equal(inside, ref_inside)

@@ -662,10 +662,51 @@ static PyObject *cast(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* spans(mask, lo, hi, col0): set mask[i, j] where lo[i] <= col0 + j <= hi[i] (the wavefront's ellipses, a span of
+ * columns a row; lo may be inf: none). */
+static PyObject *spans(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *mask_obj, *lo_obj, *hi_obj;
+    Py_ssize_t col0;
+    if (!PyArg_ParseTuple(args, "OOOn:spans", &mask_obj, &lo_obj, &hi_obj, &col0))
+        return NULL;
+    Py_buffer mask, lo, hi;
+    if (get_array(mask_obj, &mask, "mask", "?B", 1, 2, 1) < 0)
+        return NULL;
+    if (get_array(lo_obj, &lo, "lo", "d", 8, 1, 0) < 0)
+        goto release_mask;
+    if (get_array(hi_obj, &hi, "hi", "d", 8, 1, 0) < 0)
+        goto release_lo;
+    Py_ssize_t h = mask.shape[0], w = mask.shape[1];
+    if (lo.shape[0] != h || hi.shape[0] != h) {
+        PyErr_Format(PyExc_ValueError, "lo and hi must have one entry per row of mask (%zd)", h);
+    } else {
+        uint8_t *out = mask.buf;
+        const double *first = lo.buf, *last = hi.buf;
+        for (Py_ssize_t i = 0; i < h; i++) {
+            double a = ceil(first[i]) - (double)col0, b = floor(last[i]) - (double)col0;
+            if (!(a <= b) || b < 0.0 || a > (double)(w - 1))
+                continue;
+            Py_ssize_t j0 = a < 0.0 ? 0 : (Py_ssize_t)a, j1 = b > (double)(w - 1) ? w - 1 : (Py_ssize_t)b;
+            memset(out + i * w + j0, 1, (size_t)(j1 - j0 + 1));
+        }
+    }
+    PyBuffer_Release(&hi);
+release_lo:
+    PyBuffer_Release(&lo);
+release_mask:
+    PyBuffer_Release(&mask);
+    if (PyErr_Occurred())
+        return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"astar", astar, METH_VARARGS, "astar(costs, start, goal, delta) -> (cost, path bytes of int64 flat cells)"},
     {"dijkstra", dijkstra, METH_VARARGS,
      "dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): bounded 8-connected path lengths into out"},
+    {"spans", spans, METH_VARARGS, "spans(mask, lo, hi, col0): set mask[i, j] where lo[i] <= col0 + j <= hi[i]"},
     {"cast", cast, METH_VARARGS,
      "cast(window, rows, cols, length, u, out, (r0, c0), (cr, cc), ignore, (fr, fc, feet_radius)): blocked rays"},
     {NULL, NULL, 0, NULL},

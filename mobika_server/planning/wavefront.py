@@ -153,7 +153,10 @@ def _region(
         root = np.sqrt(np.maximum(disc, 0.0))
         lo = np.where(disc >= 0.0, np.floor(mc + (-qb - root) / (2.0 * qa)) - 1.0, np.inf)
         hi = np.ceil(mc + (-qb + root) / (2.0 * qa)) + 1.0
-        inside |= (cols >= lo[:, None]) & (cols <= hi[:, None])
+        if compiled.gridsearch is not None:
+            compiled.gridsearch.spans(inside, lo, hi, box[2])
+        else:
+            inside |= (cols >= lo[:, None]) & (cols <= hi[:, None])
     return box, inside
 
 
