@@ -461,12 +461,25 @@ static int bucket_add(Bucket *bucket, Py_ssize_t cell)
     return 0;
 }
 
+/* Whether a neighbour of cell s is an ok cell (a step can leave s). */
+static inline int beside_ok(const uint8_t *ok, Py_ssize_t h, Py_ssize_t w, Py_ssize_t s)
+{
+    Py_ssize_t r = s / w, c = s % w;
+    for (int k = 0; k < 8; k++) {
+        Py_ssize_t vr = r + DR[k], vc = c + DC[k];
+        if (vr >= 0 && vr < h && vc >= 0 && vc < w && ok[vr * w + vc])
+            return 1;
+    }
+    return 0;
+}
+
 /* The bounded Dijkstra described at the top, on Dial's bucket queue: bucket b holds the cells whose length lies in
  * [b, b + 1) x width, width just under the shorter step. A cell of the lowest open bucket is final: a path into it
  * through a cell not yet settled (one of at least b x width) adds a step, so it ends at or beyond (b + 1) x width.
  * The bucket's cells are settled in the order they came, each length the smallest of its settled neighbours'
  * lengths plus the step, as in any Dijkstra (the same floating-point values). A ring of a few buckets holds
- * every length a step can reach; the seeds, sorted, join as the sweep reaches their buckets. Returns -1 if
+ * every length a step can reach; the seeds, sorted, join as the sweep reaches their buckets (a seed with no ok
+ * neighbour only keeps its length: a later pass seeds every final cell, most of them inside). Returns -1 if
  * memory ran out. */
 static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_t w, const int64_t *seeds,
                         const double *lengths, Py_ssize_t count, double straight, double diagonal, double limit)
@@ -480,9 +493,16 @@ static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_
     int status = closed && order && buckets ? 0 : -1;
     for (Py_ssize_t i = 0; i < n; i++)
         dist[i] = INFINITY;
-    for (Py_ssize_t i = 0; i < count && status == 0; i++)
-        if (lengths[i] <= limit)
-            order[m++] = (Seed){lengths[i], (int32_t)seeds[i]};
+    for (Py_ssize_t i = 0; i < count && status == 0; i++) {
+        Py_ssize_t s = seeds[i];
+        if (!(lengths[i] <= limit))
+            continue;
+        if (beside_ok(ok, h, w, s)) {
+            order[m++] = (Seed){lengths[i], (int32_t)s};
+        } else if (lengths[i] < dist[s]) { /* no step leaves it: its length is its own, and nothing to sort */
+            dist[s] = lengths[i];
+        }
+    }
     if (status == 0)
         qsort(order, (size_t)m, sizeof(Seed), seed_order);
     int64_t b = 0;
