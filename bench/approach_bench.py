@@ -368,10 +368,10 @@ def daemon(costmap: Costmap, view: np.ndarray, seeing: ApproachConfig, args: arg
         prof = cProfile.Profile()
         prof.enable()
         for _ in range(20):
-            for _, robot, person, posture in SCENES:
+            for _, robot, person, posture in SCENES + NEAR:
                 plan_approach(costmap, robot, person, posture, seeing, view=view)
         prof.disable()
-        print("cProfile of the recompute, line of sight on, 20 × the 6 m scenes (top entries by own time):")
+        print("cProfile of the recompute, line of sight on, 20 × the 6 m and 4 m scenes (top entries by own time):")
         pstats.Stats(prof).sort_stats("tottime").print_stats(10)
 
 

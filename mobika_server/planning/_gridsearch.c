@@ -235,6 +235,24 @@ static int get_array(PyObject *obj, Py_buffer *view, const char *name, const cha
     return 0;
 }
 
+/* Get count arrays by get_array, the i-th of ndims[i] dimensions, writable where writable[i]; returns how many
+ * were got (count unless one failed: the error is set), all to be released by release_arrays. */
+static int get_arrays(PyObject *const *objs, Py_buffer *views, int count, const char *const *names,
+                      const char *const *formats, const Py_ssize_t *sizes, const int *ndims, const int *writable)
+{
+    int got = 0;
+    while (got < count && get_array(objs[got], &views[got], names[got], formats[got], sizes[got], ndims[got],
+                                    writable[got]) == 0)
+        got++;
+    return got;
+}
+
+static void release_arrays(Py_buffer *views, int got)
+{
+    while (got--)
+        PyBuffer_Release(&views[got]);
+}
+
 /* The costs as one byte a cell: code[i] indexes lut, 255 where blocked (not below inf). The planner's costs come
  * from a table of 256 values, so a byte holds them: the search then reads 1 MB for a million cells, not 8.
  * *top becomes the largest finite cost. Returns 0, or -1 if more than 255 finite values occur (the search then
@@ -653,14 +671,12 @@ static PyObject *cast(PyObject *self, PyObject *args)
                           &u_obj, &out_obj, &r0, &c0, &cr, &cc, &ignore, &fr, &fc, &feet_radius))
         return NULL;
     Py_buffer views[6];
-    const char *names[6] = {"window", "rows", "cols", "length", "u", "out"};
-    const char *formats[6] = {"?B", "qlQL", "qlQL", "d", "d", "?B"};
+    PyObject *const objs[6] = {window_obj, rows_obj, cols_obj, length_obj, u_obj, out_obj};
+    const char *const names[6] = {"window", "rows", "cols", "length", "u", "out"};
+    const char *const formats[6] = {"?B", "qlQL", "qlQL", "d", "d", "?B"};
     const Py_ssize_t sizes[6] = {1, 8, 8, 8, 8, 1};
-    PyObject *objs[6] = {window_obj, rows_obj, cols_obj, length_obj, u_obj, out_obj};
-    int got = 0;
-    for (; got < 6; got++)
-        if (get_array(objs[got], &views[got], names[got], formats[got], sizes[got], got ? 1 : 2, got == 5) < 0)
-            break;
+    const int ndims[6] = {2, 1, 1, 1, 1, 1}, writable[6] = {0, 0, 0, 0, 0, 1};
+    int got = get_arrays(objs, views, 6, names, formats, sizes, ndims, writable);
     if (got == 6) {
         Py_ssize_t count = views[1].shape[0];
         if (views[0].shape[0] < 1 || views[0].shape[1] < 1)
@@ -675,8 +691,7 @@ static PyObject *cast(PyObject *self, PyObject *args)
             Py_END_ALLOW_THREADS
         }
     }
-    while (got--)
-        PyBuffer_Release(&views[got]);
+    release_arrays(views, got);
     if (PyErr_Occurred())
         return NULL;
     Py_RETURN_NONE;
@@ -691,32 +706,29 @@ static PyObject *spans(PyObject *self, PyObject *args)
     Py_ssize_t col0;
     if (!PyArg_ParseTuple(args, "OOOn:spans", &mask_obj, &lo_obj, &hi_obj, &col0))
         return NULL;
-    Py_buffer mask, lo, hi;
-    if (get_array(mask_obj, &mask, "mask", "?B", 1, 2, 1) < 0)
-        return NULL;
-    if (get_array(lo_obj, &lo, "lo", "d", 8, 1, 0) < 0)
-        goto release_mask;
-    if (get_array(hi_obj, &hi, "hi", "d", 8, 1, 0) < 0)
-        goto release_lo;
-    Py_ssize_t h = mask.shape[0], w = mask.shape[1];
-    if (lo.shape[0] != h || hi.shape[0] != h) {
-        PyErr_Format(PyExc_ValueError, "lo and hi must have one entry per row of mask (%zd)", h);
-    } else {
-        uint8_t *out = mask.buf;
-        const double *first = lo.buf, *last = hi.buf;
-        for (Py_ssize_t i = 0; i < h; i++) {
-            double a = ceil(first[i]) - (double)col0, b = floor(last[i]) - (double)col0;
-            if (!(a <= b) || b < 0.0 || a > (double)(w - 1))
-                continue;
-            Py_ssize_t j0 = a < 0.0 ? 0 : (Py_ssize_t)a, j1 = b > (double)(w - 1) ? w - 1 : (Py_ssize_t)b;
-            memset(out + i * w + j0, 1, (size_t)(j1 - j0 + 1));
+    Py_buffer views[3];
+    PyObject *const objs[3] = {mask_obj, lo_obj, hi_obj};
+    const char *const names[3] = {"mask", "lo", "hi"}, *const formats[3] = {"?B", "d", "d"};
+    const Py_ssize_t sizes[3] = {1, 8, 8};
+    const int ndims[3] = {2, 1, 1}, writable[3] = {1, 0, 0};
+    int got = get_arrays(objs, views, 3, names, formats, sizes, ndims, writable);
+    if (got == 3) {
+        Py_ssize_t h = views[0].shape[0], w = views[0].shape[1];
+        if (views[1].shape[0] != h || views[2].shape[0] != h) {
+            PyErr_Format(PyExc_ValueError, "lo and hi must have one entry per row of mask (%zd)", h);
+        } else {
+            uint8_t *out = views[0].buf;
+            const double *first = views[1].buf, *last = views[2].buf;
+            for (Py_ssize_t i = 0; i < h; i++) {
+                double a = ceil(first[i]) - (double)col0, b = floor(last[i]) - (double)col0;
+                if (!(a <= b) || b < 0.0 || a > (double)(w - 1))
+                    continue;
+                Py_ssize_t j0 = a < 0.0 ? 0 : (Py_ssize_t)a, j1 = b > (double)(w - 1) ? w - 1 : (Py_ssize_t)b;
+                memset(out + i * w + j0, 1, (size_t)(j1 - j0 + 1));
+            }
         }
     }
-    PyBuffer_Release(&hi);
-release_lo:
-    PyBuffer_Release(&lo);
-release_mask:
-    PyBuffer_Release(&mask);
+    release_arrays(views, got);
     if (PyErr_Occurred())
         return NULL;
     Py_RETURN_NONE;
