@@ -9,7 +9,11 @@
  * is popped its length is optimal (a closed cell is never reopened). Equal keys pop the cell nearer the straight
  * start-goal line first, then the smaller cell index: deterministic, and of equally cheap paths the one found
  * keeps near that line instead of running diagonal first. Returns (inf, b"") if the goal is unreachable,
- * otherwise the path's flat cell indices start..goal as int64 bytes.
+ * otherwise the path's flat cell indices start..goal as int64 bytes. On a corner-to-corner query of a 1000²
+ * office the A* pops 88 % of the traversable cells (the walls between rooms and corridors make the octile bound
+ * weak; scipy's oracle-exit Dijkstra settles 99.5 %, a bidirectional Dijkstra would settle 88 % too), so the
+ * time is per pop: the open set is a ring of buckets a sixteenth of delta wide in front of a 4-ary heap of
+ * 128-bit keys that holds only the lowest buckets, and the costs are read as one byte a cell.
  *
  * dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): lengths of the shortest 8-connected paths
  * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
@@ -39,81 +43,170 @@ static void *room(void *items, Py_ssize_t *cap, Py_ssize_t size, size_t item)
     return grown;
 }
 
-typedef struct {
-    double key;
-    float tie; /* equal keys pop the smaller tie first, then the smaller cell */
-    int32_t cell;
-} Entry;
+/* A queued cell: (key, tie, cell) packed into one unsigned 128-bit number whose order is theirs. Keys and ties
+ * are never negative, and the bits of a non-negative double or float order as its value does, so the key's bits
+ * are the high 64 bits, the tie's the next 32, the cell the low 32: one comparison, where three branched. Equal
+ * keys pop the smaller tie first, then the smaller cell. */
+typedef unsigned __int128 Entry;
 
-/* The A*'s open set, an indexed binary min-heap of (key, tie, cell): pos[cell] is the cell's slot while it is
- * queued, so a shorter length found for a queued cell moves its entry up (decrease-key) instead of queueing it
- * again (with lazy deletion, 43 % of the pops on willow were stale entries). */
+static inline Entry entry(double key, float tie, Py_ssize_t cell)
+{
+    uint64_t k;
+    uint32_t t;
+    memcpy(&k, &key, sizeof k);
+    memcpy(&t, &tie, sizeof t);
+    return (Entry)k << 64 | (Entry)t << 32 | (uint32_t)cell;
+}
+
+static inline Py_ssize_t entry_cell(Entry e)
+{
+    return (Py_ssize_t)(uint32_t)e;
+}
+
+/* What the A* keeps of a seen cell: its length and, while it is queued, its slot in the heap. */
 typedef struct {
-    Entry *items;
-    int32_t *pos;
+    double g;
+    int32_t pos;
+} Seen;
+
+/* The A*'s open set, an indexed 4-ary min-heap of (key, tie, cell): seen[cell].pos is the cell's slot while it
+ * is queued, so a shorter length found for a queued cell moves its entry up (decrease-key) instead of queueing it
+ * again (with lazy deletion, 43 % of the pops on willow were stale entries). Slot i's children are 4i+1..4i+4,
+ * one 64-byte cache line (the array starts 3 entries past an aligned address): half the levels of a binary heap,
+ * so half the moves, each of which writes a cell's slot at a scattered address. Keys are totally ordered
+ * (key, tie, cell), so any heap pops them in the same order. */
+typedef struct {
+    Entry *items, *base;
+    Seen *seen;
     Py_ssize_t size, cap;
 } Heap;
-
-static inline int before(const Entry *a, const Entry *b)
-{
-    if (a->key != b->key)
-        return a->key < b->key;
-    if (a->tie != b->tie)
-        return a->tie < b->tie;
-    return a->cell < b->cell;
-}
 
 static inline void place(Heap *heap, Py_ssize_t i, Entry e)
 {
     heap->items[i] = e;
-    heap->pos[e.cell] = (int32_t)i;
+    heap->seen[entry_cell(e)].pos = (int32_t)i;
 }
 
 /* Place e at slot i or above it, moving larger parents down. */
 static void sift_up(Heap *heap, Py_ssize_t i, Entry e)
 {
-    for (Py_ssize_t up; i > 0 && before(&e, &heap->items[up = (i - 1) / 2]); i = up)
+    for (Py_ssize_t up; i > 0 && e < heap->items[up = (i - 1) / 4]; i = up)
         place(heap, i, heap->items[up]);
     place(heap, i, e);
+}
+
+/* Room for one more entry, the array kept 3 entries past a 64-byte boundary; -1 if memory ran out. */
+static int heap_room(Heap *heap)
+{
+    if (heap->size < heap->cap)
+        return 0;
+    Py_ssize_t more = heap->cap ? 2 * heap->cap : 1024;
+    Entry *base = aligned_alloc(64, (size_t)(more + 4) * sizeof(Entry));
+    if (!base)
+        return -1;
+    if (heap->size)
+        memcpy(base + 3, heap->items, (size_t)heap->size * sizeof(Entry));
+    free(heap->base);
+    heap->base = base;
+    heap->items = base + 3;
+    heap->cap = more;
+    return 0;
 }
 
 /* Queue a cell (queued = 0) or lower the key of a queued one (queued = 1); returns -1 if memory ran out. */
 static int heap_set(Heap *heap, double key, float tie, Py_ssize_t cell, int queued)
 {
-    Entry e = {key, tie, (int32_t)cell};
+    Entry e = entry(key, tie, cell);
     if (queued) {
-        sift_up(heap, heap->pos[cell], e);
+        sift_up(heap, heap->seen[cell].pos, e);
         return 0;
     }
-    Entry *items = room(heap->items, &heap->cap, heap->size, sizeof(Entry));
-    if (!items)
+    if (heap_room(heap) < 0)
         return -1;
-    heap->items = items;
     sift_up(heap, heap->size++, e);
     return 0;
 }
 
-/* Remove the smallest entry and return its cell: move the last entry to the root and sift it down. */
+/* Remove the smallest entry and return its cell: move the hole at the root down along the smallest children to
+ * the bottom, then the last entry up from there into it (it belongs near the bottom: fewer comparisons than
+ * sifting it down from the root). */
 static Py_ssize_t heap_pop(Heap *heap)
 {
-    Py_ssize_t top = heap->items[0].cell;
-    Entry last = heap->items[--heap->size];
+    Entry *items = heap->items;
+    Py_ssize_t top = entry_cell(items[0]);
+    Entry last = items[--heap->size];
     Py_ssize_t i = 0, n = heap->size;
     if (!n)
         return top;
-    for (;;) {
-        Py_ssize_t child = 2 * i + 1;
-        if (child >= n)
-            break;
-        if (child + 1 < n && before(&heap->items[child + 1], &heap->items[child]))
-            child++;
-        if (!before(&heap->items[child], &last))
-            break;
-        place(heap, i, heap->items[child]);
+    for (Py_ssize_t first; (first = 4 * i + 1) < n;) {
+        Py_ssize_t child = first, end = first + 4 < n ? first + 4 : n;
+        for (Py_ssize_t k = first + 1; k < end; k++)
+            if (items[k] < items[child])
+                child = k;
+        place(heap, i, items[child]);
         i = child;
     }
-    place(heap, i, last);
+    sift_up(heap, i, last);
     return top;
+}
+
+/* The A*'s open set as a whole: the heap holds the entries of keys up to bucket `now` (buckets `width` wide), the
+ * later ones wait unsorted in a ring of buckets (a step raises the key by at most `span`, so `ring` buckets hold
+ * every key a pop can queue) and join the heap when the heap runs dry, so the heap stays small and a far key is
+ * queued without comparisons. A lowered key that moves to another bucket leaves its old entry behind, skipped when
+ * its bucket joins (the cell is closed or in the heap, or its key is no longer that entry's). Keys of different
+ * buckets are ordered as the buckets, so the heap's first is the first of all: the pops are the heap's alone. */
+typedef struct {
+    Heap heap;
+    Entry **buckets;
+    Py_ssize_t *sizes, *caps;
+    int64_t now, ring, waiting;
+    double width;
+} Queue;
+
+static inline int64_t bucket_of(const Queue *q, double key)
+{
+    return (int64_t)(key / q->width);
+}
+
+static int queue_init(Queue *q, Seen *seen, double width, double span, double first)
+{
+    memset(q, 0, sizeof *q);
+    q->heap.seen = seen;
+    q->width = width;
+    q->ring = (int64_t)ceil(span / width) + 3;
+    q->now = bucket_of(q, first);
+    q->buckets = calloc((size_t)q->ring, sizeof(Entry *));
+    q->sizes = calloc((size_t)q->ring, sizeof(Py_ssize_t));
+    q->caps = calloc((size_t)q->ring, sizeof(Py_ssize_t));
+    return q->buckets && q->sizes && q->caps ? 0 : -1;
+}
+
+static void queue_free(Queue *q)
+{
+    for (int64_t i = 0; q->buckets && i < q->ring; i++)
+        free(q->buckets[i]);
+    free(q->buckets);
+    free(q->sizes);
+    free(q->caps);
+    free(q->heap.base);
+}
+
+/* Queue a cell or lower its key (queued = 1); -1 if memory ran out. */
+static int queue_set(Queue *q, double key, float tie, Py_ssize_t cell, int queued)
+{
+    int64_t b = bucket_of(q, key);
+    if (b <= q->now)
+        return heap_set(&q->heap, key, tie, cell, queued && q->heap.seen[cell].pos >= 0);
+    int64_t slot = b % q->ring;
+    Entry *items = room(q->buckets[slot], &q->caps[slot], q->sizes[slot], sizeof(Entry));
+    if (!items)
+        return -1;
+    q->buckets[slot] = items;
+    items[q->sizes[slot]++] = entry(key, tie, cell);
+    q->heap.seen[cell].pos = -1;
+    q->waiting++;
+    return 0;
 }
 
 /* Get a C-contiguous buffer of ndim dimensions whose format is one of `formats` with this itemsize. */
@@ -142,55 +235,151 @@ static int get_array(PyObject *obj, Py_buffer *view, const char *name, const cha
     return 0;
 }
 
-/* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
-static double astar_run(const double *costs, Py_ssize_t h, Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal,
-                        double delta, double *g, int8_t *from, int32_t *pos)
+/* Get count arrays by get_array, the i-th of ndims[i] dimensions, writable where writable[i]; returns how many
+ * were got (count unless one failed: the error is set), all to be released by release_arrays. */
+static int get_arrays(PyObject *const *objs, Py_buffer *views, int count, const char *const *names,
+                      const char *const *formats, const Py_ssize_t *sizes, const int *ndims, const int *writable)
 {
-    const double sqrt2 = 1.41421356237309504880, octile = sqrt2 - 1.0;
+    int got = 0;
+    while (got < count && get_array(objs[got], &views[got], names[got], formats[got], sizes[got], ndims[got],
+                                    writable[got]) == 0)
+        got++;
+    return got;
+}
+
+static void release_arrays(Py_buffer *views, int got)
+{
+    while (got--)
+        PyBuffer_Release(&views[got]);
+}
+
+/* The costs as one byte a cell: code[i] indexes lut, 255 where blocked (not below inf). The planner's costs come
+ * from a table of 256 values, so a byte holds them: the search then reads 1 MB for a million cells, not 8.
+ * *top becomes the largest finite cost. Returns 0, or -1 if more than 255 finite values occur (the search then
+ * reads the doubles). */
+static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut, double *top)
+{
+    uint64_t keys[512];
+    uint8_t slots[512];
+    memset(slots, 0xff, sizeof slots);
+    int count = 0;
+    uint64_t last_bits = 0;
+    uint8_t last = 255;
+    int have_last = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double c = costs[i];
+        if (!(c < INFINITY)) {
+            code[i] = 255;
+            continue;
+        }
+        uint64_t bits;
+        memcpy(&bits, &c, sizeof bits);
+        if (have_last && bits == last_bits) {
+            code[i] = last;
+            continue;
+        }
+        unsigned slot = (unsigned)((bits * 0x9E3779B97F4A7C15ull) >> 55);
+        while (slots[slot] != 255 && keys[slot] != bits)
+            slot = (slot + 1) & 511;
+        if (slots[slot] == 255) {
+            if (count == 255)
+                return -1;
+            keys[slot] = bits;
+            slots[slot] = (uint8_t)count;
+            lut[count++] = c;
+            *top = c > *top ? c : *top;
+        }
+        code[i] = last = slots[slot];
+        last_bits = bits;
+        have_last = 1;
+    }
+    return 0;
+}
+
+/* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
+/* The heuristic: the octile distance from (vr, vc) to the goal (gr, gc) times delta. */
+static inline double octile_h(Py_ssize_t vr, Py_ssize_t vc, Py_ssize_t gr, Py_ssize_t gc, double delta)
+{
+    Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
+    return delta * ((double)(dr > dc ? dr : dc) + (1.41421356237309504880 - 1.0) * (double)(dr > dc ? dc : dr));
+}
+
+static double astar_run(const double *costs, const uint8_t *code, const double *lut, double top, Py_ssize_t h,
+                        Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal, double delta, Seen *seen, int8_t *from)
+{
+    const double sqrt2 = 1.41421356237309504880;
     Py_ssize_t gr = goal / w, gc = goal % w, sr = start / w, sc = start % w;
     double across = start == goal ? 0.0 : 1.0 / hypot((double)(gr - sr), (double)(gc - sc));
     /* from[i]: -1 unseen, 0..7 the direction it was last reached by (open), that + 8 once closed */
     memset(from, -1, (size_t)(h * w));
-    Heap heap = {NULL, pos, 0, 0};
-    g[start] = 0.0;
+    Queue q;
+    double found = -1.0;
+    if (queue_init(&q, seen, delta / 16.0, sqrt2 * (top + delta), octile_h(sr, sc, gr, gc, delta)) < 0)
+        goto done;
+    seen[start].g = 0.0;
     from[start] = 0; /* its direction is never read: the path walk stops at the start */
-    if (heap_set(&heap, 0.0, 0.0f, start, 0) < 0)
-        return -1.0;
-    double found = INFINITY;
-    while (heap.size) {
-        Py_ssize_t u = heap_pop(&heap);
+    if (heap_set(&q.heap, 0.0, 0.0f, start, 0) < 0)
+        goto done;
+    found = INFINITY;
+    for (;;) {
+        while (!q.heap.size && q.waiting) { /* the next bucket joins the heap */
+            int64_t slot = ++q.now % q.ring;
+            Entry *items = q.buckets[slot];
+            for (Py_ssize_t i = 0, n = q.sizes[slot]; i < n; i++) {
+                Py_ssize_t v = entry_cell(items[i]);
+                q.waiting--;
+                if (from[v] >= 8 || seen[v].pos >= 0 || entry(seen[v].g + octile_h(v / w, v % w, gr, gc, delta), 0.0f, 0) >> 64 !=
+                    items[i] >> 64)
+                    continue;
+                if (heap_room(&q.heap) < 0) {
+                    found = -1.0;
+                    goto done;
+                }
+                sift_up(&q.heap, q.heap.size++, items[i]);
+            }
+            q.sizes[slot] = 0;
+        }
+        if (!q.heap.size)
+            break;
+        Py_ssize_t u = heap_pop(&q.heap);
         if (u == goal) {
-            found = g[u];
+            found = seen[u].g;
             break;
         }
         from[u] = (int8_t)(from[u] + 8);
         Py_ssize_t r = u / w, c = u % w;
         int inner = r > 0 && r < h - 1 && c > 0 && c < w - 1;
-        double gu = g[u];
+        double gu = seen[u].g;
         for (int k = 0; k < 8; k++) {
             Py_ssize_t vr = r + DR[k], vc = c + DC[k];
             if (!inner && (vr < 0 || vr >= h || vc < 0 || vc >= w))
                 continue;
             Py_ssize_t v = u + DR[k] * w + DC[k];
-            double cost = costs[v];
-            if (!(cost < INFINITY) || from[v] >= 8)
-                continue;
+            double cost;
+            if (code) {
+                if (code[v] == 255 || from[v] >= 8)
+                    continue;
+                cost = lut[code[v]];
+            } else {
+                cost = costs[v];
+                if (!(cost < INFINITY) || from[v] >= 8)
+                    continue;
+            }
             double gv = gu + ((DR[k] && DC[k]) ? sqrt2 : 1.0) * cost;
             int queued = from[v] >= 0;
-            if (queued && gv >= g[v])
+            if (queued && gv >= seen[v].g)
                 continue;
-            g[v] = gv;
+            seen[v].g = gv;
             from[v] = (int8_t)k;
-            Py_ssize_t dr = vr > gr ? vr - gr : gr - vr, dc = vc > gc ? vc - gc : gc - vc;
-            double hv = delta * ((double)(dr > dc ? dr : dc) + octile * (double)(dr > dc ? dc : dr));
             double off = fabs((double)((vr - sr) * (gc - sc) - (vc - sc) * (gr - sr))) * across;
-            if (heap_set(&heap, gv + hv, (float)off, v, queued) < 0) {
-                free(heap.items);
-                return -1.0;
+            if (queue_set(&q, gv + octile_h(vr, vc, gr, gc, delta), (float)off, v, queued) < 0) {
+                found = -1.0;
+                goto done;
             }
         }
     }
-    free(heap.items);
+done:
+    queue_free(&q);
     return found;
 }
 
@@ -217,18 +406,25 @@ static PyObject *astar(PyObject *self, PyObject *args)
         return PyErr_Format(PyExc_ValueError, "start and goal must be cells of the %zd x %zd costs", h, w);
     }
     Py_ssize_t n = h * w, start = sr * w + sc, goal = gr * w + gc;
-    double *g = malloc((size_t)n * sizeof(double));
+    Seen *seen = malloc((size_t)n * sizeof(Seen));
     int8_t *from = malloc((size_t)n);
-    int32_t *pos = malloc((size_t)n * sizeof(int32_t));
-    double found = -1.0;
-    if (g && from && pos) {
+    uint8_t *code = malloc((size_t)n);
+    double lut[255], top = 0.0, found = -1.0;
+    if (seen && from && code) {
         Py_BEGIN_ALLOW_THREADS
-        found = astar_run(costs.buf, h, w, start, goal, delta, g, from, pos);
+        if (encode(costs.buf, n, code, lut, &top) < 0) {
+            free(code);
+            code = NULL;
+            for (Py_ssize_t i = 0; i < n; i++)
+                if (((const double *)costs.buf)[i] < INFINITY && ((const double *)costs.buf)[i] > top)
+                    top = ((const double *)costs.buf)[i];
+        }
+        found = astar_run(costs.buf, code, lut, top, h, w, start, goal, delta, seen, from);
         Py_END_ALLOW_THREADS
     }
     PyBuffer_Release(&costs);
-    free(g);
-    free(pos);
+    free(code);
+    free(seen);
     PyObject *result = NULL;
     if (found < 0.0) {
         PyErr_NoMemory();
@@ -283,12 +479,25 @@ static int bucket_add(Bucket *bucket, Py_ssize_t cell)
     return 0;
 }
 
+/* Whether a neighbour of cell s is an ok cell (a step can leave s). */
+static inline int beside_ok(const uint8_t *ok, Py_ssize_t h, Py_ssize_t w, Py_ssize_t s)
+{
+    Py_ssize_t r = s / w, c = s % w;
+    for (int k = 0; k < 8; k++) {
+        Py_ssize_t vr = r + DR[k], vc = c + DC[k];
+        if (vr >= 0 && vr < h && vc >= 0 && vc < w && ok[vr * w + vc])
+            return 1;
+    }
+    return 0;
+}
+
 /* The bounded Dijkstra described at the top, on Dial's bucket queue: bucket b holds the cells whose length lies in
  * [b, b + 1) x width, width just under the shorter step. A cell of the lowest open bucket is final: a path into it
  * through a cell not yet settled (one of at least b x width) adds a step, so it ends at or beyond (b + 1) x width.
  * The bucket's cells are settled in the order they came, each length the smallest of its settled neighbours'
  * lengths plus the step, as in any Dijkstra (the same floating-point values). A ring of a few buckets holds
- * every length a step can reach; the seeds, sorted, join as the sweep reaches their buckets. Returns -1 if
+ * every length a step can reach; the seeds, sorted, join as the sweep reaches their buckets (a seed with no ok
+ * neighbour only keeps its length: a later pass seeds every final cell, most of them inside). Returns -1 if
  * memory ran out. */
 static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_t w, const int64_t *seeds,
                         const double *lengths, Py_ssize_t count, double straight, double diagonal, double limit)
@@ -302,9 +511,16 @@ static int dijkstra_run(const uint8_t *ok, double *dist, Py_ssize_t h, Py_ssize_
     int status = closed && order && buckets ? 0 : -1;
     for (Py_ssize_t i = 0; i < n; i++)
         dist[i] = INFINITY;
-    for (Py_ssize_t i = 0; i < count && status == 0; i++)
-        if (lengths[i] <= limit)
-            order[m++] = (Seed){lengths[i], (int32_t)seeds[i]};
+    for (Py_ssize_t i = 0; i < count && status == 0; i++) {
+        Py_ssize_t s = seeds[i];
+        if (!(lengths[i] <= limit))
+            continue;
+        if (beside_ok(ok, h, w, s)) {
+            order[m++] = (Seed){lengths[i], (int32_t)s};
+        } else if (lengths[i] < dist[s]) { /* no step leaves it: its length is its own, and nothing to sort */
+            dist[s] = lengths[i];
+        }
+    }
     if (status == 0)
         qsort(order, (size_t)m, sizeof(Seed), seed_order);
     int64_t b = 0;
@@ -418,15 +634,118 @@ release_ok:
     Py_RETURN_NONE;
 }
 
+/* The ray cast of sight.line_of_sight, its arithmetic step for step: for candidate i at (rows[i], cols[i]) and
+ * sample fraction u[k], the point (row + (cr - row) u, col + (cc - col) u) counts where (1 - u) length[i] >
+ * ignore and, with feet_radius >= 0, it lies farther than feet_radius from (fr, fc); it is blocked where the
+ * window cell nearest it (clamped into the window, whose cell (0, 0) is (r0, c0)) is set. */
+static void cast_run(const uint8_t *window, Py_ssize_t h, Py_ssize_t w, const int64_t *rows, const int64_t *cols,
+                     const double *length, Py_ssize_t count, const double *u, Py_ssize_t steps, uint8_t *out,
+                     Py_ssize_t r0, Py_ssize_t c0, double cr, double cc, double ignore, double fr, double fc,
+                     double feet_radius)
+{
+    for (Py_ssize_t i = 0; i < count; i++) {
+        double row = (double)rows[i], col = (double)cols[i], dr = cr - row, dc = cc - col;
+        uint8_t blocked = 0;
+        for (Py_ssize_t k = 0; k < steps && !blocked; k++) {
+            if (!((1.0 - u[k]) * length[i] > ignore))
+                continue;
+            double sr = row + dr * u[k], sc = col + dc * u[k];
+            if (feet_radius >= 0.0 && !(hypot(sr - fr, sc - fc) > feet_radius))
+                continue;
+            Py_ssize_t ir = (Py_ssize_t)floor(sr + 0.5) - r0, ic = (Py_ssize_t)floor(sc + 0.5) - c0;
+            ir = ir < 0 ? 0 : (ir > h - 1 ? h - 1 : ir);
+            ic = ic < 0 ? 0 : (ic > w - 1 ? w - 1 : ic);
+            blocked = window[ir * w + ic] != 0;
+        }
+        out[i] = blocked;
+    }
+}
+
+static PyObject *cast(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *window_obj, *rows_obj, *cols_obj, *length_obj, *u_obj, *out_obj;
+    Py_ssize_t r0, c0;
+    double cr, cc, ignore, fr, fc, feet_radius;
+    if (!PyArg_ParseTuple(args, "OOOOOO(nn)(dd)d(ddd):cast", &window_obj, &rows_obj, &cols_obj, &length_obj,
+                          &u_obj, &out_obj, &r0, &c0, &cr, &cc, &ignore, &fr, &fc, &feet_radius))
+        return NULL;
+    Py_buffer views[6];
+    PyObject *const objs[6] = {window_obj, rows_obj, cols_obj, length_obj, u_obj, out_obj};
+    const char *const names[6] = {"window", "rows", "cols", "length", "u", "out"};
+    const char *const formats[6] = {"?B", "qlQL", "qlQL", "d", "d", "?B"};
+    const Py_ssize_t sizes[6] = {1, 8, 8, 8, 8, 1};
+    const int ndims[6] = {2, 1, 1, 1, 1, 1}, writable[6] = {0, 0, 0, 0, 0, 1};
+    int got = get_arrays(objs, views, 6, names, formats, sizes, ndims, writable);
+    if (got == 6) {
+        Py_ssize_t count = views[1].shape[0];
+        if (views[0].shape[0] < 1 || views[0].shape[1] < 1)
+            PyErr_Format(PyExc_ValueError, "window must not be empty");
+        else if (views[2].shape[0] != count || views[3].shape[0] != count || views[5].shape[0] != count)
+            PyErr_Format(PyExc_ValueError, "rows, cols, length and out must have one entry per candidate");
+        else {
+            Py_BEGIN_ALLOW_THREADS
+            cast_run(views[0].buf, views[0].shape[0], views[0].shape[1], views[1].buf, views[2].buf, views[3].buf,
+                     count, views[4].buf, views[4].shape[0], views[5].buf, r0, c0, cr, cc, ignore, fr, fc,
+                     feet_radius);
+            Py_END_ALLOW_THREADS
+        }
+    }
+    release_arrays(views, got);
+    if (PyErr_Occurred())
+        return NULL;
+    Py_RETURN_NONE;
+}
+
+/* spans(mask, lo, hi, col0): set mask[i, j] where lo[i] <= col0 + j <= hi[i] (the wavefront's ellipses, a span of
+ * columns a row; lo may be inf: none). */
+static PyObject *spans(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *mask_obj, *lo_obj, *hi_obj;
+    Py_ssize_t col0;
+    if (!PyArg_ParseTuple(args, "OOOn:spans", &mask_obj, &lo_obj, &hi_obj, &col0))
+        return NULL;
+    Py_buffer views[3];
+    PyObject *const objs[3] = {mask_obj, lo_obj, hi_obj};
+    const char *const names[3] = {"mask", "lo", "hi"}, *const formats[3] = {"?B", "d", "d"};
+    const Py_ssize_t sizes[3] = {1, 8, 8};
+    const int ndims[3] = {2, 1, 1}, writable[3] = {1, 0, 0};
+    int got = get_arrays(objs, views, 3, names, formats, sizes, ndims, writable);
+    if (got == 3) {
+        Py_ssize_t h = views[0].shape[0], w = views[0].shape[1];
+        if (views[1].shape[0] != h || views[2].shape[0] != h) {
+            PyErr_Format(PyExc_ValueError, "lo and hi must have one entry per row of mask (%zd)", h);
+        } else {
+            uint8_t *out = views[0].buf;
+            const double *first = views[1].buf, *last = views[2].buf;
+            for (Py_ssize_t i = 0; i < h; i++) {
+                double a = ceil(first[i]) - (double)col0, b = floor(last[i]) - (double)col0;
+                if (!(a <= b) || b < 0.0 || a > (double)(w - 1))
+                    continue;
+                Py_ssize_t j0 = a < 0.0 ? 0 : (Py_ssize_t)a, j1 = b > (double)(w - 1) ? w - 1 : (Py_ssize_t)b;
+                memset(out + i * w + j0, 1, (size_t)(j1 - j0 + 1));
+            }
+        }
+    }
+    release_arrays(views, got);
+    if (PyErr_Occurred())
+        return NULL;
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
     {"astar", astar, METH_VARARGS, "astar(costs, start, goal, delta) -> (cost, path bytes of int64 flat cells)"},
     {"dijkstra", dijkstra, METH_VARARGS,
      "dijkstra(ok, out, seeds, lengths, straight, diagonal, limit): bounded 8-connected path lengths into out"},
+    {"spans", spans, METH_VARARGS, "spans(mask, lo, hi, col0): set mask[i, j] where lo[i] <= col0 + j <= hi[i]"},
+    {"cast", cast, METH_VARARGS,
+     "cast(window, rows, cols, length, u, out, (r0, c0), (cr, cc), ignore, (fr, fc, feet_radius)): blocked rays"},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches: A* and a bounded Dijkstra.", -1,
+    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches (A* and a bounded Dijkstra) and the line-of-sight ray cast.", -1,
     methods, NULL, NULL, NULL, NULL,
 };
 
