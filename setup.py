@@ -1,10 +1,17 @@
 """Build hook for the optional compiled grid searches (mobika_server/planning/_gridsearch.c); the rest of the
 project's metadata is in pyproject.toml. Without a C compiler the install goes on without them (optional=True)."""
 
+import os
+
 from setuptools import Extension, setup
+
+# No fused multiply-adds (GCC contracts a * b + c by default on aarch64, e.g. a Raspberry Pi): the ray cast and the
+# path lengths must round as numpy's arithmetic does, step for step (tests/test_gridsearch.py compares them bit for bit)
+FLAGS = [] if os.name == "nt" else ["-ffp-contract=off"]
 
 setup(
     ext_modules=[
-        Extension("mobika_server.planning._gridsearch", ["mobika_server/planning/_gridsearch.c"], optional=True)
+        Extension("mobika_server.planning._gridsearch", ["mobika_server/planning/_gridsearch.c"], optional=True,
+                  extra_compile_args=FLAGS)
     ]
 )
