@@ -64,7 +64,8 @@ def main() -> None:
     print(json.dumps({
         "log": args.log.name, "scans": n, "seed": args.seed, "set": over, "per_step": acc["rpe"], "far": acc["rpe_far"],
         "scale_percent": round(100 * acc["scale_error"], 3), "keyframes": r.stats.keyframes,
-        "closures": r.loop_edges, "loop_candidates": r.stats.loop_candidates,
+        "closures": r.loop_edges, "retries": r.stats.retries, "retried": r.stats.retried,
+        "loop_candidates": r.stats.loop_candidates,
         "loop_maps": r.stats.loop_maps, "optimisations": r.stats.optimisations, "cpu_s": round(cpu, 1),
         "wall_s": round(wall, 1), "scans_per_cpu_s": round(n / cpu, 1),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024,

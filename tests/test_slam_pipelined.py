@@ -43,7 +43,8 @@ def test_the_worker_gives_the_sequential_map(drive, every: int) -> None:
     assert np.array_equal(par.trajectory(), seq.trajectory())
     assert [(e.i, e.j, e.loop) for e in par.graph.edges] == [(e.i, e.j, e.loop) for e in seq.graph.edges]
     assert np.array_equal(np.array([e.z for e in par.graph.edges]), np.array([e.z for e in seq.graph.edges]))
-    for name in ("scans", "matched", "keyframes", "loop_searches", "loop_candidates", "loop_closures", "loop_maps"):
+    names = ("scans", "matched", "retries", "retried", "keyframes", "loop_searches", "loop_candidates")
+    for name in (*names, "loop_closures", "loop_maps"):
         assert getattr(par.stats, name) == getattr(seq.stats, name), name
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,14 +78,23 @@ def _huber(r: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]:
 class ScanMatcher:
     """Matches base_link scan points against a :class:`LikelihoodField` around a predicted pose."""
 
-    def __init__(self, field: LikelihoodField, cfg: ScanMatcherConfig = ScanMatcherConfig()) -> None:
+    def __init__(
+        self, field: LikelihoodField, cfg: ScanMatcherConfig = ScanMatcherConfig(),
+        score_lookup: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         self.field, self.cfg = field, cfg
-        score = np.exp(-0.5 * (field.distance / cfg.score_sigma) ** 2)
-        self.score_lookup = field.nearest_table(score)  # nearest-cell likelihood for the coarse search
+        if score_lookup is None:
+            score_lookup = field.nearest_table(np.exp(-0.5 * (field.distance / cfg.score_sigma) ** 2))
+        self.score_lookup = score_lookup  # nearest-cell likelihood for the coarse search
         nxy = int(math.floor(cfg.search_xy / cfg.search_xy_step + 1e-9))
         nth = int(math.floor(cfg.search_theta / cfg.search_theta_step + 1e-9))
         self._dxy = cfg.search_xy_step * np.arange(-nxy, nxy + 1)  # [m] coarse offsets in x and in y
         self._dth = cfg.search_theta_step * np.arange(-nth, nth + 1)  # [rad] coarse heading offsets
+
+    def widened(self, **search: float) -> ScanMatcher:
+        """A matcher on the same field and score (same score_sigma) with other search_* options, e.g. a wider
+        coarse search for a match that failed."""
+        return ScanMatcher(self.field, self.cfg.model_copy(update=search), self.score_lookup)
 
     def match_scan(self, scan: LaserScan, guess: Pose2D) -> MatchResult:
         """Match a scan (subsampled per the config) around the predicted pose ``guess`` [map]."""

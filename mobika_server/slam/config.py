@@ -14,6 +14,7 @@ FRONT_END_MATCHER = ScanMatcherConfig(
     search_theta_step=0.02, score_sigma=0.05, coarse_margin=0.0, huber_delta=0.05, iterations=15,
     inlier_distance=0.1,
 )
+RETRY_XY_STEP, RETRY_THETA_STEP = 0.05, 0.035  # [m], [rad] steps of the front end's wider retry search
 LOOP_MATCHER = ScanMatcherConfig(
     beams=120, max_range=15.0, max_dist=0.5, search_xy=1.0, search_xy_step=0.1, search_theta=0.4,
     search_theta_step=0.035, score_sigma=0.1, coarse_margin=0.0, huber_delta=0.05, iterations=20,
@@ -46,6 +47,21 @@ class SlamConfig(Section):
     submap_radius: float = Field(8.0, gt=1.0, le=50.0, description="[m] half-side of the submap around the robot")
     submap_every: int = Field(1, ge=1, le=50, description="keyframes between rebuilds of the submap")
     min_match_score: float = Field(0.3, ge=0.0, le=1.0, description="front-end match score below which odometry is kept")
+    retry_below_score: float = Field(
+        0.3, ge=0.0, le=1.0, description="front-end match score below which the scan is matched once more with the "
+        "wider retry_search_* window (an odometry step off by more than the front end's 0.12 rad search: ACES, "
+        "seed 3, see the README); 0: no retry"
+    )
+    retry_search_theta: float = Field(
+        0.6, gt=0.0, le=0.8, description="[rad] half-width of the retry's heading search (in 0.035 rad steps)"
+    )
+    retry_search_xy: float = Field(
+        0.3, ge=0.0, le=1.0, description="[m] half-width of the retry's search in x and y (in 0.05 m steps)"
+    )
+    retry_min_gain: float = Field(
+        0.1, ge=0.0, le=1.0, description="score by which the retry's match must beat the first one to replace it "
+        "(and it must reach min_match_score)"
+    )
     prior_sigma_xy: float = Field(
         0.005, ge=0.0, le=1.0, description="[m] std dev of the odometry prediction per scan in the front end's "
         "refinement (a motion prior: along a corridor the walls do not fix the pose); 0: no prior"

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import wrap_angle
-from ..localization.scan_matcher import scan_points
+from ..localization.scan_matcher import MatchResult, scan_points
 from ..messages import LaserScan, Pose2D
-from .config import FRONT_END_MATCHER, SlamConfig
+from .config import FRONT_END_MATCHER, RETRY_THETA_STEP, RETRY_XY_STEP, SlamConfig
 from .icp import PointToLine
 from .loop_closure import LoopCandidate, LoopSearch, LoopSearcher, match_information
 from .pose_graph import Edge, PoseGraph, sqrt_information
@@ -22,6 +22,8 @@ class MapperStats:
     scans: int = 0
     matched: int = 0
     filtered: int = 0  # scans the motion filter placed by odometry, unmatched
+    retries: int = 0  # poor front-end matches tried again in the wider window
+    retried: int = 0  # of them, those the wider match replaced
     keyframes: int = 0
     loop_searches: int = 0
     loop_candidates: int = 0
@@ -36,7 +38,8 @@ class GraphSlam:
 
     Each scan is matched against a submap of the last ``submap_keyframes`` keyframes around the odometry
     prediction x̂_k = x_{k-1} ⊕ (o_{k-1}⁻¹ ⊕ o_k), which the refinement also keeps as a motion prior; with a motion
-    filter only scans that moved motion_filter_* since the last matched one are matched, the others keep x̂_k. A scan that
+    filter only scans that moved motion_filter_* since the last matched one are matched, the others keep x̂_k; a match
+    scoring under retry_below_score is tried once more in a wider window (an odometry step far off). A scan that
     moved keyframe_distance/angle from the last keyframe becomes one, with an edge from it. Every loop_every-th
     keyframe searches closures; a closure that another one nearby in time agrees with is added to the graph with
     its partner and the graph is optimised.
@@ -89,7 +92,7 @@ class GraphSlam:
         cloud = scan_points(scan, self.matcher_cfg.beams, self.cfg.max_range)
         pose, sigma, matched = pred, self._prior_sigma(since_matched), False
         if self._matcher is not None and len(cloud) >= 10:
-            res = self._matcher.match(cloud, Pose2D(*pred))
+            res = self._match(cloud, Pose2D(*pred))
             if res.score >= self.cfg.min_match_score:
                 pose, _ = self._icp.refine(
                     cloud, np.array(res.pose.as_tuple()), prior=None if sigma is None else pred, prior_sigma=sigma
@@ -105,6 +108,23 @@ class GraphSlam:
         else:
             self._hang_off_keyframe(pose)
         return self.pose
+
+    def _match(self, cloud: np.ndarray, guess: Pose2D) -> MatchResult:
+        """The front end's match of ``cloud`` around ``guess``; one scoring under retry_below_score is tried once more
+        in the wider retry_search_* window (coarser steps) and replaced if that scores retry_min_gain better."""
+        cfg = self.cfg
+        res = self._matcher.match(cloud, guess)
+        if res.score >= cfg.retry_below_score:
+            return res
+        self.stats.retries += 1
+        wide = self._matcher.widened(
+            search_xy=cfg.retry_search_xy, search_xy_step=RETRY_XY_STEP, search_theta=cfg.retry_search_theta,
+            search_theta_step=RETRY_THETA_STEP,
+        ).match(cloud, guess)
+        if wide.score < res.score + cfg.retry_min_gain:
+            return res
+        self.stats.retried += 1
+        return wide
 
     def _moved_enough(self, step: np.ndarray, elapsed: float) -> bool:
         """Whether a scan ``step`` (odometry motion) and ``elapsed`` [s] after the last matched one is matched:

@@ -20,7 +20,7 @@ class _Mark:
     k: int
     lengths: tuple[int, int, int, int, int, int]  # nodes, edges, clouds, travel, scan_keyframe, scan_offset
     front_end: tuple  # matcher, icp, last odom, last matched, pose, travel
-    counts: tuple[int, int, int, int]  # stats: scans, matched, filtered, keyframes
+    counts: tuple[int, ...]  # stats: scans, matched, filtered, retries, retried, keyframes
 
 
 class _Rewind(Exception):
@@ -83,7 +83,7 @@ class PipelinedSlam(GraphSlam):
             k, (len(g.nodes), len(g.edges), len(self.clouds), len(self.travel), len(self.scan_keyframe),
                 len(self.scan_offset)),
             (self._matcher, self._icp, self._last_odom, self._matched, self._pose, self._travel),
-            (st.scans, st.matched, st.filtered, st.keyframes),
+            (st.scans, st.matched, st.filtered, st.retries, st.retried, st.keyframes),
         )
         self._worker.submit(k, poses, travel, self.clouds[self._sent:])
         self._sent = len(self.clouds)
@@ -114,7 +114,7 @@ class PipelinedSlam(GraphSlam):
         del self.scan_keyframe[n_kf:], self.scan_offset[n_off:]
         self._matcher, self._icp, self._last_odom, self._matched, self._pose, self._travel = mark.front_end
         st = self.stats
-        st.scans, st.matched, st.filtered, st.keyframes = mark.counts
+        st.scans, st.matched, st.filtered, st.retries, st.retried, st.keyframes = mark.counts
         self._apply_closures(mark.k, search)
         if mark.k % self.cfg.submap_every == 0 or self._matcher is None:
             self._rebuild_submap()
