@@ -1,5 +1,4 @@
-"""Build hook for the optional compiled grid searches (mobika_server/planning/_gridsearch.c); the rest of the
-project's metadata is in pyproject.toml. Without a C compiler the install goes on without them (optional=True)."""
+"""Builds the optional compiled grid searches (planning/_gridsearch.c; the rest of the metadata: pyproject.toml)."""
 
 import os
 

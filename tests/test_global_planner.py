@@ -354,3 +354,22 @@ def test_costs_of_more_than_255_values_are_searched_as_doubles_like_scipy():
         cells, cost = search(costs, a, b)
         assert cost == pytest.approx(expected, rel=1e-12)
         assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+
+
+@pytest.mark.usefixtures("grid_search")
+def test_the_widest_cost_range_the_config_allows_is_searched_like_scipy():
+    """neutral_cost 0.01 with cost_weight 1e5: ten million times the cheapest step (the A*'s buckets widen)."""
+    cfg = PlannerConfig(neutral_cost=0.01, cost_weight=1e5)
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        data = rng.integers(0, 253, (40, 50)).astype(np.uint8)
+        data[rng.random(data.shape) < 0.15] = LETHAL
+        costs = cell_costs(Costmap(data, 0.05), cfg)
+        free = np.argwhere(np.isfinite(costs))
+        a, b = (tuple(int(v) for v in free[i]) for i in rng.integers(len(free), size=2))
+        expected = scipy_cost(costs, a, b)
+        if math.isinf(expected) or a == b:
+            continue
+        cells, cost = search(costs, a, b)
+        assert cost == pytest.approx(expected, rel=1e-12)
+        assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)

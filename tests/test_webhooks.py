@@ -10,6 +10,7 @@ import itertools
 import json
 import sqlite3
 from datetime import datetime
+from types import SimpleNamespace
 
 import pytest
 from alerts_receivers import (
@@ -23,6 +24,8 @@ from apiharness import run_app
 from standardwebhooks.webhooks import Webhook
 
 from mobika_server.care.alerts import store as alerts_store
+from mobika_server.care.alerts.component import AlertsComponent
+from mobika_server.care.alerts.dispatch import Sender
 from mobika_server.config import load_config
 from mobika_server.errors import ConfigError
 from mobika_server.integrations.webhooks.retry import backoff, outcome, retry_after
@@ -127,9 +130,11 @@ def test_the_ladder_stores_a_webhooks_message_with_its_step_in_one_transaction(t
     assert made == [("dashboard", aid, 0, 2.0), ("hook", aid, 0, 2.0)] and view["sent_at"] == alerts_store.iso(2.0)
     assert (hook["msg_id"], hook["payload"], hook["attempts"], hook["state"]) == ("msg_hook", "{}", 0, "pending")
     assert dash["msg_id"] is None and dash["payload"] is None
-    with pytest.raises(sqlite3.IntegrityError):  # the same step again: nothing of it is stored
-        alerts_store.insert_steps(conn, [step], message)
+    later = (aid, 1, 0, 1, 3.0, 4.0, [("hook", "webhook")])
+    with pytest.raises(sqlite3.IntegrityError):  # a new step stored, then the same step again: neither stays
+        alerts_store.insert_steps(conn, [later, step], message)
     assert conn.execute("SELECT COUNT(*) FROM alert_deliveries").fetchone()[0] == 2
+    assert conn.execute("SELECT COUNT(*) FROM alert_steps").fetchone()[0] == 1
 
 
 def test_410_gone_disables_the_endpoint_until_an_operator_enables_it(tmp_path):
@@ -185,3 +190,14 @@ def test_a_delivery_waiting_for_its_retry_resumes_after_a_restart_with_the_same_
     assert len(resumed) == 1 and resumed[0]["state"] == "delivered" and resumed[0]["attempts"] == 2
     assert [r["status"] for r in receiver.requests] == [500, 200]
     assert receiver.requests[0]["id"] == receiver.requests[1]["id"] and all(r["verified"] for r in receiver.requests)
+
+
+def test_a_message_that_cannot_be_made_leaves_the_step_to_be_stored(caplog):
+    class Broken(Sender):
+        def message(self, alert, step, at):
+            raise ValueError("cannot render")
+
+    ladder = SimpleNamespace(senders={"hook": Broken("hook", None), "dashboard": Sender("dashboard", None)})
+    assert AlertsComponent._message(ladder, "hook", {"id": 7}, {}, 1.0) is None  # sent later, fails there alone
+    assert AlertsComponent._message(ladder, "dashboard", {"id": 7}, {}, 1.0) is None
+    assert "alert 7: no message for hook yet: cannot render" in caplog.text

@@ -29,6 +29,7 @@
 
 static const int DR[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
 static const int DC[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
+static const double MAX_RING = 65536.0; /* the A*'s ring of buckets at most (a wide cost range widens them) */
 
 /* An array with room for one more item after `size`: `items` itself, or grown twofold (NULL if memory ran out,
  * `items` then still valid). */
@@ -296,7 +297,6 @@ static int encode(const double *costs, Py_ssize_t n, uint8_t *code, double *lut,
     return 0;
 }
 
-/* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
 /* The heuristic: the octile distance from (vr, vc) to the goal (gr, gc) times delta. */
 static inline double octile_h(Py_ssize_t vr, Py_ssize_t vc, Py_ssize_t gr, Py_ssize_t gc, double delta)
 {
@@ -304,6 +304,7 @@ static inline double octile_h(Py_ssize_t vr, Py_ssize_t vc, Py_ssize_t gr, Py_ss
     return delta * ((double)(dr > dc ? dr : dc) + (1.41421356237309504880 - 1.0) * (double)(dr > dc ? dc : dr));
 }
 
+/* The A* described at the top; returns the goal's length (inf if unreached), -1 if memory ran out. */
 static double astar_run(const double *costs, const uint8_t *code, const double *lut, double top, Py_ssize_t h,
                         Py_ssize_t w, Py_ssize_t start, Py_ssize_t goal, double delta, Seen *seen, int8_t *from)
 {
@@ -314,7 +315,12 @@ static double astar_run(const double *costs, const uint8_t *code, const double *
     memset(from, -1, (size_t)(h * w));
     Queue q;
     double found = -1.0;
-    if (queue_init(&q, seen, delta / 16.0, sqrt2 * (top + delta), octile_h(sr, sc, gr, gc, delta)) < 0)
+    /* buckets a sixteenth of delta wide, but at most MAX_RING of them: wider buckets for a wide cost range (the
+     * pops are the same, the heap holds more) */
+    double span = sqrt2 * (top + delta), width = delta / 16.0;
+    if (span / width > MAX_RING)
+        width = span / MAX_RING;
+    if (queue_init(&q, seen, width, span, octile_h(sr, sc, gr, gc, delta)) < 0)
         goto done;
     seen[start].g = 0.0;
     from[start] = 0; /* its direction is never read: the path walk stops at the start */
@@ -745,7 +751,8 @@ static PyMethodDef methods[] = {
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_gridsearch", "Compiled 8-connected grid searches (A* and a bounded Dijkstra) and the line-of-sight ray cast.", -1,
+    PyModuleDef_HEAD_INIT, "_gridsearch",
+    "Compiled 8-connected grid searches (A* and a bounded Dijkstra), the line-of-sight ray cast and ellipse spans.", -1,
     methods, NULL, NULL, NULL, NULL,
 };
 

@@ -326,7 +326,13 @@ class AlertsComponent(RobotAlerts, WebhookQueries, Component):
                 self._launch(delivery, alert, step)
 
     def _message(self, target: str, alert: dict[str, Any], step: dict[str, Any], at: float) -> tuple[str, str] | None:
-        return self.senders[target].message(alert, step, at)
+        """The target's message for a step being stored; one that cannot be made fails that delivery alone, when it
+        is sent, not the transaction of every step due."""
+        try:
+            return self.senders[target].message(alert, step, at)
+        except Exception as err:  # noqa: BLE001 - the ladder's other steps and targets must still be stored and sent
+            log.error("alert %s: no message for %s yet: %s", alert.get("id"), target, err)
+            return None
 
     def _launch(
         self, delivery: dict[str, Any], alert: dict[str, Any] | None = None, step: dict[str, Any] | None = None
