@@ -339,21 +339,28 @@ def test_edge_cases_cost_what_scipy_finds_on_both_searches(
     assert bool(numpy_runs) == (grid_search == "numpy" and start != goal)
 
 
+def searched_like_scipy(costs: np.ndarray, rng: np.random.Generator) -> int:
+    """A random pair of free cells searched and checked against scipy; 1 if it was compared, 0 if unreachable."""
+    free = np.argwhere(np.isfinite(costs))
+    a, b = (tuple(int(v) for v in free[i]) for i in rng.integers(len(free), size=2))
+    expected = scipy_cost(costs, a, b)
+    if math.isinf(expected) or a == b:
+        return 0
+    cells, cost = search(costs, a, b)
+    assert cost == pytest.approx(expected, rel=1e-12)
+    assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+    return 1
+
+
 @pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
 def test_costs_of_more_than_255_values_are_searched_as_doubles_like_scipy():
     """The A* reads a byte per cell where the costs hold at most 255 finite values; beyond that, the doubles."""
     rng = np.random.default_rng(5)
+    compared = 0
     for _ in range(20):
         h, w = (int(v) for v in rng.integers(20, 40, 2))
-        costs = np.where(rng.random((h, w)) < 0.2, np.inf, rng.uniform(1.0, 9.0, (h, w)))
-        free = np.argwhere(np.isfinite(costs))
-        a, b = (tuple(int(v) for v in free[i]) for i in rng.integers(len(free), size=2))
-        expected = scipy_cost(costs, a, b)
-        if math.isinf(expected) or a == b:
-            continue
-        cells, cost = search(costs, a, b)
-        assert cost == pytest.approx(expected, rel=1e-12)
-        assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+        compared += searched_like_scipy(np.where(rng.random((h, w)) < 0.2, np.inf, rng.uniform(1.0, 9.0, (h, w))), rng)
+    assert compared >= 10
 
 
 @pytest.mark.usefixtures("grid_search")
@@ -361,15 +368,9 @@ def test_the_widest_cost_range_the_config_allows_is_searched_like_scipy():
     """neutral_cost 0.01 with cost_weight 1e5: ten million times the cheapest step (the A*'s buckets widen)."""
     cfg = PlannerConfig(neutral_cost=0.01, cost_weight=1e5)
     rng = np.random.default_rng(11)
+    compared = 0
     for _ in range(10):
         data = rng.integers(0, 253, (40, 50)).astype(np.uint8)
         data[rng.random(data.shape) < 0.15] = LETHAL
-        costs = cell_costs(Costmap(data, 0.05), cfg)
-        free = np.argwhere(np.isfinite(costs))
-        a, b = (tuple(int(v) for v in free[i]) for i in rng.integers(len(free), size=2))
-        expected = scipy_cost(costs, a, b)
-        if math.isinf(expected) or a == b:
-            continue
-        cells, cost = search(costs, a, b)
-        assert cost == pytest.approx(expected, rel=1e-12)
-        assert steps_cost(costs, cells) == pytest.approx(cost, rel=1e-12)
+        compared += searched_like_scipy(cell_costs(Costmap(data, 0.05), cfg), rng)
+    assert compared >= 5
