@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from mobika_server.messages import Pose2D
 from mobika_server.slam.config import FRONT_END_MATCHER, LOOP_MATCHER, SlamConfig
@@ -92,3 +93,10 @@ def test_a_loop_match_along_repeating_doors_is_ambiguous(at: list[float], ambigu
     pose, unique = matcher.coarse_unique(scan, Pose2D(0.7, 0.0, 0.0), cfg.loop_unique_distance)
     assert np.abs(pose).max() < 0.05
     assert (unique < cfg.loop_min_unique) == ambiguous
+
+
+def test_a_uniqueness_distance_the_loop_search_cannot_reach_is_refused() -> None:
+    """Beyond the loop search's ±1 m no position would compete and the check would be off without a word."""
+    with pytest.raises(ValidationError, match="loop_unique_distance"):
+        SlamConfig(loop_unique_distance=2.0)
+    assert SlamConfig(loop_unique_distance=1.0).loop_unique_distance == 1.0

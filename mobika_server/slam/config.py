@@ -104,7 +104,8 @@ class SlamConfig(Section):
         "closures 0.8-1.8 m off beat their rival by 0.005-0.034, those within 5 cm by a median of 0.23: README)"
     )
     loop_unique_distance: float = Field(
-        0.4, gt=0.0, le=5.0, description="[m] positions this far from a loop match's best compete for uniqueness"
+        0.4, gt=0.0, le=1.0, description="[m] positions farther than this from a loop match's best compete for "
+        "uniqueness (the loop search spans ±1 m: beyond that there would be none, and the check would be off)"
     )
     loop_consistency_xy: float = Field(0.3, gt=0.0, le=5.0, description="[m] two closures agree within this")
     loop_consistency_theta: float = Field(0.06, gt=0.0, le=3.2, description="[rad] two closures agree within this")
