@@ -3,7 +3,7 @@
 1. Webhook latency: the real robot (simulation, real time) raises --alerts alerts one after another; each is
    stored, its first ladder step recorded, signed and POSTed from the webhook worker thread to an HTTP server on
    loopback that verifies the signature with the standardwebhooks library. Latency = raise_alert() called → the
-   receiver has verified the request [ms], p50/p95/max. Peer in the same run: a bare httpx.Client.post of the same
+   receiver has verified the request [ms], p50/p95/max. Peer in the same run: a bare http.client POST of the same
    body to the same server (no store, no signing, no thread hop): the ratio says what the alert path adds.
 2. Escalation timing: --open open alerts on a ladder of 0 / 30 / 120 s repeating every 60 s for 20.5 virtual minutes
    (tests/apiharness.py run_app, lockstep virtual time): every step's sent time minus its due time (must be 0),
@@ -13,8 +13,10 @@
    --over s) on a ladder of dashboard at 0 s and the webhook at 10 s; a receiver in a process of its own (so it
    takes no time from the robot's) notes when each step arrives. Lateness = arrival - (created + 10 s) [ms],
    p50/p99/max, for ours ([alerts.targets.hook] concurrency = 8, store writes batched), the same with concurrency
-   = 1 (one request after another, as before), and a direct implementation in the same run: bare httpx POSTs from
-   8 threads at the same due times (no store, no signing) — what the network and the receiver alone cost.
+   = 1 (one request after another), and direct implementations in the same run: bare http.client POSTs from 8
+   threads at the same due times (no store, no signing: what the network and the receiver alone cost), and the
+   same with httpx (the sender's client before). The receiver is a small asyncio server (a ThreadingHTTPServer
+   could not take 1,000 requests a second on these cores: it was the limit, not what it measured).
 
 Usage: .venv/bin/python bench/alerts_bench.py [--alerts 50] [--open 50] [--many 1000] [--over 0]
 """
@@ -24,6 +26,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import base64
+import http.client
 import json
 import logging
 import statistics
@@ -31,9 +34,11 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from datetime import datetime
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import httpx
 from standardwebhooks.webhooks import Webhook
@@ -112,18 +117,18 @@ def webhook_latency(n: int) -> None:
     ours = asyncio.run(main())
     body = b'{"type":"alert.escalated","timestamp":"2026-12-16T06:00:00.000Z","data":{"alert":{"id":1}}}'
     bare = []
-    with httpx.Client(timeout=5.0) as client:
-        for _ in range(n):
-            before = len(rx.arrived)
-            t0 = time.perf_counter()
-            client.post(rx.url, content=body, headers={"content-type": "application/json"})
-            bare.append(rx.arrived[before] - t0)
+    post = bare_poster(rx.url)
+    for _ in range(n):
+        before = len(rx.arrived)
+        t0 = time.perf_counter()
+        post(body)
+        bare.append(rx.arrived[before] - t0)
     rx.server.shutdown()
     ms = [1000 * v for v in ours]
     peer = [1000 * v for v in bare]
     print(f"webhook delivery, raise_alert -> verified at the receiver, {n} alerts [ms]: "
           f"p50 {statistics.median(ms):.2f}  p95 {pct(ms, 0.95):.2f}  max {max(ms):.2f}")
-    print(f"peer: bare httpx.Client.post of the same body [ms]:              "
+    print(f"peer: a bare http.client POST of the same body [ms]:             "
           f"p50 {statistics.median(peer):.2f}  p95 {pct(peer, 0.95):.2f}  max {max(peer):.2f}")
     print(f"ratio alert path / bare POST (p50): {statistics.median(ms) / statistics.median(peer):.1f}")
 
@@ -154,27 +159,29 @@ def escalation_timing(n: int) -> None:
 
 
 RECEIVER = """
-import json, sys, threading, time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-class H(BaseHTTPRequestHandler):
-    protocol_version = "HTTP/1.1"
-    def do_POST(self):
-        body = json.loads(self.rfile.read(int(self.headers.get("content-length", "0"))))
+import asyncio, json, sys, time
+async def serve(reader, writer):
+    while True:
+        try:
+            head = await reader.readuntil(b"\\r\\n\\r\\n")
+        except (asyncio.IncompleteReadError, ConnectionError):
+            return
+        length = 0
+        for line in head.split(b"\\r\\n"):
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                length = int(value)
+        body = json.loads(await reader.readexactly(length))
         t = time.time()
         step = (body.get("data") or {}).get("step") or {}
-        with LOCK:
-            sys.stdout.write(f"{body['data']['alert']['id']} {step.get('n', -1)} {t!r}\\n")
-            sys.stdout.flush()
-        self.send_response(204)
-        self.send_header("content-length", "0")
-        self.end_headers()
-    def log_message(self, *a):
-        pass
-LOCK = threading.Lock()
-ThreadingHTTPServer.request_queue_size = 128  # the default 5 drops connects made at once: a SYN resent after 1 s
-s = ThreadingHTTPServer(("127.0.0.1", 0), H)
-print(s.server_address[1], flush=True)
-s.serve_forever()
+        sys.stdout.write(f"{body['data']['alert']['id']} {step.get('n', -1)} {t!r}\\n")
+        sys.stdout.flush()
+        writer.write(b"HTTP/1.1 204 No Content\\r\\ncontent-length: 0\\r\\n\\r\\n")
+async def main():
+    server = await asyncio.start_server(serve, "127.0.0.1", 0, backlog=256)
+    print(server.sockets[0].getsockname()[1], flush=True)
+    await server.serve_forever()
+asyncio.run(main())
 """
 
 
@@ -237,7 +244,25 @@ def lateness_robot(n: int, concurrency: int, over: float = 0.0, after: float = 1
         rx.close()
 
 
-def lateness_bare(n: int, spread: float, threads: int = 8) -> list[float]:
+def bare_poster(url: str) -> Callable[[bytes], None]:
+    """POST a JSON body to ``url`` on one kept-alive http.client connection (the library the sender uses), nothing
+    else: no store, no signing, no retry."""
+    parts = urlsplit(url)
+    conn = http.client.HTTPConnection(parts.hostname, parts.port, timeout=15.0)
+
+    def post(body: bytes) -> None:
+        conn.request("POST", parts.path, body=body, headers={"content-type": "application/json"})
+        conn.getresponse().read()
+    return post
+
+
+def httpx_poster(url: str) -> Callable[[bytes], None]:
+    """The same with an httpx.Client (what the sender used before)."""
+    client = httpx.Client(timeout=15.0)
+    return lambda body: client.post(url, content=body, headers={"content-type": "application/json"}).read()
+
+
+def lateness_bare(n: int, spread: float, threads: int = 8, poster: Callable[[str], Callable] = bare_poster) -> list[float]:
     """The direct peer: n POSTs due ``spread`` s apart in all, sent at their due times from a pool of threads."""
     from concurrent.futures import ThreadPoolExecutor
 
@@ -245,10 +270,9 @@ def lateness_bare(n: int, spread: float, threads: int = 8) -> list[float]:
     local = threading.local()
 
     def post(i: int) -> None:
-        client = getattr(local, "c", None) or httpx.Client(timeout=15.0)
-        local.c = client
-        body = json.dumps({"type": "alert.escalated", "data": {"alert": {"id": i}, "step": {"n": 1}}}).encode()
-        client.post(rx.url, content=body, headers={"content-type": "application/json"})
+        send = getattr(local, "post", None) or poster(rx.url)
+        local.post = send
+        send(json.dumps({"type": "alert.escalated", "data": {"alert": {"id": i}, "step": {"n": 1}}}).encode())
 
     t0 = time.time() + 1.0
     due = {i: t0 + spread * i / n for i in range(n)}
@@ -277,6 +301,7 @@ def escalation_lateness(n: int, over: float) -> None:
     print(line("ours (concurrency 8, batched writes)", ours))
     print(line("the same, concurrency 1 (one request after another)", lateness_robot(n, 1, over)[0]))
     print(line("peer: bare POSTs at the same due times from 8 threads, no store", lateness_bare(n, spread)))
+    print(line("the same peer with httpx (the sender's client before)", lateness_bare(n, spread, poster=httpx_poster)))
 
 
 def main() -> None:

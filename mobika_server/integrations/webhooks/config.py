@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import base64
 import binascii
+import ssl
 from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
 from ...config_base import Section
+from .post import parse_endpoint
 
 SECRET_PREFIX = "whsec_"
 
@@ -41,12 +43,26 @@ class WebhookTarget(Section):
         "keep-alive connection): many alerts escalating at once are not sent one after another"
     )
 
+    ca_file: str | None = Field(
+        None, max_length=4096, description="CA certificates (PEM) an https endpoint's certificate is checked against "
+        "(default: the system's CAs)"
+    )
+
     @field_validator("url")
     @classmethod
     def _http(cls, url: str) -> str:
-        if not url.startswith(("http://", "https://")):
-            raise ValueError("must be an http:// or https:// URL")
+        parse_endpoint(url)
         return url
+
+    @field_validator("ca_file")
+    @classmethod
+    def _ca(cls, path: str | None) -> str | None:
+        if path is not None:
+            try:
+                ssl.create_default_context(cafile=path)
+            except (OSError, ssl.SSLError) as err:
+                raise ValueError(f"{path!r} is not a readable PEM file of CA certificates: {err}") from err
+        return path
 
     @field_validator("secret")
     @classmethod
@@ -58,4 +74,6 @@ class WebhookTarget(Section):
     def _backoff(self) -> WebhookTarget:
         if self.backoff_initial > self.backoff_max:
             raise ValueError("backoff_initial must not exceed backoff_max")
+        if self.ca_file is not None and not self.url.startswith("https://"):
+            raise ValueError("ca_file needs an https:// url")
         return self

@@ -6,12 +6,13 @@ import asyncio
 import json
 import logging
 import random
+import ssl
 import threading
 import time
 import uuid
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ... import __version__
 from ...care.alerts import store
@@ -19,11 +20,9 @@ from ...care.alerts.dispatch import Sender
 from ...errors import Conflict
 from ..redact import redact_url, redact_urls_in
 from .config import WebhookTarget
+from .post import Connection, PostError, parse_endpoint
 from .retry import DELIVERED, GONE, backoff, outcome, retry_after
 from .signing import headers
-
-if TYPE_CHECKING:  # httpx (0.16 s of the daemon's start) loads with the first POST, in its worker thread
-    import httpx
 
 log = logging.getLogger(__name__)
 
@@ -47,8 +46,8 @@ def payload(
 
 
 class WebhookSender(Sender):
-    """One endpoint; requests run in its own worker threads (``concurrency`` of them, each with its own client and
-    keep-alive connection), so the loop never waits on the network and no delivery waits behind another's."""
+    """One endpoint; requests run in its own worker threads (``concurrency`` of them, each with its own keep-alive
+    connection), so the loop never waits on the network and no delivery waits behind another's."""
 
     type = "webhook"
 
@@ -56,8 +55,10 @@ class WebhookSender(Sender):
         super().__init__(name, core)
         self.cfg = cfg
         self._pool = ThreadPoolExecutor(max_workers=cfg.concurrency, thread_name_prefix=f"webhook-{name}")
+        self._endpoint = parse_endpoint(cfg.url)
+        self._tls = ssl.create_default_context(cafile=cfg.ca_file) if self._endpoint.https else None
         self._local = threading.local()
-        self._clients: list[httpx.Client] = []
+        self._connections: list[Connection] = []
         self._open = False
         self._rng = random.Random()
         self.latencies: deque[float] = deque(maxlen=200)  # [s] of the last answered requests
@@ -67,24 +68,20 @@ class WebhookSender(Sender):
         self._open = True
         self.disabled = (await self.core.store.call(store.disabled_endpoints)).get(self.name)
 
-    def _client(self) -> httpx.Client:
-        """The worker thread's own client (made on its first request)."""
-        import httpx
-
-        client = getattr(self._local, "client", None)
-        if client is None:
-            client = httpx.Client(
-                timeout=self.cfg.timeout, follow_redirects=False, headers={"user-agent": f"mobika-server/{__version__}"}
-            )
-            self._local.client = client
-            self._clients.append(client)
-        return client
+    def _connection(self) -> Connection:
+        """The worker thread's own connection (made on its first request)."""
+        conn = getattr(self._local, "conn", None)
+        if conn is None:
+            conn = Connection(self._endpoint, self.cfg.timeout, f"mobika-server/{__version__}", self._tls)
+            self._local.conn = conn
+            self._connections.append(conn)
+        return conn
 
     async def close(self) -> None:
         self._open = False
-        clients, self._clients = self._clients, []
-        for client in clients:
-            self._pool.submit(client.close)
+        connections, self._connections = self._connections, []
+        for conn in connections:
+            conn.close()
         self._pool.shutdown(wait=False, cancel_futures=False)
 
     def diagnostics(self) -> dict[str, Any]:
@@ -96,16 +93,14 @@ class WebhookSender(Sender):
 
     def _post(self, body: bytes, hdrs: dict[str, str]) -> tuple[int | None, str | None, str | None, float, str | None]:
         """(status, response text, error, latency [s], Retry-After) of one POST, in the worker thread."""
-        import httpx
-
         t0 = time.perf_counter()
         if not self._open:
             return None, None, "the sender is closed", 0.0, None
         try:
-            r = self._client().post(self.cfg.url, content=body, headers=hdrs)
-        except httpx.HTTPError as err:
-            return None, None, redact_urls_in(f"{type(err).__name__}: {err}")[:500], time.perf_counter() - t0, None
-        return r.status_code, r.text[:MAX_RESPONSE], None, time.perf_counter() - t0, r.headers.get("retry-after")
+            answer = self._connection().post(body, hdrs)
+        except PostError as err:
+            return None, None, redact_urls_in(str(err))[:500], time.perf_counter() - t0, None
+        return answer.status, answer.text[:MAX_RESPONSE], None, time.perf_counter() - t0, answer.retry_after
 
     async def _disabled(self) -> dict[str, Any] | None:
         return self.disabled
