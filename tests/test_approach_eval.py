@@ -7,6 +7,8 @@ from conftest import DAY_SENSORS
 
 from mobika_server.config import PACKAGE_ROOT
 from mobika_server.evaluation import approach
+from mobika_server.evaluation.harness import EvalRobot
+from mobika_server.messages import Pose2D
 
 LOCALIZATION = 0.02  # [m] the EKF's error against the truth the evaluation measures with
 # [m] the camera model's 1-sigma position noise at the approach's range (0.03 m + 0.01 m per metre): the robot turns
@@ -64,3 +66,25 @@ def test_any_world_every_person_and_mode_with_a_view_of_the_person() -> None:
     fallen = [f for f in result["approaches"] if f["person"] == "fallen"]
     assert all(abs(f["tablet_target_m"] - 0.10) < 1e-6 for f in fallen)  # the lying preset
     assert all(60.0 - 5.0 <= f["orientation_deg"] <= 120.0 + 5.0 for f in fallen)  # beside the upper body
+
+
+def test_a_person_hidden_behind_another_is_looked_for_again_from_a_place_with_a_view() -> None:
+    """Beside table_south, where the sequence of seeds 3 and 10 ended before table_east: she hides table_east from
+    the tablet, so the full turn sees nothing; the robot is driven to the nearest place with a view and sees her
+    from there."""
+    ev = EvalRobot(approach.LAB, 1, approach.DETECTORS["camera"])
+    try:
+        ev.place(Pose2D(5.256, 3.064, 0.211))
+        east = ev.sim.world.person("table_east")
+        body = Pose2D(east.x, east.y, east.theta)
+        z = approach.tablet_height(ev, east.posture)
+        assert approach.sight_blocked(ev.sim.world, (5.256, 3.064), body, east.posture, z, exclude="table_east")
+        seen, again = approach.look(ev, "table_east", 90.0)
+        # (True, False): the camera model saw her past table_south in the turn (its noise is seeded: seed 1 does not)
+        assert (seen, again) == (True, True)
+        truth = ev.sim.truth()
+        reach = math.hypot(truth.x - east.x, truth.y - east.y)
+        assert approach.VIEW_RANGE[0] - 0.1 <= reach <= approach.VIEW_RANGE[1] + 0.1, reach
+        assert not approach.sight_blocked(ev.sim.world, (truth.x, truth.y), body, east.posture, z, exclude="table_east")
+    finally:
+        ev.close()

@@ -14,7 +14,7 @@ from ..geometry import wrap_angle
 from ..messages import Pose2D
 from ..sim.shapes import convex_contains
 from .harness import EvalRobot
-from .world_goals import stand_or_fallback
+from .world_goals import reachable_free, stand_or_fallback
 
 LAB = PACKAGE_ROOT / "config" / "worlds" / "lab.toml"
 SEQUENCE = [  # (person id, mode): the sofa from the front, the table from the sides
@@ -35,6 +35,8 @@ DETECTORS = {
 }
 NOT_SEEN = "not seen"  # the state of an approach never submitted: the detector did not report the person
 START_CLEARANCE = 1.0  # [m] a fallback start (the world's own is not free) lies at least this far from every person
+VIEW_RANGE = (1.0, 2.5)  # [m] from a person not seen after a full turn: where the robot looks once more from
+VIEW_STRIDE = 2  # every so many of the free cells there, nearest the robot first, is tried for that view
 
 
 def upper_body(body: Pose2D, posture: str) -> tuple[float, float]:
@@ -90,12 +92,51 @@ def start_pose(ev: EvalRobot) -> Pose2D:
     return stand_or_fallback(ev.robot.costmap.global_costmap(), world.start, persons, START_CLEARANCE, reach)
 
 
+def tablet_height(ev: EvalRobot, posture: str) -> float:
+    """[m] where the axis puts the tablet for a person of ``posture``."""
+    return ev.cfg.axis.tablet_offset + getattr(ev.cfg.axis.presets, posture)
+
+
+def view_point(ev: EvalRobot, person_id: str) -> Pose2D | None:
+    """Where an operator would drive the robot to look again for a person its full turn did not see: the reachable
+    free cell nearest the robot, VIEW_RANGE from the person's upper body, with nothing between the tablet and it
+    (ground truth), facing the person; None if none of those tried (every VIEW_STRIDE-th) has a view."""
+    truth = ev.sim.truth()
+    person = ev.sim.world.person(person_id)
+    body = Pose2D(person.x, person.y, person.theta)
+    cx, cy = upper_body(body, person.posture)
+    cells = reachable_free(ev.robot.costmap.global_costmap(), truth.x, truth.y)
+    if len(cells) == 0:
+        return None
+    reach = np.hypot(cells[:, 0] - cx, cells[:, 1] - cy)
+    near = cells[(reach >= VIEW_RANGE[0]) & (reach <= VIEW_RANGE[1])]
+    order = np.argsort(np.hypot(near[:, 0] - truth.x, near[:, 1] - truth.y), kind="stable")
+    z = tablet_height(ev, person.posture)
+    for x, y in near[order[::VIEW_STRIDE]]:
+        if not sight_blocked(ev.sim.world, (float(x), float(y)), body, person.posture, z, exclude=person_id):
+            return Pose2D(float(x), float(y), math.atan2(cy - y, cx - x))
+    return None
+
+
+def look(ev: EvalRobot, person_id: str, timeout: float) -> tuple[bool, bool]:
+    """(seen, looked again): the robot turns on the spot; if that did not show the person, it is driven to a view
+    of them (``view_point``) and turns there once more."""
+    if ev.look_for(person_id):
+        return True, False
+    goal = view_point(ev, person_id)
+    if goal is None:
+        return False, False
+    ev.navigate(goal, timeout)
+    return ev.look_for(person_id), True
+
+
 def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part: str, rnd: int) -> dict[str, Any]:
     """One approach task from wherever the robot stands; the final pose against the person's true pose."""
     c0, t0 = ev.sim.collisions, ev.robot.now()
     n0, s0 = len(ev.sim.contacts), ev.sim.time
     task = None
-    if ev.look_for(person_id):
+    seen, looked_again = look(ev, person_id, timeout)
+    if seen:
         task = ev.robot.submit_approach(person_id, mode, None, 50)
         while not task.state.final and ev.robot.now() - t0 < timeout:
             ev.run.advance(0.25)
@@ -109,7 +150,7 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
     progress = {} if task is None else task.progress
     goal = progress.get("goal")
     axis = ev.robot.axis_state()
-    tablet_z = ev.cfg.axis.tablet_offset + getattr(ev.cfg.axis.presets, person.posture)
+    tablet_z = tablet_height(ev, person.posture)
     return {
         "part": part,
         "round": rnd,
@@ -117,7 +158,9 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
         "posture": person.posture,
         "mode": mode,
         "state": NOT_SEEN if task is None else task.state.value,
-        "reason": "not reported after a full turn on the spot" if task is None else task.reason,
+        "reason": ("not reported after a full turn on the spot" + (" and another where it had a view" if looked_again
+                   else "")) if task is None else task.reason,
+        "looked_again": looked_again,
         "distance_m": round(math.hypot(truth.x - centre[0], truth.y - centre[1]), 3),
         "orientation_deg": round(_bearing((truth.x, truth.y), centre, person.theta), 1),
         "facing_error_deg": round(abs(math.degrees(heading_error)), 1),
@@ -161,7 +204,8 @@ def run(
     ``path_metric`` overrides [approach] path_metric; ``extra`` is more config (TOML) for the evaluated robot.
     After an approach that ended with the robot lost, the true pose is declared (as an operator would), so one
     failure does not fail every later approach; the result says so (``relocalized``). ``detector``: a key of
-    DETECTORS; with the camera model a person not reported is looked for by turning on the spot, else not seen."""
+    DETECTORS; with the camera model a person not reported is looked for by turning on the spot, then once more from
+    the nearest place with a view of them (``look``; counted as ``looked_again``), else not seen."""
     t_wall = time.perf_counter()
     paper = world is None or Path(world).resolve() == LAB.resolve()
     metric = "" if path_metric is None else f'[approach]\npath_metric = "{path_metric}"\n'
@@ -231,6 +275,7 @@ def summarize(finals: list[dict[str, Any]], cfg: Any) -> dict[str, Any]:
         "approaches": len(finals),
         "successes": sum(f["state"] == "succeeded" for f in finals),
         "not_seen": sum(f["state"] == NOT_SEEN for f in finals),
+        "looked_again": sum(f["looked_again"] for f in finals),
         "relaxed": sum(f["relaxed"] for f in finals),
         "collisions": sum(f["collisions"] for f in finals),
         "without_line_of_sight": sum(not f["line_of_sight"] for f in finals),
