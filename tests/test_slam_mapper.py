@@ -167,6 +167,23 @@ def test_two_closures_of_one_keyframe_do_not_confirm_each_other(monkeypatch: pyt
     assert {(c.i, c.j) for c in searcher.search(52, poses, travel).accepted} == {(50, 2), (50, 14), (52, 4)}
 
 
+def test_a_closure_agreeing_only_with_its_own_keyframes_other_closure_waits(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Keyframe 52's closure to 4 agrees with keyframe 50's waiting one and both are accepted; its closure to 14
+    agrees only with that one of its own keyframe (0.2 m off it, 0.4 m off keyframe 50's): it waits."""
+    cfg = SlamConfig()
+    poses = np.array([[0.1 * k, 0.0, 0.0] for k in range(60)])
+    drift = {(50, 2): 0.5, (52, 4): 0.7, (52, 14): 0.9}  # [m] to the left
+    found = {(i, j): LoopCandidate(i, j, between(poses[j], poses[i] - [0.0, y, 0.0]), 0.9, 0.9)
+             for (i, j), y in drift.items()}
+    monkeypatch.setattr(loop_closure, "candidates", lambda p, t, k, c: [j for i, j in found if i == k])
+    monkeypatch.setattr(loop_closure, "match_candidate", lambda p, cl, k, j, c, m: found[(k, j)])
+    searcher = loop_closure.LoopSearcher(cfg, [])
+    travel = np.arange(60.0)
+    assert searcher.search(50, poses, travel).accepted == []
+    assert {(c.i, c.j) for c in searcher.search(52, poses, travel).accepted} == {(50, 2), (52, 4)}
+    assert [(c.i, c.j) for c in searcher.pending] == [(52, 14)]
+
+
 def test_the_motion_filter_matches_only_scans_that_moved_enough(drive) -> None:
     truth, odom, scans = drive
     cfg = SlamConfig(loop_closure=False, motion_filter_distance=0.5, motion_filter_angle=0.5)

@@ -64,3 +64,9 @@ def test_a_good_match_is_not_retried() -> None:
     slam = two_scans_one_wrong_step(SlamConfig(), math.radians(5.0))
     assert (slam.stats.retries, slam.stats.matched) == (0, 1)
     assert slam.pose == pytest.approx(np.zeros(3), abs=0.01)
+
+
+def test_a_wider_match_under_the_minimum_score_is_not_counted_as_replacing() -> None:
+    slam = two_scans_one_wrong_step(SlamConfig(min_match_score=1.0), math.radians(25.0))
+    assert (slam.stats.retries, slam.stats.retried, slam.stats.matched) == (1, 0, 0)
+    assert slam.pose[2] == pytest.approx(math.radians(25.0))

@@ -117,8 +117,8 @@ class LoopSearcher:
     def search(self, k: int, poses: np.ndarray, travel: np.ndarray) -> LoopSearch:
         """Keyframe k's search at ``poses`` (N, 3) [map] and ``travel`` (N,) [m]: a closure that another one nearby
         in time agrees with is accepted with its partner, the others wait loop_consistency_window keyframes. A
-        waiting partner must be another keyframe's: the same scan matched in two overlapping windows agrees with
-        itself, right or wrong (Intel: keyframe 288 closed twice, both 52° off)."""
+        partner, waiting or just accepted, must be another keyframe's: the same scan matched in two overlapping
+        windows agrees with itself, right or wrong (Intel: keyframe 288 closed twice, both 52° off)."""
         cfg = self.cfg
         accepted: list[LoopCandidate] = []
         tried = 0
@@ -128,7 +128,7 @@ class LoopSearcher:
             if c is None:
                 continue
             partners = [p for p in self.pending if p.i != c.i and consistent(poses, p, c, cfg)]
-            if partners or any(consistent(poses, a, c, cfg) for a in accepted):
+            if partners or any(a.i != c.i and consistent(poses, a, c, cfg) for a in accepted):
                 accepted.extend(p for p in partners if p not in accepted)
                 accepted.append(c)
             else:

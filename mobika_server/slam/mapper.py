@@ -111,7 +111,8 @@ class GraphSlam:
 
     def _match(self, cloud: np.ndarray, guess: Pose2D) -> MatchResult:
         """The front end's match of ``cloud`` around ``guess``; one scoring under retry_below_score is tried once more
-        in the wider retry_search_* window (coarser steps) and replaced if that scores retry_min_gain better."""
+        in the wider retry_search_* window (coarser steps) and replaced if that scores retry_min_gain better and at
+        least min_match_score (a wider match that is not used either is not counted as replacing)."""
         cfg = self.cfg
         res = self._matcher.match(cloud, guess)
         if res.score >= cfg.retry_below_score:
@@ -121,7 +122,7 @@ class GraphSlam:
             search_xy=cfg.retry_search_xy, search_xy_step=RETRY_XY_STEP, search_theta=cfg.retry_search_theta,
             search_theta_step=RETRY_THETA_STEP,
         ).match(cloud, guess)
-        if wide.score < res.score + cfg.retry_min_gain:
+        if wide.score < max(res.score + cfg.retry_min_gain, cfg.min_match_score):
             return res
         self.stats.retried += 1
         return wide
