@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import shutil
 import threading
+import time
 from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -23,6 +24,7 @@ from conftest import TOKENS, WORLDS, write_sim_config
 from daemon import Daemon
 
 browser = browserharness.browser
+SCALE = 3.0  # [server] time_scale
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 SCREENS = Path(__file__).resolve().parent.parent / "screens"
 # Erna lies along the corridor's south wall, 2 m ahead of the robot (as in test_kiosk_emergency)
@@ -102,7 +104,9 @@ def setup(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFacto
         tmp = tmp_path_factory.mktemp(f"kiosk-apps-{lang}")
         world = tmp / "care_home_erna.toml"
         world.write_text((WORLDS / "care_home.toml").read_text(encoding="utf-8") + ERNA, encoding="utf-8")
-        cfg = write_sim_config(tmp, extra=extra + "[emergencies]\nanswer_timeout = 30.0\n")
+        # the robot's clock 3 times as fast: it reaches Erna sooner; the dialogue still waits 30 s of real time
+        cfg = write_sim_config(tmp, extra=extra + f"[emergencies]\nanswer_timeout = {30.0 * SCALE}\n",
+                               server_extra=f"time_scale = {SCALE}", rates="day")
         cfg.write_text(cfg.read_text().replace(str(WORLDS / "care_home.toml"), str(world)), encoding="utf-8")
         daemon = Daemon(cfg)
         try:
@@ -133,6 +137,16 @@ def _shot(page: Any, tmp: Path, name: str) -> None:
     shot = tmp / f"{name}.png"
     page.screenshot(path=str(shot))
     shutil.copy(shot, SCREENS / shot.name)
+
+
+def _held_help(route: Any) -> None:
+    """The tablet's POST /emergencies (its Help) answered a second late; anything else as it is."""
+    if route.request.method != "POST":
+        route.continue_()
+        return
+    answer = route.fetch()
+    time.sleep(1.0)
+    route.fulfill(response=answer)
 
 
 def test_the_kiosk_shows_an_app_in_a_sandbox_whose_calls_have_only_the_apps_scopes_and_help_stays_on_top(
@@ -166,9 +180,16 @@ def test_the_kiosk_shows_an_app_in_a_sandbox_whose_calls_have_only_the_apps_scop
             const e = document.elementFromPoint(b.x + b.width / 2, b.y + b.height / 2);
             return e && e.closest('#bar-help') ? 'help' : (e ? e.outerHTML.slice(0, 60) : 'none'); }""")
         assert hit == "help"
+        # the screens from here on, with the answer to Help's POST held a second: the tablet's stream brings the
+        # emergency's first events before it, as on a loaded machine (the app's frame came back in between)
+        page.evaluate("""() => { window.shown = []; new MutationObserver(() => window.shown.push(
+            document.body.dataset.screen)).observe(document.body, {attributes: true, attributeFilter: ['data-screen']}); }""")
+        page.route("**/api/v1/emergencies", _held_help)
         page.click("#bar-help")
-        page.wait_for_function("() => document.body.dataset.screen !== 'app'", timeout=20_000)
+        page.wait_for_function("() => document.body.dataset.screen === 'help_coming'", timeout=20_000)
         assert page.query_selector("#app-frame") is None  # the help screen replaced the app's frame
+        shown = page.evaluate("() => window.shown")
+        assert shown[0] == "help_calling" and "app" not in shown, shown  # and it never came back
         _shot(page, tmp_path, f"kiosk-apps-help-{lang}")
     audit = httpx.get(f"{base}/api/v1/apps/{app['id']}/audit", headers=OPERATOR).json()
     assert {"operation": "POST /api/v1/teleop", "outcome": "refused"}.items() <= next(

@@ -189,7 +189,6 @@ function onEmergency(em) {
   } else {
     state.emergency = em;
   }
-  state.helpPressed = false;
   render();
   refreshHome();
 }
@@ -413,7 +412,11 @@ async function pressHelp() {
   try {
     const em = await api.help();
     state.mine = em.id;
-    onEmergency(await api.emergency(em.id).catch(() => em)); // it may have moved on while the answer came
+    const now = await api.emergency(em.id).catch(() => em); // it may have moved on while the answer came
+    // Help pressed holds its screen until the emergency is known to be this tablet's: the stream's events for it
+    // may come first (they cleared it, and the flow under it, an app's frame, came back for a moment)
+    state.helpPressed = false;
+    onEmergency(now);
 
   } catch (err) {
     state.helpPressed = false;
