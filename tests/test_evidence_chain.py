@@ -5,21 +5,29 @@ due, the robot brings it, the paired kiosk (a second page) shows it, the residen
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import httpx
 import pytest
-from browserharness import FAST_SCALE, OPERATOR, browser, fast_server, login, open_page, wait_for  # noqa: F401
+from browserharness import OPERATOR, browser, login, open_page, run_daemon, wait_for  # noqa: F401
 from conftest import TOKENS
 from test_dashboard_forms import place_room
 
 SCREENS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 START = (1.5, 5.3)  # where the robot starts in care_home.toml (the corridor): her room is placed there
-DUE_MARGIN = 10.0  # [s] real time from choosing the due minute to the form's submit (two fields and a click)
-# the robot's clock runs FAST_SCALE times as fast (fast_server): the whole minute the dose is due at comes within
-# 10-30 s of real time instead of 10-70 s
+DUE_MARGIN = 5.0  # [s] real time from choosing the due minute to the form's submit (three fields and a click: 0.6 s)
+# the robot's clock runs SCALE times as fast, at the day rates (the robot stays in her room: nothing drives): the whole
+# minute the dose is due at comes within 5-15 s of real time instead of 5-65 s; its late window of a minute is 10 s
+SCALE = 6.0
 DUE_WAIT = 240.0  # [s] real time: due within two minutes, then the delivery, on a heavily loaded machine
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[str]:
+    with run_daemon(tmp_path, server_extra=f"time_scale = {SCALE}", rates="day") as base:
+        yield base
 
 
 def _api(server: str, path: str) -> object:
@@ -38,9 +46,8 @@ def _until(fn, timeout: float, what: str):
 
 
 def test_a_dose_scheduled_in_the_dashboard_is_brought_shown_on_the_kiosk_and_confirmed(
-    browser, fast_server: str  # noqa: F811
+    browser, server: str  # noqa: F811
 ) -> None:
-    server = fast_server
     SCREENS.mkdir(parents=True, exist_ok=True)
     with open_page(browser, timezone_id="UTC") as nurse, open_page(browser, timezone_id="UTC") as kiosk:
         r = httpx.post(f"{server}/api/v1/pairing/codes", json={"label": "Anna's tablet"}, headers=OPERATOR)
@@ -71,7 +78,7 @@ def test_a_dose_scheduled_in_the_dashboard_is_brought_shown_on_the_kiosk_and_con
         # the next whole minute of the robot's clock at least DUE_MARGIN of real time ahead: only the time fields and
         # the submit are left to do
         now = datetime.fromisoformat(_api(server, "/status")["time"].replace("Z", "+00:00"))
-        due = (now + timedelta(seconds=DUE_MARGIN * FAST_SCALE + 60)).replace(second=0, microsecond=0)
+        due = (now + timedelta(seconds=DUE_MARGIN * SCALE + 60)).replace(second=0, microsecond=0)
         nurse.fill("#mf-date", due.date().isoformat())
         nurse.fill("#mf-times input", due.strftime("%H:%M"))
         nurse.select_option("#mf-repeat", "once")

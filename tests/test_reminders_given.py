@@ -44,8 +44,8 @@ def test_a_nurse_records_a_dose_she_gave_and_a_future_dose_or_a_future_time_is_r
         out["tasks"] = [t for t in (await h.get("/api/v1/tasks")).json()["tasks"] if t["type"] == "reminder"]
         # a dose the robot cannot bring (e-stop latched) is due and still scheduled: the nurse gives it
         now = datetime.fromtimestamp(h.robot.epoch_now(), BERLIN)
-        start = (now + timedelta(minutes=1)).replace(second=0, microsecond=0)
-        once = {"start": start.strftime("%Y-%m-%dT%H:%M")}
+        start = (now + timedelta(seconds=10)).replace(microsecond=0)  # to the second: no wait for the next minute
+        once = {"start": start.strftime("%Y-%m-%dT%H:%M:%S")}
         await h.post("/api/v1/reminders", reminder(title="Water pill", schedule=once))
         second = next(o for o in (await h.get("/api/v1/reminders/occurrences")).json() if o["title"] == "Water pill")
         out["not_due"] = await given(second["id"])
