@@ -66,6 +66,8 @@ class Receiver:
         verifier, box = Webhook(SECRET), self
 
         class Handler(BaseHTTPRequestHandler):
+            protocol_version = "HTTP/1.1"  # keeps the connection, as webhook receivers do
+
             def do_POST(self) -> None:
                 body = self.rfile.read(int(self.headers.get("content-length", "0")))
                 if self.headers.get("webhook-id"):
@@ -73,6 +75,7 @@ class Receiver:
                 box.arrived.append(time.perf_counter())
                 box.event.set()
                 self.send_response(204)
+                self.send_header("content-length", "0")
                 self.end_headers()
 
             def log_message(self, *args: object) -> None:
@@ -177,6 +180,7 @@ async def serve(reader, writer):
         sys.stdout.write(f"{body['data']['alert']['id']} {step.get('n', -1)} {t!r}\\n")
         sys.stdout.flush()
         writer.write(b"HTTP/1.1 204 No Content\\r\\ncontent-length: 0\\r\\n\\r\\n")
+        await writer.drain()
 async def main():
     server = await asyncio.start_server(serve, "127.0.0.1", 0, backlog=256)
     print(server.sockets[0].getsockname()[1], flush=True)
@@ -274,9 +278,15 @@ def lateness_bare(n: int, spread: float, threads: int = 8, poster: Callable[[str
         local.post = send
         send(json.dumps({"type": "alert.escalated", "data": {"alert": {"id": i}, "step": {"n": 1}}}).encode())
 
-    t0 = time.time() + 1.0
-    due = {i: t0 + spread * i / n for i in range(n)}
+    def ready(_: int) -> None:
+        local.post = poster(rx.url)  # each thread's client made before the timed window (an httpx.Client: 40-70 ms)
+        barrier.wait()
+
+    barrier = threading.Barrier(threads)
     with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(ready, range(threads)))
+        t0 = time.time() + 1.0
+        due = {i: t0 + spread * i / n for i in range(n)}
         for i in range(n):
             time.sleep(max(0.0, due[i] - time.time()))
             pool.submit(post, i)

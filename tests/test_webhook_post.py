@@ -97,8 +97,10 @@ def test_the_url_gives_host_port_target_and_basic_auth():
     e = parse_endpoint("http://st%40ff:p%3Ass@hooks.example.org/v1/alert?key=1#frag")
     assert e == Endpoint(False, "hooks.example.org", 80, "/v1/alert?key=1",
                          "Basic " + base64.b64encode(b"st@ff:p:ss").decode())
-    assert parse_endpoint("https://[::1]:8443") == Endpoint(True, "::1", 8443, "/", None)
-    for bad, says in (("ftp://x/y", "http:// or https://"), ("http://x:port/", "Port"), ("http:///path", "no host")):
+    assert parse_endpoint("HTTPS://[::1]:8443") == Endpoint(True, "::1", 8443, "/", None)
+    assert parse_endpoint("http://h/alarm stufe/ä?q=a b&x=1").target == "/alarm%20stufe/%C3%A4?q=a%20b&x=1"
+    for bad, says in (("ftp://x/y", "http:// or https://"), ("http://x:port/", "Port"), ("http:///path", "no host"),
+                      ("http://x:0/", "port 0")):
         with pytest.raises(ValueError, match=says):
             parse_endpoint(bad)
 
@@ -117,15 +119,59 @@ def test_posts_share_one_kept_alive_connection_with_auth_and_user_agent():
     assert hdrs["user-agent"] == UA and hdrs["content-type"] == "application/json" and hdrs["content-length"] == "7"
 
 
-def test_a_connection_the_server_closed_while_idle_is_opened_again_and_the_request_sent_once():
-    with Server(answering(OK, OK, then_close=True)).running() as server:
+def test_a_connection_the_server_closed_while_idle_is_opened_again_and_the_request_sent_once(tmp_path: Path):
+    """Over plain HTTP and over TLS (where the second of http.client's two writes meets the closed connection)."""
+    tls = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+    ca = certificates(tmp_path)
+    tls.load_cert_chain(tmp_path / "server.pem", tmp_path / "server.key")
+    for server_tls, client_tls, scheme in ((None, None, "http"), (tls, ssl.create_default_context(cafile=ca), "https")):
+        closed = threading.Event()
+        inner = answering(OK, OK, then_close=True)
+
+        def serve(conn, f, n, requests, inner=inner, closed=closed) -> None:
+            inner(conn, f, n, requests)
+            conn.close()
+            closed.set()
+
+        with Server(serve, server_tls).running() as server:
+            conn = connection(server.port, context=client_tls, scheme=scheme)
+            first = conn.post(b"1", {})
+            assert closed.wait(5.0)
+            second = conn.post(b"2", {})
+            conn.close()
+        assert first.status == second.status == 200, scheme
+        assert server.connections == 2, scheme
+        assert [(n, body) for n, _, body in server.requests] == [(1, b"1"), (2, b"2")], scheme
+
+
+def test_odd_answers_an_interim_one_a_charset_that_is_no_text_encoding_and_a_close_from_another_thread():
+    base64_body = b"HTTP/1.1 200 OK\r\ncontent-type: text/plain; charset=base64\r\ncontent-length: 3\r\n\r\nok!"
+    early = b"HTTP/1.1 103 Early Hints\r\nlink: </x>\r\n\r\n" + OK
+    with Server(answering(base64_body)).running() as server:
+        answer = connection(server.port).post(b"1", {})
+    assert (answer.status, answer.text) == (200, "ok!")
+    with Server(answering(early, OK)).running() as server:
         conn = connection(server.port)
-        first = conn.post(b"1", {})
-        threading.Event().wait(0.2)  # the server has closed its end by now
-        second = conn.post(b"2", {})
-        conn.close()
-    assert first.status == second.status == 200
-    assert server.connections == 2 and [(n, body) for n, _, body in server.requests] == [(1, b"1"), (2, b"2")]
+        with pytest.raises(PostError, match="interim answer 103"):
+            conn.post(b"1", {})
+        assert conn.post(b"2", {}).status == 200  # on a new connection
+    assert [n for n, _, _ in server.requests] == [1, 2]
+
+    waited = threading.Event()
+
+    def slow(conn, f, n, requests) -> None:
+        read_request(f)
+        threading.Event().wait(5.0)
+        waited.set()
+
+    with Server(slow).running() as server:
+        conn = connection(server.port, timeout=10.0)
+        threading.Timer(0.3, conn.close).start()
+        with pytest.raises(PostError):
+            conn.post(b"x", {})
+        assert not waited.is_set()  # the close woke the worker: it did not wait for the server's answer
+        with pytest.raises(PostError, match="closed"):
+            conn.post(b"x", {})
 
 
 def test_a_long_answer_is_cut_and_its_connection_not_reused_and_a_chunked_one_is_decoded_by_its_charset():

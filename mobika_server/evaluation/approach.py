@@ -13,6 +13,7 @@ from ..config import PACKAGE_ROOT
 from ..geometry import wrap_angle
 from ..messages import Pose2D
 from ..sim.shapes import convex_contains
+from ..sim.visibility import View, Visibility
 from .harness import EvalRobot
 from .world_goals import reachable_free, stand_or_fallback
 
@@ -36,6 +37,7 @@ DETECTORS = {
 NOT_SEEN = "not seen"  # the state of an approach never submitted: the detector did not report the person
 START_CLEARANCE = 1.0  # [m] a fallback start (the world's own is not free) lies at least this far from every person
 VIEW_RANGE = (1.0, 2.5)  # [m] from a person not seen after a full turn: where the robot looks once more from
+# (within the camera's reliable range: detection falls off towards its range_max)
 VIEW_STRIDE = 2  # every so many of the free cells there, nearest the robot first, is tried for that view
 
 
@@ -97,30 +99,43 @@ def tablet_height(ev: EvalRobot, posture: str) -> float:
     return ev.cfg.axis.tablet_offset + getattr(ev.cfg.axis.presets, posture)
 
 
+def camera_view(ev: EvalRobot, pose: Pose2D) -> View:
+    """The robot camera's view from the robot at ``pose`` (the simulator's camera model)."""
+    rc = ev.cfg.sim.detector.robot_camera
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    return View(pose.x + c * rc.x - s * rc.y, pose.y + s * rc.x + c * rc.y, rc.z, pose.theta + math.radians(rc.yaw_deg),
+                math.radians(rc.hfov_deg) / 2, rc.range_min, rc.range_max)
+
+
 def view_point(ev: EvalRobot, person_id: str) -> Pose2D | None:
     """Where an operator would drive the robot to look again for a person its full turn did not see: the reachable
-    free cell nearest the robot, VIEW_RANGE from the person's upper body, with nothing between the tablet and it
-    (ground truth), facing the person; None if none of those tried (every VIEW_STRIDE-th) has a view."""
+    free cell nearest the robot (straight-line), VIEW_RANGE from the person's upper body, from which the robot's
+    camera facing them sees enough of their body to detect them (the simulator's camera model, ground truth); None
+    if none of those tried (every VIEW_STRIDE-th) has such a view, or the robot has no camera."""
+    if not ev.cfg.sim.detector.robot_camera.enabled:
+        return None
     truth = ev.sim.truth()
-    person = ev.sim.world.person(person_id)
-    body = Pose2D(person.x, person.y, person.theta)
-    cx, cy = upper_body(body, person.posture)
-    cells = reachable_free(ev.robot.costmap.global_costmap(), truth.x, truth.y)
+    persons = ev.sim.world.persons
+    index = next(i for i, p in enumerate(persons) if p.id == person_id)
+    cx, cy = upper_body(Pose2D(persons[index].x, persons[index].y, persons[index].theta), persons[index].posture)
+    cells = reachable_free(ev.robot.costmap.global_costmap(), truth.x, truth.y, planner=ev.cfg.planner)
     if len(cells) == 0:
         return None
     reach = np.hypot(cells[:, 0] - cx, cells[:, 1] - cy)
     near = cells[(reach >= VIEW_RANGE[0]) & (reach <= VIEW_RANGE[1])]
     order = np.argsort(np.hypot(near[:, 0] - truth.x, near[:, 1] - truth.y), kind="stable")
-    z = tablet_height(ev, person.posture)
+    visibility, enough = Visibility(ev.sim.world), max(ev.cfg.sim.detector.min_visible, 1e-9)
     for x, y in near[order[::VIEW_STRIDE]]:
-        if not sight_blocked(ev.sim.world, (float(x), float(y)), body, person.posture, z, exclude=person_id):
-            return Pose2D(float(x), float(y), math.atan2(cy - y, cx - x))
+        pose = Pose2D(float(x), float(y), math.atan2(cy - y, cx - x))
+        if visibility.observe(camera_view(ev, pose))[1][index] >= enough:
+            return pose
     return None
 
 
 def look(ev: EvalRobot, person_id: str, timeout: float) -> tuple[bool, bool]:
-    """(seen, looked again): the robot turns on the spot; if that did not show the person, it is driven to a view
-    of them (``view_point``) and turns there once more."""
+    """(seen, looked again): the robot turns on the spot; if that did not show the person, it is driven towards a
+    view of them (``view_point``; ``timeout`` [s] for the drive) and turns once more where the drive ended (the
+    costmap may have refused the last metres: the person's keep-out, a new obstacle)."""
     if ev.look_for(person_id):
         return True, False
     goal = view_point(ev, person_id)
@@ -132,10 +147,11 @@ def look(ev: EvalRobot, person_id: str, timeout: float) -> tuple[bool, bool]:
 
 def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part: str, rnd: int) -> dict[str, Any]:
     """One approach task from wherever the robot stands; the final pose against the person's true pose."""
-    c0, t0 = ev.sim.collisions, ev.robot.now()
-    n0, s0 = len(ev.sim.contacts), ev.sim.time
+    c0, n0 = ev.sim.collisions, len(ev.sim.contacts)  # a collision while looking for the person counts too
+    t_look = ev.robot.now()
     task = None
     seen, looked_again = look(ev, person_id, timeout)
+    t0, s0 = ev.robot.now(), ev.sim.time  # the approach's own time from here (a contact while looking: t < 0)
     if seen:
         task = ev.robot.submit_approach(person_id, mode, None, 50)
         while not task.state.final and ev.robot.now() - t0 < timeout:
@@ -158,9 +174,10 @@ def approach_once(ev: EvalRobot, person_id: str, mode: str, timeout: float, part
         "posture": person.posture,
         "mode": mode,
         "state": NOT_SEEN if task is None else task.state.value,
-        "reason": ("not reported after a full turn on the spot" + (" and another where it had a view" if looked_again
-                   else "")) if task is None else task.reason,
+        "reason": ("not reported after a full turn on the spot" + (" and another after a drive towards a view of them"
+                   if looked_again else "")) if task is None else task.reason,
         "looked_again": looked_again,
+        "look_s": round(t0 - t_look, 2),
         "distance_m": round(math.hypot(truth.x - centre[0], truth.y - centre[1]), 3),
         "orientation_deg": round(_bearing((truth.x, truth.y), centre, person.theta), 1),
         "facing_error_deg": round(abs(math.degrees(heading_error)), 1),
@@ -314,6 +331,7 @@ def rows(result: dict[str, Any]) -> list[tuple[str, str, str]]:
     lines = [
         ("successes", f"{s['successes']}/{s['approaches']}", "all (paper: 50/50)"),
         ("persons not seen (never submitted)", str(s["not_seen"]), f"detector {s['detector']}"),
+        ("persons looked for again from a place with a view", str(s["looked_again"]), "driven there as an operator would"),
         ("relaxed goals (search area empty: r_min..fallback_r_max all round)", str(s["relaxed"]), ""),
         ("collisions", str(s["collisions"]), "0"),
         ("final poses without line of sight", str(s["without_line_of_sight"]), "0"),

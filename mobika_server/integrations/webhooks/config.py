@@ -74,6 +74,6 @@ class WebhookTarget(Section):
     def _backoff(self) -> WebhookTarget:
         if self.backoff_initial > self.backoff_max:
             raise ValueError("backoff_initial must not exceed backoff_max")
-        if self.ca_file is not None and not self.url.startswith("https://"):
+        if self.ca_file is not None and not parse_endpoint(self.url).https:
             raise ValueError("ca_file needs an https:// url")
         return self
