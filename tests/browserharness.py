@@ -27,7 +27,9 @@ OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 READY_TIMEOUT = 60.0  # [s] real time: on the loaded shared machine the daemon may take 20+ s to start
 NAV_TIMEOUT = 60.0  # [s] real time for a 2 m navigate task to succeed (about 10 s quiet; at load 6-10 over 25 s)
 FAST_SCALE = 3.0  # [server] time_scale of fast_server
-APPROACH_TIMEOUT = 30.0  # [s] real time for the approach to nurse_clara (about 7 m down the corridor)
+# [s] real time the approach to nurse_clara (about 7 m down the corridor; 5-15 s at the fast clock) may take at most:
+# a bound for a machine that is broken, not a slow one (the test waits only until the task ends)
+APPROACH_TIMEOUT = 120.0
 PERSONS = {"resident_anna": "sitting", "resident_bernd": "sitting", "nurse_clara": "standing"}  # care_home.toml
 PERSON_MARK = (0x7B, 0x43, 0x97)  # personlayer.js PERSON_COLORS.mark
 PERSON_BODY = (0xE9, 0xDC, 0xF1)  # personlayer.js PERSON_COLORS.body (a lying person's capsule)

@@ -261,11 +261,7 @@ def test_approach_button_sends_the_robot_to_the_person(fast_server: str, page) -
         time.sleep(0.2)
     end = server_pose(server)
     moved = math.hypot(end["x"] - start["x"], end["y"] - start["y"])
-    if done is None:  # slow machine: it must at least be on its way
-        task = next(t for t in server_tasks(server) if t["id"] == task_id)
-        assert task["state"] == "running" and moved > 1.0, (task, start, end)
-        return
-    assert done["state"] == "succeeded", done
+    assert done is not None and done["state"] == "succeeded", (done, start, end)
     clara = next(p for p in httpx.get(server + "/api/v1/persons", headers=OPERATOR).json()["persons"]
                  if p["id"] == "nurse_clara")
     assert moved > 5.0 and math.hypot(end["x"] - clara["x"], end["y"] - clara["y"]) < 1.2, (start, end, clara)
