@@ -13,7 +13,8 @@ from ..config import PACKAGE_ROOT
 from ..geometry import wrap_angle
 from ..messages import Pose2D
 from ..sim.shapes import convex_contains
-from ..sim.visibility import View, Visibility
+from ..sim.camera_detector import robot_camera_view
+from ..sim.visibility import Visibility
 from .harness import EvalRobot
 from .world_goals import reachable_free, stand_or_fallback
 
@@ -99,20 +100,13 @@ def tablet_height(ev: EvalRobot, posture: str) -> float:
     return ev.cfg.axis.tablet_offset + getattr(ev.cfg.axis.presets, posture)
 
 
-def camera_view(ev: EvalRobot, pose: Pose2D) -> View:
-    """The robot camera's view from the robot at ``pose`` (the simulator's camera model)."""
-    rc = ev.cfg.sim.detector.robot_camera
-    c, s = math.cos(pose.theta), math.sin(pose.theta)
-    return View(pose.x + c * rc.x - s * rc.y, pose.y + s * rc.x + c * rc.y, rc.z, pose.theta + math.radians(rc.yaw_deg),
-                math.radians(rc.hfov_deg) / 2, rc.range_min, rc.range_max)
-
-
 def view_point(ev: EvalRobot, person_id: str) -> Pose2D | None:
     """Where an operator would drive the robot to look again for a person its full turn did not see: the reachable
     free cell nearest the robot (straight-line), VIEW_RANGE from the person's upper body, from which the robot's
     camera facing them sees enough of their body to detect them (the simulator's camera model, ground truth); None
     if none of those tried (every VIEW_STRIDE-th) has such a view, or the robot has no camera."""
-    if not ev.cfg.sim.detector.robot_camera.enabled:
+    camera = ev.cfg.sim.detector.robot_camera
+    if not camera.enabled:
         return None
     truth = ev.sim.truth()
     persons = ev.sim.world.persons
@@ -127,7 +121,7 @@ def view_point(ev: EvalRobot, person_id: str) -> Pose2D | None:
     visibility, enough = Visibility(ev.sim.world), max(ev.cfg.sim.detector.min_visible, 1e-9)
     for x, y in near[order[::VIEW_STRIDE]]:
         pose = Pose2D(float(x), float(y), math.atan2(cy - y, cx - x))
-        if visibility.observe(camera_view(ev, pose))[1][index] >= enough:
+        if visibility.observe(robot_camera_view(camera, pose))[1][index] >= enough:
             return pose
     return None
 

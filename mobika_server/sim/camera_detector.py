@@ -29,6 +29,13 @@ def detection_probability(
     return np.where(visible >= max(cfg.min_visible, 1e-9), (1.0 - cfg.miss_rate) * by_range * visible, 0.0)
 
 
+def robot_camera_view(rc: CameraSpec, robot: Pose2D) -> View:
+    """The robot camera ``rc`` in the map frame, the robot at ``robot``."""
+    c, s = math.cos(robot.theta), math.sin(robot.theta)
+    return View(robot.x + c * rc.x - s * rc.y, robot.y + s * rc.x + c * rc.y, rc.z,
+                robot.theta + math.radians(rc.yaw_deg), math.radians(rc.hfov_deg) / 2, rc.range_min, rc.range_max)
+
+
 class CameraDetector:
     """The robot's camera and the room cameras; one seeded random stream, drawn in a fixed order per batch."""
 
@@ -50,11 +57,7 @@ class CameraDetector:
         out = []
         rc = self.cfg.robot_camera
         if rc.enabled:
-            c, s = math.cos(robot.theta), math.sin(robot.theta)
-            view = View(robot.x + c * rc.x - s * rc.y, robot.y + s * rc.x + c * rc.y, rc.z,
-                        robot.theta + math.radians(rc.yaw_deg), math.radians(rc.hfov_deg) / 2, rc.range_min,
-                        rc.range_max)
-            out.append((view, rc))
+            out.append((robot_camera_view(rc, robot), rc))
         for cam in self.cfg.room_cameras:
             out.append((View(cam.x, cam.y, cam.z, math.radians(cam.yaw_deg), math.radians(cam.hfov_deg) / 2,
                              cam.range_min, cam.range_max), cam))

@@ -42,7 +42,6 @@ class WebhookTarget(Section):
         8, ge=1, le=64, description="requests in flight to this endpoint at most (worker threads, each with its own "
         "keep-alive connection): many alerts escalating at once are not sent one after another"
     )
-
     ca_file: str | None = Field(
         None, max_length=4096, description="CA certificates (PEM) an https endpoint's certificate is checked against "
         "(default: the system's CAs)"
@@ -71,7 +70,7 @@ class WebhookTarget(Section):
         return secret
 
     @model_validator(mode="after")
-    def _backoff(self) -> WebhookTarget:
+    def _consistent(self) -> WebhookTarget:
         if self.backoff_initial > self.backoff_max:
             raise ValueError("backoff_initial must not exceed backoff_max")
         if self.ca_file is not None and not parse_endpoint(self.url).https:
