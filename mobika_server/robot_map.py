@@ -33,11 +33,15 @@ class MapCommands:
         return self._map_png
 
     def map_identity(self) -> dict[str, str]:
-        """The active map's name and the building level it covers (GET /status ``map``, for fleet managers)."""
-        configured = self.cfg.resolve(self.cfg.map.file)
-        on_configured = Path(self.map_path).resolve() == configured.resolve()
-        name = self.cfg.map.name if on_configured and self.cfg.map.name else Path(self.map_path).stem
-        return {"name": name, "level": self.cfg.map.level}
+        """The active map's name and the building level it covers (GET /status ``map``, for fleet managers); worked
+        out once per active map (resolving the paths asks the file system, and every status asks for it)."""
+        cached = self._map_identity
+        if cached is None or cached[0] != self.map_path:
+            configured = self.cfg.resolve(self.cfg.map.file)
+            on_configured = Path(self.map_path).resolve() == configured.resolve()
+            name = self.cfg.map.name if on_configured and self.cfg.map.name else Path(self.map_path).stem
+            cached = self._map_identity = (self.map_path, {"name": name, "level": self.cfg.map.level})
+        return dict(cached[1])
 
     async def activate_map(self, path: str | os.PathLike[str], pose: Pose2D) -> None:
         """Make the map at ``path`` the active one (e.g. one just built): tasks end, the grid, the localization

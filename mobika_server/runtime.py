@@ -134,6 +134,7 @@ class Robot(TaskCommands, MapCommands, StatusViews):
         self._stopping = False
         self._last_saved: Pose2D | None = None
         self._map_png: bytes | None = None
+        self._map_identity: tuple[Any, dict[str, str]] | None = None  # (map_path, identity) of map_identity()
         self.locations: dict[str, tuple[Pose2D, str]] = {}
         self.location_labels: dict[str, dict[str, str]] = {}  # name -> {lang: display name}
         self._loop: asyncio.AbstractEventLoop | None = None

@@ -87,6 +87,25 @@ def test_predict_composes_the_odometry_increment_in_the_robot_frame(grid: Occupa
     assert cov[2, 2] > p0[2, 2]
 
 
+def test_odometry_that_did_not_move_leaves_the_state_as_it_was_and_the_next_motion_counts_in_full(
+    grid: OccupancyGrid,
+) -> None:
+    standing, direct = EkfLocalizer(grid), EkfLocalizer(grid)
+    start, moved = odom(0.0, 5.0, 5.0, 1.0), odom(2.1, 5.3, 5.1, 1.2)
+    for ekf in (standing, direct):
+        ekf.set_pose(Pose2D(1.0, 2.0, 0.4), start)
+    pose0, p0 = standing.pose(), standing.covariance
+    for k in range(1, 100):  # two seconds standing at 50 Hz: each odometry a new stamp, the same pose
+        standing.predict(odom(0.02 * k, 5.0, 5.0, 1.0))
+    assert standing.pose() == pose0  # exactly: no rounding of an identity increment
+    np.testing.assert_array_equal(standing.covariance, p0)
+    assert standing.odometry_at(1.0) is not None  # the stamps are still remembered for late scans
+    standing.predict(moved)
+    direct.predict(moved)
+    assert standing.pose() == direct.pose()  # the whole increment since the last motion, at once
+    np.testing.assert_array_equal(standing.covariance, direct.covariance)
+
+
 def test_pose_extrapolates_with_newer_odometry_and_matches_map_T_odom(grid: OccupancyGrid) -> None:
     ekf = EkfLocalizer(grid)
     o0 = odom(0.0, 1.0, 0.0, 0.5)

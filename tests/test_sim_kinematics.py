@@ -8,7 +8,7 @@ import pytest
 
 from mobika_server.config import load_config
 from mobika_server.messages import Pose2D
-from mobika_server.sim.kinematics import integrate_arc
+from mobika_server.sim.kinematics import DiffDrive, integrate_arc
 from mobika_server.sim.simulator import BUMPER_LATCH, Simulator
 from mobika_server.sim.world import SimPerson, load_world
 
@@ -60,6 +60,22 @@ def test_acceleration_and_velocity_limits(tmp_path):
     assert sim.truth_twist().angular == pytest.approx(r.max_angular_accel * 0.2)
     sim.step(3.0)
     assert sim.truth_twist().linear == 0.0 and sim.truth_twist().angular == pytest.approx(r.max_angular)
+
+
+def test_a_step_at_rest_is_the_proposed_step_and_the_first_step_commanded_moves(tmp_path):
+    r = load_config().robot
+    rested, proposed = DiffDrive(r, (1.0, 2.0, 7.0)), DiffDrive(r, (1.0, 2.0, 7.0))  # an unwrapped start heading
+    assert rested.at_rest
+    rested.rest()
+    proposed.accept(*proposed.propose(0.02))
+    assert vars(rested) == vars(proposed)
+    sim = sim_for(tmp_path)
+    sim.step(1.0)
+    odom = sim.odometry()
+    assert sim.truth_twist().linear == 0.0 and odom.pose == Pose2D(0.0, 0.0, 0.0)
+    sim.set_velocity_command(0.3, 0.0)
+    sim.step(0.02)
+    assert sim.truth_twist().linear > 0.0 and sim.truth().x > 0.0 and sim.odometry().pose.x > 0.0
 
 
 def test_left_wheel_error_curves_odometry_clockwise(tmp_path):

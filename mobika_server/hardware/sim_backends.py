@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Iterable
 from typing import TYPE_CHECKING, TypeVar
 
 from ..clock import Clock, off_loop
@@ -40,6 +41,16 @@ class SimPhysics:
     def __init__(self, sim: Simulator, clock: Clock, dt: float, auto_stop: float | None = None) -> None:
         self.sim, self.clock, self.dt, self.auto_stop = sim, clock, dt, auto_stop
         self._t0: float | None = None
+        self._carried: list[_Periodic] = []
+
+    def carry(self, devices: Iterable[object]) -> None:
+        """Publish each of ``devices`` whose sample is a plain read at the physics' own rate (the simulated drive's
+        odometry, the bumper) right after the steps of each wake, instead of waking a task of its own as often: the
+        same messages at the same rate, each as fresh as the physics (two fewer wake-ups per physics step)."""
+        for dev in devices:
+            if isinstance(dev, _Periodic) and dev.carried_at(self.dt):
+                dev.carried = True
+                self._carried.append(dev)
 
     def catch_up(self, target: float, max_steps: int = 50) -> int:
         """Step towards simulated time ``target`` [s] (at most ``max_steps`` steps); returns the steps taken."""
@@ -65,6 +76,8 @@ class SimPhysics:
                 if self.catch_up(self.clock.now() - self._t0, chunk) < chunk:
                     break
                 await asyncio.sleep(0)
+            for dev in self._carried:
+                dev.publish(dev.topic, dev.sample())
             await self.clock.sleep(self.dt)
 
 
@@ -74,12 +87,13 @@ async def _render(job: RenderJob[T]) -> T:
 
 
 class _Periodic:
-    """Mixin: publish ``sample()`` on ``topic`` every ``period`` [s] of robot time."""
+    """Mixin: publish ``sample()`` on ``topic`` every ``period`` [s] of robot time (``carried``: SimPhysics does)."""
 
     topic: str
     period: float
     clock: Clock
     publish: Publish
+    carried = False
 
     def sample(self) -> object:
         raise NotImplementedError
@@ -88,8 +102,14 @@ class _Periodic:
         """The next message; sensors that ray-cast override it to cast off the event loop."""
         return self.sample()
 
+    def carried_at(self, dt: float) -> bool:
+        """True when the physics stepping every ``dt`` [s] can publish this device: its rate, a plain sample."""
+        return type(self).acquire is _Periodic.acquire and abs(self.period - dt) <= 1e-9 * dt
+
     async def run(self) -> None:
         self.status = "ok"
+        if self.carried:
+            await asyncio.get_running_loop().create_future()  # never done: the physics publishes it (until cancelled)
         while True:
             t0 = self.clock.now()
             self.publish(self.topic, await self.acquire())

@@ -253,6 +253,8 @@ class EkfLocalizer:
         if prev is None or odom.stamp < prev.stamp:  # first odometry or an odometry restart: rebase only
             self._generation += prev is not None
             return
+        if odom.pose == prev.pose:  # not moved: the increment is the identity, state and covariance stay
+            return
         u = compose(inverse(prev.pose.as_tuple()), odom.pose.as_tuple())  # increment in the previous base frame
         dx, dy, _ = u
         c, s = math.cos(self._x[2]), math.sin(self._x[2])
@@ -456,8 +458,8 @@ class EkfLocalizer:
         return c
 
     def _sigmas(self) -> tuple[float, float, float]:
-        d = np.sqrt(np.maximum(np.diag(self._p), 0.0))
-        return float(d[0]), float(d[1]), float(d[2])
+        xx, yy, tt = self._p.diagonal().tolist()  # asked every control step: floats, not array operations
+        return math.sqrt(max(xx, 0.0)), math.sqrt(max(yy, 0.0)), math.sqrt(max(tt, 0.0))
 
     def _sigma_lost(self) -> bool:
         return not math.sqrt(max(self._p[0, 0] + self._p[1, 1], 0.0)) <= self.cfg.lost_sigma_xy

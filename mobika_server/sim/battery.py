@@ -45,7 +45,7 @@ class SimBattery:
         )
         self._terminated = contact and charge == 0.0
         self.charge_a = charge
-        gained = charge * self.open_circuit()
+        gained = charge * self.open_circuit() if charge else 0.0  # [W]
         self.energy_wh = min(self.cfg.capacity_wh, max(0.0, self.energy_wh + (gained - self.power_w) * dt / 3600.0))
 
     def state(self, stamp: float) -> BatteryState:

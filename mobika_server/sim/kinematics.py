@@ -53,6 +53,17 @@ class DiffDrive:
         self.cmd_v = max(-r.max_linear, min(r.max_linear, lin))
         self.cmd_w = max(-r.max_angular, min(r.max_angular, ang))
 
+    @property
+    def at_rest(self) -> bool:
+        """Standing with a zero command: a step neither accelerates nor moves it (``rest`` is that step)."""
+        return self.v == self.w == self.cmd_v == self.cmd_w == 0.0
+
+    def rest(self) -> None:
+        """A step at rest: what ``propose`` then ``accept`` would do (nothing moves, the heading is wrapped)."""
+        x, y, th = self.pose
+        self.v = self.w = self.moved_v = self.moved_w = 0.0
+        self.pose = (x, y, wrap_angle(th))
+
     def propose(self, dt: float) -> tuple[float, float, Pose]:
         """Twist after one acceleration-limited step of dt [s] and the pose it would lead to (not applied)."""
         r = self.robot

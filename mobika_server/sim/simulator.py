@@ -81,9 +81,13 @@ class Simulator:
         radius = self.cfg.robot.radius
         near = radius + CONTACT_RELEASE
         d = self._drive
+        self._time += h
+        if d.at_rest:  # standing: no step to propose, nothing to collide with (most steps of an idle robot)
+            d.rest()
+            self._settle(h, near)
+            return
         v, w, cand = d.propose(h)
         x, y, _ = d.pose
-        self._time += h
         if (cand[0], cand[1]) != (x, y):
             c_new = self._collision.clearance(cand[0], cand[1], near)
             if c_new < radius and c_new <= self._collision.clearance(x, y, near):
@@ -98,6 +102,11 @@ class Simulator:
                 d.accept(v, w, cand)
         else:
             d.accept(v, w, cand)
+        self._settle(h, near)
+
+    def _settle(self, h: float, near: float) -> None:
+        """After the base's step of h [s]: the contact event, the odometry, the battery and the tablet axis."""
+        d = self._drive
         if self._contact and self._time > self._bumped_at:
             self._contact = self._collision.clearance(*d.pose[:2], near) <= near
         self._odom.update(d.moved_v, d.moved_w, h)

@@ -28,6 +28,7 @@ def spawn_simulation(robot: Robot) -> None:
     if board is not None:
         auto_stop = board.auto_stop  # the emulated firmware's AUTO_STOP_INTERVAL: it refreshes the command
     physics = SimPhysics(backends.simulator, robot.clock, 1.0 / cfg.sim.physics_rate, auto_stop)
+    physics.carry((drive, backends.bumper))
     sv.spawn("sim.physics", physics.run)
 
 
