@@ -113,6 +113,12 @@ class Simulator:
         self._battery.step(h, d.moved_v / self.cfg.robot.max_linear, self.docked() is not None)
         self._axis.step(h)
 
+    def resting(self) -> bool:
+        """A step would change nothing but the time, the battery's charge and the odometry's noise draws: the base at
+        rest with a zero command, no contact and the bumper released, the tablet axis still."""
+        return (self._drive.at_rest and not self._contact and not self._axis.moving
+                and self._time - self._bumped_at > BUMPER_LATCH + 1e-9)
+
     def set_velocity_command(self, linear: float, angular: float) -> None:
         """Command the base: linear [m/s], angular [rad/s]; clamped to the robot limits, held until changed."""
         self._drive.command(linear, angular)

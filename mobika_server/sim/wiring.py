@@ -8,13 +8,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..clock import in_lockstep
 from ..errors import InvalidRequest
+from ..hardware.interfaces import TOPIC_ODOM
 
 if TYPE_CHECKING:
     from ..runtime import Robot
     from .detector import SimDetector
 
 log = logging.getLogger(__name__)
+
+REST = 0.1  # [s] the physics wakes this often while the simulator rests: odometry at 10 Hz, far inside odom_stale
 
 
 def spawn_simulation(robot: Robot) -> None:
@@ -27,8 +31,15 @@ def spawn_simulation(robot: Robot) -> None:
     board = backends.emulators.items.get("arduino") if backends.emulators is not None else None
     if board is not None:
         auto_stop = board.auto_stop  # the emulated firmware's AUTO_STOP_INTERVAL: it refreshes the command
-    physics = SimPhysics(backends.simulator, robot.clock, 1.0 / cfg.sim.physics_rate, auto_stop)
-    physics.carry((drive, backends.bumper))
+    # resting in real time only, with the simulator's own devices (an emulated board commands it behind their back);
+    # lockstep runs step every dt (their wake-ups cost no sleep, and the steps' order with the sensors stays as it was)
+    rest = 0.0 if in_lockstep() or (backends.emulators is not None and backends.emulators.items) else REST
+
+    def odom_wanted() -> bool:  # at the full rate, e.g. for a map recording (it takes every odometry)
+        return robot.hub.subscriber_count(TOPIC_ODOM) > 0
+
+    physics = SimPhysics(backends.simulator, robot.clock, 1.0 / cfg.sim.physics_rate, auto_stop, rest, odom_wanted)
+    physics.attach(backends.devices())
     sv.spawn("sim.physics", physics.run)
 
 
