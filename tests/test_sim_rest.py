@@ -4,6 +4,7 @@ stepping it every dt, so a run equals one that never rests."""
 from __future__ import annotations
 
 import asyncio
+from dataclasses import replace
 from pathlib import Path
 
 from conftest import write_sim_config
@@ -107,3 +108,38 @@ def test_the_simulator_rests_only_with_the_base_at_rest_the_bumper_released_no_c
     assert not sim.resting()
     sim.step(30.0)
     assert sim.axis_state().homed and sim.resting()
+
+
+def test_with_a_resting_physics_a_still_axis_is_published_once_and_again_from_its_next_command(tmp_path: Path) -> None:
+    sim = new_sim(tmp_path)
+
+    async def main() -> dict[str, object]:
+        clock, published = Clock(), []
+        axis = SimAxis(lambda _, m: published.append(m), sim, clock)
+        physics = SimPhysics(sim, clock, DT, rest=REST)
+        physics.attach([axis])
+        tasks = [asyncio.create_task(physics.run()), asyncio.create_task(axis.run())]
+        out: dict[str, object] = {}
+        await asyncio.sleep(2.0)
+        out["still"] = len(published)
+        await axis.home()
+        await asyncio.sleep(0.45)
+        out["homing"] = len(published) - out["still"]
+        while not sim.axis_state().homed:
+            await asyncio.sleep(0.1)
+        await asyncio.sleep(0.2)
+        n = len(published)
+        await asyncio.sleep(2.0)
+        out["homed_still"] = len(published) - n
+        out["latest_is_now"] = replace(published[-1], stamp=0.0) == replace(sim.axis_state(), stamp=0.0)
+        await axis.move_to(0.8)
+        out["commanded"] = published[-1].target
+        for t in tasks:
+            t.cancel()
+        return out
+
+    out = run_virtual(main())
+    assert out["still"] == 1  # the start's state, nothing more while still
+    assert out["homing"] == 5  # at the command, then every 0.1 s while moving
+    assert out["homed_still"] == 0 and out["latest_is_now"]
+    assert out["commanded"] == 0.8

@@ -192,6 +192,9 @@ class SimDrive(_Periodic, DriveDevice):
         return self.sim.odometry()
 
     async def set_velocity(self, linear: float, angular: float) -> None:
+        if linear == angular == 0.0 and self.sim.commanded() == (0.0, 0.0):  # as it is: nothing to sync or wake
+            self.sim.set_velocity_command(0.0, 0.0)
+            return
         self._command(self.sim.set_velocity_command, linear, angular)
 
     async def close(self) -> None:
@@ -233,19 +236,51 @@ class SimAxis(_Periodic, AxisDevice):
     def __init__(self, publish: Publish, sim: Simulator, clock: Clock, rate: float = 10.0) -> None:
         super().__init__(publish)
         self.sim, self.clock, self.period = sim, clock, 1.0 / rate
+        self._still: asyncio.Future[None] | None = None  # the wait of a still carriage for the next command
 
     def sample(self) -> object:
         return self.sim.axis_state()
 
+    async def run(self) -> None:
+        """The state every ``period``; with a resting physics (``SimPhysics.rest``, real time) only while the carriage
+        moves: a still one changes only with a command, so its state is published once, then again at the next
+        command. In lockstep runs at every period as ever (the instants of the samples stay the same)."""
+        physics = self.physics
+        if physics is None or not physics.rest:
+            await super().run()
+            return
+        self.status = "ok"
+        loop = asyncio.get_running_loop()
+        while True:
+            t0 = self.clock.now()
+            physics.sync()
+            state = self.sim.axis_state()
+            self.publish(self.topic, state)
+            if state.moving:
+                await self.clock.sleep(self.period - (self.clock.now() - t0))
+                continue
+            self._still = loop.create_future()
+            try:
+                await self._still
+            finally:
+                self._still = None
+
+    def _commanded(self) -> None:
+        if self._still is not None and not self._still.done():
+            self._still.set_result(None)
+
     async def move_to(self, height: float) -> None:
         self._command(self.sim.axis_move_to, height)
         self.publish(self.topic, self.sim.axis_state())
+        self._commanded()
 
     async def home(self) -> None:
         self._command(self.sim.axis_home)
+        self._commanded()
 
     async def halt(self) -> None:
         self._command(self.sim.axis_stop)
+        self._commanded()
 
 
 class SimBumper(_Periodic, BumperDevice):
