@@ -37,7 +37,7 @@ from mobika_server.hardware.lidar import RplidarConfig, RplidarDevice
 from mobika_server.hardware.lidar.lockstep import LockstepLidar, ManualClock
 from mobika_server.hardware.lidar.rplidar_emulator import RplidarEmulator
 from mobika_server.hardware.lidar.scan_builder import bin_index, rep103_angles
-from mobika_server.hardware.sim_backends import SimPhysics
+from mobika_server.hardware.sim_physics import SimPhysics
 from mobika_server.messages import Twist
 from mobika_server.sim.simulator import Simulator
 

@@ -24,7 +24,7 @@ from mobika_server.hardware.base.arduino import ArduinoDevices, build_arduino
 from mobika_server.hardware.base.arduino_codec import encode_read_encoders, parse_encoders
 from mobika_server.hardware.base.config import ArduinoConfig
 from mobika_server.hardware.base.emulator import ArduinoEmulator
-from mobika_server.hardware.sim_backends import SimPhysics
+from mobika_server.hardware.sim_physics import SimPhysics
 from mobika_server.messages import BumperState
 from mobika_server.sim.simulator import Simulator
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from conftest import write_sim_config
 
 from mobika_server.config import load_config
-from mobika_server.hardware.sim_backends import SimPhysics
+from mobika_server.hardware.sim_physics import SimPhysics
 from mobika_server.hardware.standalone import ModelDrive
 from mobika_server.sim.simulator import Simulator
 

@@ -21,7 +21,7 @@ from mobika_server.errors import DeviceError
 from mobika_server.hardware.axis.config import GrblConfig
 from mobika_server.hardware.axis.emulator import GrblEmulator
 from mobika_server.hardware.axis.grbl import AxisRefused, GrblAxis
-from mobika_server.hardware.sim_backends import SimPhysics
+from mobika_server.hardware.sim_physics import SimPhysics
 from mobika_server.messages import AxisState
 from mobika_server.sim.simulator import Simulator
 

@@ -11,7 +11,8 @@ from conftest import write_sim_config
 
 from mobika_server.clock import Clock, run_virtual
 from mobika_server.config import load_config
-from mobika_server.hardware.sim_backends import SimAxis, SimBattery, SimDrive, SimPhysics
+from mobika_server.hardware.sim_backends import SimAxis, SimBattery, SimDrive
+from mobika_server.hardware.sim_physics import SimPhysics
 from mobika_server.sim.simulator import BUMPER_LATCH, Simulator
 
 DT, REST = 0.02, 0.1  # [s]

@@ -23,7 +23,8 @@ REST = 0.1  # [s] the physics wakes this often while the simulator rests: odomet
 
 def spawn_simulation(robot: Robot) -> None:
     """Spawn, under the robot's supervisor, what the simulated devices need besides their own device tasks."""
-    from ..hardware.sim_backends import SimDrive, SimPhysics
+    from ..hardware.sim_backends import SimDrive
+    from ..hardware.sim_physics import SimPhysics
 
     cfg, backends, sv = robot.cfg, robot.backends, robot.supervisor
     drive = backends.drive
