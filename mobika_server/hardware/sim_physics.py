@@ -39,7 +39,7 @@ class SimPhysics:
         self._carried: list[Any] = []
         self._resting: asyncio.Future[bool] | None = None  # the wait of a rest in progress (done: it ends now)
 
-    def attach(self, devices: Iterable[object]) -> None:
+    def attach(self, devices: Iterable[Any]) -> None:
         """The simulated devices read and command the simulator through this physics (``sync``, ``wake``); each
         whose sample is a plain read at the physics' own rate (the drive's odometry, the bumper) is published by
         it right after the steps of each wake instead of waking a task of its own as often: the same messages at
