@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Callable
 from typing import TYPE_CHECKING, TypeVar
 
 from ..clock import Clock, off_loop
@@ -25,47 +26,9 @@ from .interfaces import (
 if TYPE_CHECKING:
     from ..sim.simulator import Simulator
     from ..sim.still import RenderJob
+    from .sim_physics import SimPhysics
 
 T = TypeVar("T")
-
-
-class SimPhysics:
-    """Advances the simulator in fixed steps of ``dt`` [s] so that its time follows the robot clock.
-
-    ``auto_stop`` [s]: a velocity command older than this (in simulated time) is dropped, as the firmware's
-    AUTO_STOP drops it: after the daemon was frozen the catch-up follows the last command only until it expired,
-    instead of driving the whole frozen time blind (None: the command is held, e.g. an emulated board owns it).
-    """
-
-    def __init__(self, sim: Simulator, clock: Clock, dt: float, auto_stop: float | None = None) -> None:
-        self.sim, self.clock, self.dt, self.auto_stop = sim, clock, dt, auto_stop
-        self._t0: float | None = None
-
-    def catch_up(self, target: float, max_steps: int = 50) -> int:
-        """Step towards simulated time ``target`` [s] (at most ``max_steps`` steps); returns the steps taken."""
-        sim, steps = self.sim, 0
-        while sim.time + 0.5 * self.dt <= target and steps < max_steps:
-            if self._expired():
-                sim.set_velocity_command(0.0, 0.0)
-            sim.step(self.dt)
-            steps += 1
-        return steps
-
-    def _expired(self) -> bool:
-        sim, limit = self.sim, self.auto_stop
-        return limit is not None and sim.time - sim.commanded_at > limit and sim.commanded() != (0.0, 0.0)
-
-    async def run(self, chunk: int = 10, chunks: int = 5) -> None:
-        """Follow the clock: after each ``dt`` the steps due, at most ``chunks`` × ``chunk`` of them, yielding to the
-        loop between chunks (a catch-up after the loop was late stays one short callback at a time)."""
-        if self._t0 is None:
-            self._t0 = self.clock.now() - self.sim.time
-        while True:
-            for _ in range(chunks):
-                if self.catch_up(self.clock.now() - self._t0, chunk) < chunk:
-                    break
-                await asyncio.sleep(0)
-            await self.clock.sleep(self.dt)
 
 
 async def _render(job: RenderJob[T]) -> T:
@@ -74,12 +37,14 @@ async def _render(job: RenderJob[T]) -> T:
 
 
 class _Periodic:
-    """Mixin: publish ``sample()`` on ``topic`` every ``period`` [s] of robot time."""
+    """Mixin: publish ``sample()`` on ``topic`` every ``period`` [s] of robot time (``carried``: SimPhysics does)."""
 
     topic: str
     period: float
     clock: Clock
     publish: Publish
+    carried = False
+    physics: SimPhysics | None = None  # what steps the simulator (SimPhysics.attach): synced before each sample
 
     def sample(self) -> object:
         raise NotImplementedError
@@ -88,10 +53,28 @@ class _Periodic:
         """The next message; sensors that ray-cast override it to cast off the event loop."""
         return self.sample()
 
+    def _command(self, command: Callable[..., object], *args: float) -> None:
+        """Give the simulator a command at the clock's time: a resting physics takes its steps due first and then
+        steps at its full rate again if the command ends the rest."""
+        physics = self.physics
+        if physics is not None:
+            physics.sync()
+        command(*args)
+        if physics is not None:
+            physics.wake()
+
+    def carried_at(self, dt: float) -> bool:
+        """True when the physics stepping every ``dt`` [s] can publish this device: its rate, a plain sample."""
+        return type(self).acquire is _Periodic.acquire and abs(self.period - dt) <= 1e-9 * dt
+
     async def run(self) -> None:
         self.status = "ok"
+        if self.carried:
+            await asyncio.get_running_loop().create_future()  # never done: the physics publishes it (until cancelled)
         while True:
             t0 = self.clock.now()
+            if self.physics is not None:
+                self.physics.sync()
             self.publish(self.topic, await self.acquire())
             await self.clock.sleep(self.period - (self.clock.now() - t0))  # the rate holds while a worker casts
 
@@ -107,7 +90,10 @@ class SimDrive(_Periodic, DriveDevice):
         return self.sim.odometry()
 
     async def set_velocity(self, linear: float, angular: float) -> None:
-        self.sim.set_velocity_command(linear, angular)
+        if linear == angular == 0.0 and self.sim.commanded() == (0.0, 0.0):  # as it is: nothing to sync or wake
+            self.sim.set_velocity_command(0.0, 0.0)
+            return
+        self._command(self.sim.set_velocity_command, linear, angular)
 
     async def close(self) -> None:
         self.sim.set_velocity_command(0.0, 0.0)
@@ -148,19 +134,49 @@ class SimAxis(_Periodic, AxisDevice):
     def __init__(self, publish: Publish, sim: Simulator, clock: Clock, rate: float = 10.0) -> None:
         super().__init__(publish)
         self.sim, self.clock, self.period = sim, clock, 1.0 / rate
+        self._still: asyncio.Future[None] | None = None  # the wait of a still carriage for the next command
 
     def sample(self) -> object:
         return self.sim.axis_state()
 
+    async def run(self) -> None:
+        """The state every ``period``; with a resting physics (``SimPhysics.rest``, real time) only while the carriage
+        moves: a still one changes only with a command, so its state is published once, then again at the next
+        command. In lockstep runs at every period as ever (the instants of the samples stay the same)."""
+        physics = self.physics
+        if physics is None or not physics.rest:
+            await super().run()
+            return
+        self.status = "ok"
+        loop = asyncio.get_running_loop()
+        while True:
+            t0 = self.clock.now()
+            physics.sync()
+            state = self.sim.axis_state()
+            self.publish(self.topic, state)
+            if state.moving:
+                await self.clock.sleep(self.period - (self.clock.now() - t0))
+                continue
+            self._still = loop.create_future()
+            try:
+                await self._still
+            finally:
+                self._still = None
+
+    def _command(self, command: Callable[..., object], *args: float) -> None:
+        super()._command(command, *args)
+        if self._still is not None and not self._still.done():
+            self._still.set_result(None)  # the next state is published by the task
+
     async def move_to(self, height: float) -> None:
-        self.sim.axis_move_to(height)
+        self._command(self.sim.axis_move_to, height)
         self.publish(self.topic, self.sim.axis_state())
 
     async def home(self) -> None:
-        self.sim.axis_home()
+        self._command(self.sim.axis_home)
 
     async def halt(self) -> None:
-        self.sim.axis_stop()
+        self._command(self.sim.axis_stop)
 
 
 class SimBumper(_Periodic, BumperDevice):

@@ -81,9 +81,13 @@ class Simulator:
         radius = self.cfg.robot.radius
         near = radius + CONTACT_RELEASE
         d = self._drive
+        self._time += h
+        if d.at_rest:  # standing: no step to propose, nothing to collide with (most steps of an idle robot)
+            d.rest()
+            self._settle(h, near)
+            return
         v, w, cand = d.propose(h)
         x, y, _ = d.pose
-        self._time += h
         if (cand[0], cand[1]) != (x, y):
             c_new = self._collision.clearance(cand[0], cand[1], near)
             if c_new < radius and c_new <= self._collision.clearance(x, y, near):
@@ -98,11 +102,22 @@ class Simulator:
                 d.accept(v, w, cand)
         else:
             d.accept(v, w, cand)
+        self._settle(h, near)
+
+    def _settle(self, h: float, near: float) -> None:
+        """After the base's step of h [s]: the contact event, the odometry, the battery and the tablet axis."""
+        d = self._drive
         if self._contact and self._time > self._bumped_at:
             self._contact = self._collision.clearance(*d.pose[:2], near) <= near
         self._odom.update(d.moved_v, d.moved_w, h)
         self._battery.step(h, d.moved_v / self.cfg.robot.max_linear, self.docked() is not None)
         self._axis.step(h)
+
+    def resting(self) -> bool:
+        """A step would change nothing but the time, the battery's charge and the odometry's noise draws: the base at
+        rest with a zero command, no contact and the bumper released, the tablet axis still."""
+        return (self._drive.at_rest and not self._contact and not self._axis.moving
+                and self._time - self._bumped_at > BUMPER_LATCH + 1e-9)
 
     def set_velocity_command(self, linear: float, angular: float) -> None:
         """Command the base: linear [m/s], angular [rad/s]; clamped to the robot limits, held until changed."""
