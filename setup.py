@@ -1,4 +1,4 @@
-"""Builds the optional compiled grid searches (planning/_gridsearch.c; the rest of the metadata: pyproject.toml)."""
+"""Builds the optional compiled grid searches and transforms (the rest of the metadata: pyproject.toml)."""
 
 import os
 
@@ -11,6 +11,8 @@ FLAGS = [] if os.name == "nt" else ["-ffp-contract=off"]
 setup(
     ext_modules=[
         Extension("mobika_server.planning._gridsearch", ["mobika_server/planning/_gridsearch.c"], optional=True,
-                  extra_compile_args=FLAGS)
+                  extra_compile_args=FLAGS),
+        Extension("mobika_server._grid_transforms", ["mobika_server/_grid_transforms.c"], optional=True,
+                  extra_compile_args=FLAGS),
     ]
 )

@@ -9,11 +9,11 @@ import threading
 import types
 from typing import Any
 
-# scipy.ndimage's import (its distance transforms are used before serving) copies numpy's namespace for scipy's
-# array-API layer (scipy._lib.array_api_compat.numpy), which imports every submodule numpy loads on demand: the
-# Fortran wrapper generator, the test tools, masked arrays, polynomials (~0.08 s of CPU); and it imports
-# scipy.special (~0.05 s) for two spline filters of its own. None of them is used while the daemon starts
-# (tests/test_start_imports.py).
+# scipy's array-API layer (scipy._lib.array_api_compat.numpy, imported with scipy.sparse at the first approach, and
+# with scipy.ndimage before serving where the compiled grid transforms are not built) copies numpy's namespace, which
+# imports every submodule numpy loads on demand: the Fortran wrapper generator, the test tools, masked arrays,
+# polynomials (~0.08 s of CPU); and scipy.ndimage imports scipy.special (~0.05 s) for two spline filters of its own.
+# None of them is used while the daemon runs (tests/test_start_imports.py).
 UNUSED_AT_START = ("numpy.f2py", "numpy.testing", "numpy.ma", "numpy.polynomial", "scipy.special")
 
 _locks: dict[str, threading.RLock] = {}  # per deferred module: held while its code runs

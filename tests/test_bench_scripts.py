@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parent.parent / "bench"
 NUMBER = r"[0-9]+(?:\.[0-9]+)?"
 
@@ -52,3 +54,14 @@ def test_detector_bench_times_the_camera_model_beside_the_omniscient_one() -> No
     for scene in ("care home start", "group room, facing the sofa"):
         assert re.search(rf"^{re.escape(scene)}.* +persons +[0-9]+ \(reported +[0-9]+\), cameras [0-9]+: camera model +"
                          rf"{NUMBER} ms \| omniscient +{NUMBER} ms", out, re.M), out
+
+
+def test_grid_transforms_bench_gives_scipys_answers_beside_its_times() -> None:
+    from mobika_server import grid_transforms
+
+    if grid_transforms.compiled is None:
+        pytest.skip("the _grid_transforms extension is not built (tests/test_grid_transforms.py fails in CI then)")
+    out = run("grid_transforms_bench.py", "--repeats", "1", "--imports", "1")
+    figures = re.findall(rf"^(.+?) +ours +{NUMBER} ms +scipy +{NUMBER} ms +\( *{NUMBER}x\)(?:  same: (\w+))?$", out,
+                         re.M)
+    assert len(figures) == 8 and [same for _, same in figures] == ["True"] * 7 + [""], out

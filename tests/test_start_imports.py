@@ -10,15 +10,17 @@ from pathlib import Path
 from conftest import write_sim_config
 from daemon import report_once_serving
 
+from mobika_server import grid_transforms
 from mobika_server.deferred import UNUSED_AT_START
 
 # loaded with their first use: QR codes (pairing, guest links), the MQTT client (a configured bridge's first
 # connection), the approach's graph search, the map builder's optimiser and trees, the webhook sender's client, the
 # MCAP library (the first recording, or the check of an interrupted one);
-# pydantic.v1, which FastAPI imported to refuse v1 models in routes (api/fastapi_v1_check.py), never; and what
-# scipy.ndimage's import pulls in that runs only when used (mobika_server/deferred.py)
+# pydantic.v1, which FastAPI imported to refuse v1 models in routes (api/fastapi_v1_check.py), never; what
+# scipy.ndimage's import pulls in that runs only when used (mobika_server/deferred.py); and scipy.ndimage itself, whose
+# distance transforms, labels and filters the compiled grid transforms give (without them it computes them)
 LATER = ("segno", "aiomqtt", "scipy.sparse", "scipy.optimize", "scipy.spatial", "httpx", "mcap", "pydantic.v1",
-         *UNUSED_AT_START)
+         *UNUSED_AT_START, *(("scipy.ndimage",) if grid_transforms.compiled is not None else ()))
 
 REPORT = """
 from mobika_server.deferred import loaded

@@ -7,9 +7,9 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from ..geometry import wrap_angle
+from ..grid_transforms import distance_transform_edt
 from ..mapping.costmap_grid import Costmap
 from ..messages import Pose2D
 from ..planning.global_planner import PlannerConfig

@@ -6,15 +6,13 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
-from scipy.ndimage import label
 
+from ..grid_transforms import label
 from ..mapping.costmap_grid import FREE_SPACE, INSCRIBED, LETHAL, Costmap
 from ..mapping.inflation import inflate_costmap
 from ..messages import Pose2D
 from ..planning.global_planner import PlannerConfig, cell_costs
 from ..sim.shapes import rasterise
-
-EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def reachable_free(
@@ -37,7 +35,7 @@ def reachable(costmap: Costmap, x: float, y: float, planner: PlannerConfig | Non
     h, w = passable.shape
     if not (0 <= r < h and 0 <= c < w) or not passable[r, c]:
         return np.zeros_like(passable)
-    parts, _ = label(passable, structure=EIGHT)
+    parts, _ = label(passable, diagonal=True)
     return parts == parts[r, c]
 
 
@@ -81,7 +79,7 @@ def stand_or_fallback(
     h, w = data.shape
     if 0 <= r0 < h and 0 <= c0 < w and data[r0, c0] < INSCRIBED:
         return start
-    parts, n = label(data < INSCRIBED, structure=EIGHT)
+    parts, n = label(data < INSCRIBED, diagonal=True)
     rows, cols = np.nonzero(data == FREE_SPACE)
     xs, ys = costmap.cell_to_world(rows, cols)
     part = parts[rows, cols]

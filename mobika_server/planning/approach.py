@@ -9,10 +9,10 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy.ndimage import maximum_filter1d
 
 from mobika_server.config_base import Section
 from mobika_server.geometry import wrap_angle, wrap_angles
+from mobika_server.grid_transforms import dilate_rows
 from mobika_server.mapping.costmap_grid import INSCRIBED, LETHAL, Costmap
 from mobika_server.messages import Pose2D
 from mobika_server.planning.sight import line_of_sight
@@ -445,7 +445,7 @@ def near_blocked(blocked: np.ndarray, rows: np.ndarray, cols: np.ndarray, cleara
     for dr, run in enumerate(disc.sum(axis=1)):
         if run:
             if run not in spread:
-                spread[run] = maximum_filter1d(window, int(run), axis=1, mode="constant", cval=0).astype(bool)
+                spread[run] = dilate_rows(window, int(run))
             near |= spread[run][dr:dr + height]
     return near[rows - r0, cols - c0]
 

@@ -6,15 +6,13 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.ndimage import label
 
+from mobika_server.grid_transforms import label
 from mobika_server.mapping.traverse import segment_cells
 from mobika_server.planning import compiled
 
 if TYPE_CHECKING:
     from mobika_server.planning.approach import ApproachConfig
-
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def line_of_sight(
@@ -50,7 +48,7 @@ def line_of_sight(
     window = np.asarray(view[r0:r1, c0:c1], dtype=bool)
     min_cells = cfg.view_min_area / (resolution * resolution)
     if min_cells > 1.0 and window.any():
-        labels, n = label(window, structure=_EIGHT)
+        labels, n = label(window, diagonal=True)
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
         big = sizes >= min_cells
         big[0] = False
@@ -102,7 +100,7 @@ def _own_patch(wall: np.ndarray, cr: float, cc: float, radius: float) -> np.ndar
     """The 8-connected patches of ``wall`` with a cell centre within ``radius`` [cells] of (cr, cc) [cell index]."""
     if not wall.any():
         return wall
-    labels, _ = label(wall, structure=_EIGHT)
+    labels, _ = label(wall, diagonal=True)
     r, c = np.nonzero(wall)
     near = np.hypot(r - cr, c - cc) <= radius
     own = np.unique(labels[r[near], c[near]])

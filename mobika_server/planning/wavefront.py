@@ -7,14 +7,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import label
 
+from mobika_server.grid_transforms import label
 from mobika_server.planning import compiled
 
 _STEPS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _LENGTHS = np.array([math.hypot(dr, dc) for dr, dc in _STEPS])
 _UNIT = np.ones(len(_STEPS))  # the paper's Lee/BFS: every step, diagonal too, counts 1
-_EIGHT = np.ones((3, 3), dtype=bool)
 _BLOCK = 256  # graph rows are laid out in blocks of this many nodes
 _SPLITS = 1  # targets are split in halves this many times (2**_SPLITS ellipses)
 
@@ -278,7 +277,7 @@ def _leaks(
     r0, r1, c0, c1 = box
     window = free[r0:r1, c0:c1].copy()
     window[source[0] - r0, source[1] - c0] = True
-    labels, _ = label(window, structure=_EIGHT)
+    labels, _ = label(window, diagonal=True)
     outside = ~inside
     outside[0, :] |= r0 > 0
     outside[-1, :] |= r1 < h

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
+from ..grid_transforms import distance_transform_edt
 from .raycast import PrismSet, pack_cylinders
 from .shapes import rasterise
 from .world import World

@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt, label
 
 from ..config import LidarConfig
 from ..errors import MapError, WorldError
+from ..grid_transforms import distance_transform_edt, label
 from ..localization.likelihood_field import LikelihoodField
 from ..mapping.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from ..mapping.map_io import load_map, save_map

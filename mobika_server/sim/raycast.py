@@ -6,9 +6,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from ..geometry import wrap_angles
+from ..grid_transforms import distance_transform_edt
 from .body import Cylinder, Prism
 
 MARCH_STEPS = 6  # sphere-tracing iterations before exact crossing traversal

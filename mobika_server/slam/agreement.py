@@ -6,8 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation, distance_transform_edt
 
+from ..grid_transforms import dilate_3x3, distance_transform_edt
 from ..mapping.grid import OccupancyGrid
 
 OCCUPIED = 65  # occupancy values at or above this are occupied
@@ -48,8 +48,8 @@ def map_agreement(built: OccupancyGrid, truth: OccupancyGrid, offset: tuple[floa
     """
     b_occ = built.data >= OCCUPIED
     t_occ = truth.data >= OCCUPIED
-    t_near = binary_dilation(t_occ, np.ones((3, 3), dtype=bool))
-    b_near = binary_dilation(b_occ, np.ones((3, 3), dtype=bool))
+    t_near = dilate_3x3(t_occ)
+    b_near = dilate_3x3(b_occ)
     rows, cols = np.nonzero(b_occ)
     bx, by = built.cell_to_world(rows, cols)
     built_true = _lookup(t_near, truth, bx + offset[0], by + offset[1])
