@@ -4,7 +4,8 @@
   1000 x 1000 grid of random walls, unsampled and anisotropic;
 - the connected-component labels (8-connected as the approach and the evaluations take them, 4 as the map generator);
 - the row dilation of the approach's clearance check;
-- and the import each needs, in a fresh interpreter with numpy loaded (scipy.ndimage's beside the module's).
+- and the import each needs, in a fresh interpreter as a daemon start meets it (numpy loaded, launch.py's deferrals
+  on): scipy.ndimage's beside the module's.
 Each line gives both medians, their ratio and whether the answers are identical.
 
 Usage: .venv/bin/python bench/grid_transforms_bench.py [--repeats 30]
@@ -29,7 +30,8 @@ from mobika_server import grid_transforms  # noqa: E402
 from mobika_server.mapping.grid import OCCUPIED  # noqa: E402
 from mobika_server.mapping.map_io import load_map  # noqa: E402
 
-IMPORT = "import sys, time; import numpy; t = time.perf_counter(); import {}; print(time.perf_counter() - t)"
+IMPORT = ("import time, numpy, mobika_server.deferred as d; d.defer_unused_at_start(); t = time.perf_counter(); "
+          "import {}; print(time.perf_counter() - t)")  # numpy loaded and the deferrals on, as in a daemon start
 
 
 def median_ms(fn: Callable[[], object], repeats: int) -> float:
@@ -91,7 +93,7 @@ def main() -> None:
          lambda: ndimage.maximum_filter1d(window, 9, axis=1, mode="constant", cval=0).astype(bool), n)
     ours, theirs = import_seconds("mobika_server.grid_transforms", args.imports), import_seconds(
         "scipy.ndimage", args.imports)
-    print(f"{'import, fresh interpreter with numpy loaded':58} ours {1000 * ours:8.3f} ms  scipy {1000 * theirs:8.3f} ms"
+    print(f"{'import, fresh interpreter (numpy loaded, deferrals on)':58} ours {1000 * ours:8.3f} ms  scipy {1000 * theirs:8.3f} ms"
           f"  ({theirs / ours:5.2f}x)")
 
 
