@@ -24,46 +24,21 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Get a C-contiguous 2-D buffer whose format is one of `formats` with this itemsize. */
-static int get_grid(PyObject *obj, Py_buffer *view, const char *name, const char *formats, Py_ssize_t itemsize,
-                    int writable)
-{
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) < 0) {
-        PyErr_Format(PyExc_TypeError, "%s must be a C-contiguous%s array", name, writable ? " writable" : "");
-        return -1;
-    }
-    const char *fmt = view->format ? view->format : "B";
-    if (*fmt == '<' || *fmt == '=' || *fmt == '@')
-        fmt++;
-    if (view->itemsize != itemsize || strlen(fmt) != 1 || !strchr(formats, *fmt) || view->ndim != 2) {
-        PyErr_Format(PyExc_TypeError, "%s must be 2-D of %zd-byte items of format '%s'", name, itemsize, formats);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
+#include "_buffers.h"
 
-/* Get count grids by get_grid, all of the first one's shape; returns how many were got (count unless one failed:
- * the error is set), all to be released by release_grids. */
+/* Get count 2-D grids by get_arrays, all of the first one's shape; returns how many were got (count unless one
+ * failed: the error is set), all to be released by release_arrays. */
 static int get_grids(PyObject *const *objs, Py_buffer *views, int count, const char *const *names,
                      const char *const *formats, const Py_ssize_t *sizes, const int *writable)
 {
-    int got = 0;
-    while (got < count && get_grid(objs[got], &views[got], names[got], formats[got], sizes[got], writable[got]) == 0) {
-        got++;
-        if (views[got - 1].shape[0] != views[0].shape[0] || views[got - 1].shape[1] != views[0].shape[1]) {
-            PyErr_Format(PyExc_ValueError, "%s must have the shape of %s", names[got - 1], names[0]);
+    const int ndims[4] = {2, 2, 2, 2};
+    int got = get_arrays(objs, views, count, names, formats, sizes, ndims, writable);
+    for (int i = 1; i < got; i++)
+        if (views[i].shape[0] != views[0].shape[0] || views[i].shape[1] != views[0].shape[1]) {
+            PyErr_Format(PyExc_ValueError, "%s must have the shape of %s", names[i], names[0]);
             break;
         }
-    }
     return got;
-}
-
-static void release_grids(Py_buffer *views, int got)
-{
-    while (got--)
-        PyBuffer_Release(&views[got]);
 }
 
 /* Down each column, the nearest feature row of every cell (the upper one of two as near), -1 if none: a sweep down
@@ -183,7 +158,7 @@ static PyObject *edt(PyObject *self, PyObject *args)
         if (failed)
             PyErr_NoMemory();
     }
-    release_grids(views, got);
+    release_arrays(views, got);
     if (PyErr_Occurred())
         return NULL;
     Py_RETURN_NONE;
@@ -278,7 +253,7 @@ static PyObject *label(PyObject *self, PyObject *args)
         if (n < 0)
             PyErr_NoMemory();
     }
-    release_grids(views, got);
+    release_arrays(views, got);
     if (PyErr_Occurred())
         return NULL;
     return PyLong_FromSsize_t(n);
@@ -317,7 +292,7 @@ static PyObject *dilate_rows(PyObject *self, PyObject *args)
         }
         Py_END_ALLOW_THREADS
     }
-    release_grids(views, got);
+    release_arrays(views, got);
     if (PyErr_Occurred())
         return NULL;
     Py_RETURN_NONE;

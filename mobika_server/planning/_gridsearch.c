@@ -27,6 +27,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../_buffers.h"
+
 static const int DR[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
 static const int DC[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
 static const double MAX_RING = 65536.0; /* the A*'s ring of buckets at most (a wide cost range widens them) */
@@ -208,50 +210,6 @@ static int queue_set(Queue *q, double key, float tie, Py_ssize_t cell, int queue
     q->heap.seen[cell].pos = -1;
     q->waiting++;
     return 0;
-}
-
-/* Get a C-contiguous buffer of ndim dimensions whose format is one of `formats` with this itemsize. */
-static int get_array(PyObject *obj, Py_buffer *view, const char *name, const char *formats, Py_ssize_t itemsize,
-                     int ndim, int writable)
-{
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) < 0) {
-        PyErr_Format(PyExc_TypeError, "%s must be a C-contiguous%s array", name, writable ? " writable" : "");
-        return -1;
-    }
-    const char *fmt = view->format ? view->format : "B";
-    if (*fmt == '<' || *fmt == '=' || *fmt == '@')
-        fmt++;
-    if (view->itemsize != itemsize || strlen(fmt) != 1 || !strchr(formats, *fmt)) {
-        PyErr_Format(PyExc_TypeError, "%s must hold %zd-byte items of format '%s' (got '%s')", name, itemsize,
-                     formats, view->format ? view->format : "B");
-        PyBuffer_Release(view);
-        return -1;
-    }
-    if (view->ndim != ndim) {
-        PyErr_Format(PyExc_ValueError, "%s must have %d dimension(s) (got %d)", name, ndim, view->ndim);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
-
-/* Get count arrays by get_array, the i-th of ndims[i] dimensions, writable where writable[i]; returns how many
- * were got (count unless one failed: the error is set), all to be released by release_arrays. */
-static int get_arrays(PyObject *const *objs, Py_buffer *views, int count, const char *const *names,
-                      const char *const *formats, const Py_ssize_t *sizes, const int *ndims, const int *writable)
-{
-    int got = 0;
-    while (got < count && get_array(objs[got], &views[got], names[got], formats[got], sizes[got], ndims[got],
-                                    writable[got]) == 0)
-        got++;
-    return got;
-}
-
-static void release_arrays(Py_buffer *views, int got)
-{
-    while (got--)
-        PyBuffer_Release(&views[got]);
 }
 
 /* The costs as one byte a cell: code[i] indexes lut, 255 where blocked (not below inf). The planner's costs come
