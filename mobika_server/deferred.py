@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.machinery
 import importlib.util
 import sys
 import threading
@@ -13,8 +14,10 @@ from typing import Any
 # with scipy.ndimage before serving where the compiled grid transforms are not built) copies numpy's namespace, which
 # imports every submodule numpy loads on demand: the Fortran wrapper generator, the test tools, masked arrays,
 # polynomials (~0.08 s of CPU); and scipy.ndimage imports scipy.special (~0.05 s) for two spline filters of its own.
-# None of them is used while the daemon runs (tests/test_start_imports.py).
-UNUSED_AT_START = ("numpy.f2py", "numpy.testing", "numpy.ma", "numpy.polynomial", "scipy.special")
+# scipy's package itself (its test runner's imports, the version checks: ~0.02 s) runs with the first of these
+# imports, nothing else before serving needing it. None of them is used while the daemon starts
+# (tests/test_start_imports.py).
+UNUSED_AT_START = ("numpy.f2py", "numpy.testing", "numpy.ma", "numpy.polynomial", "scipy", "scipy.special")
 
 _locks: dict[str, threading.RLock] = {}  # per deferred module: held while its code runs
 _loading: set[str] = set()
@@ -51,18 +54,24 @@ def _run(module: types.ModuleType, spec: Any) -> None:
 
 def defer(name: str) -> None:
     """Put the module ``name`` in ``sys.modules`` and on its package, its code not run until an attribute of it is
-    used; nothing if it is loaded already or not installed. Its package is imported now."""
+    used; nothing if it is loaded already or not installed. Its package is imported now, unless it is deferred
+    itself: then its code does not run either (the module is found on the package's path)."""
     if name in sys.modules:
         return
     package, _, child = name.rpartition(".")
-    spec = importlib.util.find_spec(name)
+    parent = importlib.import_module(package) if package else None
+    if parent is not None and type(parent) is _Deferred:  # find_spec would run the package's code for its __path__
+        spec = importlib.machinery.PathFinder.find_spec(name, parent.__spec__.submodule_search_locations)
+    else:
+        spec = importlib.util.find_spec(name)
     if spec is None or spec.loader is None:
         return
     module = importlib.util.module_from_spec(spec)
     _locks[name] = threading.RLock()
     module.__class__ = _Deferred
     sys.modules[name] = module
-    setattr(importlib.import_module(package), child, module)
+    if parent is not None:
+        setattr(parent, child, module)
 
 
 def loaded(name: str) -> bool:

@@ -82,3 +82,15 @@ def test_a_loaded_or_missing_module_is_left_alone(package):
     assert sys.modules["dpkg.slow.part"] is part and loaded("dpkg.slow.part")
     defer("dpkg.missing")
     assert "dpkg.missing" not in sys.modules and not loaded("dpkg.missing")
+
+
+def test_a_deferred_package_and_its_deferred_submodule_run_only_at_their_first_use(package, tmp_path: Path):
+    (tmp_path / "dpkg" / "__init__.py").write_text("getattr(__import__('builtins'), '_deferred_runs').append(__name__)\n")
+    defer("dpkg")
+    defer("dpkg.slow")
+    assert package == [] and not loaded("dpkg") and not loaded("dpkg.slow")
+    import dpkg.slow
+
+    assert package == []  # the import statement alone runs neither
+    assert dpkg.slow.VALUE == 42
+    assert package == ["dpkg", "dpkg.slow"] and loaded("dpkg") and loaded("dpkg.slow")

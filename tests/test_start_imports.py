@@ -17,10 +17,11 @@ from mobika_server.deferred import UNUSED_AT_START
 # connection), the approach's graph search, the map builder's optimiser and trees, the webhook sender's client, the
 # MCAP library (the first recording, or the check of an interrupted one);
 # pydantic.v1, which FastAPI imported to refuse v1 models in routes (api/fastapi_v1_check.py), never; what
-# scipy.ndimage's import pulls in that runs only when used (mobika_server/deferred.py); and scipy.ndimage itself, whose
-# distance transforms, labels and filters the compiled grid transforms give (without them it computes them)
+# scipy's imports pull in that runs only when used (mobika_server/deferred.py); and scipy.ndimage and the scipy package,
+# whose distance transforms, labels and filters the compiled grid transforms give (without them it computes them)
+NDIMAGE = ("scipy", "scipy.ndimage")
 LATER = ("segno", "aiomqtt", "scipy.sparse", "scipy.optimize", "scipy.spatial", "httpx", "mcap", "pydantic.v1",
-         *UNUSED_AT_START, *(("scipy.ndimage",) if grid_transforms.compiled is not None else ()))
+         *(m for m in UNUSED_AT_START if m not in NDIMAGE), *(NDIMAGE if grid_transforms.compiled is not None else ()))
 
 REPORT = """
 from mobika_server.deferred import loaded
