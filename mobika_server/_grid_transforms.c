@@ -38,6 +38,8 @@ static int get_grids(PyObject *const *objs, Py_buffer *views, int count, const c
             PyErr_Format(PyExc_ValueError, "%s must have the shape of %s", names[i], names[0]);
             break;
         }
+    if (got == count && !PyErr_Occurred() && views[0].shape[0] * views[0].shape[1] >= INT32_MAX)
+        PyErr_Format(PyExc_ValueError, "%s has too many cells for 32-bit labels and indices", names[0]);
     return got;
 }
 
@@ -130,7 +132,7 @@ static PyObject *edt(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOOdd:edt", &objs[0], &objs[1], &objs[2], &objs[3], &s0, &s1))
         return NULL;
     Py_buffer views[4];
-    const char *const names[4] = {"grid", "dist", "rows", "cols"}, *const formats[4] = {"?B", "d", "i", "i"};
+    const char *const names[4] = {"grid", "dist", "rows", "cols"}, *const formats[4] = {"?B", "d", "il", "il"};
     const Py_ssize_t sizes[4] = {1, 8, 4, 4};
     const int writable[4] = {0, 1, 1, 1};
     int got = get_grids(objs, views, 4, names, formats, sizes, writable);
@@ -241,7 +243,7 @@ static PyObject *label(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOp:label", &objs[0], &objs[1], &diagonal))
         return NULL;
     Py_buffer views[2];
-    const char *const names[2] = {"grid", "out"}, *const formats[2] = {"?B", "i"};
+    const char *const names[2] = {"grid", "out"}, *const formats[2] = {"?B", "il"};
     const Py_ssize_t sizes[2] = {1, 4};
     const int writable[2] = {0, 1};
     Py_ssize_t n = 0;
@@ -279,10 +281,14 @@ static PyObject *dilate_rows(PyObject *self, PyObject *args)
         const uint8_t *grid = views[0].buf;
         uint8_t *out = views[1].buf;
         Py_ssize_t h = views[0].shape[0], w = views[0].shape[1], before = size / 2, after = size - 1 - before;
+        if (before > w)
+            before = w; /* a window wider than the row reaches every cell of it either way */
+        if (after > w)
+            after = w;
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t r = 0; r < h; r++) {
             const uint8_t *in = grid + r * w;
-            Py_ssize_t last = -1 - size; /* the last set column seen, up to after ahead */
+            Py_ssize_t last = -1 - before - after; /* the last set column seen, up to after ahead */
             for (Py_ssize_t c = 0; c < w + after; c++) {
                 if (c < w && in[c])
                     last = c;

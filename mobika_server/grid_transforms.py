@@ -20,15 +20,24 @@ def distance_transform_edt(grid: np.ndarray, sampling: float | Sequence[float] |
     grid = np.ascontiguousarray(grid, dtype=bool)
     if grid.ndim != 2:
         raise ValueError(f"a 2-D grid is needed, not {grid.ndim}-D")
+    s0, s1 = (1.0, 1.0) if sampling is None else _spacings(sampling)
     if compiled is None:
         from scipy import ndimage
 
         return ndimage.distance_transform_edt(grid, sampling=sampling, return_indices=return_indices)
-    s0, s1 = (1.0, 1.0) if sampling is None else np.broadcast_to(np.asarray(sampling, dtype=np.float64), (2,))
     dist = np.empty(grid.shape)
     indices = np.empty((2, *grid.shape), dtype=np.int32)
     compiled.edt(grid, dist, indices[0], indices[1], float(s0), float(s1))
     return (dist, indices) if return_indices else dist
+
+
+def _spacings(sampling: float | Sequence[float]) -> tuple[float, float]:
+    """The cells' spacing along each axis: one value for both or one per axis, each positive and finite."""
+    values = np.atleast_1d(np.asarray(sampling, dtype=np.float64))
+    if values.ndim != 1 or len(values) not in (1, 2) or not np.all(np.isfinite(values) & (values > 0)):
+        raise ValueError(f"sampling must be one positive spacing or one per axis, not {sampling!r}")
+    s0, s1 = np.broadcast_to(values, (2,))
+    return float(s0), float(s1)
 
 
 def label(grid: np.ndarray, diagonal: bool = False) -> tuple[np.ndarray, int]:

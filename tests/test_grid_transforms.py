@@ -106,3 +106,30 @@ def test_bad_arrays_are_refused_naming_the_argument() -> None:
         c.dilate_rows(grid, np.empty((4, 5), bool), 0)
     with pytest.raises(ValueError, match="2-D"):
         grid_transforms.distance_transform_edt(np.ones(5, bool))
+
+
+@compiled
+def test_empty_fortran_and_read_only_grids_and_wide_windows_give_scipys_answers() -> None:
+    rng = np.random.default_rng(6)
+    fortran = np.asfortranarray(rng.random((23, 31)) > 0.2)
+    frozen = rng.random((17, 19)) > 0.3
+    frozen.setflags(write=False)
+    for grid in (np.ones((0, 7), bool), np.ones((7, 0), bool), fortran, frozen):
+        ref = ndimage.distance_transform_edt(grid, return_indices=True) if grid.size else None
+        if ref is not None:
+            for a, b in zip(grid_transforms.distance_transform_edt(grid, return_indices=True), ref, strict=True):
+                np.testing.assert_array_equal(a, b)
+        labels, n = grid_transforms.label(grid)
+        ref_labels, ref_n = ndimage.label(grid)
+        assert n == ref_n
+        np.testing.assert_array_equal(labels, ref_labels)
+    row = np.array([[0, 0, 1, 0, 0], [0, 0, 0, 0, 0]], bool)
+    for size in (9, 10, 11, 1000):  # windows wider than the row: every cell of a row with a set cell is set
+        ref = ndimage.maximum_filter1d(row.astype(np.uint8), size, axis=1, mode="constant", cval=0).astype(bool)
+        np.testing.assert_array_equal(grid_transforms.dilate_rows(row, size), ref)
+
+
+@pytest.mark.parametrize("sampling", [(0.5, 1.0, 2.0), 0.0, (-1.0, 1.0), float("nan"), ()])
+def test_a_bad_sampling_is_refused(sampling) -> None:
+    with pytest.raises(ValueError, match="sampling"):
+        grid_transforms.distance_transform_edt(np.ones((3, 3), bool), sampling=sampling)

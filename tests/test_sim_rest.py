@@ -144,3 +144,27 @@ def test_with_a_resting_physics_a_still_axis_is_published_once_and_again_from_it
     assert out["homing"] == 5  # at the command, then every 0.1 s while moving
     assert out["homed_still"] == 0 and out["latest_is_now"]
     assert out["commanded"] == 0.8
+
+
+def test_a_catch_up_after_a_stalled_loop_publishes_the_odometry_of_each_chunk(tmp_path: Path) -> None:
+    sim = new_sim(tmp_path)
+
+    async def main() -> list[float]:
+        loop, clock = asyncio.get_running_loop(), Clock()
+        stamps: list[float] = []
+        drive = SimDrive(lambda _, m: stamps.append(m.stamp), sim, clock)
+        physics = SimPhysics(sim, clock, DT)
+        physics.attach([drive])
+        task = asyncio.create_task(physics.run())
+        await drive.set_velocity(0.3, 0.0)
+        await asyncio.sleep(0.5)
+        stamps.clear()
+        loop.advance(0.8)  # the loop stalled: 40 steps are due at once, taken in chunks of 10
+        await asyncio.sleep(0.01)
+        task.cancel()
+        return stamps
+
+    stamps = run_virtual(main())
+    assert len(stamps) >= 4 and stamps[-1] == sim.odometry().stamp
+    gaps = [b - a for a, b in zip(stamps[:4], stamps[1:5], strict=False)]
+    assert all(abs(g - 10 * DT) < 1e-6 for g in gaps[:3])  # a message after each chunk, not one after all four

@@ -84,21 +84,26 @@ class SimPhysics:
             self._t0 = self.clock.now() - self.sim.time
         woken = False  # a command ended the last rest: its steps are taken, its messages published
         while True:
-            steps = 0
+            published = False
             for _ in range(chunks):
                 n = self.catch_up(self.clock.now() - self._t0, chunk)
-                steps += n
+                if n:  # each chunk's odometry and bumper before the loop runs on: a catch-up hides no contact
+                    self._publish_carried()
+                    published = True
                 if n < chunk:
                     break
                 await asyncio.sleep(0)
-            if steps or not woken:
-                for dev in self._carried:
-                    dev.publish(dev.topic, dev.sample())
+            if not published and not woken:
+                self._publish_carried()
             if self.rest > self.dt and self.sim.resting() and not self._full_rate():
                 woken = await self._rest_a_while()
             else:
                 woken = False
                 await self.clock.sleep(self.dt)
+
+    def _publish_carried(self) -> None:
+        for dev in self._carried:
+            dev.publish(dev.topic, dev.sample())
 
     async def _rest_a_while(self) -> bool:
         """Wait ``rest`` or until ``wake``; True if woken."""
