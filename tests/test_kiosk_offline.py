@@ -1,4 +1,4 @@
-"""The kiosk when the link goes (headless Chromium, the real daemon): offline for 20 s it shows its stale state and
+"""The kiosk when the link goes (headless Chromium, the real daemon): offline for 15 s it shows its stale state and
 a Help that explains the nurse call, a reminder due meanwhile is never 'shown' but escalated as 'tablet offline',
 'tablet offline' is raised and resolved; reloaded while the daemon is down it comes up from its service worker's
 app shell and reconnects by itself when the daemon is back. Screenshots go to var/screenshots/."""
@@ -23,13 +23,17 @@ browser = browserharness.browser
 OPERATOR = {"Authorization": f"Bearer {TOKENS['operator']}"}
 SHOTS = Path(__file__).resolve().parent.parent / "var" / "screenshots"
 CONFIG = """
+[websocket]
+stale_after = 4.0
+ping_interval = 1.5
 [tablet]
 offline_alert_after = 5
 redeem_per_client = 50
 """
-# [s] the kiosk's network is down at least this long: its banner (the kiosk's heartbeat, 9 s), Help, the alert (the
-# server's heartbeat, 9 s, then offline_alert_after) and a reminder due 5 s later escalated, all while offline
-OFFLINE = 20.0
+# [s] the kiosk's network is down at least this long: the alert (the server's heartbeat, [websocket] stale_after 4 s,
+# then offline_alert_after), a reminder due 5 s later escalated, the kiosk's banner (its own heartbeat, 9 s) and Help,
+# all while offline
+OFFLINE = 15.0
 
 
 def api(base: str, method: str, path: str, **kw) -> httpx.Response:
@@ -90,7 +94,7 @@ def daemon(tmp_path: Path) -> Iterator[Daemon]:
         d.stop()
 
 
-def test_a_kiosk_offline_for_20_s_shows_it_a_reminder_due_is_not_shown_and_tablet_offline_is_raised(
+def test_a_kiosk_offline_for_15_s_shows_it_a_reminder_due_is_not_shown_and_tablet_offline_is_raised(
     browser, daemon: Daemon, tmp_path: Path
 ) -> None:
     base = daemon.base
@@ -100,6 +104,16 @@ def test_a_kiosk_offline_for_20_s_shows_it_a_reminder_due_is_not_shown_and_table
         assert mine[0]["label"] == "robot 1" and mine[0]["last_seen"]
         page.context.set_offline(True)
         went = time.monotonic()
+        # the server notices first (its heartbeat, 4 s, then offline_alert_after): the reminder is due while the
+        # kiosk shows its banner and Help
+        alert = until(lambda: offline_alert(base), 25, "the tablet offline alert")
+        assert alert["state"] == "open" and alert["message"].startswith("tablet offline"), alert
+        assert until(lambda: not api(base, "GET", "/pairing/tablets").json()[0]["online"], 5, "offline in the list")
+        start = (datetime.now(UTC) + timedelta(seconds=5)).strftime("%Y-%m-%dT%H:%M:%S")
+        r = api(base, "POST", "/reminders", json={
+            "resident_id": "anna", "kind": "medication", "title": "Ramipril 5 mg", "schedule": {"start": start},
+        })
+        assert r.status_code == 201, r.text
         page.wait_for_function("() => !document.getElementById('offline').hidden", timeout=12_000)
         seen = banner(page)
         assert seen["stale"] and "Keine Verbindung zum Roboter seit" in seen["text"], seen  # German: nobody is here
@@ -113,18 +127,10 @@ def test_a_kiosk_offline_for_20_s_shows_it_a_reminder_due_is_not_shown_and_table
         shot(page, tmp_path, "kiosk-offline-help")
         check(page, "help-offline")
         page.click("[data-action=home]")
-        alert = until(lambda: offline_alert(base), 25, "the tablet offline alert")
-        assert alert["state"] == "open" and alert["message"].startswith("tablet offline"), alert
-        assert until(lambda: not api(base, "GET", "/pairing/tablets").json()[0]["online"], 5, "offline in the list")
-        start = (datetime.now(UTC) + timedelta(seconds=5)).strftime("%Y-%m-%dT%H:%M:%S")
-        r = api(base, "POST", "/reminders", json={
-            "resident_id": "anna", "kind": "medication", "title": "Ramipril 5 mg", "schedule": {"start": start},
-        })
-        assert r.status_code == 201, r.text
         occs = lambda: api(base, "GET", "/reminders/occurrences?resident=anna").json()  # noqa: E731
         occ = until(lambda: next((o for o in occs() if o["state"] == "escalated"), None), 20, "the reminder escalated")
         time.sleep(max(0.0, OFFLINE - (time.monotonic() - went)))
-        assert banner(page)["shown"]  # still offline after 20 s, never shown as live
+        assert banner(page)["shown"]  # still offline after 15 s, never shown as live
         page.context.set_offline(False)
         page.wait_for_function("() => document.getElementById('offline').hidden", timeout=20_000)
         back = banner(page)
