@@ -18,6 +18,8 @@ from mobika_server.slam.mcap_scan import scan_file
 
 READY_TIMEOUT = 60.0  # [s] start-up on a loaded machine
 FLUSHED_TIMEOUT = 60.0  # [s] for the first flushes to reach the file
+# the recording flushed every 0.5 s, not 2 s: its 30 scans reach the disk sooner; what is kept at a kill is the same
+FLUSH = "[mapping]\nflush_interval = 0.5\n"
 
 
 def _start(cfg: Path, port: int, log: Path) -> subprocess.Popen:
@@ -46,7 +48,7 @@ def _flushed(path: Path) -> dict:
 
 
 def test_a_recording_killed_with_the_daemon_is_built_and_reported_at_the_restart(tmp_path: Path) -> None:
-    cfg = write_sim_config(tmp_path)
+    cfg = write_sim_config(tmp_path, extra=FLUSH)
     log = tmp_path / "daemon.log"
     port = free_port()
     base = f"http://127.0.0.1:{port}"
