@@ -41,7 +41,7 @@ def _until(fn, timeout: float, what: str):
     while time.monotonic() < deadline:
         if value := fn():
             return value
-        time.sleep(0.5)
+        time.sleep(0.1)
     pytest.fail(f"{what} did not happen within {timeout} s")
 
 
