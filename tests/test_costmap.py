@@ -226,6 +226,24 @@ def test_incremental_inflation_equals_whole_map_inflation():
         assert_matches_full_inflation(cm, local_at=pose, whole=i % 5 == 4)
 
 
+def test_a_global_snapshot_finished_later_is_the_grid_of_its_moment():
+    """The planner's snapshot: copies on the loop, the stale cells inflated later in the worker, while scans keep
+    changing the costmap; the costmap's own stale cells stay stale until read."""
+    rng = np.random.default_rng(12)
+    g = empty_grid(70, 90)
+    g.data[5:8, 10:80] = 100
+    cm = LayeredCostmap(g, R_ROBOT)
+    for i in range(12):
+        pose = Pose2D(float(rng.uniform(-0.5, 3.0)), float(rng.uniform(-1.0, 1.5)), float(rng.uniform(-3, 3)))
+        ranges = rng.uniform(0.2, 4.0, 72)
+        expected = inflate_costmap(cm.combined().data, RES, R_ROBOT, cm.cfg.inflation_radius,
+                                   cm.cfg.cost_scaling_factor)
+        snapshot = cm.global_snapshot()
+        cm.update(pose, LaserScan(0.0, -math.pi, 2 * math.pi / 72, 0.05, 10.0, ranges), None)
+        assert np.array_equal(snapshot().data, expected)
+        assert_matches_full_inflation(cm, local_at=pose, whole=i % 3 == 2)
+
+
 def test_bumper_marks_survive_lidar_clearing_until_a_recovery_clears_them():
     cm = LayeredCostmap(empty_grid(), R_ROBOT)
     pose = Pose2D(0.0, 0.0, 0.0)

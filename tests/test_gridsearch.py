@@ -1,4 +1,5 @@
-"""The compiled grid searches (_gridsearch.c): built where CI runs, the wavefront's lengths bit for bit scipy's."""
+"""The compiled grid searches (_gridsearch.c): built where CI runs, the wavefront's lengths bit for bit scipy's, the
+shortcuts exactly the numpy smoother's."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import os
 import numpy as np
 import pytest
 
-from mobika_server.planning import compiled, sight, wavefront
+from mobika_server.mapping.costmap_grid import Costmap
+from mobika_server.planning import compiled, sight, smoothing, wavefront
 
 FALLBACK_ENV = "MOBIKA_GRIDSEARCH_FALLBACK"  # set to 1 where running without the extension is intended
 
@@ -140,3 +142,50 @@ def test_compiled_ellipse_spans_give_exactly_the_numpy_region(monkeypatch: pytes
         ref_box, ref_inside = wavefront._region(*case)
         assert box == ref_box
         np.testing.assert_array_equal(inside, ref_inside)
+
+
+def random_path(rng: np.random.Generator) -> tuple[Costmap, np.ndarray, np.ndarray]:
+    """A random grid of costs (some inf) and a path on it: a walk of cell centres with loose ends, or scattered points
+    partly off the grid (segments through blocked and off-grid cells, repeated points, runs of over 128 pieces)."""
+    h, w = (int(v) for v in rng.integers(3, 200, size=2))
+    res, origin = float(rng.choice([0.025, 0.05, 0.0731])), (float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)))
+    if rng.random() < 0.5:
+        costs = rng.choice([1.0, 1.5, 2.0, 3.7, np.inf], size=(h, w), p=[0.5, 0.2, 0.1, 0.1, 0.1])
+    else:
+        costs = np.where(rng.random((h, w)) < 0.05, np.inf, 1.0 + 2.0 * rng.random((h, w)))
+    n = int(rng.integers(3, 150))
+    if rng.random() < 0.8:
+        cells = np.cumsum(rng.integers(-1, 2, size=(n, 2)), axis=0) + (rng.integers(0, w), rng.integers(0, h))
+        points = origin + (cells + 0.5) * res
+        points[[0, -1]] += rng.uniform(-res, res, size=(2, 2))
+    else:
+        points = origin + rng.uniform(-2, max(h, w) + 2, size=(n, 2)) * res
+    return Costmap(np.zeros((h, w), np.uint8), res, origin), costs, points
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+def test_compiled_shortcuts_keep_exactly_the_numpy_smoothers_points(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(41)
+    cases = [random_path(rng) for _ in range(400)]
+    ours = [smoothing.shortcut(*case) for case in cases]
+    monkeypatch.setattr(compiled, "gridsearch", None)
+    for kept, case in zip(ours, cases):
+        np.testing.assert_array_equal(kept, smoothing.shortcut(*case))
+    assert sum(len(kept) < len(case[2]) for kept, case in zip(ours, cases)) > 300  # most paths were shortcut
+
+
+@pytest.mark.skipif(compiled.gridsearch is None, reason="the _gridsearch extension is not built")
+def test_bad_shortcut_arguments_are_refused() -> None:
+    costs, points = np.ones((4, 5)), np.array([[0.5, 0.5], [1.5, 0.5], [2.5, 0.5]])
+    seg, _ = smoothing.segment_costs(Costmap(np.zeros((4, 5), np.uint8), 1.0), costs, points[:-1], points[1:])
+    prefix = np.array([0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match="points"):
+        compiled.gridsearch.shortcut(costs, np.zeros((3, 3)), seg, seg, prefix, (0.0, 0.0), 1.0)
+    with pytest.raises(ValueError, match="prefix"):
+        compiled.gridsearch.shortcut(costs, points, seg, seg, np.zeros(2), (0.0, 0.0), 1.0)
+    with pytest.raises(TypeError, match="seg_int"):
+        compiled.gridsearch.shortcut(costs, points, seg, seg.astype(np.float32), prefix, (0.0, 0.0), 1.0)
+    with pytest.raises(ValueError, match="res"):
+        compiled.gridsearch.shortcut(costs, points, seg, seg, prefix, (0.0, 0.0), 0.0)
+    kept = np.frombuffer(compiled.gridsearch.shortcut(costs, points, seg, seg, prefix, (0.0, 0.0), 1.0), np.int64)
+    assert kept.tolist() == [0, 2]  # the straight line: no costlier, no longer

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pydantic import Field
@@ -183,6 +184,21 @@ class LayeredCostmap:
         self._inflate_stale(self._full())
         return Costmap(self._master.copy(), self.resolution, self.origin)
 
+    def global_snapshot(self) -> Callable[[], Costmap]:
+        """:meth:`global_costmap` in two halves, the same grid: the copies it needs are taken now, the stale cells
+        are inflated when the returned function runs (in a worker thread: a replan's 1–6 ms off the control step).
+        This costmap's own stale cells stay stale until a read of them."""
+        master, found = self._master.copy(), self._stale_window(self._full())
+        sub = None if found is None else self._base[found[1][0] : found[1][1], found[1][2] : found[1][3]].copy()
+
+        def finish() -> Costmap:
+            if found is not None:
+                window, read = found
+                master[window[0] : window[1], window[2] : window[3]] = self._inflated(sub, window, read)
+            return Costmap(master, self.resolution, self.origin)
+
+        return finish
+
     def combined(self) -> Costmap:
         """The layers merged before inflation (a copy), e.g. to show the marks in the dashboard."""
         return Costmap(self._base.copy(), self.resolution, self.origin)
@@ -275,18 +291,30 @@ class LayeredCostmap:
         """Re-inflate the stale cells within ``box`` (their bounding box), reading lethal cells up to R + 1 further
         out, so the result equals a whole-map inflation: a cell's cost depends only on its own combined cost and
         lethal cells at most R away. Stale cells outside ``box`` wait for a read of them."""
+        found = self._stale_window(box)
+        if found is None:
+            return
+        window, read = found
+        self._stale[window[0] : window[1], window[2] : window[3]] = False
+        self._master[window[0] : window[1], window[2] : window[3]] = self._inflated(
+            self._base[read[0] : read[1], read[2] : read[3]], window, read)
+
+    def _stale_window(self, box: Box) -> tuple[Box, Box] | None:
+        """The bounding box of the stale cells within ``box`` and the box its inflation reads (R + 1 cells wider,
+        within the grid); None if no cell there is stale."""
         r0, r1, c0, c1 = box
         stale = self._stale[r0:r1, c0:c1]
         rows, cols = np.nonzero(stale.any(axis=1))[0], np.nonzero(stale.any(axis=0))[0]
         if not len(rows):
-            return
+            return None
         wr0, wr1, wc0, wc1 = r0 + rows[0], r0 + rows[-1] + 1, c0 + cols[0], c0 + cols[-1] + 1
-        self._stale[wr0:wr1, wc0:wc1] = False
         h, w, m = self.shape[0], self.shape[1], self._margin
-        rr0, rr1, rc0, rc1 = max(wr0 - m, 0), min(wr1 + m, h), max(wc0 - m, 0), min(wc1 + m, w)
-        sub = self._base[rr0:rr1, rc0:rc1]
+        return (wr0, wr1, wc0, wc1), (max(wr0 - m, 0), min(wr1 + m, h), max(wc0 - m, 0), min(wc1 + m, w))
+
+    def _inflated(self, sub: np.ndarray, window: Box, read: Box) -> np.ndarray:
+        """The inflated costs of ``window`` from ``sub``, the combined costs of ``read``."""
         out = combine_inflation(sub, inflation_costs(sub == LETHAL, self._table))
-        self._master[wr0:wr1, wc0:wc1] = out[wr0 - rr0 : wr1 - rr0, wc0 - rc0 : wc1 - rc0]
+        return out[window[0] - read[0] : window[1] - read[0], window[2] - read[2] : window[3] - read[2]]
 
 
 def _union(boxes: list[Box]) -> Box | None:

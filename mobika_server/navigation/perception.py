@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -63,6 +64,9 @@ class CostmapUpdater:
 
     def global_costmap(self) -> Costmap:
         return self.costmap.global_costmap()
+
+    def global_snapshot(self) -> Callable[[], Costmap]:
+        return self.costmap.global_snapshot()
 
     def view_blockers(self) -> np.ndarray:
         """What may block the view of a person (see LayeredCostmap.view_blockers)."""

@@ -67,10 +67,13 @@ class NavigationService:
         self.last_path: Path | None = None
 
     def plan_on(
-        self, costmap: Costmap, start: Pose2D, goal: Pose2D, keepout: Keepout = (), current: Path | None = None,
+        self, snapshot: Callable[[], Costmap], start: Pose2D, goal: Pose2D, keepout: Keepout = (),
+        current: Path | None = None,
     ) -> Path:
-        """Plan on a costmap snapshot (blocking; runs in the worker thread) with the persons' ``keepout`` discs;
-        the path being followed (``current``) is kept while about as cheap ([planner] keep_ratio)."""
+        """Plan on a costmap snapshot (blocking; runs in the worker thread, which also finishes the snapshot's
+        inflation) with the persons' ``keepout`` discs; the path being followed (``current``) is kept while about
+        as cheap ([planner] keep_ratio)."""
+        costmap = snapshot()
         if keepout:
             costmap = with_keepout(costmap, keepout)
         path = plan(costmap, start, goal, self.planner_cfg, current)
@@ -82,7 +85,7 @@ class NavigationService:
     ) -> asyncio.Future[Any]:
         """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing); inline
         in lockstep runs, where a worker's result would arrive at a wall-clock moment and make runs differ."""
-        snapshot = self.costmap.global_costmap()
+        snapshot = self.costmap.global_snapshot()
         loop = asyncio.get_running_loop()
         if not in_lockstep():
             return loop.run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout, current)

@@ -1,6 +1,7 @@
-/* Compiled 8-connected grid searches: A* for the global planner, a bounded Dijkstra for the approach wavefront.
+/* Compiled 8-connected grid searches: A* for the global planner, a bounded Dijkstra for the approach wavefront;
+ * the path smoother's shortcut search.
  *
- * Both run on a row-major grid of h x w cells. Arrays come in through the buffer protocol (no numpy headers)
+ * They run on a row-major grid of h x w cells. Arrays come in through the buffer protocol (no numpy headers)
  * and the search runs without the GIL.
  *
  * astar(costs, start, goal, delta) -> (cost, path): costs is float64 (h, w); a step from u to a neighbour v
@@ -19,6 +20,9 @@
  * through cells where ok (bool/uint8 (h, w)) is set, starting from the seed cells (flat int64 indices) at
  * their given lengths; a step weighs straight or diagonal; lengths above limit stay inf. Writes the float64
  * (h, w) out. Seeds need not be ok cells: paths leave them but never enter a cell that is not ok.
+ *
+ * shortcut(costs, points, seg_max, seg_int, prefix, origin, res): the path smoother's line-of-sight shortcuts
+ * (smoothing.shortcut, its numpy arithmetic step for step), one candidate segment at a time without numpy calls.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -740,6 +744,244 @@ static PyObject *spans(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* numpy's float64 sum of a[0..n) (pairwise, as ``ndarray.sum`` adds a contiguous run: eight partial sums in blocks
+ * of up to 128, halves beyond): the same bits for the non-negative values summed here (0.0 + it, as a reduction
+ * starts from its identity, only turns -0.0 into 0.0). */
+static double pairwise_sum(const double *a, Py_ssize_t n)
+{
+    if (n < 8) {
+        double res = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++)
+            res += a[i];
+        return res;
+    }
+    if (n <= 128) {
+        double r[8];
+        Py_ssize_t i;
+        for (int j = 0; j < 8; j++)
+            r[j] = a[j];
+        for (i = 8; i < n - (n % 8); i += 8)
+            for (int j = 0; j < 8; j++)
+                r[j] += a[i + j];
+        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; i++)
+            res += a[i];
+        return res;
+    }
+    Py_ssize_t n2 = n / 2;
+    n2 -= n2 % 8;
+    return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
+}
+
+/* The grid-line crossings (line - p) / d of one axis within (0, 1), ascending, into out; returns how many. */
+static Py_ssize_t crossings(double p, double q, double d, Py_ssize_t k, double *out)
+{
+    Py_ssize_t m = 0;
+    double first = floor(p < q ? p : q);
+    for (Py_ssize_t j = 1; j <= k; j++) {
+        double t = ((first + (double)j) - p) / d;
+        if (t > 0.0 && t < 1.0)
+            out[m++] = t;
+    }
+    if (d < 0.0) /* the lines count up, so t counts down */
+        for (Py_ssize_t i = 0; i < m / 2; i++) {
+            double x = out[i];
+            out[i] = out[m - 1 - i];
+            out[m - 1 - i] = x;
+        }
+    return m;
+}
+
+/* The scratch of segment(): 2k + 2 cut fractions and 2k + 1 pieces for a segment of up to k - 1 cells a side. */
+typedef struct {
+    double *t, *tx, *ty, *v;
+    Py_ssize_t k;
+} Scratch;
+
+static int scratch_room(Scratch *s, Py_ssize_t k)
+{
+    if (k <= s->k)
+        return 0;
+    double *t = realloc(s->t, (size_t)(6 * k + 3) * sizeof(double));
+    if (!t)
+        return -1;
+    s->t = t;
+    s->tx = t + 2 * k + 2;
+    s->ty = s->tx + k;
+    s->v = s->ty + k;
+    s->k = k;
+    return 0;
+}
+
+/* The cost of the cell holding (x, y) [cells from the origin]; inf off the grid (and for NaN). */
+static inline double cell_cost(const double *costs, Py_ssize_t h, Py_ssize_t w, double x, double y)
+{
+    double fc = floor(x), fr = floor(y);
+    if (fr >= 0.0 && fr < (double)h && fc >= 0.0 && fc < (double)w)
+        return costs[(Py_ssize_t)fr * w + (Py_ssize_t)fc];
+    return INFINITY;
+}
+
+/* smoothing.segment_costs for one segment (x0, y0)-(x1, y1) in cells from the origin, its arithmetic step for step:
+ * the highest cost of the cells it crosses into *top and its cost-weighted length into *integral (the same bits).
+ * The numpy version sorts [0, the crossings, 1 for every line not crossed, 1]: the two axes' crossings merged
+ * are that order. Returns -1 if memory ran out. */
+static int segment(const double *costs, Py_ssize_t h, Py_ssize_t w, double res, double x0, double y0, double x1,
+                   double y1, Scratch *s, double *top, double *integral)
+{
+    double dx = x1 - x0, dy = y1 - y0, ax = fabs(dx), ay = fabs(dy), most = ax > ay ? ax : ay;
+    Py_ssize_t k = (Py_ssize_t)ceil(most > 0.0 ? most : 0.0) + 1;
+    if (scratch_room(s, k) < 0)
+        return -1;
+    Py_ssize_t mx = crossings(x0, x1, dx, k, s->tx), my = crossings(y0, y1, dy, k, s->ty), n = 1, i = 0, j = 0;
+    double *t = s->t;
+    t[0] = 0.0;
+    while (i < mx || j < my)
+        t[n++] = j >= my || (i < mx && s->tx[i] <= s->ty[j]) ? s->tx[i++] : s->ty[j++];
+    while (n < 2 * k + 2)
+        t[n++] = 1.0;
+    double length = hypot(dx, dy) * res, best = -INFINITY, first = 0.0;
+    int any = 0;
+    for (Py_ssize_t p = 0; p < 2 * k + 1; p++) {
+        double piece = (t[p + 1] - t[p]) * length, mid = 0.5 * (t[p] + t[p + 1]);
+        double c = cell_cost(costs, h, w, x0 + mid * dx, y0 + mid * dy);
+        s->v[p] = piece > 0.0 ? c * piece : 0.0;
+        if (piece > 0.0) {
+            any = 1;
+            best = c > best ? c : best;
+        }
+        if (p == 0)
+            first = c;
+    }
+    if (!any) { /* no piece has a length (a point): the first one is charged, as numpy's used[:, 0] */
+        s->v[0] = first * ((t[1] - t[0]) * length);
+        best = first;
+    }
+    *top = best;
+    *integral = pairwise_sum(s->v, 2 * k + 1);
+    return 0;
+}
+
+/* Whether shortcut() may replace points i..j by the straight segment i-j (see smoothing.shortcut); -1 if memory
+ * ran out. */
+static int acceptable(const double *costs, Py_ssize_t h, Py_ssize_t w, double res, const double *cx, const double *cy,
+                      const double *seg_max, const double *seg_int, const double *prefix, Py_ssize_t i,
+                      Py_ssize_t j, Scratch *s)
+{
+    if (j == i + 1)
+        return 1;
+    double top, integral, bound = -INFINITY;
+    if (segment(costs, h, w, res, cx[i], cy[i], cx[j], cy[j], s, &top, &integral) < 0)
+        return -1;
+    for (Py_ssize_t k = i; k < j; k++)
+        bound = seg_max[k] > bound ? seg_max[k] : bound;
+    double budget = isfinite(prefix[j]) ? prefix[j] - prefix[i] : pairwise_sum(seg_int + i, j - i);
+    return isfinite(top) && top <= bound && integral <= budget + 1e-9;
+}
+
+/* The greedy search of smoothing.shortcut over n points (cells from the origin in cx, cy): the kept indices into
+ * keep, their count into *count; -1 if memory ran out. */
+static int shortcut_run(const double *costs, Py_ssize_t h, Py_ssize_t w, double res, const double *cx,
+                        const double *cy, Py_ssize_t n, const double *seg_max, const double *seg_int,
+                        const double *prefix, int64_t *keep, Py_ssize_t *count)
+{
+    Scratch s = {NULL, NULL, NULL, NULL, 0};
+    Py_ssize_t i = 0, kept = 1;
+    int ok = 1;
+    keep[0] = 0;
+    while (ok >= 0 && i < n - 1) {
+        Py_ssize_t lo = i + 1, hi = n, step = 2;
+        while (ok >= 0 && hi == n) {
+            Py_ssize_t j = i + step;
+            if (j >= n - 1) {
+                ok = acceptable(costs, h, w, res, cx, cy, seg_max, seg_int, prefix, i, n - 1, &s);
+                if (ok > 0)
+                    lo = n - 1;
+                else
+                    hi = n - 1;
+                break;
+            }
+            ok = acceptable(costs, h, w, res, cx, cy, seg_max, seg_int, prefix, i, j, &s);
+            if (ok > 0) {
+                lo = j;
+                step *= 2;
+            } else {
+                hi = j;
+            }
+        }
+        while (ok >= 0 && hi - lo > 1) {
+            Py_ssize_t mid = (lo + hi) / 2;
+            ok = acceptable(costs, h, w, res, cx, cy, seg_max, seg_int, prefix, i, mid, &s);
+            if (ok > 0)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        keep[kept++] = lo;
+        i = lo;
+    }
+    free(s.t);
+    *count = kept;
+    return ok < 0 ? -1 : 0;
+}
+
+/* shortcut(costs, points, seg_max, seg_int, prefix, (ox, oy), res) -> the kept points' indices as int64 bytes. */
+static PyObject *shortcut(PyObject *self, PyObject *args)
+{
+    (void)self;
+    PyObject *objs[5];
+    double ox, oy, res;
+    if (!PyArg_ParseTuple(args, "OOOOO(dd)d:shortcut", &objs[0], &objs[1], &objs[2], &objs[3], &objs[4], &ox, &oy,
+                          &res))
+        return NULL;
+    if (!(res > 0.0))
+        return PyErr_Format(PyExc_ValueError, "res must be positive");
+    Py_buffer views[5];
+    const char *const names[5] = {"costs", "points", "seg_max", "seg_int", "prefix"};
+    const char *const formats[5] = {"d", "d", "d", "d", "d"};
+    const Py_ssize_t sizes[5] = {8, 8, 8, 8, 8};
+    const int ndims[5] = {2, 2, 1, 1, 1}, writable[5] = {0, 0, 0, 0, 0};
+    int got = get_arrays(objs, views, 5, names, formats, sizes, ndims, writable);
+    PyObject *result = NULL;
+    if (got == 5) {
+        Py_ssize_t n = views[1].shape[0];
+        if (views[1].shape[1] != 2 || n < 2)
+            PyErr_Format(PyExc_ValueError, "points must be (n, 2) with n >= 2");
+        else if (views[2].shape[0] != n - 1 || views[3].shape[0] != n - 1 || views[4].shape[0] != n)
+            PyErr_Format(PyExc_ValueError, "seg_max and seg_int need n - 1 entries, prefix n (n = %zd)", n);
+        else {
+            double *cells = malloc((size_t)(2 * n) * sizeof(double));
+            result = PyBytes_FromStringAndSize(NULL, n * (Py_ssize_t)sizeof(int64_t));
+            if (!cells || !result) {
+                Py_CLEAR(result);
+                PyErr_NoMemory();
+            } else {
+                const double *pts = views[1].buf;
+                Py_ssize_t count = 0;
+                int status;
+                Py_BEGIN_ALLOW_THREADS
+                for (Py_ssize_t i = 0; i < n; i++) { /* (a - origin) / res, as segment_costs takes them */
+                    cells[i] = (pts[2 * i] - ox) / res;
+                    cells[n + i] = (pts[2 * i + 1] - oy) / res;
+                }
+                status = shortcut_run(views[0].buf, views[0].shape[0], views[0].shape[1], res, cells, cells + n, n,
+                                      views[2].buf, views[3].buf, views[4].buf,
+                                      (int64_t *)PyBytes_AS_STRING(result), &count);
+                Py_END_ALLOW_THREADS
+                if (status < 0) {
+                    Py_CLEAR(result);
+                    PyErr_NoMemory();
+                } else {
+                    _PyBytes_Resize(&result, count * (Py_ssize_t)sizeof(int64_t));
+                }
+            }
+            free(cells);
+        }
+    }
+    release_arrays(views, got);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"astar", astar, METH_VARARGS, "astar(costs, start, goal, delta) -> (cost, path bytes of int64 flat cells)"},
     {"dijkstra", dijkstra, METH_VARARGS,
@@ -747,12 +989,15 @@ static PyMethodDef methods[] = {
     {"spans", spans, METH_VARARGS, "spans(mask, lo, hi, col0): set mask[i, j] where lo[i] <= col0 + j <= hi[i]"},
     {"cast", cast, METH_VARARGS,
      "cast(window, rows, cols, length, u, out, (r0, c0), (cr, cc), ignore, (fr, fc, feet_radius)): blocked rays"},
+    {"shortcut", shortcut, METH_VARARGS,
+     "shortcut(costs, points, seg_max, seg_int, prefix, (ox, oy), res) -> kept indices (int64 bytes)"},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_gridsearch",
-    "Compiled 8-connected grid searches (A* and a bounded Dijkstra), the line-of-sight ray cast and ellipse spans.", -1,
+    "Compiled 8-connected grid searches (A* and a bounded Dijkstra), the line-of-sight ray cast, ellipse spans and"
+    " the path smoother's shortcuts.", -1,
     methods, NULL, NULL, NULL, NULL,
 };
 

@@ -9,6 +9,7 @@ from pydantic import Field
 
 from mobika_server.config_base import Section
 from mobika_server.mapping.costmap_grid import Costmap
+from mobika_server.planning import compiled
 
 
 class SmoothingConfig(Section):
@@ -69,13 +70,22 @@ def segment_costs(costmap: Costmap, costs: np.ndarray, a: np.ndarray, b: np.ndar
 
 
 def shortcut(costmap: Costmap, costs: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Greedy line-of-sight shortcutting (exponential then binary search for the farthest acceptable vertex)."""
-    pts = np.asarray(points, dtype=float)
+    """Greedy line-of-sight shortcutting (exponential then binary search for the farthest acceptable vertex).
+
+    With the compiled extension the search runs in C (``_gridsearch.c``), each candidate segment's cost with
+    :func:`segment_costs`'s arithmetic step for step: the same points kept as this numpy version's.
+    """
+    pts = np.ascontiguousarray(points, dtype=float)
     n = len(pts)
     if n < 3:
         return pts.copy()
     seg_max, seg_int = segment_costs(costmap, costs, pts[:-1], pts[1:])
     prefix = np.concatenate(([0.0], np.cumsum(seg_int)))
+    if compiled.gridsearch is not None:
+        origin = (float(costmap.origin[0]), float(costmap.origin[1]))
+        kept = compiled.gridsearch.shortcut(np.ascontiguousarray(costs, dtype=np.float64), pts, seg_max, seg_int,
+                                            prefix, origin, float(costmap.resolution))
+        return pts[np.frombuffer(kept, dtype=np.int64)]
 
     def acceptable(i: int, j: int) -> bool:
         if j == i + 1:
