@@ -1,5 +1,7 @@
 """Schedules and the scheduler: wall-clock recurrences across daylight-saving changes, the heap against a scan."""
 
+import gc
+import itertools
 from datetime import UTC, datetime
 from zoneinfo import ZoneInfo
 
@@ -7,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mobika_server.care.reminders.schedule import parse_schedule
+from mobika_server.care.reminders.schedule import compact, expanded, parse_schedule
 from mobika_server.care.reminders.scheduler import ReminderScheduler
 from mobika_server.errors import InvalidRequest
 
@@ -104,3 +106,21 @@ def test_a_rule_moved_forward_by_whole_periods_gives_the_same_occurrences(rule, 
     quick = rec.iter_after(after)
     full = (dt.timestamp() for dt in rec.rule.xafter(datetime.fromtimestamp(after, UTC), inc=False))
     assert [next(quick, None) for _ in range(12)] == [next(full, None) for _ in range(12)]
+
+
+@pytest.mark.parametrize("rule", [
+    None, "FREQ=DAILY", "FREQ=HOURLY;INTERVAL=2", "FREQ=WEEKLY;BYDAY=MO,TU,WE,TH,FR", "FREQ=MONTHLY;BYDAY=2TU",
+    "FREQ=MONTHLY;BYDAY=-1FR;COUNT=10", "FREQ=YEARLY;BYMONTH=3;BYMONTHDAY=15", "FREQ=YEARLY;BYDAY=1MO",
+    "FREQ=WEEKLY;INTERVAL=2;BYDAY=SA,SU;UNTIL=20270101T000000Z", "FREQ=MONTHLY;BYDAY=MO,TU,WE,TH,FR;BYSETPOS=-1",
+    "FREQ=DAILY;BYHOUR=8,20;BYMINUTE=0,30", "FREQ=WEEKLY;WKST=SU;BYDAY=TU,TH;INTERVAL=2", "FREQ=DAILY;COUNT=5",
+])
+@pytest.mark.parametrize("zone", ["Europe/Berlin", "America/New_York"])
+def test_a_compact_schedule_gives_the_same_occurrences_and_the_collector_untracks_it(rule, zone):
+    rec = parse_schedule("2025-03-30T02:30", zone, rule, check=False)
+    kept = compact(rec)
+    again = expanded(kept)
+    for after in (day(2025, 1, 1), day(2025, 3, 30), day(2026, 10, 20), day(2029, 6, 1)):
+        assert list(itertools.islice(again.iter_after(after), 40)) == list(itertools.islice(rec.iter_after(after), 40))
+    for _ in range(4):  # a tuple is untracked once all it holds is: one level of nesting a collection
+        gc.collect()
+    assert gc.is_tracked(kept) == ("2TU" in (rule or "") or "-1FR" in (rule or "") or "1MO" in (rule or ""))

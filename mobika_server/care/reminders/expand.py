@@ -15,16 +15,21 @@ import math
 import sqlite3
 
 from ...errors import InvalidRequest
-from .schedule import Recurrence, parse_schedule
+from .schedule import Compact, Recurrence, compact, expanded, parse_schedule
 from .store import Occurrence, insert_occurrence
 
 log = logging.getLogger(__name__)
 
 
-@functools.lru_cache(maxsize=2048)
 def stored_rule(start: str, timezone: str, rule: str | None) -> Recurrence:
     """A stored reminder's schedule (validated when it was stored, so not searched for a first occurrence again)."""
-    return parse_schedule(start, timezone, rule, check=False)
+    return expanded(_parsed(start, timezone, rule))
+
+
+@functools.lru_cache(maxsize=2048)
+def _parsed(start: str, timezone: str, rule: str | None) -> Compact:
+    """The parsed schedules, kept compact (see ``compact``): many reminders share one."""
+    return compact(parse_schedule(start, timezone, rule, check=False))
 
 
 def occurrences(rec: Recurrence, cursor: float, until: float) -> tuple[list[float], float]:

@@ -6,9 +6,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from math import gcd
+from typing import Any
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
-from dateutil.rrule import rrule, rrulestr
+from dateutil.rrule import MONTHLY, rrule, rrulestr
 
 from ...errors import InvalidRequest
 
@@ -65,6 +66,30 @@ class Recurrence:
                 break
             out.append(t)
         return out
+
+
+Compact = tuple[datetime, tuple[tuple[str, Any], ...] | None, int | None]
+
+
+def compact(rec: Recurrence) -> Compact:
+    """``rec`` as a tuple of immutable values (the rule as the arguments ``rrule.replace`` gives it, its weekdays as
+    numbers where dateutil reads them so): the garbage collector untracks such a tuple, so a cache of thousands of
+    them adds nothing to a full collection, where as many live rules (with their sets and weekdays) took half
+    its time. :func:`expanded` makes the same rule of it again."""
+    if rec.rule is None:
+        return rec.start, None, rec.period_days
+    r = rec.rule
+    args = {"interval": r._interval, "count": r._count, "dtstart": r._dtstart, "freq": r._freq, "until": r._until,
+            "wkst": r._wkst, "cache": r._cache is not None, **r._original_rule}
+    if "byweekday" in args:  # a weekday without n, or any in a rule more frequent than monthly, counts as its number
+        args["byweekday"] = tuple(w.weekday if not w.n or r._freq > MONTHLY else w for w in args["byweekday"])
+    return rec.start, tuple(sorted(args.items())), rec.period_days
+
+
+def expanded(c: Compact) -> Recurrence:
+    """The Recurrence that :func:`compact` made ``c`` of."""
+    start, args, period_days = c
+    return Recurrence(start, None if args is None else rrule(**dict(args)), period_days)
 
 
 def zone(name: str, field: str = "schedule.timezone") -> ZoneInfo:
