@@ -83,15 +83,16 @@ class NavigationService:
     def request_plan(
         self, start: Pose2D, goal: Pose2D, keepout: Keepout = (), current: Path | None = None,
     ) -> asyncio.Future[Any]:
-        """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing); inline
-        in lockstep runs, where a worker's result would arrive at a wall-clock moment and make runs differ."""
-        snapshot = self.costmap.global_snapshot()
+        """Plan in the worker thread on a snapshot taken now, in the loop thread (the costmap keeps changing; its
+        stale cells are inflated in the worker); inline in lockstep runs, where a worker's result would arrive at a
+        wall-clock moment and make runs differ (there the costmap inflates its own stale cells, once: the same grid)."""
         loop = asyncio.get_running_loop()
         if not in_lockstep():
+            snapshot = self.costmap.global_snapshot()
             return loop.run_in_executor(self._pool, self.plan_on, snapshot, start, goal, keepout, current)
-        done = loop.create_future()
+        grid, done = self.costmap.global_costmap(), loop.create_future()
         try:
-            done.set_result(self.plan_on(snapshot, start, goal, keepout, current))
+            done.set_result(self.plan_on(lambda: grid, start, goal, keepout, current))
         except Exception as err:  # handed to the behaviour exactly as the worker's future would
             done.set_exception(err)
         return done
