@@ -1,6 +1,7 @@
 """Reminders at scale: a restart reads no rule and holds no waiting occurrence in memory, and still delivers on time;
 the expansion at start waits until every component has started."""
 
+import gc
 from typing import Any, ClassVar
 
 from alerts_receivers import light_config
@@ -52,6 +53,7 @@ def test_a_restart_parses_no_rule_holds_no_waiting_occurrence_and_delivers_the_n
                 break
             await h.sleep(1.0)
         out["soon"] = occ
+        out["held_reminders"] = [(sorted(r), gc.is_tracked(r)) for r in comp._reminders.values()]
         return out
 
     out = run_app(cfg, after, epoch=EPOCH + 60)
@@ -62,6 +64,9 @@ def test_a_restart_parses_no_rule_holds_no_waiting_occurrence_and_delivers_the_n
     history = out["soon"]["history"]
     assert [e["state"] for e in history][:2] == ["scheduled", "delivering"], history
     assert history[1]["detail"] == "attempt 1", history  # taken up when due, not minutes late
+    assert out["held_reminders"], "the delivered occurrence's reminder is held"
+    for keys, tracked in out["held_reminders"]:  # plain values, nothing for a full collection to scan
+        assert "needs_confirmation" in keys and "schedule" not in keys and not tracked
 
 
 class LastToStart(Component):

@@ -31,13 +31,15 @@ def get(c: sqlite3.Connection, rid: str, zones: dict[str, str], now: float) -> d
 
 
 def many(c: sqlite3.Connection, rids: list[str], zones: dict[str, str]) -> dict[str, dict[str, Any]]:
-    """The reminders of ``rids`` that are not deleted, by id (the occurrences being acted on need theirs)."""
+    """The reminders of ``rids`` that are not deleted, by id (the occurrences being acted on need theirs), without
+    their schedule: dicts of plain values, which the garbage collector does not track (a first start holds thousands,
+    each scanned by every full collection with its nested schedule)."""
     out = {}
     for i in range(0, len(rids), 500):
         chunk = rids[i:i + 500]
         marks = ",".join("?" * len(chunk))
         for row in c.execute(f"SELECT {COLUMNS} FROM reminders WHERE deleted_at IS NULL AND id IN ({marks})", chunk):
-            out[row[0]] = record(row, zones)
+            out[row[0]] = {k: v for k, v in record(row, zones).items() if k != "schedule"}
     return out
 
 
